@@ -1,0 +1,133 @@
+//! Symmetric banded matrices and their `L D Lᵀ` factorisation.
+//!
+//! Every matrix of the oriented-spline model is a scalar band of half-bandwidth
+//! 5 (three DOFs per node, two nodes per element). Storage is by rows of the
+//! lower band, nearest-diagonal first: entry `m` of row `i` is `A[i][i - m]`.
+//! That order is what the substitution sweeps read, so they stream through
+//! memory.
+//!
+//! - [`SymBand`]: the matrix (assembly target, matrix-vector products);
+//! - [`ldlt::BandedLdlt`]: factor once, then solve many right-hand sides,
+//!   several at a time when they are interleaved (`[f64; W]` per row).
+
+pub mod ldlt;
+
+pub use ldlt::BandedLdlt;
+
+/// A symmetric matrix of order `n` and half-bandwidth `kd`, lower band by rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymBand {
+    n: usize,
+    kd: usize,
+    /// `data[i * (kd + 1) + m] = A[i][i - m]`; entries with `i < m` are zero.
+    data: Vec<f64>,
+}
+
+impl SymBand {
+    /// The zero matrix.
+    pub fn zeros(n: usize, kd: usize) -> Self {
+        Self {
+            n,
+            kd,
+            data: vec![0.0; n * (kd + 1)],
+        }
+    }
+
+    /// Order of the matrix.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// Half-bandwidth.
+    pub fn half_bandwidth(&self) -> usize {
+        self.kd
+    }
+
+    /// `A[i][j]` (zero outside the band).
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        let m = i - j;
+        if m > self.kd || i >= self.n {
+            0.0
+        } else {
+            self.data[i * (self.kd + 1) + m]
+        }
+    }
+
+    /// Add `value` to `A[i][j]` (and so to `A[j][i]`). `|i - j|` must be within the band.
+    pub fn add(&mut self, i: usize, j: usize, value: f64) {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        let m = i - j;
+        debug_assert!(m <= self.kd && i < self.n);
+        self.data[i * (self.kd + 1) + m] += value;
+    }
+
+    /// Overwrite `A[i][j]` (and `A[j][i]`).
+    pub fn set(&mut self, i: usize, j: usize, value: f64) {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        let m = i - j;
+        debug_assert!(m <= self.kd && i < self.n);
+        self.data[i * (self.kd + 1) + m] = value;
+    }
+
+    /// Row `i` of the lower band, nearest-diagonal first.
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * (self.kd + 1)..(i + 1) * (self.kd + 1)]
+    }
+
+    /// Replace row and column `i` by those of the identity: the way a held DOF
+    /// leaves the system while keeping its band layout.
+    pub fn hold(&mut self, i: usize) {
+        for m in 0..=self.kd {
+            if m <= i {
+                self.data[i * (self.kd + 1) + m] = 0.0;
+            }
+            if i + m < self.n && m > 0 {
+                self.data[(i + m) * (self.kd + 1) + m] = 0.0;
+            }
+        }
+        self.data[i * (self.kd + 1)] = 1.0;
+    }
+
+    /// `y = A x` for one right-hand side.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        self.mul_lanes::<1>(as_lanes(x), as_lanes_mut(y));
+    }
+
+    /// `y = A x` for `W` interleaved right-hand sides.
+    pub fn mul_lanes<const W: usize>(&self, x: &[[f64; W]], y: &mut [[f64; W]]) {
+        let (n, kd) = (self.n, self.kd);
+        for v in y.iter_mut() {
+            *v = [0.0; W];
+        }
+        for i in 0..n {
+            let row = self.row(i);
+            for l in 0..W {
+                y[i][l] += row[0] * x[i][l];
+            }
+            for m in 1..=kd.min(i) {
+                let a = row[m];
+                let j = i - m;
+                for l in 0..W {
+                    y[i][l] += a * x[j][l];
+                    y[j][l] += a * x[i][l];
+                }
+            }
+        }
+    }
+
+    /// The dense matrix (tests and small baselines).
+    pub fn to_dense(&self) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_fn(self.n, self.n, |i, j| self.get(i, j))
+    }
+}
+
+/// View a scalar slice as one-lane rows.
+pub(crate) fn as_lanes(x: &[f64]) -> &[[f64; 1]] {
+    x.as_chunks::<1>().0
+}
+
+/// View a mutable scalar slice as one-lane rows.
+pub(crate) fn as_lanes_mut(x: &mut [f64]) -> &mut [[f64; 1]] {
+    x.as_chunks_mut::<1>().0
+}

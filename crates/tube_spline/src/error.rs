@@ -1,0 +1,104 @@
+//! Typed errors: every bad input names the field it came from.
+
+use thiserror::Error;
+
+/// Which of the two fields of the oriented spline a call talks about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Field {
+    /// The axis position `p(s)`, displacement `X = p - p_ref` [m].
+    Position,
+    /// The rotation vector `θ(s)`, displacement `Θ = θ - θ_ref` [rad].
+    Rotation,
+}
+
+impl std::fmt::Display for Field {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Field::Position => "position",
+            Field::Rotation => "rotation",
+        })
+    }
+}
+
+/// Everything that can go wrong in `tube_spline`. Nothing in the library panics
+/// on user input; it returns one of these instead.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum TubeError {
+    /// A parameter is outside its valid range (`field` names it, `value` is what was given).
+    #[error("invalid parameter `{field}` = {value}: {reason}")]
+    InvalidParameter {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// A value that must be finite (a load, a state, a target) is NaN or infinite.
+    #[error("`{field}` must be finite")]
+    NonFinite { field: &'static str },
+    /// The element count is zero or above [`crate::MAX_ELEMENTS`].
+    #[error("invalid element count {elements}: must be in 1..={max}")]
+    InvalidElementCount { elements: usize, max: usize },
+    /// A node index beyond the last node.
+    #[error("node {node} out of range: the tube has nodes 0..={last}")]
+    NodeOutOfRange { node: usize, last: usize },
+    /// An arc length outside `[0, L]`.
+    #[error("arc length {s} m out of range [0, {length}] m")]
+    ArcLengthOutOfRange { s: f64, length: f64 },
+    /// Two supports name the same node.
+    #[error("node {node} has more than one support")]
+    DuplicateSupport { node: usize },
+    /// A derivative DOF was prescribed on a node that does not hold it
+    /// (`Fixed` holds values only; `PaperClamp` holds value, d1 and d2).
+    #[error("node {node} does not hold the {field} derivative DOFs (only `PaperClamp` does)")]
+    DofNotHeld { node: usize, field: Field },
+    /// A motion was prescribed on a node with no support for that field.
+    #[error("node {node} has no support holding its {field}")]
+    NodeNotHeld { node: usize, field: Field },
+    /// A static solve was asked for a field that no support holds: the
+    /// stiffness matrix is singular (rigid-body motion is free).
+    #[error("static solve of the {field} field needs at least one support holding it")]
+    Unconstrained { field: Field },
+    /// The factorisation met a pivot that is not positive (or lost all accuracy):
+    /// the matrix is not numerically SPD.
+    #[error("matrix `{matrix}` is not positive definite: pivot {pivot:e} at row {row}")]
+    NotPositiveDefinite {
+        matrix: &'static str,
+        row: usize,
+        pivot: f64,
+    },
+    /// A buffer given by the caller has the wrong length.
+    #[error("buffer `{name}` has length {got}, expected {expected}")]
+    LengthMismatch {
+        name: &'static str,
+        got: usize,
+        expected: usize,
+    },
+    /// The state became non-finite during a step (cannot happen for finite
+    /// input in the linear model; kept for the models that can diverge).
+    #[error("the state became non-finite at step {step}")]
+    Diverged { step: u64 },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = TubeError> = std::result::Result<T, E>;
+
+pub(crate) fn check_finite(field: &'static str, values: &[f64]) -> Result<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(TubeError::NonFinite { field })
+    }
+}
+
+pub(crate) fn check_positive(field: &'static str, value: f64) -> Result<()> {
+    if !value.is_finite() {
+        return Err(TubeError::NonFinite { field });
+    }
+    if value <= 0.0 {
+        return Err(TubeError::InvalidParameter {
+            field,
+            value,
+            reason: "must be > 0",
+        });
+    }
+    Ok(())
+}

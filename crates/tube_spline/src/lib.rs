@@ -1,0 +1,80 @@
+//! # tube_spline
+//!
+//! The numerical core of bevy_tube: the model of "Modelling 3D
+//! semi-deformable tubes in real time" (2006), exact and fast, with no Bevy
+//! dependency.
+//!
+//! ## The method
+//!
+//! A tube is a rigid annulus (radii `a < b`) swept along an *oriented
+//! spline*: the axis `p(s)` and a rotation vector field `θ(s)`, both
+//! quintic Hermite splines in the arc length `s` of the rest shape
+//! ([`basis`]), C² across nodes, three DOFs per node and component (value,
+//! first and second derivative; stored scaled as `f, h f', h² f''`). The
+//! frame of the cross-section at `s` is `R(Θ(s)) B_ref(s)` (Rodrigues,
+//! [`geometry::rodrigues`]).
+//!
+//! Lagrange's equations with the energies
+//! `T = ½ μ̂ ∫ (|Ẋ|² area + Θ̇ᵀ J Θ̇ inertia)` and `U = ½ ∫ (k̂ |X'|² + ℓ̂ |Θ'|²)`
+//! give two decoupled linear systems, `μ̂ Ã Ẍ + m̂ Ã Ẋ + K_p X = S` and the
+//! same for `Θ` with `B̃` and `K_θ` ([`element`] has the integrals). Newmark
+//! stepping turns each step into one solve with a constant matrix
+//! `F = (μ̂ + β1 dt m̂) Ã + β2 dt²/2 K_p` (and `G` for rotation): factored once
+//! as a banded `L D Lᵀ` ([`banded`]), then every step is matrix-vector
+//! products and substitutions, fused into two sweeps ([`paper`]).
+//!
+//! Every matrix is one scalar band of half-bandwidth 5 times the three
+//! components, so a straight tube has just three distinct scalar systems
+//! (position; transverse rotation; axial rotation with twice the inertia),
+//! each stepped for all its components at once, one SIMD register per row.
+//!
+//! ## The API
+//!
+//! - [`TubeConfig`] (parameters, elements, rest shape, supports, Newmark)
+//!   builds a model; [`PaperTube`] is the paper's.
+//! - [`TubeModel`] is the stepping interface all models share: loads and
+//!   prescribed motion in, [`TubeModel::step`], state and geometry out, and
+//!   the residual, tangent and current factorisation for coupling and contacts.
+//! - Bad input returns a [`TubeError`] naming the field; nothing panics on it.
+//!
+//! ```
+//! use tube_spline::{PaperTube, TubeConfig, TubeModel};
+//! use nalgebra::Vector3;
+//!
+//! let mut tube = PaperTube::new(TubeConfig::paper_benchmark(32))?;
+//! tube.add_point_force(12.0, Vector3::new(0.0, 0.2, 0.0))?;
+//! tube.solve_static()?;              // a stressed initial state
+//! tube.clear_loads();
+//! tube.recompute_acceleration()?;    // released: consistent acceleration
+//! for _ in 0..100 {
+//!     tube.step()?;
+//! }
+//! let tip = tube.position_at(12.0)?;
+//! assert!(tip.y.abs() < 2.0);
+//! # Ok::<(), tube_spline::TubeError>(())
+//! ```
+//!
+//! ## Units
+//!
+//! SI throughout: lengths [m], `k̂` [N], `ℓ̂` [N·m²], `μ̂` [kg/m³], `m̂`
+//! [N·s/m⁴], forces [N], torques [N·m], time [s]. All numbers are `f64`.
+
+pub mod banded;
+pub mod basis;
+pub mod element;
+mod error;
+pub mod exact;
+pub mod geometry;
+pub mod model;
+pub mod paper;
+mod params;
+pub mod quadrature;
+pub mod scenario;
+#[doc(hidden)]
+pub mod testing;
+
+pub use error::{Field, Result, TubeError};
+pub use geometry::{FrameSample, RestShape};
+pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+pub use paper::PaperTube;
+pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};

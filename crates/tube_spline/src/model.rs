@@ -1,0 +1,311 @@
+//! The stepping interface every tube model implements.
+//!
+//! A tube model owns its state (displacements, velocities, accelerations of
+//! both fields), its loads and the factorisation of its step matrix. Users,
+//! the Bevy plugin and the coupling and contact solvers talk to it only
+//! through [`TubeModel`]: loads and prescribed motion in, a step, state and
+//! geometry out, and for coupling the residual of the equations of motion,
+//! the step's tangent matrix and a solve with its *current* factorisation
+//! (never an assumed one: [`TubeModel::factorisation_epoch`] tells when it
+//! changed).
+//!
+//! Vectors over all DOFs ([`DofVector`]) use the scaled DOFs of
+//! [`crate::basis`] (value, `h f'`, `h² f''` per node, so every entry has the
+//! units of the field), in global coordinates.
+
+use crate::Field;
+use crate::error::{Result, TubeError};
+use crate::geometry::{FrameSample, RestShape, rodrigues};
+use crate::params::{MAX_ELEMENTS, Newmark, Support, TubeParams};
+use nalgebra::{Rotation3, Vector3};
+
+/// Everything that defines a tube before it moves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TubeConfig {
+    /// Material and geometry.
+    pub params: TubeParams,
+    /// Number of elements `Nelt`, `1..=MAX_ELEMENTS`.
+    pub elements: usize,
+    /// The rest shape.
+    pub rest: RestShape,
+    /// Supports (at most one per node).
+    pub supports: Vec<Support>,
+    /// Time stepping.
+    pub newmark: Newmark,
+}
+
+impl TubeConfig {
+    /// The paper's benchmark tube along +x, `Nelt` elements, `Fixed` at node 0,
+    /// `dt = 0.005` with average acceleration.
+    pub fn paper_benchmark(elements: usize) -> Self {
+        Self {
+            params: TubeParams::paper_benchmark(),
+            elements,
+            rest: RestShape::along_x(),
+            supports: vec![Support::fixed(0)],
+            newmark: Newmark::average_acceleration(0.005),
+        }
+    }
+
+    /// Check every field.
+    pub fn validate(&self) -> Result<()> {
+        self.params.validate()?;
+        self.newmark.validate()?;
+        if self.elements == 0 || self.elements > MAX_ELEMENTS {
+            return Err(TubeError::InvalidElementCount {
+                elements: self.elements,
+                max: MAX_ELEMENTS,
+            });
+        }
+        match &self.rest {
+            RestShape::Straight { origin, frame } => {
+                crate::error::check_finite("rest.origin", origin.as_slice())?;
+                crate::error::check_finite("rest.frame", frame.matrix().as_slice())?;
+                let m = frame.matrix();
+                if (m * m.transpose() - nalgebra::Matrix3::identity())
+                    .abs()
+                    .max()
+                    > 1e-9
+                    || m.determinant() < 0.0
+                {
+                    return Err(TubeError::InvalidParameter {
+                        field: "rest.frame",
+                        value: m.determinant(),
+                        reason: "must be a proper rotation (orthonormal, det = +1)",
+                    });
+                }
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        for s in &self.supports {
+            if s.node > self.elements {
+                return Err(TubeError::NodeOutOfRange {
+                    node: s.node,
+                    last: self.elements,
+                });
+            }
+            if !seen.insert(s.node) {
+                return Err(TubeError::DuplicateSupport { node: s.node });
+            }
+        }
+        Ok(())
+    }
+
+    /// Element length `h = L / Nelt` [m].
+    pub fn element_length(&self) -> f64 {
+        self.params.length / self.elements as f64
+    }
+
+    /// `Ndof = 18 (Nelt + 1)`, the paper's count (held nodes included).
+    pub fn ndof(&self) -> usize {
+        18 * (self.elements + 1)
+    }
+}
+
+/// Value and physical derivatives of one field at a node, in global
+/// coordinates: `value` [m or rad], `d1 = d/ds` [1 or rad/m], `d2 = d²/ds²` [1/m or rad/m²].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeDofs {
+    pub value: Vector3<f64>,
+    pub d1: Vector3<f64>,
+    pub d2: Vector3<f64>,
+}
+
+/// A field evaluated at one arc length (global coordinates).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FieldSample {
+    /// Displacement `X(s)` [m] or `Θ(s)` [rad].
+    pub value: Vector3<f64>,
+    /// `d/ds` of the displacement.
+    pub d1: Vector3<f64>,
+    /// Time derivative [m/s or rad/s].
+    pub velocity: Vector3<f64>,
+}
+
+/// Kinetic and elastic energies [J] of both fields.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// `½ μ̂ Ẋᵀ Ã Ẋ`.
+    pub kinetic_position: f64,
+    /// `½ μ̂ Θ̇ᵀ B̃ Θ̇`.
+    pub kinetic_rotation: f64,
+    /// `½ Xᵀ K_p X`.
+    pub elastic_position: f64,
+    /// `½ Θᵀ K_θ Θ`.
+    pub elastic_rotation: f64,
+}
+
+impl Energies {
+    /// Sum of all four [J].
+    pub fn total(&self) -> f64 {
+        self.kinetic_position
+            + self.kinetic_rotation
+            + self.elastic_position
+            + self.elastic_rotation
+    }
+}
+
+/// One 3-vector per scaled DOF row of each field, global coordinates.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DofVector {
+    /// `3 (Nelt + 1)` rows: node `j`, derivative order `k` at row `3j + k`.
+    pub position: Vec<[f64; 3]>,
+    /// Same layout for the rotation field.
+    pub rotation: Vec<[f64; 3]>,
+}
+
+impl DofVector {
+    /// Zeros for a tube of `elements` elements.
+    pub fn zeros(elements: usize) -> Self {
+        let n = 3 * (elements + 1);
+        Self {
+            position: vec![[0.0; 3]; n],
+            rotation: vec![[0.0; 3]; n],
+        }
+    }
+
+    /// The rows of one field.
+    pub fn field(&self, field: Field) -> &[[f64; 3]] {
+        match field {
+            Field::Position => &self.position,
+            Field::Rotation => &self.rotation,
+        }
+    }
+
+    /// The rows of one field, mutable.
+    pub fn field_mut(&mut self, field: Field) -> &mut [[f64; 3]] {
+        match field {
+            Field::Position => &mut self.position,
+            Field::Rotation => &mut self.rotation,
+        }
+    }
+}
+
+/// The stepping interface of a tube model (see the module docs).
+pub trait TubeModel: Send + Sync {
+    /// The configuration the model was built with (updated by setters).
+    fn config(&self) -> &TubeConfig;
+
+    /// Simulated time [s].
+    fn time(&self) -> f64;
+
+    /// Steps taken since construction or the last state reset.
+    fn steps(&self) -> u64;
+
+    /// Advance one step of `dt` with the current loads and prescribed motion.
+    fn step(&mut self) -> Result<()>;
+
+    /// Remove every load (point forces, torques and densities).
+    fn clear_loads(&mut self);
+
+    /// Add a point force `f` [N] at arc length `s` [m] (global coordinates).
+    fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()>;
+
+    /// Add a point torque `τ` [N·m] at arc length `s` [m].
+    fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()>;
+
+    /// Set the uniform force density `q` [N/m] (gravity: `μ̂ π (b² - a²) g`).
+    fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()>;
+
+    /// Set the uniform torque density [N·m/m].
+    fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()>;
+
+    /// Prescribe the held DOFs of `field` at a supported node: the
+    /// displacement they reach at the end of the next step (and keep until
+    /// changed). `Fixed` holds the value only: `d1`, `d2` must then be zero.
+    fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()>;
+
+    /// Displacement DOFs of `field` at `node`.
+    fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs>;
+
+    /// Velocity DOFs of `field` at `node`.
+    fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs>;
+
+    /// Displacement, its `s`-derivative and its velocity at arc length `s`.
+    fn field_at(&self, field: Field, s: f64) -> Result<FieldSample>;
+
+    /// Energies of the current state.
+    fn energies(&self) -> Energies;
+
+    /// Residual of the equations of motion at the current state,
+    /// `S - M A - C V - K X`, per scaled DOF row. Zero on free rows after a
+    /// step; on held rows it is minus the support's reaction.
+    fn residual(&self, out: &mut DofVector);
+
+    /// `out = F v` with `F` the step's tangent matrix (the matrix each step
+    /// solves with: `M + β1 dt C + β2 dt²/2 K` for a linear model).
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector);
+
+    /// Solve with the current factorisation of the step matrix restricted to
+    /// the free DOFs (held rows are identity rows): `b ← F_ff⁻¹ b`.
+    fn solve_tangent(&self, b: &mut DofVector);
+
+    /// Changes whenever the factorisation changes (parameters, supports,
+    /// `dt`), so caches built on [`TubeModel::solve_tangent`] know to rebuild.
+    fn factorisation_epoch(&self) -> u64;
+
+    /// Axis position `p(s) = p_ref(s) + X(s)` [m].
+    fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
+        Ok(self.config().rest.position(s) + self.field_at(Field::Position, s)?.value)
+    }
+
+    /// Axis tangent `p'(s) = p_ref'(s) + X'(s)` (not normalised: its length is the stretch).
+    fn tangent_at(&self, s: f64) -> Result<Vector3<f64>> {
+        Ok(self.config().rest.tangent(s) + self.field_at(Field::Position, s)?.d1)
+    }
+
+    /// Rotation vector `Θ(s)` [rad] of the displacement.
+    fn rotation_at(&self, s: f64) -> Result<Vector3<f64>> {
+        Ok(self.field_at(Field::Rotation, s)?.value)
+    }
+
+    /// Frame `B(s) = R(Θ(s)) B_ref(s)`.
+    fn frame_at(&self, s: f64) -> Result<Rotation3<f64>> {
+        Ok(rodrigues(self.rotation_at(s)?) * self.config().rest.frame(s))
+    }
+
+    /// Fill `out` with `out.len()` cross-sections equally spaced from `s = 0`
+    /// to `s = L` (one sample gives `s = 0`). No allocation.
+    fn sample_frames(&self, out: &mut [FrameSample]) -> Result<()> {
+        let m = out.len();
+        let l = self.config().params.length;
+        for (i, sample) in out.iter_mut().enumerate() {
+            let s = if m > 1 {
+                l * i as f64 / (m - 1) as f64
+            } else {
+                0.0
+            };
+            *sample = FrameSample {
+                s,
+                position: self.position_at(s)?,
+                frame: self.frame_at(s)?,
+            };
+        }
+        Ok(())
+    }
+
+    /// Position and frame at each node.
+    fn node_frames(&self, out: &mut [FrameSample]) -> Result<()> {
+        let cfg = self.config();
+        let last = cfg.elements;
+        if out.len() != last + 1 {
+            return Err(TubeError::LengthMismatch {
+                name: "node_frames.out",
+                got: out.len(),
+                expected: last + 1,
+            });
+        }
+        let h = cfg.element_length();
+        for (j, sample) in out.iter_mut().enumerate() {
+            let s = (j as f64 * h).min(cfg.params.length);
+            let x = self.node_dofs(Field::Position, j)?.value;
+            let t = self.node_dofs(Field::Rotation, j)?.value;
+            *sample = FrameSample {
+                s,
+                position: cfg.rest.position(s) + x,
+                frame: rodrigues(t) * cfg.rest.frame(s),
+            };
+        }
+        Ok(())
+    }
+}

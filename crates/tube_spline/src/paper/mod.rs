@@ -1,0 +1,733 @@
+//! The paper's model: position and rotation fields on quintic Hermite
+//! splines, each a linear string-like system `μ̂ Ã Ẍ + m̂ Ã Ẋ + K X = S`
+//! stepped by Newmark with its matrix factored once.
+//!
+//! [`PaperTube`] implements [`TubeModel`]. Internally the six scalar systems
+//! of a straight tube are three blocks (see [`block`]), stepped by the fused
+//! kernel of [`kernel`].
+
+mod block;
+mod kernel;
+mod stencil;
+
+use crate::Field;
+use crate::basis;
+use crate::element::ReferenceElement;
+use crate::error::{Result, TubeError, check_finite};
+use crate::geometry::RestShape;
+use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::params::{Newmark, Support, SupportKind, TubeParams};
+use block::{Block, Coefficients, StepConstants, Unit};
+use nalgebra::{Matrix3, Vector3};
+use stencil::NodeStencil;
+
+/// The paper's oriented-spline tube (see the module docs).
+#[derive(Clone, Debug)]
+pub struct PaperTube {
+    config: TubeConfig,
+    h: f64,
+    unit: Unit,
+    /// Assembled `∫φ ds` (unit density), per scalar row.
+    dens: Vec<f64>,
+    /// Rest frame `R0` (columns: local axes in global coordinates).
+    frame: Matrix3<f64>,
+    consts: StepConstants,
+    pos: Block<4>,
+    rot_t: Block<2>,
+    rot_a: Block<1>,
+    time: f64,
+    steps: u64,
+    epoch: u64,
+    simd: bool,
+    stepped_last: usize,
+}
+
+fn held_rows(supports: &[Support], field: Field) -> Vec<usize> {
+    let mut rows = Vec::new();
+    for s in supports {
+        if s.holds.holds(field) {
+            match s.kind {
+                SupportKind::Fixed => rows.push(3 * s.node),
+                SupportKind::PaperClamp => {
+                    rows.extend([3 * s.node, 3 * s.node + 1, 3 * s.node + 2])
+                }
+            }
+        }
+    }
+    rows.sort_unstable();
+    rows
+}
+
+fn coefficients(p: &TubeParams) -> [Coefficients; 3] {
+    let area = p.area();
+    let inertia = p.second_moment();
+    [
+        Coefficients {
+            mass: p.density * area,
+            damping: p.damping * area,
+            stiffness: p.stiffness,
+        },
+        Coefficients {
+            mass: p.density * inertia,
+            damping: p.damping * inertia,
+            stiffness: p.twist_stiffness,
+        },
+        Coefficients {
+            mass: p.density * inertia * 2.0,
+            damping: p.damping * inertia * 2.0,
+            stiffness: p.twist_stiffness,
+        },
+    ]
+}
+
+impl PaperTube {
+    /// Build, assemble and factor. All of the set-up cost is here.
+    pub fn new(config: TubeConfig) -> Result<Self> {
+        config.validate()?;
+        let nelt = config.elements;
+        let h = config.element_length();
+        let element = ReferenceElement::new();
+        let unit = Unit {
+            mass: NodeStencil::from_element(&element.mass, h),
+            stiffness: NodeStencil::from_element(&element.stiffness, 1.0 / h),
+        };
+        let n = 3 * (nelt + 1);
+        let mut dens = vec![0.0; n];
+        for e in 0..nelt {
+            for (a, w) in element.load.iter().enumerate() {
+                dens[3 * e + a] += h * w;
+            }
+        }
+        let consts = StepConstants::new(&config.newmark);
+        let [cp, ct, ca] = coefficients(&config.params);
+        let hp = held_rows(&config.supports, Field::Position);
+        let hr = held_rows(&config.supports, Field::Rotation);
+        let frame = match &config.rest {
+            RestShape::Straight { frame, .. } => frame.into_inner(),
+        };
+        Ok(Self {
+            pos: Block::new("F", nelt, &hp, cp, &unit, &consts)?,
+            rot_t: Block::new("G", nelt, &hr, ct, &unit, &consts)?,
+            rot_a: Block::new("G_axial", nelt, &hr, ca, &unit, &consts)?,
+            config,
+            h,
+            unit,
+            dens,
+            frame,
+            consts,
+            time: 0.0,
+            steps: 0,
+            epoch: 0,
+            simd: kernel::simd_available(),
+            stepped_last: 0,
+        })
+    }
+
+    /// Change material or geometry (not the length: that changes the mesh;
+    /// build a new tube). Refactors once.
+    pub fn set_params(&mut self, params: TubeParams) -> Result<()> {
+        params.validate()?;
+        if params.length != self.config.params.length {
+            return Err(TubeError::InvalidParameter {
+                field: "length",
+                value: params.length,
+                reason: "cannot change on a built tube (it changes the mesh)",
+            });
+        }
+        self.config.params = params;
+        self.refactor()
+    }
+
+    /// Change `dt` or the Newmark parameters. Refactors once.
+    pub fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
+        newmark.validate()?;
+        self.config.newmark = newmark;
+        self.consts = StepConstants::new(&newmark);
+        self.refactor()
+    }
+
+    /// Replace the supports. Prescribed targets restart at zero. Refactors once.
+    pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        let cfg = TubeConfig {
+            supports,
+            ..self.config.clone()
+        };
+        cfg.validate()?;
+        self.config = cfg;
+        let nelt = self.config.elements;
+        let consts = self.consts;
+        let hp = held_rows(&self.config.supports, Field::Position);
+        let hr = held_rows(&self.config.supports, Field::Rotation);
+        let [cp, ct, ca] = coefficients(&self.config.params);
+        let unit = self.unit;
+        let (x, v, a, l, d) = (
+            std::mem::take(&mut self.pos.x),
+            std::mem::take(&mut self.pos.v),
+            std::mem::take(&mut self.pos.a),
+            std::mem::take(&mut self.pos.load),
+            self.pos.density,
+        );
+        self.pos = Block::new("F", nelt, &hp, cp, &unit, &consts)?;
+        (
+            self.pos.x,
+            self.pos.v,
+            self.pos.a,
+            self.pos.load,
+            self.pos.density,
+        ) = (x, v, a, l, d);
+        macro_rules! rebuild_rot {
+            ($blk:ident, $name:expr, $c:expr) => {{
+                let (x, v, a, l, d) = (
+                    std::mem::take(&mut self.$blk.x),
+                    std::mem::take(&mut self.$blk.v),
+                    std::mem::take(&mut self.$blk.a),
+                    std::mem::take(&mut self.$blk.load),
+                    self.$blk.density,
+                );
+                self.$blk = Block::new($name, nelt, &hr, $c, &unit, &consts)?;
+                (
+                    self.$blk.x,
+                    self.$blk.v,
+                    self.$blk.a,
+                    self.$blk.load,
+                    self.$blk.density,
+                ) = (x, v, a, l, d);
+            }};
+        }
+        rebuild_rot!(rot_t, "G", ct);
+        rebuild_rot!(rot_a, "G_axial", ca);
+        self.epoch += 1;
+        self.recompute_active();
+        Ok(())
+    }
+
+    fn refactor(&mut self) -> Result<()> {
+        let nelt = self.config.elements;
+        let [cp, ct, ca] = coefficients(&self.config.params);
+        self.pos.refactor(nelt, cp, &self.unit, &self.consts)?;
+        self.rot_t.refactor(nelt, ct, &self.unit, &self.consts)?;
+        self.rot_a.refactor(nelt, ca, &self.unit, &self.consts)?;
+        self.epoch += 1;
+        Ok(())
+    }
+
+    /// Element length `h` [m].
+    pub fn element_length(&self) -> f64 {
+        self.h
+    }
+
+    /// Number of scalar blocks the last step actually computed (0 to 3): the
+    /// blocks whose state, loads and targets were all zero were skipped.
+    pub fn blocks_stepped(&self) -> usize {
+        self.stepped_last
+    }
+
+    /// Whether the step runs the AVX2+FMA build of the kernel.
+    pub fn uses_simd(&self) -> bool {
+        self.simd
+    }
+
+    /// Force the portable kernel (for comparisons; results differ from the
+    /// FMA kernel in the last bits).
+    pub fn set_simd(&mut self, enabled: bool) {
+        self.simd = enabled && kernel::simd_available();
+    }
+
+    /// Bytes of heap memory the tube holds.
+    pub fn heap_bytes(&self) -> usize {
+        self.pos.heap_bytes()
+            + self.rot_t.heap_bytes()
+            + self.rot_a.heap_bytes()
+            + self.dens.capacity() * 8
+            + self.config.supports.capacity() * std::mem::size_of::<Support>()
+    }
+
+    /// Static equilibrium under the current loads (held DOFs at their
+    /// targets), zero velocity, consistent acceleration. Both fields.
+    pub fn solve_static(&mut self) -> Result<()> {
+        let nelt = self.config.elements;
+        self.pos.solve_static(nelt, &self.unit, &self.dens)?;
+        self.rot_t.solve_static(nelt, &self.unit, &self.dens)?;
+        self.rot_a.solve_static(nelt, &self.unit, &self.dens)?;
+        self.recompute_acceleration()
+    }
+
+    /// Make the acceleration consistent with the current state and loads:
+    /// `μ̂ Ã A = S - m̂ Ã V - K X` (free rows; held rows get `A = 0`).
+    pub fn recompute_acceleration(&mut self) -> Result<()> {
+        let nelt = self.config.elements;
+        self.pos
+            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
+        self.rot_t
+            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
+        self.rot_a
+            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
+        self.recompute_active();
+        Ok(())
+    }
+
+    /// Set the state of `field` by Hermite interpolation: `displacement(s)`
+    /// and `velocity(s)` give value, d/ds and d²/ds² at each node. Then call
+    /// [`PaperTube::recompute_acceleration`] for a consistent acceleration.
+    pub fn interpolate_state(
+        &mut self,
+        field: Field,
+        displacement: impl Fn(f64) -> NodeDofs,
+        velocity: impl Fn(f64) -> NodeDofs,
+    ) -> Result<()> {
+        let h = self.h;
+        for j in 0..=self.config.elements {
+            let s = j as f64 * h;
+            let d = displacement(s);
+            let v = velocity(s);
+            for (k, (dv, vv)) in [
+                (d.value, v.value),
+                (d.d1 * h, v.d1 * h),
+                (d.d2 * h * h, v.d2 * h * h),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                check_finite("state", dv.as_slice())?;
+                check_finite("state", vv.as_slice())?;
+                let row = 3 * j + k;
+                self.write_row(field, Slot::X, row, dv);
+                self.write_row(field, Slot::V, row, vv);
+            }
+        }
+        self.steps = 0;
+        self.time = 0.0;
+        self.recompute_active();
+        Ok(())
+    }
+
+    /// Set the simulated time [s] (e.g. to resume a scenario).
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        check_finite("time", &[t])?;
+        self.time = t;
+        Ok(())
+    }
+
+    fn recompute_active(&mut self) {
+        self.pos.recompute_active();
+        self.rot_t.recompute_active();
+        self.rot_a.recompute_active();
+    }
+
+    fn check_s(&self, s: f64) -> Result<(usize, f64)> {
+        let l = self.config.params.length;
+        if !s.is_finite() {
+            return Err(TubeError::NonFinite { field: "s" });
+        }
+        if !(0.0..=l).contains(&s) {
+            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
+        }
+        let nelt = self.config.elements;
+        let e = ((s / self.h) as usize).min(nelt - 1);
+        let xi = ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0);
+        Ok((e, xi))
+    }
+
+    fn check_node(&self, node: usize) -> Result<()> {
+        if node > self.config.elements {
+            Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.config.elements,
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Global vector → the lanes of a field's blocks (rotation in the rest frame).
+    fn to_local(&self, field: Field, v: Vector3<f64>) -> Vector3<f64> {
+        match field {
+            Field::Position => v,
+            Field::Rotation => self.frame.transpose() * v,
+        }
+    }
+
+    fn to_global(&self, field: Field, v: Vector3<f64>) -> Vector3<f64> {
+        match field {
+            Field::Position => v,
+            Field::Rotation => self.frame * v,
+        }
+    }
+
+    fn read_row(&self, field: Field, slot: Slot, row: usize) -> Vector3<f64> {
+        let local = match field {
+            Field::Position => {
+                let r = slot.of(&self.pos)[row];
+                Vector3::new(r[0], r[1], r[2])
+            }
+            Field::Rotation => {
+                let t = slot.of(&self.rot_t)[row];
+                let a = slot.of(&self.rot_a)[row];
+                Vector3::new(t[0], t[1], a[0])
+            }
+        };
+        self.to_global(field, local)
+    }
+
+    fn write_row(&mut self, field: Field, slot: Slot, row: usize, value: Vector3<f64>) {
+        let v = self.to_local(field, value);
+        match field {
+            Field::Position => slot.of_mut(&mut self.pos)[row] = [v.x, v.y, v.z, 0.0],
+            Field::Rotation => {
+                slot.of_mut(&mut self.rot_t)[row] = [v.x, v.y];
+                slot.of_mut(&mut self.rot_a)[row] = [v.z];
+            }
+        }
+    }
+
+    fn add_load_rows(&mut self, field: Field, s: f64, value: Vector3<f64>) -> Result<()> {
+        check_finite(
+            match field {
+                Field::Position => "force",
+                Field::Rotation => "torque",
+            },
+            value.as_slice(),
+        )?;
+        let (e, xi) = self.check_s(s)?;
+        let phi = basis::values(xi);
+        for (k, w) in phi.iter().enumerate() {
+            if *w != 0.0 {
+                let row = 3 * e + k;
+                let add = self.read_row(field, Slot::Load, row) + value * *w;
+                self.write_row(field, Slot::Load, row, add);
+            }
+        }
+        if value != Vector3::zeros() {
+            self.mark_active(field);
+        }
+        Ok(())
+    }
+
+    fn mark_active(&mut self, field: Field) {
+        match field {
+            Field::Position => self.pos.active = true,
+            Field::Rotation => {
+                self.rot_t.recompute_active();
+                self.rot_a.recompute_active();
+            }
+        }
+    }
+
+    fn set_density(&mut self, field: Field, q: Vector3<f64>) -> Result<()> {
+        check_finite(
+            match field {
+                Field::Position => "force_density",
+                Field::Rotation => "torque_density",
+            },
+            q.as_slice(),
+        )?;
+        let v = self.to_local(field, q);
+        match field {
+            Field::Position => {
+                self.pos.density = [v.x, v.y, v.z, 0.0];
+                if q != Vector3::zeros() {
+                    self.pos.active = true;
+                }
+            }
+            Field::Rotation => {
+                self.rot_t.density = [v.x, v.y];
+                self.rot_a.density = [v.z];
+                self.mark_active(field);
+            }
+        }
+        Ok(())
+    }
+
+    /// Gravity `g` [m/s²] as the force density `μ̂ π (b² - a²) g`.
+    pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
+        check_finite("gravity", g.as_slice())?;
+        self.set_density(Field::Position, g * self.config.params.mass_per_length())
+    }
+
+    fn node_slot(&self, field: Field, slot: Slot, node: usize) -> Result<NodeDofs> {
+        self.check_node(node)?;
+        let h = self.h;
+        Ok(NodeDofs {
+            value: self.read_row(field, slot, 3 * node),
+            d1: self.read_row(field, slot, 3 * node + 1) / h,
+            d2: self.read_row(field, slot, 3 * node + 2) / (h * h),
+        })
+    }
+
+    /// Acceleration DOFs of `field` at `node`.
+    pub fn node_acceleration(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        self.node_slot(field, Slot::A, node)
+    }
+
+    fn support_at(&self, node: usize) -> Option<&Support> {
+        self.config.supports.iter().find(|s| s.node == node)
+    }
+
+    fn has_layout(&self, v: &DofVector) -> bool {
+        let n = 3 * (self.config.elements + 1);
+        v.position.len() == n && v.rotation.len() == n
+    }
+}
+
+/// Which per-row array of a block.
+#[derive(Clone, Copy)]
+enum Slot {
+    X,
+    V,
+    A,
+    Load,
+}
+
+impl Slot {
+    fn of<const W: usize>(self, b: &Block<W>) -> &[[f64; W]] {
+        match self {
+            Slot::X => &b.x,
+            Slot::V => &b.v,
+            Slot::A => &b.a,
+            Slot::Load => &b.load,
+        }
+    }
+    fn of_mut<const W: usize>(self, b: &mut Block<W>) -> &mut [[f64; W]] {
+        match self {
+            Slot::X => &mut b.x,
+            Slot::V => &mut b.v,
+            Slot::A => &mut b.a,
+            Slot::Load => &mut b.load,
+        }
+    }
+}
+
+/// Per-block vectors → a global `DofVector` field (and back).
+fn lanes_to_global(
+    frame: &Matrix3<f64>,
+    field: Field,
+    p: &[[f64; 4]],
+    t: &[[f64; 2]],
+    a: &[[f64; 1]],
+    out: &mut DofVector,
+) {
+    match field {
+        Field::Position => {
+            for (o, r) in out.position.iter_mut().zip(p) {
+                *o = [r[0], r[1], r[2]];
+            }
+        }
+        Field::Rotation => {
+            for ((o, rt), ra) in out.rotation.iter_mut().zip(t).zip(a) {
+                let g = frame * Vector3::new(rt[0], rt[1], ra[0]);
+                *o = [g.x, g.y, g.z];
+            }
+        }
+    }
+}
+
+fn global_to_lanes(
+    frame: &Matrix3<f64>,
+    v: &DofVector,
+) -> (Vec<[f64; 4]>, Vec<[f64; 2]>, Vec<[f64; 1]>) {
+    let p = v.position.iter().map(|r| [r[0], r[1], r[2], 0.0]).collect();
+    let (mut t, mut a) = (
+        Vec::with_capacity(v.rotation.len()),
+        Vec::with_capacity(v.rotation.len()),
+    );
+    for r in &v.rotation {
+        let l = frame.transpose() * Vector3::new(r[0], r[1], r[2]);
+        t.push([l.x, l.y]);
+        a.push([l.z]);
+    }
+    (p, t, a)
+}
+
+impl TubeModel for PaperTube {
+    fn config(&self) -> &TubeConfig {
+        &self.config
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn step(&mut self) -> Result<()> {
+        let mut stepped = 0;
+        if self.pos.active {
+            kernel::step_block(&mut self.pos, &self.consts, &self.dens, self.simd);
+            stepped += 1;
+        }
+        if self.rot_t.active {
+            kernel::step_block(&mut self.rot_t, &self.consts, &self.dens, self.simd);
+            stepped += 1;
+        }
+        if self.rot_a.active {
+            kernel::step_block(&mut self.rot_a, &self.consts, &self.dens, self.simd);
+            stepped += 1;
+        }
+        self.stepped_last = stepped;
+        self.steps += 1;
+        self.time += self.consts.dt;
+        // The tip row sees every disturbance within a step or two: a cheap
+        // divergence check that never scans the whole state.
+        let last = self.pos.x.len() - 1;
+        let finite = self.pos.x[last].iter().all(|v| v.is_finite())
+            && self.rot_t.x[last].iter().all(|v| v.is_finite())
+            && self.rot_a.x[last][0].is_finite();
+        if finite {
+            Ok(())
+        } else {
+            Err(TubeError::Diverged { step: self.steps })
+        }
+    }
+
+    fn clear_loads(&mut self) {
+        self.pos.load.iter_mut().for_each(|r| *r = [0.0; 4]);
+        self.rot_t.load.iter_mut().for_each(|r| *r = [0.0; 2]);
+        self.rot_a.load.iter_mut().for_each(|r| *r = [0.0; 1]);
+        self.pos.density = [0.0; 4];
+        self.rot_t.density = [0.0; 2];
+        self.rot_a.density = [0.0; 1];
+    }
+
+    fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
+        self.add_load_rows(Field::Position, s, f)
+    }
+
+    fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()> {
+        self.add_load_rows(Field::Rotation, s, torque)
+    }
+
+    fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        self.set_density(Field::Position, q)
+    }
+
+    fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        self.set_density(Field::Rotation, q)
+    }
+
+    fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
+        self.check_node(node)?;
+        check_finite("prescribed", dofs.value.as_slice())?;
+        check_finite("prescribed", dofs.d1.as_slice())?;
+        check_finite("prescribed", dofs.d2.as_slice())?;
+        let support = *self
+            .support_at(node)
+            .filter(|s| s.holds.holds(field))
+            .ok_or(TubeError::NodeNotHeld { node, field })?;
+        let h = self.h;
+        let mut rows = vec![(3 * node, dofs.value)];
+        match support.kind {
+            SupportKind::Fixed => {
+                if dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros() {
+                    return Err(TubeError::DofNotHeld { node, field });
+                }
+            }
+            SupportKind::PaperClamp => {
+                rows.push((3 * node + 1, dofs.d1 * h));
+                rows.push((3 * node + 2, dofs.d2 * (h * h)));
+            }
+        }
+        for (row, value) in rows {
+            let v = self.to_local(field, value);
+            match field {
+                Field::Position => {
+                    if let Some(hd) = self.pos.held.iter_mut().find(|hd| hd.row == row) {
+                        hd.target = [v.x, v.y, v.z, 0.0];
+                    }
+                }
+                Field::Rotation => {
+                    if let Some(hd) = self.rot_t.held.iter_mut().find(|hd| hd.row == row) {
+                        hd.target = [v.x, v.y];
+                    }
+                    if let Some(hd) = self.rot_a.held.iter_mut().find(|hd| hd.row == row) {
+                        hd.target = [v.z];
+                    }
+                }
+            }
+        }
+        match field {
+            Field::Position => self.pos.recompute_active(),
+            Field::Rotation => self.mark_active(field),
+        }
+        Ok(())
+    }
+
+    fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        self.node_slot(field, Slot::X, node)
+    }
+
+    fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        self.node_slot(field, Slot::V, node)
+    }
+
+    fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
+        let (e, xi) = self.check_s(s)?;
+        let b = basis::evaluate(xi);
+        let mut out = FieldSample::default();
+        for k in 0..6 {
+            let row = 3 * e + k;
+            let x = self.read_row(field, Slot::X, row);
+            let v = self.read_row(field, Slot::V, row);
+            out.value += x * b.value[k];
+            out.d1 += x * (b.d1[k] / self.h);
+            out.velocity += v * b.value[k];
+        }
+        Ok(out)
+    }
+
+    fn energies(&self) -> Energies {
+        let (kp, ep) = self.pos.energies(&self.unit);
+        let (kt, et) = self.rot_t.energies(&self.unit);
+        let (ka, ea) = self.rot_a.energies(&self.unit);
+        Energies {
+            kinetic_position: kp,
+            kinetic_rotation: kt + ka,
+            elastic_position: ep,
+            elastic_rotation: et + ea,
+        }
+    }
+
+    fn residual(&self, out: &mut DofVector) {
+        if !self.has_layout(out) {
+            *out = DofVector::zeros(self.config.elements);
+        }
+        let p = self.pos.dynamic_residual(&self.unit, &self.dens, true);
+        let t = self.rot_t.dynamic_residual(&self.unit, &self.dens, true);
+        let a = self.rot_a.dynamic_residual(&self.unit, &self.dens, true);
+        lanes_to_global(&self.frame, Field::Position, &p, &t, &a, out);
+        lanes_to_global(&self.frame, Field::Rotation, &p, &t, &a, out);
+    }
+
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+        if !self.has_layout(out) {
+            *out = DofVector::zeros(self.config.elements);
+        }
+        let (p, t, a) = global_to_lanes(&self.frame, v);
+        let (mut op, mut ot, mut oa) = (p.clone(), t.clone(), a.clone());
+        self.pos
+            .apply_tangent(&self.unit, &self.consts, &p, &mut op);
+        self.rot_t
+            .apply_tangent(&self.unit, &self.consts, &t, &mut ot);
+        self.rot_a
+            .apply_tangent(&self.unit, &self.consts, &a, &mut oa);
+        lanes_to_global(&self.frame, Field::Position, &op, &ot, &oa, out);
+        lanes_to_global(&self.frame, Field::Rotation, &op, &ot, &oa, out);
+    }
+
+    fn solve_tangent(&self, b: &mut DofVector) {
+        let (mut p, mut t, mut a) = global_to_lanes(&self.frame, b);
+        self.pos.factor.solve_lanes(&mut p);
+        self.rot_t.factor.solve_lanes(&mut t);
+        self.rot_a.factor.solve_lanes(&mut a);
+        lanes_to_global(&self.frame, Field::Position, &p, &t, &a, b);
+        lanes_to_global(&self.frame, Field::Rotation, &p, &t, &a, b);
+    }
+
+    fn factorisation_epoch(&self) -> u64 {
+        self.epoch
+    }
+}
+
+#[cfg(test)]
+mod tests;
