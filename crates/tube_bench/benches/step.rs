@@ -1,1 +1,52 @@
-fn main() {}
+//! Criterion benches: one Newmark step and the set-up, Nelt = 16 … 4096.
+//! `cargo bench -p tube_bench --bench step`
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use std::hint::black_box;
+use std::time::Duration;
+use tube_spline::scenario::{Release, ReleaseBc};
+use tube_spline::{PaperTube, TubeModel};
+
+const ELEMENTS: [usize; 7] = [16, 64, 128, 256, 512, 1024, 4096];
+
+fn release(n: usize, full3d: bool) -> Release {
+    let mut r = Release::new(n, ReleaseBc::Pinned);
+    if full3d {
+        r.tip_force = Vector3::new(0.1, 0.2, 0.3);
+        r.tip_torque = Vector3::new(0.05, 0.02, 0.05);
+    }
+    r
+}
+
+fn step(c: &mut Criterion) {
+    for (name, full3d) in [("step/planar", false), ("step/full3d", true)] {
+        let mut g = c.benchmark_group(name);
+        g.warm_up_time(Duration::from_millis(300))
+            .measurement_time(Duration::from_secs(1));
+        for n in ELEMENTS {
+            let mut tube = release(n, full3d).build().unwrap();
+            g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+                b.iter(|| tube.step().unwrap())
+            });
+            black_box(&tube);
+        }
+        g.finish();
+    }
+}
+
+fn setup(c: &mut Criterion) {
+    let mut g = c.benchmark_group("setup");
+    g.warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    for n in ELEMENTS {
+        let cfg = release(n, false).config();
+        g.bench_with_input(BenchmarkId::from_parameter(n), &cfg, |b, cfg| {
+            b.iter(|| PaperTube::new(black_box(cfg.clone())).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step, setup);
+criterion_main!(benches);

@@ -1,1 +1,222 @@
-fn main() {}
+//! `tube-bench`: reproduce the paper's Table 1, run the release scenario,
+//! measure convergence orders and condition numbers.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use nalgebra::Vector3;
+use std::process::ExitCode;
+use tube_bench::alloc::CountingAllocator;
+use tube_bench::{cond, orders, release, table};
+use tube_spline::scenario::{Release, ReleaseBc};
+use tube_spline::{Newmark, TubeParams};
+
+#[global_allocator]
+static ALLOC: CountingAllocator = CountingAllocator;
+
+#[derive(Parser)]
+#[command(
+    name = "tube-bench",
+    version,
+    about = "Benchmarks and scenarios of the tube_spline core"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Bc {
+    /// `Fixed`: values of position and rotation held (the physical clamp).
+    Pinned,
+    /// `PaperClamp`: all DOFs of the node held (the paper's Table 1).
+    Clamped,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The paper's Table 1 reproduced (release scenario, PaperClamp, 1000 steps).
+    Table {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the release scenario of model.md and print its final state.
+    Release {
+        #[arg(long)]
+        elements: usize,
+        #[arg(long)]
+        steps: usize,
+        #[arg(long, value_enum, default_value = "pinned")]
+        bc: Bc,
+        #[arg(long, default_value_t = 0.005)]
+        dt: f64,
+        #[arg(long, default_value_t = 0.5)]
+        beta1: f64,
+        #[arg(long, default_value_t = 0.5)]
+        beta2: f64,
+        /// Tip force of the initial static state, "fx,fy,fz" [N].
+        #[arg(long, default_value = "0,0.2,0", value_parser = parse_vec3, allow_hyphen_values = true)]
+        force: Vector3<f64>,
+        /// Tip torque of the initial static state, "tx,ty,tz" [N·m].
+        #[arg(long, default_value = "0,0,0.05", value_parser = parse_vec3, allow_hyphen_values = true)]
+        torque: Vector3<f64>,
+        /// Inner radius [m].
+        #[arg(long, default_value_t = 0.32, allow_hyphen_values = true)]
+        a: f64,
+        /// Outer radius [m].
+        #[arg(long, default_value_t = 0.4, allow_hyphen_values = true)]
+        b: f64,
+        /// Length [m].
+        #[arg(long, default_value_t = 12.0, allow_hyphen_values = true)]
+        length: f64,
+        /// k̂ [N].
+        #[arg(long, default_value_t = 1.2, allow_hyphen_values = true)]
+        k: f64,
+        /// μ̂ [kg/m³].
+        #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+        mu: f64,
+        /// ℓ̂ [N·m²].
+        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+        ell: f64,
+        /// m̂ [N·s/m⁴].
+        #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+        m: f64,
+        /// Print JSON (the only output format).
+        #[arg(long)]
+        json: bool,
+        /// Add value, d1, d2 per component per node.
+        #[arg(long)]
+        dofs: bool,
+        /// Add a hash of the bits of the final state.
+        #[arg(long)]
+        hash: bool,
+    },
+    /// Measured convergence orders in space and time against exact modes.
+    Orders {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Condition numbers of F and G, scaled against physical derivative DOFs.
+    Cond {
+        #[arg(long, value_delimiter = ',', default_value = "16,128,1024")]
+        elements: Vec<usize>,
+        #[arg(long, default_value_t = 3000)]
+        iterations: usize,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_vec3(s: &str) -> Result<Vector3<f64>, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected three comma-separated numbers, got {s:?}"));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(parts) {
+        *slot = p.parse::<f64>().map_err(|e| format!("{p:?}: {e}"))?;
+        if !slot.is_finite() {
+            return Err(format!("{p:?} is not finite"));
+        }
+    }
+    Ok(Vector3::from(v))
+}
+
+fn print_json<T: serde::Serialize>(v: &T) -> Result<(), String> {
+    println!("{}", serde_json::to_string(v).map_err(|e| e.to_string())?);
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Table { json } => {
+            let t = table::run().map_err(|e| e.to_string())?;
+            if json {
+                print_json(&t)?;
+            } else {
+                println!(
+                    "Table 1 of the paper reproduced: release scenario, PaperClamp at node 0, dt = 0.005,"
+                );
+                println!(
+                    "errors after {} steps against the 128-element run at shared nodes.",
+                    table::STEPS
+                );
+                println!(
+                    "The paper's times are a Pentium 4 at 1.8 GHz (2006); ours are this machine, one core.\n"
+                );
+                print!("{}", table::markdown(&t));
+            }
+        }
+        Command::Release {
+            elements,
+            steps,
+            bc,
+            dt,
+            beta1,
+            beta2,
+            force,
+            torque,
+            a,
+            b,
+            length,
+            k,
+            mu,
+            ell,
+            m,
+            json: _,
+            dofs,
+            hash,
+        } => {
+            let mut r = Release::new(
+                elements,
+                match bc {
+                    Bc::Pinned => ReleaseBc::Pinned,
+                    Bc::Clamped => ReleaseBc::Clamped,
+                },
+            );
+            r.params = TubeParams {
+                length,
+                inner_radius: a,
+                outer_radius: b,
+                stiffness: k,
+                twist_stiffness: ell,
+                density: mu,
+                damping: m,
+            };
+            r.newmark = Newmark { dt, beta1, beta2 };
+            r.tip_force = force;
+            r.tip_torque = torque;
+            let report = release::run(&r, steps, dofs, hash).map_err(|e| e.to_string())?;
+            print_json(&report)?;
+        }
+        Command::Orders { json } => {
+            let o = orders::run().map_err(|e| e.to_string())?;
+            if json {
+                print_json(&o)?;
+            } else {
+                print!("{}", orders::markdown(&o));
+            }
+        }
+        Command::Cond {
+            elements,
+            iterations,
+            json,
+        } => {
+            let rows = cond::run(&elements, iterations).map_err(|e| e.to_string())?;
+            if json {
+                print_json(&rows)?;
+            } else {
+                print!("{}", cond::markdown(&rows));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tube-bench: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -97,19 +97,10 @@ fn sweep<const W: usize, const FMA: bool>(blk: &mut Block<W>, k: &StepConstants,
     let dinv = &factor.inverse_pivots()[..n];
     let q = *density;
 
-    let predict = |x: &mut [[f64; W]], v: &mut [[f64; W]], a: &[[f64; W]], node: usize| {
-        for r in 3 * node..3 * node + 3 {
-            for l in 0..W {
-                x[r][l] = madd::<FMA>(k.pred_xa, a[r][l], madd::<FMA>(k.dt, v[r][l], x[r][l]));
-                v[r][l] = madd::<FMA>(k.pred_va, a[r][l], v[r][l]);
-            }
-        }
-    };
-
-    predict(x, v, a, 0);
+    predict::<W, FMA>(k, x, v, a, 0);
     for j in 0..nodes {
         if j + 1 < nodes {
-            predict(x, v, a, j + 1);
+            predict::<W, FMA>(k, x, v, a, j + 1);
         }
         // Right-hand side of node j's rows into `a` (node j's old `a` is dead:
         // its predictor ran one iteration ago).
@@ -222,6 +213,23 @@ fn sweep<const W: usize, const FMA: bool>(blk: &mut Block<W>, k: &StepConstants,
     }
 }
 
+/// Predictor of one node's rows, in place.
+#[inline(always)]
+fn predict<const W: usize, const FMA: bool>(
+    k: &StepConstants,
+    x: &mut [[f64; W]],
+    v: &mut [[f64; W]],
+    a: &[[f64; W]],
+    node: usize,
+) {
+    for r in 3 * node..3 * node + 3 {
+        for l in 0..W {
+            x[r][l] = madd::<FMA>(k.pred_xa, a[r][l], madd::<FMA>(k.dt, v[r][l], x[r][l]));
+            v[r][l] = madd::<FMA>(k.pred_va, a[r][l], v[r][l]);
+        }
+    }
+}
+
 /// `a[row0 + k] = S + q ∫φ - C V* - K X*` for the three rows of one node, from
 /// stencils with `COLS` columns and the matching windows of `X*` and `V*`.
 #[allow(clippy::too_many_arguments)]
@@ -241,20 +249,21 @@ fn rhs_rows<const W: usize, const FMA: bool, const COLS: usize>(
     let vw = &vw[..COLS];
     for kk in 0..3 {
         let row = row0 + kk;
-        // Two accumulators (damping and stiffness parts) halve the dependency chain.
-        let mut acc_v = [0.0; W];
-        let mut acc_x = [0.0; W];
+        // One accumulator per (matrix, column node): chains of three FMAs
+        // instead of eighteen, so rows overlap in the pipeline.
+        let mut acc = [[0.0; W]; 6];
         for l in 0..W {
-            acc_v[l] = madd::<FMA>(dens[row], q[l], load[row][l]);
+            acc[0][l] = madd::<FMA>(dens[row], q[l], load[row][l]);
         }
         for c in 0..COLS {
+            let g = c / 3;
             for l in 0..W {
-                acc_v[l] = madd::<FMA>(sv[kk][c], vw[c][l], acc_v[l]);
-                acc_x[l] = madd::<FMA>(sx[kk][c], xw[c][l], acc_x[l]);
+                acc[g][l] = madd::<FMA>(sv[kk][c], vw[c][l], acc[g][l]);
+                acc[3 + g][l] = madd::<FMA>(sx[kk][c], xw[c][l], acc[3 + g][l]);
             }
         }
         for l in 0..W {
-            a[row][l] = acc_v[l] + acc_x[l];
+            a[row][l] = (acc[0][l] + acc[3][l]) + (acc[1][l] + acc[4][l]) + (acc[2][l] + acc[5][l]);
         }
     }
 }

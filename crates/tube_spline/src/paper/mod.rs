@@ -521,10 +521,10 @@ fn lanes_to_global(
     }
 }
 
-fn global_to_lanes(
-    frame: &Matrix3<f64>,
-    v: &DofVector,
-) -> (Vec<[f64; 4]>, Vec<[f64; 2]>, Vec<[f64; 1]>) {
+/// One vector per block: position, transverse rotation, axial rotation.
+type BlockVectors = (Vec<[f64; 4]>, Vec<[f64; 2]>, Vec<[f64; 1]>);
+
+fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> BlockVectors {
     let p = v.position.iter().map(|r| [r[0], r[1], r[2], 0.0]).collect();
     let (mut t, mut a) = (
         Vec::with_capacity(v.rotation.len()),

@@ -244,14 +244,12 @@ fn higher_modes_converge_at_high_spatial_order() {
         let mut prev: Option<f64> = None;
         for nelt in [4, 8, 16] {
             let (e, _) = mode_run(false, mode, nelt, 400, 0.005, p);
-            if let Some(pe) = prev {
-                if pe > 1e-8 {
-                    let order = (pe / e).log2();
-                    assert!(
-                        order > 5.0,
-                        "mode {mode} nelt {nelt}: order {order:.2} ({pe:e} -> {e:e})"
-                    );
-                }
+            if let Some(pe) = prev.filter(|&pe| pe > 1e-8) {
+                let order = (pe / e).log2();
+                assert!(
+                    order > 5.0,
+                    "mode {mode} nelt {nelt}: order {order:.2} ({pe:e} -> {e:e})"
+                );
             }
             prev = Some(e);
         }

@@ -1,0 +1,10 @@
+//! The `tube-bench` CLI's library: the paper's Table 1 reproduced, the
+//! release scenario, convergence orders and condition numbers, all from
+//! `tube_spline`.
+
+pub mod alloc;
+pub mod cond;
+pub mod orders;
+pub mod release;
+pub mod table;
+pub mod timing;

@@ -1,0 +1,148 @@
+//! `tube-bench release`: run the release scenario of model.md and report the
+//! final state, timings and memory.
+
+use crate::alloc::measure_held;
+use crate::timing::{median, time_us};
+use nalgebra::Vector3;
+use serde::Serialize;
+use tube_spline::scenario::{Release, ReleaseBc};
+use tube_spline::{Field, PaperTube, Result as TubeResult, TubeModel};
+
+/// The JSON object `tube-bench release --json` prints.
+#[derive(Debug, Serialize)]
+pub struct ReleaseReport {
+    pub elements: usize,
+    pub ndof: usize,
+    pub steps: usize,
+    /// Simulated time `steps · dt` [s].
+    pub time: f64,
+    pub bc: &'static str,
+    /// Node arc lengths [m].
+    pub s: Vec<f64>,
+    /// Displacement `X` at each node [m].
+    pub position: Vec<[f64; 3]>,
+    /// Rotation displacement `Θ` at each node [rad].
+    pub rotation: Vec<[f64; 3]>,
+    /// `X(L)` [m].
+    pub tip_position: [f64; 3],
+    /// `Θ(L)` [rad].
+    pub tip_rotation: [f64; 3],
+    /// Median wall time of one step [µs] (null for zero steps).
+    pub step_us: Option<f64>,
+    /// Wall time of construction: allocation, assembly, supports, factorisations [µs].
+    pub setup_us: f64,
+    /// Heap bytes the tube holds, counted by the allocator.
+    pub memory_bytes: usize,
+    /// `[node][component] = [value, d/ds, d²/ds²]` of `X`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position_dofs: Option<Vec<[[f64; 3]; 3]>>,
+    /// Same for `Θ`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation_dofs: Option<Vec<[[f64; 3]; 3]>>,
+    /// FNV-1a of the bits of the final state (hex), for determinism checks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_hash: Option<String>,
+}
+
+fn arr(v: Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Build the scenario's tube and measure its set-up.
+pub fn build_measured(r: &Release) -> TubeResult<(PaperTube, f64, usize)> {
+    let cfg = r.config();
+    let (memory, built) = measure_held(|| time_us(|| PaperTube::new(cfg.clone())));
+    let (setup_us, tube) = built;
+    let mut tube = tube?;
+    r.initialise(&mut tube)?;
+    Ok((tube, setup_us, memory))
+}
+
+/// Step `steps` times, each timed; the median [µs].
+pub fn run_timed(tube: &mut PaperTube, steps: usize) -> TubeResult<Option<f64>> {
+    let mut times = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        let (t, r) = time_us(|| tube.step());
+        r?;
+        times.push(t);
+    }
+    Ok(if steps == 0 {
+        None
+    } else {
+        Some(median(times))
+    })
+}
+
+/// FNV-1a over the bits of every DOF of X, V and A of both fields.
+pub fn state_hash(tube: &PaperTube) -> TubeResult<u64> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: Vector3<f64>| {
+        for x in v.iter() {
+            for b in x.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    };
+    for node in 0..=tube.config().elements {
+        for field in [Field::Position, Field::Rotation] {
+            for d in [
+                tube.node_dofs(field, node)?,
+                tube.node_velocity(field, node)?,
+                tube.node_acceleration(field, node)?,
+            ] {
+                eat(d.value);
+                eat(d.d1);
+                eat(d.d2);
+            }
+        }
+    }
+    Ok(h)
+}
+
+/// Run the scenario.
+pub fn run(r: &Release, steps: usize, dofs: bool, hash: bool) -> TubeResult<ReleaseReport> {
+    let (mut tube, setup_us, memory_bytes) = build_measured(r)?;
+    let step_us = run_timed(&mut tube, steps)?;
+    let n = r.elements;
+    let h = tube.element_length();
+    let mut position = Vec::with_capacity(n + 1);
+    let mut rotation = Vec::with_capacity(n + 1);
+    let mut pd = Vec::new();
+    let mut rd = Vec::new();
+    for j in 0..=n {
+        let x = tube.node_dofs(Field::Position, j)?;
+        let t = tube.node_dofs(Field::Rotation, j)?;
+        position.push(arr(x.value));
+        rotation.push(arr(t.value));
+        let per = |d: tube_spline::NodeDofs| [0, 1, 2].map(|c| [d.value[c], d.d1[c], d.d2[c]]);
+        pd.push(per(x));
+        rd.push(per(t));
+    }
+    let l = r.params.length;
+    Ok(ReleaseReport {
+        elements: n,
+        ndof: 18 * (n + 1),
+        steps,
+        time: steps as f64 * r.newmark.dt,
+        bc: match r.bc {
+            ReleaseBc::Pinned => "pinned",
+            ReleaseBc::Clamped => "clamped",
+        },
+        s: (0..=n).map(|j| (j as f64 * h).min(l)).collect(),
+        position,
+        rotation,
+        tip_position: arr(tube.field_at(Field::Position, l)?.value),
+        tip_rotation: arr(tube.field_at(Field::Rotation, l)?.value),
+        step_us,
+        setup_us,
+        memory_bytes,
+        position_dofs: dofs.then_some(pd),
+        rotation_dofs: dofs.then_some(rd),
+        state_hash: if hash {
+            Some(format!("{:016x}", state_hash(&tube)?))
+        } else {
+            None
+        },
+    })
+}

@@ -1,0 +1,231 @@
+//! The CLI as later checks call it: exact flags, JSON keys, exit codes.
+
+use std::process::Command;
+
+fn bench(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tube-bench"))
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn json(s: &str) -> serde_json::Value {
+    serde_json::from_str(s.trim()).expect("one JSON object")
+}
+
+#[test]
+fn release_prints_the_documented_object() {
+    let (ok, out, _) = bench(&[
+        "release",
+        "--elements",
+        "8",
+        "--steps",
+        "50",
+        "--json",
+        "--dofs",
+        "--hash",
+    ]);
+    assert!(ok);
+    let v = json(&out);
+    assert_eq!(v["elements"], 8);
+    assert_eq!(v["ndof"], 18 * 9);
+    assert_eq!(v["steps"], 50);
+    assert!((v["time"].as_f64().unwrap() - 0.25).abs() < 1e-12);
+    assert_eq!(v["bc"], "pinned");
+    assert_eq!(v["s"].as_array().unwrap().len(), 9);
+    assert_eq!(v["position"].as_array().unwrap().len(), 9);
+    assert_eq!(v["rotation"][8].as_array().unwrap().len(), 3);
+    assert_eq!(v["position_dofs"][3].as_array().unwrap().len(), 3);
+    for key in [
+        "tip_position",
+        "tip_rotation",
+        "step_us",
+        "setup_us",
+        "memory_bytes",
+        "state_hash",
+    ] {
+        assert!(!v[key].is_null(), "{key}");
+    }
+    // The tip is the last node, and node 0 is held.
+    assert_eq!(v["tip_position"], v["position"][8]);
+    assert_eq!(v["position"][0], serde_json::json!([0.0, 0.0, 0.0]));
+    // Planar: the force is along y, the torque about z.
+    assert_eq!(v["position"][5][0], 0.0);
+    assert_eq!(v["rotation"][5][1], 0.0);
+    assert!(v["memory_bytes"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn release_is_deterministic_bit_for_bit() {
+    let args = [
+        "release",
+        "--elements",
+        "16",
+        "--steps",
+        "300",
+        "--bc",
+        "clamped",
+        "--force",
+        "0.1,-0.2,0.3",
+        "--json",
+        "--hash",
+    ];
+    let (_, a, _) = bench(&args);
+    let (_, b, _) = bench(&args);
+    assert_eq!(json(&a)["state_hash"], json(&b)["state_hash"]);
+    assert_eq!(json(&a)["bc"], "clamped");
+    // and the hash sees the state: another force, another hash
+    let (_, c, _) = bench(&[
+        "release",
+        "--elements",
+        "16",
+        "--steps",
+        "300",
+        "--bc",
+        "clamped",
+        "--json",
+        "--hash",
+    ]);
+    assert_ne!(json(&a)["state_hash"], json(&c)["state_hash"]);
+}
+
+#[test]
+fn release_flags_reach_the_model() {
+    // Static initial state under a tip force f with Fixed: X(L) = f L / k̂ at t = 0.
+    let (ok, out, _) = bench(&[
+        "release",
+        "--elements",
+        "4",
+        "--steps",
+        "0",
+        "--force",
+        "0,0,0.3",
+        "--torque",
+        "0,0,0",
+        "--k",
+        "2.0",
+        "--length",
+        "6",
+        "--json",
+    ]);
+    assert!(ok);
+    let v = json(&out);
+    let z = v["tip_position"][2].as_f64().unwrap();
+    assert!((z - 0.3 * 6.0 / 2.0).abs() < 1e-12, "{z}");
+    assert!(v["step_us"].is_null());
+}
+
+#[test]
+fn bad_arguments_fail_with_a_message() {
+    for args in [
+        vec!["release", "--elements", "0", "--steps", "1", "--json"],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--a",
+            "0.5",
+            "--json",
+        ],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--dt",
+            "-1",
+            "--json",
+        ],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--beta2",
+            "0.25",
+            "--json",
+        ],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--force",
+            "1,2",
+            "--json",
+        ],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--force",
+            "1,nan,2",
+            "--json",
+        ],
+        vec![
+            "release",
+            "--elements",
+            "4",
+            "--steps",
+            "1",
+            "--bc",
+            "glued",
+            "--json",
+        ],
+        vec!["release", "--steps", "1", "--json"],
+        vec!["nonsense"],
+    ] {
+        let (ok, out, err) = bench(&args);
+        assert!(!ok, "{args:?} should fail");
+        assert!(out.is_empty(), "{args:?} printed {out}");
+        assert!(!err.trim().is_empty(), "{args:?} gave no message");
+    }
+}
+
+#[test]
+fn table_json_has_the_paper_rows_and_the_error_pattern() {
+    let (ok, out, _) = bench(&["table", "--json"]);
+    assert!(ok);
+    let v = json(&out);
+    let rows = v["rows"].as_array().unwrap();
+    let elements: Vec<u64> = rows
+        .iter()
+        .map(|r| r["elements"].as_u64().unwrap())
+        .collect();
+    assert_eq!(elements, [16, 32, 64, 96, 128]);
+    for r in rows {
+        for key in [
+            "ndof",
+            "step_us",
+            "setup_us",
+            "memory_kb",
+            "paper_step_ms",
+            "speedup",
+        ] {
+            assert!(r[key].is_number(), "{key}");
+        }
+    }
+    assert!(rows[4]["eps"].is_null());
+    // PaperClamp's artefact is first order in 1/Nelt: eps ∝ (1/N - 1/128),
+    // whose successive ratios are 2.33, 3.0, 3.0 (the paper's pattern).
+    let eps: Vec<f64> = rows[..4]
+        .iter()
+        .map(|r| r["eps"].as_f64().unwrap())
+        .collect();
+    let expected = [7.0 / 3.0, 3.0, 3.0];
+    for (w, e) in eps.windows(2).zip(expected) {
+        assert!((w[0] / w[1] - e).abs() < 0.1 * e, "ratios of {eps:?}");
+    }
+}
