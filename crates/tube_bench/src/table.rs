@@ -109,6 +109,10 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("-".into(), |x| format!("{x:.4}"))
 }
 
+fn opt_e(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.3e}"))
+}
+
 /// The table as Markdown.
 pub fn markdown(t: &Table) -> String {
     let mut s = String::from(
@@ -123,8 +127,8 @@ pub fn markdown(t: &Table) -> String {
             r.step_us,
             r.setup_us,
             r.memory_kb,
-            opt(r.eps),
-            opt(r.eor),
+            opt_e(r.eps),
+            opt_e(r.eor),
             r.paper_step_ms,
             opt(r.paper_eps),
             opt(r.paper_eor),

@@ -8,6 +8,7 @@
 
 mod block;
 mod kernel;
+mod lanes;
 mod stencil;
 
 use crate::Field;
