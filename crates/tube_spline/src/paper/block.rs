@@ -1,19 +1,20 @@
-//! One block of the paper model: `W` scalar systems that share a matrix.
+//! One block of the paper model: `W` scalar systems stepped together.
 //!
 //! Position and rotation are independent, every matrix is a scalar band times
 //! the 3 components, and for a straight rest shape the components decouple
-//! (rotation in the rest frame: the axial component has twice the inertia).
-//! So the model has three distinct scalar systems, each stepped for all its
-//! components in one sweep with the components interleaved (`[f64; W]` per
-//! row, one SIMD register):
+//! (rotation in the rest frame, where the axial component has twice the
+//! inertia). So a straight tube is two blocks of four interleaved lanes
+//! (`[f64; 4]` per row, one SIMD register), stepped in one sweep each:
 //!
-//! | block | lanes | matrix |
+//! | block | lanes | factorisation |
 //! |---|---|---|
-//! | position | x, y, z (+1 unused) | `F` |
-//! | rotation, transverse | local x, y | `G` with `J = 1` |
-//! | rotation, axial | local z | `G` with `J = 2` |
+//! | position | x, y, z, (unused) | one `F`, shared by all lanes |
+//! | rotation | local x, local z (axial), local y, (unused) | `G` with `J = 1, 2, 1, 2`: two, paired |
 //!
-//! A block whose state, loads and targets are all exactly zero is skipped.
+//! A shared factorisation is stored once and broadcast; a paired one (lane
+//! `l` uses factor `l mod 2`) is stored as `[f64; 2]` per entry and
+//! duplicated into the register by one 128-bit broadcast load. A block whose state, loads and targets are all
+//! exactly zero is skipped.
 
 use super::stencil::NodeStencil;
 use crate::banded::{BandedLdlt, SymBand};
@@ -31,14 +32,13 @@ pub(crate) struct Held<const W: usize> {
 /// A free row coupled to a held one through `F`: the held DOF's prescribed
 /// acceleration moves to the right-hand side as `-coef * accel`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Correction {
+pub(crate) struct Correction<const W: usize> {
     pub row: usize,
     pub held: usize,
-    pub coef: f64,
+    pub coef: [f64; W],
 }
 
-/// Per-block physical coefficients: mass, damping and stiffness per unit
-/// length of the block's scalar system.
+/// Physical coefficients of one lane's scalar system, per unit length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Coefficients {
     /// `μ̂ ρ` with `ρ = π(b²-a²)` or `(π/4)(b⁴-a⁴) J` [kg/m or kg·m].
@@ -76,6 +76,94 @@ impl StepConstants {
     }
 }
 
+/// The unit (coefficient-free) assembled mass and stiffness stencils:
+/// `h M̂` and `Ŝ / h`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Unit {
+    pub mass: NodeStencil,
+    pub stiffness: NodeStencil,
+}
+
+/// `L D Lᵀ` of the step matrix of every lane.
+#[derive(Clone, Debug)]
+pub(crate) enum LaneFactor<const W: usize> {
+    /// All lanes have the same matrix: one scalar factorisation.
+    Shared(BandedLdlt),
+    /// Lane `l` uses factorisation `l mod 2` (`W = 4`): `l5[5 i + m - 1][l % 2]`.
+    Paired {
+        l5: Vec<[f64; 2]>,
+        dinv: Vec<[f64; 2]>,
+    },
+    /// Lane `l`'s factors at `[l]`: `l5[5 i + m - 1] = L[i][i-m]`, `dinv[i] = 1/D[i]`.
+    PerLane {
+        l5: Vec<[f64; W]>,
+        dinv: Vec<[f64; W]>,
+    },
+}
+
+impl<const W: usize> LaneFactor<W> {
+    /// Solve in place for all lanes.
+    pub fn solve(&self, b: &mut [[f64; W]]) {
+        match self {
+            LaneFactor::Shared(f) => f.solve_lanes(b),
+            LaneFactor::Paired { l5, dinv } => {
+                let n = b.len();
+                for i in 0..n {
+                    for m in 1..=5.min(i) {
+                        let (c, y) = (l5[5 * i + m - 1], b[i - m]);
+                        for l in 0..W {
+                            b[i][l] -= c[l % 2] * y[l];
+                        }
+                    }
+                }
+                for i in (0..n).rev() {
+                    for l in 0..W {
+                        b[i][l] *= dinv[i][l % 2];
+                    }
+                    for m in 1..=5.min(n - 1 - i) {
+                        let (c, y) = (l5[5 * (i + m) + m - 1], b[i + m]);
+                        for l in 0..W {
+                            b[i][l] -= c[l % 2] * y[l];
+                        }
+                    }
+                }
+            }
+            LaneFactor::PerLane { l5, dinv } => {
+                let n = b.len();
+                for i in 0..n {
+                    for m in 1..=5.min(i) {
+                        let (c, y) = (l5[5 * i + m - 1], b[i - m]);
+                        for l in 0..W {
+                            b[i][l] -= c[l] * y[l];
+                        }
+                    }
+                }
+                for i in (0..n).rev() {
+                    for l in 0..W {
+                        b[i][l] *= dinv[i][l];
+                    }
+                    for m in 1..=5.min(n - 1 - i) {
+                        let (c, y) = (l5[5 * (i + m) + m - 1], b[i + m]);
+                        for l in 0..W {
+                            b[i][l] -= c[l] * y[l];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        match self {
+            LaneFactor::Shared(f) => f.heap_bytes(),
+            LaneFactor::Paired { l5, dinv } => (l5.capacity() + dinv.capacity()) * 16,
+            LaneFactor::PerLane { l5, dinv } => {
+                (l5.capacity() + dinv.capacity()) * std::mem::size_of::<[f64; W]>()
+            }
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub(crate) struct Block<const W: usize> {
     pub name: &'static str,
@@ -87,15 +175,17 @@ pub(crate) struct Block<const W: usize> {
     /// Uniform load density per lane (multiplies the shared `∫φ` vector).
     pub density: [f64; W],
     pub held: Vec<Held<W>>,
-    pub corrections: Vec<Correction>,
+    pub corrections: Vec<Correction<W>>,
     /// Node `j` has a held row within nodes `j-1..=j+1`.
     pub touched: Vec<bool>,
-    pub coef: Coefficients,
-    /// `-C` and `-K` as stencils (right-hand side of the step).
-    pub rhs_v: NodeStencil,
-    pub rhs_x: NodeStencil,
+    pub coef: [Coefficients; W],
+    /// `-m̂ρ` and `-k̂` per lane: the right-hand side is
+    /// `S + scale_v (M_unit V*) + scale_x (S_unit X*)`.
+    pub scale_v: [f64; W],
+    pub scale_x: [f64; W],
+    pub unit: Unit,
     /// `F` (or `G`) with held rows and columns replaced by identity.
-    pub factor: BandedLdlt,
+    pub factor: LaneFactor<W>,
     /// Whether the block has anything to do.
     pub active: bool,
 }
@@ -105,7 +195,7 @@ impl<const W: usize> Block<W> {
         name: &'static str,
         nelt: usize,
         held_rows: &[usize],
-        coef: Coefficients,
+        coef: [Coefficients; W],
         unit: &Unit,
         k: &StepConstants,
     ) -> Result<Self> {
@@ -128,12 +218,13 @@ impl<const W: usize> Block<W> {
             corrections: Vec::new(),
             touched: vec![false; nelt + 1],
             coef,
-            rhs_v: unit.mass,
-            rhs_x: unit.stiffness,
-            factor: BandedLdlt::factor(&SymBand::zeros(0, 5), name)?,
+            scale_v: [0.0; W],
+            scale_x: [0.0; W],
+            unit: *unit,
+            factor: LaneFactor::Shared(BandedLdlt::factor(&SymBand::zeros(0, 5), name)?),
             active: false,
         };
-        b.refactor(nelt, coef, unit, k)?;
+        b.refactor(nelt, coef, k)?;
         Ok(b)
     }
 
@@ -141,18 +232,17 @@ impl<const W: usize> Block<W> {
     pub fn refactor(
         &mut self,
         nelt: usize,
-        coef: Coefficients,
-        unit: &Unit,
+        coef: [Coefficients; W],
         k: &StepConstants,
     ) -> Result<()> {
         self.coef = coef;
-        self.rhs_v = NodeStencil::from_element(&unit.mass.element, -coef.damping);
-        self.rhs_x = NodeStencil::from_element(&unit.stiffness.element, -coef.stiffness);
-        let (fm, fk) = self.tangent_scales(k);
-        let f = self.held_band(nelt, unit, fm, fk);
-        self.factor.refactor(&f, self.name)?;
+        self.scale_v = coef.map(|c| -c.damping);
+        self.scale_x = coef.map(|c| -c.stiffness);
+        let scales = self.tangent_scales(k);
+        self.factor = self.lane_factor(nelt, scales)?;
         self.corrections.clear();
         self.touched.iter_mut().for_each(|t| *t = false);
+        let unit = self.unit;
         for (h, held) in self.held.iter().enumerate() {
             let g = held.row;
             let node = g / 3;
@@ -163,8 +253,12 @@ impl<const W: usize> Block<W> {
                 if self.is_held(i) {
                     continue;
                 }
-                let coef = fm * unit.mass.entry(nelt, i, g) + fk * unit.stiffness.entry(nelt, i, g);
-                if coef != 0.0 {
+                let (m, s) = (
+                    unit.mass.entry(nelt, i, g),
+                    unit.stiffness.entry(nelt, i, g),
+                );
+                let coef = scales.map(|(fm, fk)| fm * m + fk * s);
+                if coef.iter().any(|&c| c != 0.0) {
                     self.corrections.push(Correction {
                         row: i,
                         held: h,
@@ -176,19 +270,58 @@ impl<const W: usize> Block<W> {
         Ok(())
     }
 
-    /// `F = fm M_unit + fk S_unit`.
-    pub fn tangent_scales(&self, k: &StepConstants) -> (f64, f64) {
-        (
-            self.coef.mass + k.cv * self.coef.damping,
-            k.cx * self.coef.stiffness,
-        )
+    /// Factor `fm M_unit + fk S_unit` (held rows identity) of every lane,
+    /// once per distinct lane.
+    fn lane_factor(&self, nelt: usize, scales: [(f64, f64); W]) -> Result<LaneFactor<W>> {
+        if scales.iter().all(|s| *s == scales[0]) {
+            let (fm, fk) = scales[0];
+            return Ok(LaneFactor::Shared(BandedLdlt::factor(
+                &self.held_band(nelt, fm, fk),
+                self.name,
+            )?));
+        }
+        let n = 3 * (nelt + 1);
+        if W == 4 && (0..W).all(|l| scales[l] == scales[l % 2]) {
+            let mut l5 = vec![[0.0; 2]; 5 * n];
+            let mut dinv = vec![[0.0; 2]; n];
+            for l in 0..2 {
+                let (fm, fk) = scales[l];
+                let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), self.name)?;
+                for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
+                    dst[l] = *src;
+                }
+                for (dst, src) in dinv.iter_mut().zip(f.inverse_pivots()) {
+                    dst[l] = *src;
+                }
+            }
+            return Ok(LaneFactor::Paired { l5, dinv });
+        }
+        let mut l5 = vec![[0.0; W]; 5 * n];
+        let mut dinv = vec![[0.0; W]; n];
+        for l in 0..W {
+            let (fm, fk) = scales[l];
+            let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), self.name)?;
+            for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
+                dst[l] = *src;
+            }
+            for (dst, src) in dinv.iter_mut().zip(f.inverse_pivots()) {
+                dst[l] = *src;
+            }
+        }
+        Ok(LaneFactor::PerLane { l5, dinv })
+    }
+
+    /// Per lane, `F = fm M_unit + fk S_unit`.
+    pub fn tangent_scales(&self, k: &StepConstants) -> [(f64, f64); W] {
+        self.coef
+            .map(|c| (c.mass + k.cv * c.damping, k.cx * c.stiffness))
     }
 
     /// `fm M_unit + fk S_unit` with held rows replaced by identity.
-    pub fn held_band(&self, nelt: usize, unit: &Unit, fm: f64, fk: f64) -> SymBand {
+    pub fn held_band(&self, nelt: usize, fm: f64, fk: f64) -> SymBand {
         let mut f = SymBand::zeros(3 * (nelt + 1), 5);
-        unit.mass.add_to(nelt, fm, &mut f);
-        unit.stiffness.add_to(nelt, fk, &mut f);
+        self.unit.mass.add_to(nelt, fm, &mut f);
+        self.unit.stiffness.add_to(nelt, fk, &mut f);
         for h in &self.held {
             f.hold(h.row);
         }
@@ -210,26 +343,42 @@ impl<const W: usize> Block<W> {
             || self.held.iter().any(|h| h.target.iter().any(|&t| t != 0.0));
     }
 
-    /// Static equilibrium `K X = S` with held rows at their targets; `V = 0`.
-    pub fn solve_static(&mut self, nelt: usize, unit: &Unit, dens: &[f64]) -> Result<()> {
-        if self.held.is_empty() {
-            return Err(TubeError::Unconstrained {
-                field: if self.name == "F" {
-                    crate::Field::Position
-                } else {
-                    crate::Field::Rotation
-                },
-            });
+    /// Solve `(fm_l M + fk_l K) y_l = b_l` (held rows identity) lane by lane:
+    /// set-up and initial-state solves, not the step.
+    fn solve_per_lane(
+        &self,
+        nelt: usize,
+        scales: [(f64, f64); W],
+        b: &mut [[f64; W]],
+        name: &'static str,
+    ) -> Result<()> {
+        let mut col = vec![0.0; b.len()];
+        for l in 0..W {
+            let (fm, fk) = scales[l];
+            let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), name)?;
+            for (c, r) in col.iter_mut().zip(b.iter()) {
+                *c = r[l];
+            }
+            f.solve_in_place(&mut col);
+            for (r, c) in b.iter_mut().zip(&col) {
+                r[l] = *c;
+            }
         }
-        let k = self.held_band(nelt, unit, 0.0, self.coef.stiffness);
-        let factor = BandedLdlt::factor(&k, "K")?;
+        Ok(())
+    }
+
+    /// Static equilibrium `K X = S` with held rows at their targets; `V = 0`.
+    pub fn solve_static(&mut self, nelt: usize, dens: &[f64], field: crate::Field) -> Result<()> {
+        if self.held.is_empty() {
+            return Err(TubeError::Unconstrained { field });
+        }
         let mut rhs = self.total_load(dens);
         for h in &self.held {
             for i in (3 * (h.row / 3)).saturating_sub(3)..(3 * (h.row / 3) + 6).min(rhs.len()) {
                 if !self.is_held(i) {
-                    let kig = self.coef.stiffness * unit.stiffness.entry(nelt, i, h.row);
+                    let kig = self.unit.stiffness.entry(nelt, i, h.row);
                     for l in 0..W {
-                        rhs[i][l] -= kig * h.target[l];
+                        rhs[i][l] -= self.coef[l].stiffness * kig * h.target[l];
                     }
                 }
             }
@@ -237,21 +386,21 @@ impl<const W: usize> Block<W> {
         for h in &self.held {
             rhs[h.row] = h.target;
         }
-        factor.solve_lanes(&mut rhs);
+        let scales = self.coef.map(|c| (0.0, c.stiffness));
+        self.solve_per_lane(nelt, scales, &mut rhs, "K")?;
         self.x = rhs;
         self.v.iter_mut().for_each(|r| *r = [0.0; W]);
         Ok(())
     }
 
     /// Make `A` consistent: `M A = S - C V - K X` on free rows, `A = 0` on held rows.
-    pub fn recompute_acceleration(&mut self, nelt: usize, unit: &Unit, dens: &[f64]) -> Result<()> {
-        let m = self.held_band(nelt, unit, self.coef.mass, 0.0);
-        let factor = BandedLdlt::factor(&m, "M")?;
-        let mut r = self.dynamic_residual(unit, dens, false);
+    pub fn recompute_acceleration(&mut self, nelt: usize, dens: &[f64]) -> Result<()> {
+        let mut r = self.dynamic_residual(dens, false);
         for h in &self.held {
             r[h.row] = [0.0; W];
         }
-        factor.solve_lanes(&mut r);
+        let scales = self.coef.map(|c| (c.mass, 0.0));
+        self.solve_per_lane(nelt, scales, &mut r, "M")?;
         self.a = r;
         Ok(())
     }
@@ -268,81 +417,64 @@ impl<const W: usize> Block<W> {
     }
 
     /// `S - C V - K X` (and `- M A` if `with_inertia`).
-    pub fn dynamic_residual(&self, unit: &Unit, dens: &[f64], with_inertia: bool) -> Vec<[f64; W]> {
+    pub fn dynamic_residual(&self, dens: &[f64], with_inertia: bool) -> Vec<[f64; W]> {
         let n = self.x.len();
         let mut r = self.total_load(dens);
         let mut tmp = vec![[0.0; W]; n];
-        unit.mass.apply(&self.v, &mut tmp);
-        add_into(&mut r, &tmp, -self.coef.damping);
-        unit.stiffness.apply(&self.x, &mut tmp);
-        add_into(&mut r, &tmp, -self.coef.stiffness);
+        self.unit.mass.apply(&self.v, &mut tmp);
+        add_scaled(&mut r, &tmp, self.coef.map(|c| -c.damping));
+        self.unit.stiffness.apply(&self.x, &mut tmp);
+        add_scaled(&mut r, &tmp, self.coef.map(|c| -c.stiffness));
         if with_inertia {
-            unit.mass.apply(&self.a, &mut tmp);
-            add_into(&mut r, &tmp, -self.coef.mass);
+            self.unit.mass.apply(&self.a, &mut tmp);
+            add_scaled(&mut r, &tmp, self.coef.map(|c| -c.mass));
         }
         r
     }
 
     /// `(kinetic, elastic)` energy of the block [J].
-    pub fn energies(&self, unit: &Unit) -> (f64, f64) {
+    pub fn energies(&self) -> (f64, f64) {
         let n = self.x.len();
         let mut tmp = vec![[0.0; W]; n];
-        unit.mass.apply(&self.v, &mut tmp);
-        let kin = 0.5 * self.coef.mass * dot(&self.v, &tmp);
-        unit.stiffness.apply(&self.x, &mut tmp);
-        let ela = 0.5 * self.coef.stiffness * dot(&self.x, &tmp);
+        self.unit.mass.apply(&self.v, &mut tmp);
+        let kin = 0.5 * weighted_dot(&self.v, &tmp, self.coef.map(|c| c.mass));
+        self.unit.stiffness.apply(&self.x, &mut tmp);
+        let ela = 0.5 * weighted_dot(&self.x, &tmp, self.coef.map(|c| c.stiffness));
         (kin, ela)
     }
 
     /// `out = F v` (unmodified tangent).
-    pub fn apply_tangent(
-        &self,
-        unit: &Unit,
-        k: &StepConstants,
-        v: &[[f64; W]],
-        out: &mut [[f64; W]],
-    ) {
-        let (fm, fk) = self.tangent_scales(k);
+    pub fn apply_tangent(&self, k: &StepConstants, v: &[[f64; W]], out: &mut [[f64; W]]) {
+        let scales = self.tangent_scales(k);
         let mut tmp = vec![[0.0; W]; v.len()];
-        unit.mass.apply(v, out);
-        for r in out.iter_mut() {
-            for x in r.iter_mut() {
-                *x *= fm;
-            }
-        }
-        unit.stiffness.apply(v, &mut tmp);
-        add_into(out, &tmp, fk);
+        out.iter_mut().for_each(|r| *r = [0.0; W]);
+        self.unit.mass.apply(v, &mut tmp);
+        add_scaled(out, &tmp, scales.map(|s| s.0));
+        self.unit.stiffness.apply(v, &mut tmp);
+        add_scaled(out, &tmp, scales.map(|s| s.1));
     }
 
     pub fn heap_bytes(&self) -> usize {
         let row = std::mem::size_of::<[f64; W]>();
         (self.x.capacity() + self.v.capacity() + self.a.capacity() + self.load.capacity()) * row
             + self.held.capacity() * std::mem::size_of::<Held<W>>()
-            + self.corrections.capacity() * std::mem::size_of::<Correction>()
+            + self.corrections.capacity() * std::mem::size_of::<Correction<W>>()
             + self.touched.capacity()
             + self.factor.heap_bytes()
     }
 }
 
-/// The unit (coefficient-free) assembled mass and stiffness stencils:
-/// `h M̂` and `Ŝ / h`.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Unit {
-    pub mass: NodeStencil,
-    pub stiffness: NodeStencil,
-}
-
-fn add_into<const W: usize>(r: &mut [[f64; W]], t: &[[f64; W]], s: f64) {
+fn add_scaled<const W: usize>(r: &mut [[f64; W]], t: &[[f64; W]], s: [f64; W]) {
     for (a, b) in r.iter_mut().zip(t) {
         for l in 0..W {
-            a[l] += s * b[l];
+            a[l] += s[l] * b[l];
         }
     }
 }
 
-fn dot<const W: usize>(a: &[[f64; W]], b: &[[f64; W]]) -> f64 {
+fn weighted_dot<const W: usize>(a: &[[f64; W]], b: &[[f64; W]], w: [f64; W]) -> f64 {
     a.iter()
         .zip(b)
-        .map(|(x, y)| (0..W).map(|l| x[l] * y[l]).sum::<f64>())
+        .map(|(x, y)| (0..W).map(|l| w[l] * x[l] * y[l]).sum::<f64>())
         .sum()
 }

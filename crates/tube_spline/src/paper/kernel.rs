@@ -14,7 +14,7 @@
 //! x86-64 with AVX2 and FMA the sweep is compiled for them and picked at run
 //! time, elsewhere it runs the portable lanes.
 
-use super::block::{Block, StepConstants};
+use super::block::{Block, Correction, Held, LaneFactor, StepConstants, Unit};
 use super::lanes::{Lane, Portable};
 
 /// The register type of a `W`-lane block on this CPU's fast path.
@@ -30,20 +30,18 @@ macro_rules! fast_lanes {
                 {
                     #[target_feature(enable = "avx2,fma")]
                     fn avx2_fma(blk: &mut Block<$w>, k: &StepConstants, dens: &[f64]) {
-                        sweep::<$w, super::lanes::x86::$ty>(blk, k, dens);
+                        dispatch::<$w, super::lanes::x86::$ty>(blk, k, dens);
                     }
                     // SAFETY: only called when `simd_available()` said yes.
                     unsafe { avx2_fma(blk, k, dens) }
                 }
                 #[cfg(not(target_arch = "x86_64"))]
-                sweep::<$w, Portable<$w>>(blk, k, dens);
+                dispatch::<$w, Portable<$w>>(blk, k, dens);
             }
         }
     };
 }
 fast_lanes!(4, F64x4);
-fast_lanes!(2, F64x2);
-fast_lanes!(1, F64x1);
 
 /// Step `blk` by one `dt`. `dens` is the assembled `∫φ` of a unit density.
 /// `simd` must only be true when [`simd_available`] is.
@@ -58,7 +56,7 @@ pub(crate) fn step_block<const W: usize>(
     if simd {
         <Block<W> as FastLanes<W>>::step_fast(blk, k, dens);
     } else {
-        sweep::<W, Portable<W>>(blk, k, dens);
+        dispatch::<W, Portable<W>>(blk, k, dens);
     }
 }
 
@@ -74,27 +72,80 @@ pub(crate) fn simd_available() -> bool {
     }
 }
 
-#[inline(always)]
-fn sweep<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens: &[f64]) {
-    let n = blk.x.len();
-    let nodes = n / 3;
-    let inv_cx = 1.0 / k.cx;
+/// Where the factor entries of a row come from: one scalar factorisation
+/// broadcast to every lane, or one per lane stored interleaved.
+trait FactorRows<const W: usize, L: Lane<W>> {
+    /// Entry `idx` of the `[n][5]` sub-diagonal array.
+    fn l(&self, idx: usize) -> L;
+    fn dinv(&self, i: usize) -> L;
+}
 
-    // Prescribed accelerations of held rows, from the predictor of their row.
-    for h in blk.held.iter_mut() {
-        let g = h.row;
-        let xs = L::madd(
-            L::splat(k.pred_xa),
-            L::load(&blk.a[g]),
-            L::madd(L::splat(k.dt), L::load(&blk.v[g]), L::load(&blk.x[g])),
-        );
-        let mut xs_arr = [0.0; W];
-        xs.store(&mut xs_arr);
-        for l in 0..W {
-            h.accel[l] = (h.target[l] - xs_arr[l]) * inv_cx;
-        }
+struct SharedRows<'a> {
+    l5: &'a [f64],
+    dinv: &'a [f64],
+}
+
+impl<const W: usize, L: Lane<W>> FactorRows<W, L> for SharedRows<'_> {
+    #[inline(always)]
+    fn l(&self, idx: usize) -> L {
+        L::splat(self.l5[idx])
     }
+    #[inline(always)]
+    fn dinv(&self, i: usize) -> L {
+        L::splat(self.dinv[i])
+    }
+}
 
+struct PairedRows<'a> {
+    l5: &'a [[f64; 2]],
+    dinv: &'a [[f64; 2]],
+}
+
+impl<const W: usize, L: Lane<W>> FactorRows<W, L> for PairedRows<'_> {
+    #[inline(always)]
+    fn l(&self, idx: usize) -> L {
+        L::load_pair(&self.l5[idx])
+    }
+    #[inline(always)]
+    fn dinv(&self, i: usize) -> L {
+        L::load_pair(&self.dinv[i])
+    }
+}
+
+struct LaneRows<'a, const W: usize> {
+    l5: &'a [[f64; W]],
+    dinv: &'a [[f64; W]],
+}
+
+impl<const W: usize, L: Lane<W>> FactorRows<W, L> for LaneRows<'_, W> {
+    #[inline(always)]
+    fn l(&self, idx: usize) -> L {
+        L::load(&self.l5[idx])
+    }
+    #[inline(always)]
+    fn dinv(&self, i: usize) -> L {
+        L::load(&self.dinv[i])
+    }
+}
+
+/// The parts of a block one sweep reads and writes.
+struct Parts<'a, const W: usize> {
+    x: &'a mut [[f64; W]],
+    v: &'a mut [[f64; W]],
+    a: &'a mut [[f64; W]],
+    load: &'a [[f64; W]],
+    density: [f64; W],
+    held: &'a mut [Held<W>],
+    corrections: &'a [Correction<W>],
+    touched: &'a [bool],
+    unit: &'a Unit,
+    scale_v: [f64; W],
+    scale_x: [f64; W],
+}
+
+#[inline(always)]
+fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens: &[f64]) {
+    let n = blk.x.len();
     let Block {
         x,
         v,
@@ -104,24 +155,91 @@ fn sweep<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens
         held,
         corrections,
         touched,
-        rhs_v,
-        rhs_x,
+        unit,
+        scale_v,
+        scale_x,
         factor,
         ..
     } = blk;
-    let x = &mut x[..n];
-    let v = &mut v[..n];
-    let a = &mut a[..n];
-    let load = &load[..n];
-    let dens = &dens[..n];
-    let l5 = &factor.sub_diagonals()[..5 * n];
-    let dinv = &factor.inverse_pivots()[..n];
-    let q = L::load(density);
+    let parts = Parts {
+        x: &mut x[..n],
+        v: &mut v[..n],
+        a: &mut a[..n],
+        load: &load[..n],
+        density: *density,
+        held,
+        corrections,
+        touched,
+        unit,
+        scale_v: *scale_v,
+        scale_x: *scale_x,
+    };
+    match factor {
+        LaneFactor::Shared(f) => {
+            let rows = SharedRows {
+                l5: &f.sub_diagonals()[..5 * n],
+                dinv: &f.inverse_pivots()[..n],
+            };
+            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+        }
+        LaneFactor::Paired { l5, dinv } => {
+            let rows = PairedRows {
+                l5: &l5[..5 * n],
+                dinv: &dinv[..n],
+            };
+            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+        }
+        LaneFactor::PerLane { l5, dinv } => {
+            let rows = LaneRows {
+                l5: &l5[..5 * n],
+                dinv: &dinv[..n],
+            };
+            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+        }
+    }
+}
+
+#[inline(always)]
+fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
+    p: Parts<'_, W>,
+    f: &F,
+    k: &StepConstants,
+    dens: &[f64],
+) {
+    let Parts {
+        x,
+        v,
+        a,
+        load,
+        density,
+        held,
+        corrections,
+        touched,
+        unit,
+        scale_v,
+        scale_x,
+    } = p;
+    let n = x.len();
+    let nodes = n / 3;
+    let inv_cx = 1.0 / k.cx;
+
+    // Prescribed accelerations of held rows, from the predictor of their row.
+    for h in held.iter_mut() {
+        let g = h.row;
+        for l in 0..W {
+            let xs = x[g][l] + k.dt * v[g][l] + k.pred_xa * a[g][l];
+            h.accel[l] = (h.target[l] - xs) * inv_cx;
+        }
+    }
+
+    let q = L::load(&density);
+    let (sv, sx) = (L::load(&scale_v), L::load(&scale_x));
     let c = Coeffs::<W, L> {
         dt: L::splat(k.dt),
         pred_xa: L::splat(k.pred_xa),
         pred_va: L::splat(k.pred_va),
     };
+    let (mst, sst) = (&unit.mass, &unit.stiffness);
 
     let mut y = [L::zero(); 5];
     predict(&c, x, v, a, 0);
@@ -131,41 +249,32 @@ fn sweep<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens
         }
         // Right-hand side of node j's rows into `a` (node j's old `a` is dead:
         // its predictor ran one iteration ago).
+        let rhs = Rhs {
+            sv,
+            sx,
+            q,
+            load,
+            dens,
+        };
         if j == 0 {
-            rhs_rows::<W, L, 6>(
-                &rhs_v.first,
-                &rhs_x.first,
-                &x[0..6],
-                &v[0..6],
-                load,
-                dens,
-                q,
-                a,
-                0,
-            );
+            rhs.rows::<6>(&mst.first, &sst.first, &x[0..6], &v[0..6], a, 0);
         } else if j == nodes - 1 {
             let lo = 3 * (j - 1);
-            rhs_rows::<W, L, 6>(
-                &rhs_v.last,
-                &rhs_x.last,
+            rhs.rows::<6>(
+                &mst.last,
+                &sst.last,
                 &x[lo..lo + 6],
                 &v[lo..lo + 6],
-                load,
-                dens,
-                q,
                 a,
                 3 * j,
             );
         } else {
             let lo = 3 * (j - 1);
-            rhs_rows::<W, L, 9>(
-                &rhs_v.interior,
-                &rhs_x.interior,
+            rhs.rows::<9>(
+                &mst.interior,
+                &sst.interior,
                 &x[lo..lo + 9],
                 &v[lo..lo + 9],
-                load,
-                dens,
-                q,
                 a,
                 3 * j,
             );
@@ -176,7 +285,7 @@ fn sweep<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens
                 if rows.contains(&c.row) {
                     let acc = held[c.held].accel;
                     for l in 0..W {
-                        a[c.row][l] -= c.coef * acc[l];
+                        a[c.row][l] -= c.coef[l] * acc[l];
                     }
                 }
             }
@@ -191,35 +300,33 @@ fn sweep<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens
         // put a store-to-load forwarding on the loop-carried chain. Rows
         // before 0 are zeros with zero factor entries, so no special case.
         for i in 3 * j..3 * j + 3 {
-            let li: &[f64; 5] = l5[5 * i..5 * i + 5].try_into().expect("5 entries");
             let mut acc = L::load(&a[i]);
-            acc = L::nmadd(L::splat(li[4]), y[4], acc);
-            acc = L::nmadd(L::splat(li[3]), y[3], acc);
-            acc = L::nmadd(L::splat(li[2]), y[2], acc);
-            acc = L::nmadd(L::splat(li[1]), y[1], acc);
-            acc = L::nmadd(L::splat(li[0]), y[0], acc);
+            acc = L::nmadd(f.l(5 * i + 4), y[4], acc);
+            acc = L::nmadd(f.l(5 * i + 3), y[3], acc);
+            acc = L::nmadd(f.l(5 * i + 2), y[2], acc);
+            acc = L::nmadd(f.l(5 * i + 1), y[1], acc);
+            acc = L::nmadd(f.l(5 * i), y[0], acc);
             acc.store(&mut a[i]);
             y = [acc, y[0], y[1], y[2], y[3]];
         }
     }
 
-    // Back substitution with Lᵀ (`L[i+m][i]` sits at `l5[5 (i+m) + m - 1]`)
-    // and the corrector.
+    // Back substitution with Lᵀ (`L[i+m][i]` sits at `5 (i+m) + m - 1`)
+    // and the corrector. The five newest results in registers, `z[0] = A[i+1]`.
     let cx = L::splat(k.cx);
     let cv = L::splat(k.cv);
-    // The five newest results in registers, `z[0] = A[i+1]`, as above.
     let mut z = [L::zero(); 5];
     for i in (0..n).rev() {
-        let mut acc = L::mul(L::load(&a[i]), L::splat(dinv[i]));
+        let mut acc = L::mul(L::load(&a[i]), f.dinv(i));
         if i + 5 < n {
-            acc = L::nmadd(L::splat(l5[5 * (i + 5) + 4]), z[4], acc);
-            acc = L::nmadd(L::splat(l5[5 * (i + 4) + 3]), z[3], acc);
-            acc = L::nmadd(L::splat(l5[5 * (i + 3) + 2]), z[2], acc);
-            acc = L::nmadd(L::splat(l5[5 * (i + 2) + 1]), z[1], acc);
-            acc = L::nmadd(L::splat(l5[5 * (i + 1)]), z[0], acc);
+            acc = L::nmadd(f.l(5 * (i + 5) + 4), z[4], acc);
+            acc = L::nmadd(f.l(5 * (i + 4) + 3), z[3], acc);
+            acc = L::nmadd(f.l(5 * (i + 3) + 2), z[2], acc);
+            acc = L::nmadd(f.l(5 * (i + 2) + 1), z[1], acc);
+            acc = L::nmadd(f.l(5 * (i + 1)), z[0], acc);
         } else {
             for m in (1..n - i).rev() {
-                acc = L::nmadd(L::splat(l5[5 * (i + m) + (m - 1)]), z[m - 1], acc);
+                acc = L::nmadd(f.l(5 * (i + m) + (m - 1)), z[m - 1], acc);
             }
         }
         acc.store(&mut a[i]);
@@ -252,39 +359,45 @@ fn predict<const W: usize, L: Lane<W>>(
     }
 }
 
-/// `a[row0 + k] = S + q ∫φ - C V* - K X*` for the three rows of one node, from
-/// stencils with `COLS` columns (already negated) and the matching windows
-/// of `X*` and `V*`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn rhs_rows<const W: usize, L: Lane<W>, const COLS: usize>(
-    sv: &[[f64; COLS]; 3],
-    sx: &[[f64; COLS]; 3],
-    xw: &[[f64; W]],
-    vw: &[[f64; W]],
-    load: &[[f64; W]],
-    dens: &[f64],
+/// What every node's right-hand side needs besides its stencil windows.
+struct Rhs<'a, const W: usize, L> {
+    sv: L,
+    sx: L,
     q: L,
-    a: &mut [[f64; W]],
-    row0: usize,
-) {
-    let xw = &xw[..COLS];
-    let vw = &vw[..COLS];
-    for kk in 0..3 {
-        let row = row0 + kk;
-        // Separate accumulators for the two matrices and the column nodes:
-        // short dependency chains, so rows overlap in the pipeline.
-        let mut acc = [L::zero(); 6];
-        acc[0] = L::madd(L::splat(dens[row]), q, L::load(&load[row]));
-        for c in 0..COLS {
-            let g = c / 3;
-            acc[g] = L::madd(L::splat(sv[kk][c]), L::load(&vw[c]), acc[g]);
-            acc[3 + g] = L::madd(L::splat(sx[kk][c]), L::load(&xw[c]), acc[3 + g]);
+    load: &'a [[f64; W]],
+    dens: &'a [f64],
+}
+
+impl<const W: usize, L: Lane<W>> Rhs<'_, W, L> {
+    /// `a[row0 + k] = S + q ∫φ + scale_v (M_unit V*) + scale_x (S_unit X*)`
+    /// for the three rows of one node, from unit stencils with `COLS`
+    /// columns and the matching windows of `X*` and `V*`.
+    #[inline(always)]
+    fn rows<const COLS: usize>(
+        &self,
+        ms: &[[f64; COLS]; 3],
+        ss: &[[f64; COLS]; 3],
+        xw: &[[f64; W]],
+        vw: &[[f64; W]],
+        a: &mut [[f64; W]],
+        row0: usize,
+    ) {
+        let xw = &xw[..COLS];
+        let vw = &vw[..COLS];
+        for kk in 0..3 {
+            let row = row0 + kk;
+            // Separate accumulators for the two matrices and the column
+            // nodes: short dependency chains, so rows overlap in the pipeline.
+            let mut acc = [L::zero(); 6];
+            for c in 0..COLS {
+                let g = c / 3;
+                acc[g] = L::madd(L::splat(ms[kk][c]), L::load(&vw[c]), acc[g]);
+                acc[3 + g] = L::madd(L::splat(ss[kk][c]), L::load(&xw[c]), acc[3 + g]);
+            }
+            let mv = L::add(L::add(acc[0], acc[1]), acc[2]);
+            let kx = L::add(L::add(acc[3], acc[4]), acc[5]);
+            let s = L::madd(L::splat(self.dens[row]), self.q, L::load(&self.load[row]));
+            L::madd(self.sv, mv, L::madd(self.sx, kx, s)).store(&mut a[row]);
         }
-        let s = L::add(
-            L::add(L::add(acc[0], acc[3]), L::add(acc[1], acc[4])),
-            L::add(acc[2], acc[5]),
-        );
-        s.store(&mut a[row]);
     }
 }

@@ -2,8 +2,7 @@
 //! components), with the handful of operations the step kernel needs.
 //!
 //! [`Portable`] works everywhere; on x86-64 the step dispatches at run time
-//! to AVX2+FMA registers (`__m256d` for 4 lanes, `__m128d` for 2, FMA on
-//! `f64` for 1). The x86 types are only ever built inside the
+//! to AVX2+FMA registers (`__m256d`, four lanes). The x86 types are only ever built inside the
 //! `#[target_feature(enable = "avx2,fma")]` kernel, after detection.
 
 /// One row of `W` lanes.
@@ -11,6 +10,8 @@ pub(crate) trait Lane<const W: usize>: Copy {
     fn zero() -> Self;
     fn splat(x: f64) -> Self;
     fn load(r: &[f64; W]) -> Self;
+    /// `[r0, r1, r0, r1, ...]`.
+    fn load_pair(r: &[f64; 2]) -> Self;
     fn store(self, r: &mut [f64; W]);
     /// `a * b + c`.
     fn madd(a: Self, b: Self, c: Self) -> Self;
@@ -36,6 +37,10 @@ impl<const W: usize> Lane<W> for Portable<W> {
     #[inline(always)]
     fn load(r: &[f64; W]) -> Self {
         Self(*r)
+    }
+    #[inline(always)]
+    fn load_pair(r: &[f64; 2]) -> Self {
+        Self(std::array::from_fn(|l| r[l % 2]))
     }
     #[inline(always)]
     fn store(self, r: &mut [f64; W]) {
@@ -71,11 +76,6 @@ pub(crate) mod x86 {
 
     #[derive(Clone, Copy)]
     pub(crate) struct F64x4(__m256d);
-    #[derive(Clone, Copy)]
-    pub(crate) struct F64x2(__m128d);
-    #[derive(Clone, Copy)]
-    pub(crate) struct F64x1(f64);
-
     impl Lane<4> for F64x4 {
         #[inline(always)]
         fn zero() -> Self {
@@ -89,6 +89,15 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn load(r: &[f64; 4]) -> Self {
             Self(unsafe { _mm256_loadu_pd(r.as_ptr()) })
+        }
+        #[inline(always)]
+        fn load_pair(r: &[f64; 2]) -> Self {
+            // [r0, r1, r0, r1]: an unaligned 128-bit load duplicated (LLVM
+            // emits one vbroadcastf128).
+            Self(unsafe {
+                let x = _mm_loadu_pd(r.as_ptr());
+                _mm256_set_m128d(x, x)
+            })
         }
         #[inline(always)]
         fn store(self, r: &mut [f64; 4]) {
@@ -109,77 +118,6 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn mul(a: Self, b: Self) -> Self {
             Self(unsafe { _mm256_mul_pd(a.0, b.0) })
-        }
-    }
-
-    impl Lane<2> for F64x2 {
-        #[inline(always)]
-        fn zero() -> Self {
-            Self(unsafe { _mm_setzero_pd() })
-        }
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            Self(unsafe { _mm_set1_pd(x) })
-        }
-        #[inline(always)]
-        fn load(r: &[f64; 2]) -> Self {
-            Self(unsafe { _mm_loadu_pd(r.as_ptr()) })
-        }
-        #[inline(always)]
-        fn store(self, r: &mut [f64; 2]) {
-            unsafe { _mm_storeu_pd(r.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn madd(a: Self, b: Self, c: Self) -> Self {
-            Self(unsafe { _mm_fmadd_pd(a.0, b.0, c.0) })
-        }
-        #[inline(always)]
-        fn nmadd(a: Self, b: Self, c: Self) -> Self {
-            Self(unsafe { _mm_fnmadd_pd(a.0, b.0, c.0) })
-        }
-        #[inline(always)]
-        fn add(a: Self, b: Self) -> Self {
-            Self(unsafe { _mm_add_pd(a.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(a: Self, b: Self) -> Self {
-            Self(unsafe { _mm_mul_pd(a.0, b.0) })
-        }
-    }
-
-    impl Lane<1> for F64x1 {
-        #[inline(always)]
-        fn zero() -> Self {
-            Self(0.0)
-        }
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            Self(x)
-        }
-        #[inline(always)]
-        fn load(r: &[f64; 1]) -> Self {
-            Self(r[0])
-        }
-        #[inline(always)]
-        fn store(self, r: &mut [f64; 1]) {
-            r[0] = self.0;
-        }
-        #[inline(always)]
-        fn madd(a: Self, b: Self, c: Self) -> Self {
-            // Compiles to vfmadd inside the FMA kernel.
-            Self(a.0.mul_add(b.0, c.0))
-        }
-        #[inline(always)]
-        fn nmadd(a: Self, b: Self, c: Self) -> Self {
-            Self((-a.0).mul_add(b.0, c.0))
-        }
-        #[inline(always)]
-        fn add(a: Self, b: Self) -> Self {
-            Self(a.0 + b.0)
-        }
-        #[inline(always)]
-        fn mul(a: Self, b: Self) -> Self {
-            Self(a.0 * b.0)
         }
     }
 }

@@ -3,8 +3,8 @@
 //! stepped by Newmark with its matrix factored once.
 //!
 //! [`PaperTube`] implements [`TubeModel`]. Internally the six scalar systems
-//! of a straight tube are three blocks (see [`block`]), stepped by the fused
-//! kernel of [`kernel`].
+//! of a straight tube are two blocks of four SIMD lanes (see `block`),
+//! stepped by the fused kernel of `kernel`.
 
 mod block;
 mod kernel;
@@ -33,9 +33,11 @@ pub struct PaperTube {
     /// Rest frame `R0` (columns: local axes in global coordinates).
     frame: Matrix3<f64>,
     consts: StepConstants,
+    /// Lanes: global x, y, z, unused.
     pos: Block<4>,
-    rot_t: Block<2>,
-    rot_a: Block<1>,
+    /// Lanes: rest-frame x, z (axial: twice the inertia), y, unused: the
+    /// factors repeat with period two, so they are stored as pairs.
+    rot: Block<4>,
     time: f64,
     steps: u64,
     epoch: u64,
@@ -59,26 +61,31 @@ fn held_rows(supports: &[Support], field: Field) -> Vec<usize> {
     rows
 }
 
-fn coefficients(p: &TubeParams) -> [Coefficients; 3] {
-    let area = p.area();
-    let inertia = p.second_moment();
-    [
-        Coefficients {
-            mass: p.density * area,
-            damping: p.damping * area,
-            stiffness: p.stiffness,
-        },
-        Coefficients {
-            mass: p.density * inertia,
-            damping: p.damping * inertia,
-            stiffness: p.twist_stiffness,
-        },
-        Coefficients {
-            mass: p.density * inertia * 2.0,
-            damping: p.damping * inertia * 2.0,
-            stiffness: p.twist_stiffness,
-        },
-    ]
+/// Per-lane coefficients of the position and rotation blocks. The unused
+/// fourth lane copies a used one (its state stays zero; its matrix must be SPD).
+fn coefficients(p: &TubeParams) -> ([Coefficients; 4], [Coefficients; 4]) {
+    let (area, inertia) = (p.area(), p.second_moment());
+    let pos = Coefficients {
+        mass: p.density * area,
+        damping: p.damping * area,
+        stiffness: p.stiffness,
+    };
+    let rot = |j: f64| Coefficients {
+        mass: p.density * inertia * j,
+        damping: p.damping * inertia * j,
+        stiffness: p.twist_stiffness,
+    };
+    ([pos; 4], [rot(1.0), rot(2.0), rot(1.0), rot(2.0)])
+}
+
+/// A rest-frame rotation vector as the rotation block's lanes `[x, z, y, 0]`.
+fn rot_lanes(v: Vector3<f64>) -> [f64; 4] {
+    [v.x, v.z, v.y, 0.0]
+}
+
+/// The inverse of [`rot_lanes`].
+fn from_rot_lanes(r: &[f64; 4]) -> Vector3<f64> {
+    Vector3::new(r[0], r[2], r[1])
 }
 
 impl PaperTube {
@@ -100,7 +107,7 @@ impl PaperTube {
             }
         }
         let consts = StepConstants::new(&config.newmark);
-        let [cp, ct, ca] = coefficients(&config.params);
+        let (cp, cr) = coefficients(&config.params);
         let hp = held_rows(&config.supports, Field::Position);
         let hr = held_rows(&config.supports, Field::Rotation);
         let frame = match &config.rest {
@@ -108,8 +115,7 @@ impl PaperTube {
         };
         Ok(Self {
             pos: Block::new("F", nelt, &hp, cp, &unit, &consts)?,
-            rot_t: Block::new("G", nelt, &hr, ct, &unit, &consts)?,
-            rot_a: Block::new("G_axial", nelt, &hr, ca, &unit, &consts)?,
+            rot: Block::new("G", nelt, &hr, cr, &unit, &consts)?,
             config,
             h,
             unit,
@@ -159,44 +165,35 @@ impl PaperTube {
         let consts = self.consts;
         let hp = held_rows(&self.config.supports, Field::Position);
         let hr = held_rows(&self.config.supports, Field::Rotation);
-        let [cp, ct, ca] = coefficients(&self.config.params);
+        let (cp, cr) = coefficients(&self.config.params);
         let unit = self.unit;
-        let (x, v, a, l, d) = (
-            std::mem::take(&mut self.pos.x),
-            std::mem::take(&mut self.pos.v),
-            std::mem::take(&mut self.pos.a),
-            std::mem::take(&mut self.pos.load),
-            self.pos.density,
-        );
+        // Keep the state and loads; rebuild held rows, factors and couplings.
+        let keep = |b: &mut Block<4>| {
+            (
+                std::mem::take(&mut b.x),
+                std::mem::take(&mut b.v),
+                std::mem::take(&mut b.a),
+                std::mem::take(&mut b.load),
+                b.density,
+            )
+        };
+        let (pk, rk) = (keep(&mut self.pos), keep(&mut self.rot));
         self.pos = Block::new("F", nelt, &hp, cp, &unit, &consts)?;
+        self.rot = Block::new("G", nelt, &hr, cr, &unit, &consts)?;
         (
             self.pos.x,
             self.pos.v,
             self.pos.a,
             self.pos.load,
             self.pos.density,
-        ) = (x, v, a, l, d);
-        macro_rules! rebuild_rot {
-            ($blk:ident, $name:expr, $c:expr) => {{
-                let (x, v, a, l, d) = (
-                    std::mem::take(&mut self.$blk.x),
-                    std::mem::take(&mut self.$blk.v),
-                    std::mem::take(&mut self.$blk.a),
-                    std::mem::take(&mut self.$blk.load),
-                    self.$blk.density,
-                );
-                self.$blk = Block::new($name, nelt, &hr, $c, &unit, &consts)?;
-                (
-                    self.$blk.x,
-                    self.$blk.v,
-                    self.$blk.a,
-                    self.$blk.load,
-                    self.$blk.density,
-                ) = (x, v, a, l, d);
-            }};
-        }
-        rebuild_rot!(rot_t, "G", ct);
-        rebuild_rot!(rot_a, "G_axial", ca);
+        ) = pk;
+        (
+            self.rot.x,
+            self.rot.v,
+            self.rot.a,
+            self.rot.load,
+            self.rot.density,
+        ) = rk;
         self.epoch += 1;
         self.recompute_active();
         Ok(())
@@ -204,10 +201,9 @@ impl PaperTube {
 
     fn refactor(&mut self) -> Result<()> {
         let nelt = self.config.elements;
-        let [cp, ct, ca] = coefficients(&self.config.params);
-        self.pos.refactor(nelt, cp, &self.unit, &self.consts)?;
-        self.rot_t.refactor(nelt, ct, &self.unit, &self.consts)?;
-        self.rot_a.refactor(nelt, ca, &self.unit, &self.consts)?;
+        let (cp, cr) = coefficients(&self.config.params);
+        self.pos.refactor(nelt, cp, &self.consts)?;
+        self.rot.refactor(nelt, cr, &self.consts)?;
         self.epoch += 1;
         Ok(())
     }
@@ -217,8 +213,8 @@ impl PaperTube {
         self.h
     }
 
-    /// Number of scalar blocks the last step actually computed (0 to 3): the
-    /// blocks whose state, loads and targets were all zero were skipped.
+    /// Number of blocks the last step actually computed (0 to 2: position,
+    /// rotation): a block whose state, loads and targets were all zero was skipped.
     pub fn blocks_stepped(&self) -> usize {
         self.stepped_last
     }
@@ -237,8 +233,7 @@ impl PaperTube {
     /// Bytes of heap memory the tube holds.
     pub fn heap_bytes(&self) -> usize {
         self.pos.heap_bytes()
-            + self.rot_t.heap_bytes()
-            + self.rot_a.heap_bytes()
+            + self.rot.heap_bytes()
             + self.dens.capacity() * 8
             + self.config.supports.capacity() * std::mem::size_of::<Support>()
     }
@@ -247,9 +242,8 @@ impl PaperTube {
     /// targets), zero velocity, consistent acceleration. Both fields.
     pub fn solve_static(&mut self) -> Result<()> {
         let nelt = self.config.elements;
-        self.pos.solve_static(nelt, &self.unit, &self.dens)?;
-        self.rot_t.solve_static(nelt, &self.unit, &self.dens)?;
-        self.rot_a.solve_static(nelt, &self.unit, &self.dens)?;
+        self.pos.solve_static(nelt, &self.dens, Field::Position)?;
+        self.rot.solve_static(nelt, &self.dens, Field::Rotation)?;
         self.recompute_acceleration()
     }
 
@@ -257,12 +251,8 @@ impl PaperTube {
     /// `μ̂ Ã A = S - m̂ Ã V - K X` (free rows; held rows get `A = 0`).
     pub fn recompute_acceleration(&mut self) -> Result<()> {
         let nelt = self.config.elements;
-        self.pos
-            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
-        self.rot_t
-            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
-        self.rot_a
-            .recompute_acceleration(nelt, &self.unit, &self.dens)?;
+        self.pos.recompute_acceleration(nelt, &self.dens)?;
+        self.rot.recompute_acceleration(nelt, &self.dens)?;
         self.recompute_active();
         Ok(())
     }
@@ -311,8 +301,7 @@ impl PaperTube {
 
     fn recompute_active(&mut self) {
         self.pos.recompute_active();
-        self.rot_t.recompute_active();
-        self.rot_a.recompute_active();
+        self.rot.recompute_active();
     }
 
     fn check_s(&self, s: f64) -> Result<(usize, f64)> {
@@ -361,11 +350,7 @@ impl PaperTube {
                 let r = slot.of(&self.pos)[row];
                 Vector3::new(r[0], r[1], r[2])
             }
-            Field::Rotation => {
-                let t = slot.of(&self.rot_t)[row];
-                let a = slot.of(&self.rot_a)[row];
-                Vector3::new(t[0], t[1], a[0])
-            }
+            Field::Rotation => from_rot_lanes(&slot.of(&self.rot)[row]),
         };
         self.to_global(field, local)
     }
@@ -374,10 +359,7 @@ impl PaperTube {
         let v = self.to_local(field, value);
         match field {
             Field::Position => slot.of_mut(&mut self.pos)[row] = [v.x, v.y, v.z, 0.0],
-            Field::Rotation => {
-                slot.of_mut(&mut self.rot_t)[row] = [v.x, v.y];
-                slot.of_mut(&mut self.rot_a)[row] = [v.z];
-            }
+            Field::Rotation => slot.of_mut(&mut self.rot)[row] = rot_lanes(v),
         }
     }
 
@@ -407,10 +389,7 @@ impl PaperTube {
     fn mark_active(&mut self, field: Field) {
         match field {
             Field::Position => self.pos.active = true,
-            Field::Rotation => {
-                self.rot_t.recompute_active();
-                self.rot_a.recompute_active();
-            }
+            Field::Rotation => self.rot.active = true,
         }
     }
 
@@ -431,9 +410,10 @@ impl PaperTube {
                 }
             }
             Field::Rotation => {
-                self.rot_t.density = [v.x, v.y];
-                self.rot_a.density = [v.z];
-                self.mark_active(field);
+                self.rot.density = rot_lanes(v);
+                if q != Vector3::zeros() {
+                    self.rot.active = true;
+                }
             }
         }
         Ok(())
@@ -498,45 +478,26 @@ impl Slot {
     }
 }
 
-/// Per-block vectors → a global `DofVector` field (and back).
-fn lanes_to_global(
-    frame: &Matrix3<f64>,
-    field: Field,
-    p: &[[f64; 4]],
-    t: &[[f64; 2]],
-    a: &[[f64; 1]],
-    out: &mut DofVector,
-) {
-    match field {
-        Field::Position => {
-            for (o, r) in out.position.iter_mut().zip(p) {
-                *o = [r[0], r[1], r[2]];
-            }
-        }
-        Field::Rotation => {
-            for ((o, rt), ra) in out.rotation.iter_mut().zip(t).zip(a) {
-                let g = frame * Vector3::new(rt[0], rt[1], ra[0]);
-                *o = [g.x, g.y, g.z];
-            }
-        }
+/// Block vectors (position; rotation in the rest frame) → a global `DofVector`.
+fn lanes_to_global(frame: &Matrix3<f64>, p: &[[f64; 4]], r: &[[f64; 4]], out: &mut DofVector) {
+    for (o, v) in out.position.iter_mut().zip(p) {
+        *o = [v[0], v[1], v[2]];
+    }
+    for (o, v) in out.rotation.iter_mut().zip(r) {
+        let g = frame * from_rot_lanes(v);
+        *o = [g.x, g.y, g.z];
     }
 }
 
-/// One vector per block: position, transverse rotation, axial rotation.
-type BlockVectors = (Vec<[f64; 4]>, Vec<[f64; 2]>, Vec<[f64; 1]>);
-
-fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> BlockVectors {
+/// A global `DofVector` → block vectors.
+fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[f64; 4]>) {
     let p = v.position.iter().map(|r| [r[0], r[1], r[2], 0.0]).collect();
-    let (mut t, mut a) = (
-        Vec::with_capacity(v.rotation.len()),
-        Vec::with_capacity(v.rotation.len()),
-    );
-    for r in &v.rotation {
-        let l = frame.transpose() * Vector3::new(r[0], r[1], r[2]);
-        t.push([l.x, l.y]);
-        a.push([l.z]);
-    }
-    (p, t, a)
+    let r = v
+        .rotation
+        .iter()
+        .map(|r| rot_lanes(frame.transpose() * Vector3::new(r[0], r[1], r[2])))
+        .collect();
+    (p, r)
 }
 
 impl TubeModel for PaperTube {
@@ -558,12 +519,8 @@ impl TubeModel for PaperTube {
             kernel::step_block(&mut self.pos, &self.consts, &self.dens, self.simd);
             stepped += 1;
         }
-        if self.rot_t.active {
-            kernel::step_block(&mut self.rot_t, &self.consts, &self.dens, self.simd);
-            stepped += 1;
-        }
-        if self.rot_a.active {
-            kernel::step_block(&mut self.rot_a, &self.consts, &self.dens, self.simd);
+        if self.rot.active {
+            kernel::step_block(&mut self.rot, &self.consts, &self.dens, self.simd);
             stepped += 1;
         }
         self.stepped_last = stepped;
@@ -573,8 +530,7 @@ impl TubeModel for PaperTube {
         // divergence check that never scans the whole state.
         let last = self.pos.x.len() - 1;
         let finite = self.pos.x[last].iter().all(|v| v.is_finite())
-            && self.rot_t.x[last].iter().all(|v| v.is_finite())
-            && self.rot_a.x[last][0].is_finite();
+            && self.rot.x[last].iter().all(|v| v.is_finite());
         if finite {
             Ok(())
         } else {
@@ -584,11 +540,9 @@ impl TubeModel for PaperTube {
 
     fn clear_loads(&mut self) {
         self.pos.load.iter_mut().for_each(|r| *r = [0.0; 4]);
-        self.rot_t.load.iter_mut().for_each(|r| *r = [0.0; 2]);
-        self.rot_a.load.iter_mut().for_each(|r| *r = [0.0; 1]);
+        self.rot.load.iter_mut().for_each(|r| *r = [0.0; 4]);
         self.pos.density = [0.0; 4];
-        self.rot_t.density = [0.0; 2];
-        self.rot_a.density = [0.0; 1];
+        self.rot.density = [0.0; 4];
     }
 
     fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
@@ -638,18 +592,15 @@ impl TubeModel for PaperTube {
                     }
                 }
                 Field::Rotation => {
-                    if let Some(hd) = self.rot_t.held.iter_mut().find(|hd| hd.row == row) {
-                        hd.target = [v.x, v.y];
-                    }
-                    if let Some(hd) = self.rot_a.held.iter_mut().find(|hd| hd.row == row) {
-                        hd.target = [v.z];
+                    if let Some(hd) = self.rot.held.iter_mut().find(|hd| hd.row == row) {
+                        hd.target = rot_lanes(v);
                     }
                 }
             }
         }
         match field {
             Field::Position => self.pos.recompute_active(),
-            Field::Rotation => self.mark_active(field),
+            Field::Rotation => self.rot.recompute_active(),
         }
         Ok(())
     }
@@ -678,14 +629,13 @@ impl TubeModel for PaperTube {
     }
 
     fn energies(&self) -> Energies {
-        let (kp, ep) = self.pos.energies(&self.unit);
-        let (kt, et) = self.rot_t.energies(&self.unit);
-        let (ka, ea) = self.rot_a.energies(&self.unit);
+        let (kp, ep) = self.pos.energies();
+        let (kr, er) = self.rot.energies();
         Energies {
             kinetic_position: kp,
-            kinetic_rotation: kt + ka,
+            kinetic_rotation: kr,
             elastic_position: ep,
-            elastic_rotation: et + ea,
+            elastic_rotation: er,
         }
     }
 
@@ -693,36 +643,27 @@ impl TubeModel for PaperTube {
         if !self.has_layout(out) {
             *out = DofVector::zeros(self.config.elements);
         }
-        let p = self.pos.dynamic_residual(&self.unit, &self.dens, true);
-        let t = self.rot_t.dynamic_residual(&self.unit, &self.dens, true);
-        let a = self.rot_a.dynamic_residual(&self.unit, &self.dens, true);
-        lanes_to_global(&self.frame, Field::Position, &p, &t, &a, out);
-        lanes_to_global(&self.frame, Field::Rotation, &p, &t, &a, out);
+        let p = self.pos.dynamic_residual(&self.dens, true);
+        let r = self.rot.dynamic_residual(&self.dens, true);
+        lanes_to_global(&self.frame, &p, &r, out);
     }
 
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
         if !self.has_layout(out) {
             *out = DofVector::zeros(self.config.elements);
         }
-        let (p, t, a) = global_to_lanes(&self.frame, v);
-        let (mut op, mut ot, mut oa) = (p.clone(), t.clone(), a.clone());
-        self.pos
-            .apply_tangent(&self.unit, &self.consts, &p, &mut op);
-        self.rot_t
-            .apply_tangent(&self.unit, &self.consts, &t, &mut ot);
-        self.rot_a
-            .apply_tangent(&self.unit, &self.consts, &a, &mut oa);
-        lanes_to_global(&self.frame, Field::Position, &op, &ot, &oa, out);
-        lanes_to_global(&self.frame, Field::Rotation, &op, &ot, &oa, out);
+        let (p, r) = global_to_lanes(&self.frame, v);
+        let (mut op, mut or) = (p.clone(), r.clone());
+        self.pos.apply_tangent(&self.consts, &p, &mut op);
+        self.rot.apply_tangent(&self.consts, &r, &mut or);
+        lanes_to_global(&self.frame, &op, &or, out);
     }
 
     fn solve_tangent(&self, b: &mut DofVector) {
-        let (mut p, mut t, mut a) = global_to_lanes(&self.frame, b);
-        self.pos.factor.solve_lanes(&mut p);
-        self.rot_t.factor.solve_lanes(&mut t);
-        self.rot_a.factor.solve_lanes(&mut a);
-        lanes_to_global(&self.frame, Field::Position, &p, &t, &a, b);
-        lanes_to_global(&self.frame, Field::Rotation, &p, &t, &a, b);
+        let (mut p, mut r) = global_to_lanes(&self.frame, b);
+        self.pos.factor.solve(&mut p);
+        self.rot.factor.solve(&mut r);
+        lanes_to_global(&self.frame, &p, &r, b);
     }
 
     fn factorisation_epoch(&self) -> u64 {

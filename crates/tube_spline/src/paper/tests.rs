@@ -118,7 +118,7 @@ fn undamped_energy_is_conserved_over_6000_steps() {
         tube.step().unwrap();
         worst = worst.max((tube.energies().total() - e0).abs() / e0);
     }
-    assert_eq!(tube.blocks_stepped(), 3);
+    assert_eq!(tube.blocks_stepped(), 2);
     assert!(worst < 1e-10, "relative energy drift {worst:e}");
 }
 
@@ -431,9 +431,9 @@ fn solve_tangent_inverts_apply_tangent_on_free_rows() {
 }
 
 #[test]
-fn planar_motion_skips_the_resting_blocks_and_leaves_them_exactly_zero() {
-    // Release: force along y, torque about z (transverse for a tube along x):
-    // the axial-rotation block never runs; unused lanes stay exactly zero.
+fn resting_blocks_are_skipped_and_unused_lanes_stay_exactly_zero() {
+    // Release: force along y, torque about z. The x and z positions and the
+    // x and y rotations never move: bit-exact zeros, whatever the lanes do.
     let mut tube = Release::new(16, ReleaseBc::Pinned).build().unwrap();
     for _ in 0..50 {
         tube.step().unwrap();
@@ -447,16 +447,33 @@ fn planar_motion_skips_the_resting_blocks_and_leaves_them_exactly_zero() {
             (0.0, 0.0, 0.0, 0.0)
         );
     }
-    // a tube with nothing on it steps nothing at all
+    // A tube with nothing on it steps nothing at all ...
     let mut idle = benchmark(16);
     idle.step().unwrap();
     assert_eq!(idle.blocks_stepped(), 0);
-    // and wakes when loaded
+    // ... wakes only the loaded field ...
     idle.add_point_torque(6.0, Vector3::new(0.1, 0.0, 0.0))
         .unwrap();
     idle.step().unwrap();
     assert_eq!(idle.blocks_stepped(), 1);
     assert!(idle.node_dofs(Field::Rotation, 8).unwrap().value.x > 0.0);
+    assert_eq!(
+        idle.node_dofs(Field::Position, 8).unwrap().value,
+        Vector3::zeros()
+    );
+    // ... and a prescribed motion wakes its field too.
+    idle.prescribe(
+        0,
+        Field::Position,
+        NodeDofs {
+            value: Vector3::new(0.0, 0.01, 0.0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    idle.step().unwrap();
+    assert_eq!(idle.blocks_stepped(), 2);
+    assert!((idle.node_dofs(Field::Position, 0).unwrap().value.y - 0.01).abs() < 1e-15);
 }
 
 #[test]
