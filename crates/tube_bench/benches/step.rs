@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use std::hint::black_box;
 use std::time::Duration;
 use tube_spline::scenario::{Release, ReleaseBc};
-use tube_spline::{PaperTube, TubeModel};
+use tube_spline::{Kernel, PaperTube, TubeModel};
 
 const ELEMENTS: [usize; 7] = [16, 64, 128, 256, 512, 1024, 4096];
 
@@ -35,6 +35,27 @@ fn step(c: &mut Criterion) {
     }
 }
 
+/// The same step with each kernel build this CPU runs: the portable one is
+/// the in-run baseline for the SIMD builds.
+fn kernels(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step/kernel");
+    g.warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    for n in [128, 1024] {
+        for kernel in [Kernel::Portable, Kernel::Avx2Fma, Kernel::Avx512Vl] {
+            if !kernel.is_available() {
+                continue;
+            }
+            let mut tube = release(n, true).build().unwrap();
+            tube.set_kernel(kernel).unwrap();
+            g.bench_with_input(BenchmarkId::new(format!("{kernel:?}"), n), &n, |b, _| {
+                b.iter(|| tube.step().unwrap())
+            });
+        }
+    }
+    g.finish();
+}
+
 fn setup(c: &mut Criterion) {
     let mut g = c.benchmark_group("setup");
     g.warm_up_time(Duration::from_millis(300))
@@ -48,5 +69,5 @@ fn setup(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, setup);
+criterion_group!(benches, step, kernels, setup);
 criterion_main!(benches);

@@ -8,12 +8,14 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub struct CountingAllocator;
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
+static COUNT: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         let p = unsafe { System.alloc(layout) };
         if !p.is_null() {
             LIVE.fetch_add(layout.size(), Ordering::Relaxed);
+            COUNT.fetch_add(1, Ordering::Relaxed);
         }
         p
     }
@@ -27,6 +29,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         let p = unsafe { System.alloc_zeroed(layout) };
         if !p.is_null() {
             LIVE.fetch_add(layout.size(), Ordering::Relaxed);
+            COUNT.fetch_add(1, Ordering::Relaxed);
         }
         p
     }
@@ -36,6 +39,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         if !p.is_null() {
             LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
             LIVE.fetch_add(new_size, Ordering::Relaxed);
+            COUNT.fetch_add(1, Ordering::Relaxed);
         }
         p
     }
@@ -44,6 +48,11 @@ unsafe impl GlobalAlloc for CountingAllocator {
 /// Live heap bytes right now (0 unless [`CountingAllocator`] is the global allocator).
 pub fn live_bytes() -> usize {
     LIVE.load(Ordering::Relaxed)
+}
+
+/// Allocations (and reallocations) made so far.
+pub fn allocations() -> usize {
+    COUNT.load(Ordering::Relaxed)
 }
 
 /// Bytes that `build` leaves allocated in what it returns (counted while the

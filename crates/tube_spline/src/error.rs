@@ -72,6 +72,9 @@ pub enum TubeError {
         got: usize,
         expected: usize,
     },
+    /// The requested step kernel needs CPU features this machine lacks.
+    #[error("kernel {kernel} is not available on this CPU")]
+    KernelUnavailable { kernel: String },
     /// The state became non-finite during a step (cannot happen for finite
     /// input in the linear model; kept for the models that can diverge).
     #[error("the state became non-finite at step {step}")]

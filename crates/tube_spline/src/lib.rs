@@ -79,5 +79,5 @@ pub mod testing;
 pub use error::{Field, Result, TubeError};
 pub use geometry::{FrameSample, RestShape};
 pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
-pub use paper::PaperTube;
+pub use paper::{Kernel, PaperTube};
 pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};

@@ -17,59 +17,72 @@
 use super::block::{Block, Correction, Held, LaneFactor, StepConstants, Unit};
 use super::lanes::{Lane, Portable};
 
-/// The register type of a `W`-lane block on this CPU's fast path.
-pub(crate) trait FastLanes<const W: usize> {
-    fn step_fast(blk: &mut Block<W>, k: &StepConstants, dens: &[f64]);
+/// Which build of the step kernel runs. All give the same results to
+/// round-off; the fused multiply-add ones differ from `Portable` in the last
+/// bits, so for bit-identical runs across machines pick `Portable`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// Plain `f64` arithmetic, any CPU.
+    Portable,
+    /// x86-64 AVX2 + FMA: one 256-bit register per row.
+    Avx2Fma,
+    /// x86-64 AVX-512VL on 256-bit registers: the same code with the factor
+    /// and stencil coefficients broadcast inside the FMAs (fewer uops).
+    Avx512Vl,
 }
 
-macro_rules! fast_lanes {
-    ($w:literal, $ty:ident) => {
-        impl FastLanes<$w> for Block<$w> {
-            fn step_fast(blk: &mut Block<$w>, k: &StepConstants, dens: &[f64]) {
-                #[cfg(target_arch = "x86_64")]
-                {
-                    #[target_feature(enable = "avx2,fma")]
-                    fn avx2_fma(blk: &mut Block<$w>, k: &StepConstants, dens: &[f64]) {
-                        dispatch::<$w, super::lanes::x86::$ty>(blk, k, dens);
-                    }
-                    // SAFETY: only called when `simd_available()` said yes.
-                    unsafe { avx2_fma(blk, k, dens) }
+impl Kernel {
+    /// The fastest kernel this CPU runs.
+    pub fn best_available() -> Self {
+        [Kernel::Avx512Vl, Kernel::Avx2Fma]
+            .into_iter()
+            .find(|k| k.is_available())
+            .unwrap_or(Kernel::Portable)
+    }
+
+    /// Whether this CPU can run it.
+    pub fn is_available(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            match self {
+                Kernel::Portable => true,
+                Kernel::Avx2Fma => has!("avx2") && has!("fma"),
+                Kernel::Avx512Vl => {
+                    has!("avx2") && has!("fma") && has!("avx512f") && has!("avx512vl")
                 }
-                #[cfg(not(target_arch = "x86_64"))]
-                dispatch::<$w, Portable<$w>>(blk, k, dens);
             }
         }
-    };
-}
-fast_lanes!(4, F64x4);
-
-/// Step `blk` by one `dt`. `dens` is the assembled `∫φ` of a unit density.
-/// `simd` must only be true when [`simd_available`] is.
-pub(crate) fn step_block<const W: usize>(
-    blk: &mut Block<W>,
-    k: &StepConstants,
-    dens: &[f64],
-    simd: bool,
-) where
-    Block<W>: FastLanes<W>,
-{
-    if simd {
-        <Block<W> as FastLanes<W>>::step_fast(blk, k, dens);
-    } else {
-        dispatch::<W, Portable<W>>(blk, k, dens);
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self == Kernel::Portable
+        }
     }
 }
 
-/// Whether the CPU has what the fast kernel is compiled for.
-pub(crate) fn simd_available() -> bool {
+/// Step `blk` by one `dt` with `kernel`, which must be available (checked
+/// when it was chosen). `dens` is the assembled `∫φ` of a unit density.
+pub(crate) fn step_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        use super::lanes::x86::F64x4;
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2_fma(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) {
+            dispatch::<4, F64x4>(blk, k, dens);
+        }
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+        fn avx512vl(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) {
+            dispatch::<4, F64x4>(blk, k, dens);
+        }
+        match kernel {
+            // SAFETY: a kernel is only ever chosen after `is_available()`.
+            Kernel::Avx512Vl => return unsafe { avx512vl(blk, k, dens) },
+            Kernel::Avx2Fma => return unsafe { avx2_fma(blk, k, dens) },
+            Kernel::Portable => {}
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    let _ = kernel;
+    dispatch::<4, Portable<4>>(blk, k, dens);
 }
 
 /// Where the factor entries of a row come from: one scalar factorisation
@@ -384,20 +397,21 @@ impl<const W: usize, L: Lane<W>> Rhs<'_, W, L> {
     ) {
         let xw = &xw[..COLS];
         let vw = &vw[..COLS];
+        // Column by column: each window row is loaded once for the node's
+        // three rows; two accumulators per (row, matrix) keep the chains short.
+        let mut mv = [L::zero(); 3];
+        let mut kx = [L::zero(); 3];
+        for c in 0..COLS {
+            let (vc, xc) = (L::load(&vw[c]), L::load(&xw[c]));
+            for kk in 0..3 {
+                mv[kk] = L::madd(L::splat(ms[kk][c]), vc, mv[kk]);
+                kx[kk] = L::madd(L::splat(ss[kk][c]), xc, kx[kk]);
+            }
+        }
         for kk in 0..3 {
             let row = row0 + kk;
-            // Separate accumulators for the two matrices and the column
-            // nodes: short dependency chains, so rows overlap in the pipeline.
-            let mut acc = [L::zero(); 6];
-            for c in 0..COLS {
-                let g = c / 3;
-                acc[g] = L::madd(L::splat(ms[kk][c]), L::load(&vw[c]), acc[g]);
-                acc[3 + g] = L::madd(L::splat(ss[kk][c]), L::load(&xw[c]), acc[3 + g]);
-            }
-            let mv = L::add(L::add(acc[0], acc[1]), acc[2]);
-            let kx = L::add(L::add(acc[3], acc[4]), acc[5]);
             let s = L::madd(L::splat(self.dens[row]), self.q, L::load(&self.load[row]));
-            L::madd(self.sv, mv, L::madd(self.sx, kx, s)).store(&mut a[row]);
+            L::madd(self.sv, mv[kk], L::madd(self.sx, kx[kk], s)).store(&mut a[row]);
         }
     }
 }

@@ -17,7 +17,6 @@ pub(crate) trait Lane<const W: usize>: Copy {
     fn madd(a: Self, b: Self, c: Self) -> Self;
     /// `c - a * b`.
     fn nmadd(a: Self, b: Self, c: Self) -> Self;
-    fn add(a: Self, b: Self) -> Self;
     fn mul(a: Self, b: Self) -> Self;
 }
 
@@ -53,10 +52,6 @@ impl<const W: usize> Lane<W> for Portable<W> {
     #[inline(always)]
     fn nmadd(a: Self, b: Self, c: Self) -> Self {
         Self(std::array::from_fn(|l| c.0[l] - a.0[l] * b.0[l]))
-    }
-    #[inline(always)]
-    fn add(a: Self, b: Self) -> Self {
-        Self(std::array::from_fn(|l| a.0[l] + b.0[l]))
     }
     #[inline(always)]
     fn mul(a: Self, b: Self) -> Self {
@@ -110,10 +105,6 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn nmadd(a: Self, b: Self, c: Self) -> Self {
             Self(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) })
-        }
-        #[inline(always)]
-        fn add(a: Self, b: Self) -> Self {
-            Self(unsafe { _mm256_add_pd(a.0, b.0) })
         }
         #[inline(always)]
         fn mul(a: Self, b: Self) -> Self {

@@ -22,6 +22,8 @@ use block::{Block, Coefficients, StepConstants, Unit};
 use nalgebra::{Matrix3, Vector3};
 use stencil::NodeStencil;
 
+pub use kernel::Kernel;
+
 /// The paper's oriented-spline tube (see the module docs).
 #[derive(Clone, Debug)]
 pub struct PaperTube {
@@ -41,7 +43,7 @@ pub struct PaperTube {
     time: f64,
     steps: u64,
     epoch: u64,
-    simd: bool,
+    kernel: Kernel,
     stepped_last: usize,
 }
 
@@ -125,7 +127,7 @@ impl PaperTube {
             time: 0.0,
             steps: 0,
             epoch: 0,
-            simd: kernel::simd_available(),
+            kernel: Kernel::best_available(),
             stepped_last: 0,
         })
     }
@@ -219,15 +221,21 @@ impl PaperTube {
         self.stepped_last
     }
 
-    /// Whether the step runs the AVX2+FMA build of the kernel.
-    pub fn uses_simd(&self) -> bool {
-        self.simd
+    /// The step kernel in use (the fastest available by default).
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
     }
 
-    /// Force the portable kernel (for comparisons; results differ from the
-    /// FMA kernel in the last bits).
-    pub fn set_simd(&mut self, enabled: bool) {
-        self.simd = enabled && kernel::simd_available();
+    /// Choose the step kernel (e.g. `Portable` for bit-identical results
+    /// across CPUs, or to compare builds).
+    pub fn set_kernel(&mut self, kernel: Kernel) -> Result<()> {
+        if !kernel.is_available() {
+            return Err(TubeError::KernelUnavailable {
+                kernel: format!("{kernel:?}"),
+            });
+        }
+        self.kernel = kernel;
+        Ok(())
     }
 
     /// Bytes of heap memory the tube holds.
@@ -516,11 +524,11 @@ impl TubeModel for PaperTube {
     fn step(&mut self) -> Result<()> {
         let mut stepped = 0;
         if self.pos.active {
-            kernel::step_block(&mut self.pos, &self.consts, &self.dens, self.simd);
+            kernel::step_block(&mut self.pos, &self.consts, &self.dens, self.kernel);
             stepped += 1;
         }
         if self.rot.active {
-            kernel::step_block(&mut self.rot, &self.consts, &self.dens, self.simd);
+            kernel::step_block(&mut self.rot, &self.consts, &self.dens, self.kernel);
             stepped += 1;
         }
         self.stepped_last = stepped;
@@ -571,7 +579,13 @@ impl TubeModel for PaperTube {
             .filter(|s| s.holds.holds(field))
             .ok_or(TubeError::NodeNotHeld { node, field })?;
         let h = self.h;
-        let mut rows = vec![(3 * node, dofs.value)];
+        // (row, value) of each held DOF: the value, and for PaperClamp the
+        // scaled derivatives too. A fixed array: prescribing is per step.
+        let mut rows = [
+            (3 * node, dofs.value),
+            (usize::MAX, dofs.d1),
+            (usize::MAX, dofs.d2),
+        ];
         match support.kind {
             SupportKind::Fixed => {
                 if dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros() {
@@ -579,11 +593,11 @@ impl TubeModel for PaperTube {
                 }
             }
             SupportKind::PaperClamp => {
-                rows.push((3 * node + 1, dofs.d1 * h));
-                rows.push((3 * node + 2, dofs.d2 * (h * h)));
+                rows[1] = (3 * node + 1, dofs.d1 * h);
+                rows[2] = (3 * node + 2, dofs.d2 * (h * h));
             }
         }
-        for (row, value) in rows {
+        for (row, value) in rows.into_iter().filter(|r| r.0 != usize::MAX) {
             let v = self.to_local(field, value);
             match field {
                 Field::Position => {

@@ -480,17 +480,26 @@ fn resting_blocks_are_skipped_and_unused_lanes_stay_exactly_zero() {
 fn simd_and_portable_kernels_agree() {
     let mut a = Release::new(20, ReleaseBc::Clamped).build().unwrap();
     let mut b = a.clone();
-    b.set_simd(false);
+    b.set_kernel(Kernel::Portable).unwrap();
+    let mut c = a.clone();
+    if Kernel::Avx2Fma.is_available() {
+        c.set_kernel(Kernel::Avx2Fma).unwrap();
+    }
     a.add_point_force(3.0, Vector3::new(0.1, 0.2, 0.3)).unwrap();
     b.add_point_force(3.0, Vector3::new(0.1, 0.2, 0.3)).unwrap();
+    c.add_point_force(3.0, Vector3::new(0.1, 0.2, 0.3)).unwrap();
     for _ in 0..500 {
         a.step().unwrap();
         b.step().unwrap();
+        c.step().unwrap();
     }
     for j in 0..=20 {
         for f in [Field::Position, Field::Rotation] {
-            let d = (a.node_dofs(f, j).unwrap().value - b.node_dofs(f, j).unwrap().value).norm();
-            assert!(d < 1e-12, "{f} node {j}: {d:e}");
+            let va = a.node_dofs(f, j).unwrap().value;
+            for other in [&b, &c] {
+                let d = (va - other.node_dofs(f, j).unwrap().value).norm();
+                assert!(d < 1e-12, "{f} node {j}: {d:e}");
+            }
         }
     }
 }
