@@ -2,21 +2,11 @@
 //! of model.md, in space (time error removed with the Newmark-exact modal
 //! solution) and in time (against the continuum solution, fine mesh).
 
-use nalgebra::Vector3;
 use serde::Serialize;
-use tube_spline::exact::{self, StringMode};
-use tube_spline::{
-    Field, Newmark, NodeDofs, PaperTube, Result as TubeResult, TubeConfig, TubeModel, TubeParams,
-};
+use tube_spline::scenario::ModeRun;
+use tube_spline::{Field, Result as TubeResult, TubeParams};
 
-/// Errors of one mode run, relative to the amplitude, max over 8 samples per element.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct ModeError {
-    /// Against `T_newmark(t) sin(κ s)`: the spatial error alone.
-    pub space: f64,
-    /// Against the continuum `T(t) sin(κ s)`.
-    pub full: f64,
-}
+pub use tube_spline::scenario::ModeError;
 
 /// Run mode `mode` of the position field (y component) for `steps` steps.
 pub fn mode_error(
@@ -26,49 +16,15 @@ pub fn mode_error(
     dt: f64,
     steps: usize,
 ) -> TubeResult<ModeError> {
-    let newmark = Newmark::average_acceleration(dt);
-    let mut tube = PaperTube::new(TubeConfig {
+    ModeRun {
         params,
-        newmark,
-        ..TubeConfig::paper_benchmark(elements)
-    })?;
-    let amp = 0.1;
-    let m = StringMode {
-        n: mode,
-        length: params.length,
-        wave_speed: exact::position_wave_speed(&params),
-        gamma: exact::damping_rate(&params),
-        amplitude: amp,
-    };
-    tube.interpolate_state(
-        Field::Position,
-        |s| {
-            let (u, d1, d2) = m.shape(s);
-            NodeDofs {
-                value: Vector3::new(0.0, u, 0.0),
-                d1: Vector3::new(0.0, d1, 0.0),
-                d2: Vector3::new(0.0, d2, 0.0),
-            }
-        },
-        |_| NodeDofs::default(),
-    )?;
-    tube.recompute_acceleration()?;
-    for _ in 0..steps {
-        tube.step()?;
+        field: Field::Position,
+        mode,
+        elements,
+        dt,
+        steps,
     }
-    let t = steps as f64 * dt;
-    let tn = exact::newmark_time_factor(m.omega(), m.gamma, &newmark, steps);
-    let (mut space, mut full): (f64, f64) = (0.0, 0.0);
-    for i in 0..=8 * elements {
-        let s = params.length * i as f64 / (8 * elements) as f64;
-        let u = tube.field_at(Field::Position, s)?.value.y;
-        space = space.max((u - tn * m.shape(s).0).abs());
-        full = full.max((u - m.displacement(s, t)).abs());
-    }
-    Ok(ModeError {
-        space: space / amp,
-        full: full / amp,
-    })
+    .run()
 }
 
 /// One line of the spatial table: a mode, its errors per Nelt and the orders between them.

@@ -122,71 +122,28 @@ fn release_flags_reach_the_model() {
 
 #[test]
 fn bad_arguments_fail_with_a_message() {
-    for args in [
+    let release = |extra: &[&'static str]| {
+        let mut a = vec!["release", "--elements", "4", "--steps", "1", "--json"];
+        a.extend_from_slice(extra);
+        a
+    };
+    let mut cases = vec![
         vec!["release", "--elements", "0", "--steps", "1", "--json"],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--a",
-            "0.5",
-            "--json",
-        ],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--dt",
-            "-1",
-            "--json",
-        ],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--beta2",
-            "0.25",
-            "--json",
-        ],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--force",
-            "1,2",
-            "--json",
-        ],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--force",
-            "1,nan,2",
-            "--json",
-        ],
-        vec![
-            "release",
-            "--elements",
-            "4",
-            "--steps",
-            "1",
-            "--bc",
-            "glued",
-            "--json",
-        ],
         vec!["release", "--steps", "1", "--json"],
         vec!["nonsense"],
+    ];
+    for extra in [
+        &["--a", "0.5"][..],
+        &["--dt", "-1"],
+        &["--beta2", "0.25"],
+        &["--force", "1,2"],
+        &["--force", "1,nan,2"],
+        &["--bc", "glued"],
+        &["--k", "0"],
     ] {
+        cases.push(release(extra));
+    }
+    for args in cases {
         let (ok, out, err) = bench(&args);
         assert!(!ok, "{args:?} should fail");
         assert!(out.is_empty(), "{args:?} printed {out}");

@@ -77,16 +77,7 @@ pub fn evaluate(x: f64) -> BasisValues {
 mod tests {
     use super::*;
 
-    /// Power-basis coefficients (ξ⁰ … ξ⁵) of Eq. 31-32, written out
-    /// independently of the Horner forms above.
-    const COEFFS: [[f64; 6]; 6] = [
-        [1.0, 0.0, 0.0, -10.0, 15.0, -6.0],
-        [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
-        [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
-        [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
-        [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
-        [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
-    ];
+    use crate::testing::HERMITE_POWER_COEFFS as COEFFS;
 
     fn power(k: usize, d: usize, x: f64) -> f64 {
         let mut sum = 0.0;

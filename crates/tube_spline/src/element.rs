@@ -66,15 +66,7 @@ impl Default for ReferenceElement {
 mod tests {
     use super::*;
 
-    // Power-basis coefficients, independent of basis.rs's Horner forms.
-    const COEFFS: [[f64; 6]; 6] = [
-        [1.0, 0.0, 0.0, -10.0, 15.0, -6.0],
-        [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
-        [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
-        [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
-        [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
-        [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
-    ];
+    use crate::testing::HERMITE_POWER_COEFFS as COEFFS;
 
     fn deriv(c: &[f64; 6]) -> [f64; 6] {
         let mut d = [0.0; 6];

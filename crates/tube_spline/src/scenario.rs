@@ -73,3 +73,79 @@ impl Release {
         tube.recompute_acceleration()
     }
 }
+
+/// Errors of one exact-mode run, relative to the amplitude, as the max over
+/// 8 samples per element (ends included).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeError {
+    /// Against `T_newmark(t) sin(κ s)`, the Newmark-exact modal solution:
+    /// the spatial error alone.
+    pub space: f64,
+    /// Against the continuum solution `T(t) sin(κ s)`.
+    pub full: f64,
+}
+
+/// A single exact mode of model.md (`Fixed` at node 0, free tip), on the
+/// transverse y component of one field of the benchmark tube along +x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeRun {
+    pub params: TubeParams,
+    pub field: crate::Field,
+    /// Mode number `n ≥ 1`.
+    pub mode: usize,
+    pub elements: usize,
+    pub dt: f64,
+    pub steps: usize,
+}
+
+impl ModeRun {
+    /// Start from `A sin(κ_n s)` at rest (Hermite-interpolated), step, and
+    /// compare with the exact solutions.
+    pub fn run(&self) -> Result<ModeError> {
+        use crate::exact::{self, StringMode};
+        use crate::{Field, NodeDofs};
+        let newmark = Newmark::average_acceleration(self.dt);
+        let p = self.params;
+        let mut tube = PaperTube::new(TubeConfig {
+            params: p,
+            newmark,
+            ..TubeConfig::paper_benchmark(self.elements)
+        })?;
+        let amp = 0.1;
+        let wave_speed = match self.field {
+            Field::Position => exact::position_wave_speed(&p),
+            Field::Rotation => exact::rotation_wave_speed(&p, false),
+        };
+        let m = StringMode {
+            n: self.mode,
+            length: p.length,
+            wave_speed,
+            gamma: exact::damping_rate(&p),
+            amplitude: amp,
+        };
+        let along_y = |(u, d1, d2): (f64, f64, f64)| NodeDofs {
+            value: Vector3::new(0.0, u, 0.0),
+            d1: Vector3::new(0.0, d1, 0.0),
+            d2: Vector3::new(0.0, d2, 0.0),
+        };
+        tube.interpolate_state(self.field, |s| along_y(m.shape(s)), |_| NodeDofs::default())?;
+        tube.recompute_acceleration()?;
+        for _ in 0..self.steps {
+            tube.step()?;
+        }
+        let t = self.steps as f64 * self.dt;
+        let tn = exact::newmark_time_factor(m.omega(), m.gamma, &newmark, self.steps);
+        let (mut space, mut full): (f64, f64) = (0.0, 0.0);
+        let samples = 8 * self.elements;
+        for i in 0..=samples {
+            let s = p.length * i as f64 / samples as f64;
+            let u = tube.field_at(self.field, s)?.value.y;
+            space = space.max((u - tn * m.shape(s).0).abs());
+            full = full.max((u - m.displacement(s, t)).abs());
+        }
+        Ok(ModeError {
+            space: space / amp,
+            full: full / amp,
+        })
+    }
+}

@@ -25,3 +25,14 @@ impl SplitMix64 {
         lo + (hi - lo) * u
     }
 }
+
+/// Power-basis coefficients (ξ⁰ … ξ⁵) of the six quintic Hermite functions
+/// (Eq. 31-32), written out independently of `basis`'s Horner forms.
+pub const HERMITE_POWER_COEFFS: [[f64; 6]; 6] = [
+    [1.0, 0.0, 0.0, -10.0, 15.0, -6.0],
+    [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
+    [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
+    [0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+    [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
+    [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
+];

@@ -84,6 +84,9 @@ pub(crate) struct Unit {
     pub stiffness: NodeStencil,
 }
 
+/// Interleaved factors: `(l5, dinv)`.
+type Interleaved<const P: usize> = (Vec<[f64; P]>, Vec<[f64; P]>);
+
 /// `L D Lᵀ` of the step matrix of every lane.
 #[derive(Clone, Debug)]
 pub(crate) enum LaneFactor<const W: usize> {
@@ -280,35 +283,34 @@ impl<const W: usize> Block<W> {
                 self.name,
             )?));
         }
-        let n = 3 * (nelt + 1);
         if W == 4 && (0..W).all(|l| scales[l] == scales[l % 2]) {
-            let mut l5 = vec![[0.0; 2]; 5 * n];
-            let mut dinv = vec![[0.0; 2]; n];
-            for l in 0..2 {
-                let (fm, fk) = scales[l];
-                let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), self.name)?;
-                for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
-                    dst[l] = *src;
-                }
-                for (dst, src) in dinv.iter_mut().zip(f.inverse_pivots()) {
-                    dst[l] = *src;
-                }
-            }
+            let (l5, dinv) = self.interleaved::<2>(nelt, &scales[..2])?;
             return Ok(LaneFactor::Paired { l5, dinv });
         }
-        let mut l5 = vec![[0.0; W]; 5 * n];
-        let mut dinv = vec![[0.0; W]; n];
-        for l in 0..W {
-            let (fm, fk) = scales[l];
+        let (l5, dinv) = self.interleaved::<W>(nelt, &scales)?;
+        Ok(LaneFactor::PerLane { l5, dinv })
+    }
+
+    /// Factor `P` scalar systems and interleave them: `(l5, dinv)` with
+    /// entry `[p]` from system `p`.
+    fn interleaved<const P: usize>(
+        &self,
+        nelt: usize,
+        scales: &[(f64, f64)],
+    ) -> Result<Interleaved<P>> {
+        let n = 3 * (nelt + 1);
+        let mut l5 = vec![[0.0; P]; 5 * n];
+        let mut dinv = vec![[0.0; P]; n];
+        for (p, &(fm, fk)) in scales.iter().enumerate().take(P) {
             let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), self.name)?;
             for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
-                dst[l] = *src;
+                dst[p] = *src;
             }
             for (dst, src) in dinv.iter_mut().zip(f.inverse_pivots()) {
-                dst[l] = *src;
+                dst[p] = *src;
             }
         }
-        Ok(LaneFactor::PerLane { l5, dinv })
+        Ok((l5, dinv))
     }
 
     /// Per lane, `F = fm M_unit + fk S_unit`.

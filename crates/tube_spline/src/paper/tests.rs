@@ -3,8 +3,8 @@
 
 use super::*;
 use crate::FrameSample;
-use crate::exact::{self, StringMode};
-use crate::scenario::{Release, ReleaseBc};
+use crate::exact;
+use crate::scenario::{ModeRun, Release, ReleaseBc};
 use nalgebra::{Rotation3, Unit as NUnit};
 
 fn benchmark(elements: usize) -> PaperTube {
@@ -166,57 +166,22 @@ fn mode_run(
     dt: f64,
     params: TubeParams,
 ) -> (f64, f64) {
-    // Returns (max nodal error against the Newmark-exact modal solution,
-    //          max nodal error against the continuum solution), relative to A.
-    let newmark = Newmark::average_acceleration(dt);
-    let mut tube = PaperTube::new(TubeConfig {
+    // (spatial error, full error), relative to the amplitude.
+    let e = ModeRun {
         params,
-        newmark,
-        ..TubeConfig::paper_benchmark(nelt)
-    })
-    .unwrap();
-    let amp = 0.1;
-    let (field, c) = if field_rot {
-        (Field::Rotation, exact::rotation_wave_speed(&params, false))
-    } else {
-        (Field::Position, exact::position_wave_speed(&params))
-    };
-    let m = StringMode {
-        n: mode,
-        length: params.length,
-        wave_speed: c,
-        gamma: exact::damping_rate(&params),
-        amplitude: amp,
-    };
-    // y component: transverse for both fields of a tube along +x.
-    tube.interpolate_state(
-        field,
-        |s| {
-            let (u, d1, d2) = m.shape(s);
-            NodeDofs {
-                value: Vector3::new(0.0, u, 0.0),
-                d1: Vector3::new(0.0, d1, 0.0),
-                d2: Vector3::new(0.0, d2, 0.0),
-            }
+        field: if field_rot {
+            Field::Rotation
+        } else {
+            Field::Position
         },
-        |_| NodeDofs::default(),
-    )
+        mode,
+        elements: nelt,
+        dt,
+        steps,
+    }
+    .run()
     .unwrap();
-    tube.recompute_acceleration().unwrap();
-    for _ in 0..steps {
-        tube.step().unwrap();
-    }
-    let t = steps as f64 * dt;
-    let tn = exact::newmark_time_factor(m.omega(), m.gamma, &newmark, steps);
-    let (mut e_space, mut e_full): (f64, f64) = (0.0, 0.0);
-    // Sample 8 points per element (ends included), not just the nodes.
-    for i in 0..=8 * nelt {
-        let s = params.length * i as f64 / (8 * nelt) as f64;
-        let u = tube.field_at(field, s).unwrap().value.y;
-        e_space = e_space.max((u - tn * m.shape(s).0).abs());
-        e_full = e_full.max((u - m.displacement(s, t)).abs());
-    }
-    (e_space / amp, e_full / amp)
+    (e.space, e.full)
 }
 
 #[test]
