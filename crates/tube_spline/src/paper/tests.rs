@@ -696,3 +696,65 @@ fn a_free_floating_tube_steps_without_supports() {
         assert!((x - 0.5 * g * t * t).norm() < 1e-10, "{x:?}");
     }
 }
+
+/// `½ Aᵀ M A` of both fields (the kinetic energy with V replaced by A).
+fn acceleration_energy(t: &PaperTube) -> f64 {
+    let mut p = t.pos.clone();
+    let mut r = t.rot.clone();
+    p.v = p.a.clone();
+    r.v = r.a.clone();
+    p.energies().0 + r.energies().0
+}
+
+#[test]
+fn algorithmic_energy_never_grows_anywhere_in_the_stable_newmark_region() {
+    // β2 ≥ β1 ≥ ½ is unconditionally stable. Without damping or load the
+    // Newmark scheme's algorithmic energy (Hughes, The FEM, §9.3)
+    // Ê = ½ VᵀMV + ½ XᵀKX + (β - γ/2) dt² ½ AᵀMA, with β = β2/2, γ = β1,
+    // may only fall, and falls strictly for β1 > ½, even at a time step far
+    // beyond the period of the highest mode.
+    for (b1, b2) in [
+        (0.5, 0.5),
+        (0.5, 0.8),
+        (0.6, 0.605),
+        (0.7, 0.72),
+        (0.9, 1.0),
+    ] {
+        for dt in [0.005, 0.5] {
+            let mut r = Release::new(16, ReleaseBc::Pinned);
+            r.params = undamped();
+            r.newmark = Newmark {
+                dt,
+                beta1: b1,
+                beta2: b2,
+            };
+            r.tip_force = Vector3::new(0.1, 0.2, -0.1);
+            let mut tube = r.build().unwrap();
+            let algorithmic = |t: &PaperTube| {
+                t.energies().total() + (0.5 * b2 - 0.5 * b1) * dt * dt * acceleration_energy(t)
+            };
+            let e0 = algorithmic(&tube);
+            let mut prev = e0;
+            for _ in 0..1000 {
+                tube.step().unwrap();
+                let e = algorithmic(&tube);
+                assert!(
+                    e <= prev * (1.0 + 1e-12),
+                    "β=({b1},{b2}) dt={dt}: {prev:e} -> {e:e}"
+                );
+                prev = e;
+            }
+            if b1 > 0.5 {
+                assert!(
+                    prev < e0 * (1.0 - 1e-6),
+                    "β1 > ½ must dissipate: {e0:e} -> {prev:e}"
+                );
+            } else {
+                assert!(
+                    (prev - e0).abs() < 1e-10 * e0,
+                    "β1 = ½ conserves Ê: {e0:e} -> {prev:e}"
+                );
+            }
+        }
+    }
+}
