@@ -24,7 +24,7 @@ pub const STEPS: usize = 1000;
 pub struct Row {
     pub elements: usize,
     pub ndof: usize,
-    /// Median wall time of one Newmark step over the 1000 steps [µs].
+    /// Median wall time of one Newmark step over 1000 steps (after 300 of warm-up) [µs].
     pub step_us: f64,
     /// Median wall time of construction (allocation, assembly, supports, factorisations) [µs].
     pub setup_us: f64,
@@ -61,7 +61,14 @@ pub fn run() -> TubeResult<Table> {
             held = Some((tube, memory));
         }
         let (mut tube, memory) = held.expect("11 builds");
-        let step_us = run_timed(&mut tube, STEPS)?.unwrap_or(f64::NAN);
+        // Time an identical copy after a warm-up (caches, clock), so the
+        // first row is not charged for it; the errors come from the original.
+        let mut timed = tube.clone();
+        run_timed(&mut timed, 300)?;
+        let step_us = run_timed(&mut timed, STEPS)?.unwrap_or(f64::NAN);
+        for _ in 0..STEPS {
+            tube.step()?;
+        }
         runs.push((tube, step_us, crate::timing::median(setups), memory));
     }
     let reference = &runs.last().expect("five runs").0;
