@@ -14,22 +14,22 @@ pub struct ReleaseReport {
     pub elements: usize,
     pub ndof: usize,
     pub steps: usize,
-    /// Simulated time `steps · dt` [s].
+    /// Simulated time `steps · dt` \[s\].
     pub time: f64,
     pub bc: &'static str,
-    /// Node arc lengths [m].
+    /// Node arc lengths \[m\].
     pub s: Vec<f64>,
-    /// Displacement `X` at each node [m].
+    /// Displacement `X` at each node \[m\].
     pub position: Vec<[f64; 3]>,
-    /// Rotation displacement `Θ` at each node [rad].
+    /// Rotation displacement `Θ` at each node \[rad\].
     pub rotation: Vec<[f64; 3]>,
-    /// `X(L)` [m].
+    /// `X(L)` \[m\].
     pub tip_position: [f64; 3],
-    /// `Θ(L)` [rad].
+    /// `Θ(L)` \[rad\].
     pub tip_rotation: [f64; 3],
-    /// Median wall time of one step [µs] (null for zero steps).
+    /// Median wall time of one step \[µs\] (null for zero steps).
     pub step_us: Option<f64>,
-    /// Wall time of construction: allocation, assembly, supports, factorisations [µs].
+    /// Wall time of construction: allocation, assembly, supports, factorisations \[µs\].
     pub setup_us: f64,
     /// Heap bytes the tube holds, counted by the allocator.
     pub memory_bytes: usize,
@@ -58,7 +58,7 @@ pub fn build_measured(r: &Release) -> TubeResult<(PaperTube, f64, usize)> {
     Ok((tube, setup_us, memory))
 }
 
-/// Step `steps` times, each timed; the median [µs].
+/// Step `steps` times, each timed; the median \[µs\].
 pub fn run_timed(tube: &mut PaperTube, steps: usize) -> TubeResult<Option<f64>> {
     let mut times = Vec::with_capacity(steps);
     for _ in 0..steps {

@@ -7,7 +7,7 @@ use serde::Serialize;
 use tube_spline::scenario::{Release, ReleaseBc};
 use tube_spline::{Field, PaperTube, Result as TubeResult, TubeModel};
 
-/// The paper's figures (C++, Pentium 4 1.8 GHz): Nelt, T [ms], eps, eor.
+/// The paper's figures (C++, Pentium 4 1.8 GHz): Nelt, T \[ms\], eps, eor.
 pub const PAPER: [(usize, f64, Option<f64>, Option<f64>); 5] = [
     (16, 1.497, Some(0.3487), Some(0.1418)),
     (32, 3.055, Some(0.1493), Some(0.1248)),
@@ -24,9 +24,9 @@ pub const STEPS: usize = 1000;
 pub struct Row {
     pub elements: usize,
     pub ndof: usize,
-    /// Median wall time of one Newmark step over 1000 steps (after 300 of warm-up) [µs].
+    /// Median wall time of one Newmark step over 1000 steps (after 300 of warm-up) \[µs\].
     pub step_us: f64,
-    /// Median wall time of construction (allocation, assembly, supports, factorisations) [µs].
+    /// Median wall time of construction (allocation, assembly, supports, factorisations) \[µs\].
     pub setup_us: f64,
     /// Heap the tube holds, counted by the allocator [kB = 1000 bytes].
     pub memory_kb: f64,

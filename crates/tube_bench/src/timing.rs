@@ -16,7 +16,7 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// Time one call [µs].
+/// Time one call \[µs\].
 pub fn time_us<T>(f: impl FnOnce() -> T) -> (f64, T) {
     let t0 = Instant::now();
     let out = f();

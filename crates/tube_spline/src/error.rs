@@ -5,9 +5,9 @@ use thiserror::Error;
 /// Which of the two fields of the oriented spline a call talks about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Field {
-    /// The axis position `p(s)`, displacement `X = p - p_ref` [m].
+    /// The axis position `p(s)`, displacement `X = p - p_ref` \[m\].
     Position,
-    /// The rotation vector `θ(s)`, displacement `Θ = θ - θ_ref` [rad].
+    /// The rotation vector `θ(s)`, displacement `Θ = θ - θ_ref` \[rad\].
     Rotation,
 }
 

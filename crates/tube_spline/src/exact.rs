@@ -58,7 +58,7 @@ pub fn damped_time_factor(omega: f64, gamma: f64, t: f64) -> (f64, f64) {
 pub struct StringMode {
     /// Mode number `n ≥ 1`.
     pub n: usize,
-    /// Length `L` [m].
+    /// Length `L` \[m\].
     pub length: f64,
     /// Wave speed `c` [m/s].
     pub wave_speed: f64,

@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 pub enum RestShape {
     /// A straight tube: `p_ref(s) = origin + s B_ref e_z`, `B_ref = frame` constant.
     Straight {
-        /// Position of `s = 0` [m].
+        /// Position of `s = 0` \[m\].
         origin: Vector3<f64>,
         /// Rest frame; its third column is the rest tangent.
         frame: Rotation3<f64>,
@@ -33,7 +33,7 @@ impl RestShape {
         Self::straight(Vector3::zeros(), frame)
     }
 
-    /// `p_ref(s)` [m].
+    /// `p_ref(s)` \[m\].
     pub fn position(&self, s: f64) -> Vector3<f64> {
         match self {
             RestShape::Straight { origin, frame } => origin + frame.matrix().column(2) * s,
@@ -72,9 +72,9 @@ pub fn rodrigues(theta: Vector3<f64>) -> Rotation3<f64> {
 /// Position and frame of one cross-section.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameSample {
-    /// Arc length of the rest shape [m].
+    /// Arc length of the rest shape \[m\].
     pub s: f64,
-    /// Axis position `p(s)` [m].
+    /// Axis position `p(s)` \[m\].
     pub position: Vector3<f64>,
     /// Frame `B(s) = R(Θ(s)) B_ref(s)`; its third column is the section normal.
     pub frame: Rotation3<f64>,

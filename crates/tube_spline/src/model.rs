@@ -91,7 +91,7 @@ impl TubeConfig {
         Ok(())
     }
 
-    /// Element length `h = L / Nelt` [m].
+    /// Element length `h = L / Nelt` \[m\].
     pub fn element_length(&self) -> f64 {
         self.params.length / self.elements as f64
     }
@@ -114,7 +114,7 @@ pub struct NodeDofs {
 /// A field evaluated at one arc length (global coordinates).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FieldSample {
-    /// Displacement `X(s)` [m] or `Θ(s)` [rad].
+    /// Displacement `X(s)` \[m\] or `Θ(s)` \[rad\].
     pub value: Vector3<f64>,
     /// `d/ds` of the displacement.
     pub d1: Vector3<f64>,
@@ -122,7 +122,7 @@ pub struct FieldSample {
     pub velocity: Vector3<f64>,
 }
 
-/// Kinetic and elastic energies [J] of both fields.
+/// Kinetic and elastic energies \[J\] of both fields.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energies {
     /// `½ μ̂ Ẋᵀ Ã Ẋ`.
@@ -136,7 +136,7 @@ pub struct Energies {
 }
 
 impl Energies {
-    /// Sum of all four [J].
+    /// Sum of all four \[J\].
     pub fn total(&self) -> f64 {
         self.kinetic_position
             + self.kinetic_rotation
@@ -186,7 +186,7 @@ pub trait TubeModel: Send + Sync {
     /// The configuration the model was built with (updated by setters).
     fn config(&self) -> &TubeConfig;
 
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     fn time(&self) -> f64;
 
     /// Steps taken since construction or the last state reset.
@@ -198,10 +198,10 @@ pub trait TubeModel: Send + Sync {
     /// Remove every load (point forces, torques and densities).
     fn clear_loads(&mut self);
 
-    /// Add a point force `f` [N] at arc length `s` [m] (global coordinates).
+    /// Add a point force `f` \[N\] at arc length `s` \[m\] (global coordinates).
     fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()>;
 
-    /// Add a point torque `τ` [N·m] at arc length `s` [m].
+    /// Add a point torque `τ` [N·m] at arc length `s` \[m\].
     fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()>;
 
     /// Set the uniform force density `q` [N/m] (gravity: `μ̂ π (b² - a²) g`).
@@ -244,7 +244,7 @@ pub trait TubeModel: Send + Sync {
     /// `dt`), so caches built on [`TubeModel::solve_tangent`] know to rebuild.
     fn factorisation_epoch(&self) -> u64;
 
-    /// Axis position `p(s) = p_ref(s) + X(s)` [m].
+    /// Axis position `p(s) = p_ref(s) + X(s)` \[m\].
     fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
         Ok(self.config().rest.position(s) + self.field_at(Field::Position, s)?.value)
     }
@@ -254,7 +254,7 @@ pub trait TubeModel: Send + Sync {
         Ok(self.config().rest.tangent(s) + self.field_at(Field::Position, s)?.d1)
     }
 
-    /// Rotation vector `Θ(s)` [rad] of the displacement.
+    /// Rotation vector `Θ(s)` \[rad\] of the displacement.
     fn rotation_at(&self, s: f64) -> Result<Vector3<f64>> {
         Ok(self.field_at(Field::Rotation, s)?.value)
     }

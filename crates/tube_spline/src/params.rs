@@ -10,13 +10,13 @@ pub const MAX_ELEMENTS: usize = 1 << 20;
 /// Material and geometry of the paper's tube (SI units throughout).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TubeParams {
-    /// Rest length `L` [m], > 0.
+    /// Rest length `L` \[m\], > 0.
     pub length: f64,
-    /// Inner radius `a` of the annulus [m], `0 ≤ a < b` (`a = 0` is a solid rod).
+    /// Inner radius `a` of the annulus \[m\], `0 ≤ a < b` (`a = 0` is a solid rod).
     pub inner_radius: f64,
-    /// Outer radius `b` [m], > a.
+    /// Outer radius `b` \[m\], > a.
     pub outer_radius: f64,
-    /// Axial stiffness `k̂` [N]: energy `½ k̂ ∫ |X'|² ds`, > 0.
+    /// Axial stiffness `k̂` \[N\]: energy `½ k̂ ∫ |X'|² ds`, > 0.
     pub stiffness: f64,
     /// Rotational stiffness `ℓ̂` [N·m²]: energy `½ ℓ̂ ∫ |Θ'|² ds`, > 0.
     pub twist_stiffness: f64,
@@ -79,13 +79,13 @@ impl TubeParams {
         Ok(())
     }
 
-    /// Cross-section area `π (b² - a²)` [m²].
+    /// Cross-section area `π (b² - a²)` \[m²\].
     pub fn area(&self) -> f64 {
         let (a, b) = (self.inner_radius, self.outer_radius);
         std::f64::consts::PI * (b * b - a * a)
     }
 
-    /// Second moment `(π/4)(b⁴ - a⁴)` [m⁴] (the transverse factor of `B̃`).
+    /// Second moment `(π/4)(b⁴ - a⁴)` \[m⁴\] (the transverse factor of `B̃`).
     pub fn second_moment(&self) -> f64 {
         let (a, b) = (self.inner_radius, self.outer_radius);
         std::f64::consts::FRAC_PI_4 * (b.powi(4) - a.powi(4))
@@ -101,7 +101,7 @@ impl TubeParams {
 /// (`γ` in the usual notation), `β2` the position update (`2β`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Newmark {
-    /// Time step [s], > 0.
+    /// Time step \[s\], > 0.
     pub dt: f64,
     /// `β1` (velocity), `½ ≤ β1 ≤ β2`.
     pub beta1: f64,

@@ -45,7 +45,7 @@ pub(crate) struct Coefficients {
     pub mass: f64,
     /// `m̂ ρ` [N·s/m² or N·s].
     pub damping: f64,
-    /// `k̂` [N] or `ℓ̂` [N·m²].
+    /// `k̂` \[N\] or `ℓ̂` [N·m²].
     pub stiffness: f64,
 }
 
@@ -434,7 +434,7 @@ impl<const W: usize> Block<W> {
         r
     }
 
-    /// `(kinetic, elastic)` energy of the block [J].
+    /// `(kinetic, elastic)` energy of the block \[J\].
     pub fn energies(&self) -> (f64, f64) {
         let n = self.x.len();
         let mut tmp = vec![[0.0; W]; n];

@@ -210,7 +210,7 @@ impl PaperTube {
         Ok(())
     }
 
-    /// Element length `h` [m].
+    /// Element length `h` \[m\].
     pub fn element_length(&self) -> f64 {
         self.h
     }
@@ -300,7 +300,7 @@ impl PaperTube {
         Ok(())
     }
 
-    /// Set the simulated time [s] (e.g. to resume a scenario).
+    /// Set the simulated time \[s\] (e.g. to resume a scenario).
     pub fn set_time(&mut self, t: f64) -> Result<()> {
         check_finite("time", &[t])?;
         self.time = t;

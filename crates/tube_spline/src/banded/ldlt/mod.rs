@@ -1,5 +1,5 @@
-//! `A = L D Lᵀ` of a symmetric banded matrix: factor once ([`factor`]),
-//! solve many times ([`solve`]). `L` is unit lower triangular with the band of
+//! `A = L D Lᵀ` of a symmetric banded matrix: factor once ([`BandedLdlt::factor`]),
+//! solve many times ([`BandedLdlt::solve_lanes`]). `L` is unit lower triangular with the band of
 //! `A`; no pivoting, so `A` must be SPD, and a pivot that is not positive is
 //! reported as [`TubeError::NotPositiveDefinite`](crate::TubeError).
 
