@@ -3,6 +3,7 @@
 //! `tube_spline`.
 
 pub mod alloc;
+pub mod baseline;
 pub mod cond;
 pub mod orders;
 pub mod release;

@@ -443,6 +443,18 @@ impl PaperTube {
         })
     }
 
+    /// The whole state as `(X, V, A)`, scaled DOFs in global coordinates
+    /// (the layout of [`DofVector`]): for checkpoints, baselines, coupling.
+    pub fn state(&self) -> (DofVector, DofVector, DofVector) {
+        let n = self.config.elements;
+        let mut out = [DofVector::zeros(n), DofVector::zeros(n), DofVector::zeros(n)];
+        lanes_to_global(&self.frame, &self.pos.x, &self.rot.x, &mut out[0]);
+        lanes_to_global(&self.frame, &self.pos.v, &self.rot.v, &mut out[1]);
+        lanes_to_global(&self.frame, &self.pos.a, &self.rot.a, &mut out[2]);
+        let [x, v, a] = out;
+        (x, v, a)
+    }
+
     /// Acceleration DOFs of `field` at `node`.
     pub fn node_acceleration(&self, field: Field, node: usize) -> Result<NodeDofs> {
         self.node_slot(field, Slot::A, node)
