@@ -60,7 +60,13 @@ pub struct BandedNewmark {
 }
 
 impl BandedNewmark {
-    fn new(mass: SymBand, stiffness: SymBand, gamma: f64, held: Vec<usize>, newmark: &Newmark) -> TubeResult<Self> {
+    fn new(
+        mass: SymBand,
+        stiffness: SymBand,
+        gamma: f64,
+        held: Vec<usize>,
+        newmark: &Newmark,
+    ) -> TubeResult<Self> {
         let n = mass.order();
         let k = Consts::new(newmark);
         let mut f = SymBand::zeros(n, mass.half_bandwidth());
@@ -177,7 +183,10 @@ impl BandedBaseline {
                     for el in 0..nelt {
                         for ia in 0..6 {
                             for ib in 0..6 {
-                                let (i, j) = (idx(el + ia / 3, slot, ia % 3), idx(el + ib / 3, slot, ib % 3));
+                                let (i, j) = (
+                                    idx(el + ia / 3, slot, ia % 3),
+                                    idx(el + ib / 3, slot, ib % 3),
+                                );
                                 if i >= j {
                                     mass.add(i, j, mc * h * e.mass[ia][ib]);
                                     stiff.add(i, j, kc / h * e.stiffness[ia][ib]);
@@ -218,7 +227,11 @@ impl BandedBaseline {
 
     /// The displacement `X` (or `Θ`) at `node`, global components.
     pub fn node_value(&self, field: Field, node: usize) -> [f64; 3] {
-        let base = if field == Field::Position { 0 } else { self.systems.len() / 2 };
+        let base = if field == Field::Position {
+            0
+        } else {
+            self.systems.len() / 2
+        };
         let mut out = [0.0; 3];
         for (c, o) in out.iter_mut().enumerate() {
             *o = match self.layout {
@@ -322,7 +335,10 @@ impl DenseBaseline {
 
     /// Bytes held (matrices, factor, vectors).
     pub fn heap_bytes(&self) -> usize {
-        self.fields.iter().map(|s| 8 * (3 * s.x.len() * s.x.len() + 4 * s.x.len())).sum()
+        self.fields
+            .iter()
+            .map(|s| 8 * (3 * s.x.len() * s.x.len() + 4 * s.x.len()))
+            .sum()
     }
 }
 

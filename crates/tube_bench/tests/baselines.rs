@@ -27,9 +27,18 @@ fn baselines_agree_with_the_core_after_500_steps() {
         for node in 0..=12 {
             let c = core_node_value(&core, field, node).unwrap();
             scale = scale.max(c.iter().fold(0.0, |m, v| m.max(v.abs())));
-            for other in [scalar.node_value(field, node), paper.node_value(field, node), dense.node_value(field, node)] {
+            for other in [
+                scalar.node_value(field, node),
+                paper.node_value(field, node),
+                dense.node_value(field, node),
+            ] {
                 for k in 0..3 {
-                    assert!((c[k] - other[k]).abs() < 1e-11, "{field} node {node} comp {k}: {} vs {}", c[k], other[k]);
+                    assert!(
+                        (c[k] - other[k]).abs() < 1e-11,
+                        "{field} node {node} comp {k}: {} vs {}",
+                        c[k],
+                        other[k]
+                    );
                 }
             }
         }

@@ -65,6 +65,16 @@ pub enum TubeError {
         row: usize,
         pivot: f64,
     },
+    /// The factorisation succeeded but a solve with a known answer came back
+    /// with fewer than six correct digits: the matrix is too ill-conditioned
+    /// for these parameters (e.g. extreme `k̂ dt² / μ̂` on an unsupported tube).
+    #[error(
+        "matrix `{matrix}` is too ill-conditioned: a test solve has forward error {forward_error:e}"
+    )]
+    IllConditioned {
+        matrix: &'static str,
+        forward_error: f64,
+    },
     /// A buffer given by the caller has the wrong length.
     #[error("buffer `{name}` has length {got}, expected {expected}")]
     LengthMismatch {

@@ -20,6 +20,10 @@ use super::stencil::NodeStencil;
 use crate::banded::{BandedLdlt, SymBand};
 use crate::error::{Result, TubeError};
 
+/// The largest forward error of the set-up's test solve that still counts as
+/// a sound factorisation (six correct digits).
+pub(crate) const MAX_FORWARD_ERROR: f64 = 1e-6;
+
 /// A held DOF row and the displacement it must reach at the end of the step.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Held<const W: usize> {
@@ -49,29 +53,83 @@ pub(crate) struct Coefficients {
     pub stiffness: f64,
 }
 
-/// Constants of one Newmark step.
+/// Constants of one Newmark step, in the form the kernel runs it.
+///
+/// Both forms are one sweep with the same factorisation
+/// `F = M + β1 dt C + β2 dt²/2 K`, differing only in these coefficients
+/// (`u` is the unknown the solve returns):
+///
+/// | | acceleration form (any β) | increment form (β1 = β2 = ½) |
+/// |---|---|---|
+/// | predictor | `X += dt V + dt²/2 (1-β2) A`, `V += dt (1-β1) A` | none |
+/// | right-hand side | `S - C V* - K X*` | `dt²/2 S̄ + dt M V - dt²/2 K X` |
+/// | unknown `u` | `A_{n+1}` | `X_{n+1} - X_n` |
+/// | corrector | `X += β2 dt²/2 u`, `V += β1 dt u` | `X += u`, `V = 2u/dt - V` |
+///
+/// The increment form is the trapezoidal rule without the acceleration.
+/// When `ω dt ≫ 1` the acceleration form adds and subtracts terms `(ω dt)²`
+/// times the displacement and loses `(ω dt)² ε` of it a step (so the energy
+/// of a very stiff tube drifts); the increment form's round-off stays `ε`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct StepConstants {
+    /// `β1 = β2 = ½`: the increment form.
+    pub trapezoidal: bool,
     pub dt: f64,
-    /// `dt²/2 (1 - β2)`: predictor weight of the acceleration in `X*`.
+    /// Predictor: `X += pred_xv V + pred_xa A`, `V += pred_va A`.
+    pub pred_xv: f64,
     pub pred_xa: f64,
-    /// `dt (1 - β1)`: predictor weight of the acceleration in `V*`.
     pub pred_va: f64,
-    /// `β2 dt²/2`: corrector weight in `X`.
+    /// A held row's unknown: `u = (target - X - held_xv V - held_xa A) held_scale`.
+    pub held_xv: f64,
+    pub held_xa: f64,
+    pub held_scale: f64,
+    /// Corrector: `X += corr_xu u`, `V = corr_vv V + corr_vu u`.
+    pub corr_xu: f64,
+    pub corr_vv: f64,
+    pub corr_vu: f64,
+    /// `β2 dt²/2` and `β1 dt`: `F = M + cv C + cx K`.
     pub cx: f64,
-    /// `β1 dt`: corrector weight in `V`.
     pub cv: f64,
 }
 
 impl StepConstants {
     pub fn new(n: &crate::Newmark) -> Self {
         let dt = n.dt;
-        Self {
-            dt,
-            pred_xa: 0.5 * dt * dt * (1.0 - n.beta2),
-            pred_va: dt * (1.0 - n.beta1),
-            cx: 0.5 * n.beta2 * dt * dt,
-            cv: n.beta1 * dt,
+        let cx = 0.5 * n.beta2 * dt * dt;
+        let cv = n.beta1 * dt;
+        if n.beta1 == 0.5 && n.beta2 == 0.5 {
+            Self {
+                trapezoidal: true,
+                dt,
+                pred_xv: 0.0,
+                pred_xa: 0.0,
+                pred_va: 0.0,
+                held_xv: 0.0,
+                held_xa: 0.0,
+                held_scale: 1.0,
+                corr_xu: 1.0,
+                corr_vv: -1.0,
+                corr_vu: 2.0 / dt,
+                cx,
+                cv,
+            }
+        } else {
+            let pred_xa = 0.5 * dt * dt * (1.0 - n.beta2);
+            Self {
+                trapezoidal: false,
+                dt,
+                pred_xv: dt,
+                pred_xa,
+                pred_va: dt * (1.0 - n.beta1),
+                held_xv: dt,
+                held_xa: pred_xa,
+                held_scale: 1.0 / cx,
+                corr_xu: cx,
+                corr_vv: 1.0,
+                corr_vu: cv,
+                cx,
+                cv,
+            }
         }
     }
 }
@@ -172,9 +230,18 @@ pub(crate) struct Block<const W: usize> {
     pub name: &'static str,
     pub x: Vec<[f64; W]>,
     pub v: Vec<[f64; W]>,
+    /// The acceleration; in the increment form the step uses this array as
+    /// scratch and `accel_valid` turns false until it is recomputed.
     pub a: Vec<[f64; W]>,
-    /// Point loads assembled per row.
+    pub accel_valid: bool,
+    /// Point loads assembled per row: the load at the end of the coming step.
     pub load: Vec<[f64; W]>,
+    /// The load of the last step, kept (copy on first change) when the load
+    /// changes, because the increment form integrates the mean of the two.
+    pub load_prev: Vec<[f64; W]>,
+    pub density_prev: [f64; W],
+    /// Loads changed since the last step.
+    pub load_changed: bool,
     /// Uniform load density per lane (multiplies the shared `∫φ` vector).
     pub density: [f64; W],
     pub held: Vec<Held<W>>,
@@ -186,11 +253,17 @@ pub(crate) struct Block<const W: usize> {
     /// `S + scale_v (M_unit V*) + scale_x (S_unit X*)`.
     pub scale_v: [f64; W],
     pub scale_x: [f64; W],
+    /// The same for the increment form: `r = dt²/2 S̄ + trap_v (M_unit V) + trap_x (S_unit X)`
+    /// with `trap_v = dt μ̂ρ`, `trap_x = -dt²/2 k̂`.
+    pub trap_v: [f64; W],
+    pub trap_x: [f64; W],
     pub unit: Unit,
     /// `F` (or `G`) with held rows and columns replaced by identity.
     pub factor: LaneFactor<W>,
     /// Whether the block has anything to do.
     pub active: bool,
+    /// Worst forward error of the set-up's test solves (see `checked_factor`).
+    pub forward_error: f64,
 }
 
 impl<const W: usize> Block<W> {
@@ -208,7 +281,11 @@ impl<const W: usize> Block<W> {
             x: vec![[0.0; W]; n],
             v: vec![[0.0; W]; n],
             a: vec![[0.0; W]; n],
+            accel_valid: true,
             load: vec![[0.0; W]; n],
+            load_prev: vec![[0.0; W]; n],
+            density_prev: [0.0; W],
+            load_changed: false,
             density: [0.0; W],
             held: held_rows
                 .iter()
@@ -223,9 +300,12 @@ impl<const W: usize> Block<W> {
             coef,
             scale_v: [0.0; W],
             scale_x: [0.0; W],
+            trap_v: [0.0; W],
+            trap_x: [0.0; W],
             unit: *unit,
             factor: LaneFactor::Shared(BandedLdlt::factor(&SymBand::zeros(0, 5), name)?),
             active: false,
+            forward_error: 0.0,
         };
         b.refactor(nelt, coef, k)?;
         Ok(b)
@@ -241,7 +321,10 @@ impl<const W: usize> Block<W> {
         self.coef = coef;
         self.scale_v = coef.map(|c| -c.damping);
         self.scale_x = coef.map(|c| -c.stiffness);
+        self.trap_v = coef.map(|c| k.dt * c.mass);
+        self.trap_x = coef.map(|c| -0.5 * k.dt * k.dt * c.stiffness);
         let scales = self.tangent_scales(k);
+        self.forward_error = 0.0;
         self.factor = self.lane_factor(nelt, scales)?;
         self.corrections.clear();
         self.touched.iter_mut().for_each(|t| *t = false);
@@ -275,13 +358,10 @@ impl<const W: usize> Block<W> {
 
     /// Factor `fm M_unit + fk S_unit` (held rows identity) of every lane,
     /// once per distinct lane.
-    fn lane_factor(&self, nelt: usize, scales: [(f64, f64); W]) -> Result<LaneFactor<W>> {
+    fn lane_factor(&mut self, nelt: usize, scales: [(f64, f64); W]) -> Result<LaneFactor<W>> {
         if scales.iter().all(|s| *s == scales[0]) {
             let (fm, fk) = scales[0];
-            return Ok(LaneFactor::Shared(BandedLdlt::factor(
-                &self.held_band(nelt, fm, fk),
-                self.name,
-            )?));
+            return Ok(LaneFactor::Shared(self.checked_factor(nelt, fm, fk)?));
         }
         if W == 4 && (0..W).all(|l| scales[l] == scales[l % 2]) {
             let (l5, dinv) = self.interleaved::<2>(nelt, &scales[..2])?;
@@ -294,7 +374,7 @@ impl<const W: usize> Block<W> {
     /// Factor `P` scalar systems and interleave them: `(l5, dinv)` with
     /// entry `[p]` from system `p`.
     fn interleaved<const P: usize>(
-        &self,
+        &mut self,
         nelt: usize,
         scales: &[(f64, f64)],
     ) -> Result<Interleaved<P>> {
@@ -302,7 +382,7 @@ impl<const W: usize> Block<W> {
         let mut l5 = vec![[0.0; P]; 5 * n];
         let mut dinv = vec![[0.0; P]; n];
         for (p, &(fm, fk)) in scales.iter().enumerate().take(P) {
-            let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), self.name)?;
+            let f = self.checked_factor(nelt, fm, fk)?;
             for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
                 dst[p] = *src;
             }
@@ -311,6 +391,22 @@ impl<const W: usize> Block<W> {
             }
         }
         Ok((l5, dinv))
+    }
+
+    /// Factor the step matrix `fm M_unit + fk S_unit` (held rows identity)
+    /// and check that it still solves: a test solve must keep six digits.
+    fn checked_factor(&mut self, nelt: usize, fm: f64, fk: f64) -> Result<BandedLdlt> {
+        let band = self.held_band(nelt, fm, fk);
+        let f = BandedLdlt::factor(&band, self.name)?;
+        let forward_error = f.forward_error(&band);
+        if forward_error > MAX_FORWARD_ERROR {
+            return Err(TubeError::IllConditioned {
+                matrix: self.name,
+                forward_error,
+            });
+        }
+        self.forward_error = self.forward_error.max(forward_error);
+        Ok(f)
     }
 
     /// Per lane, `F = fm M_unit + fk S_unit`.
@@ -328,6 +424,30 @@ impl<const W: usize> Block<W> {
             f.hold(h.row);
         }
         f
+    }
+
+    /// Call before changing `load` or `density`: keeps the last step's load.
+    pub fn before_load_change(&mut self) {
+        if !self.load_changed {
+            self.load_prev.copy_from_slice(&self.load);
+            self.density_prev = self.density;
+            self.load_changed = true;
+        }
+    }
+
+    /// The acceleration: the stored one, or (after increment-form steps) the
+    /// consistent one computed now. Not for the step.
+    pub fn acceleration(
+        &self,
+        nelt: usize,
+        dens: &[f64],
+    ) -> Result<std::borrow::Cow<'_, [[f64; W]]>> {
+        if self.accel_valid {
+            return Ok(std::borrow::Cow::Borrowed(&self.a));
+        }
+        let mut b = self.clone();
+        b.recompute_acceleration(nelt, dens)?;
+        Ok(std::borrow::Cow::Owned(b.a))
     }
 
     pub fn is_held(&self, row: usize) -> bool {
@@ -397,13 +517,19 @@ impl<const W: usize> Block<W> {
 
     /// Make `A` consistent: `M A = S - C V - K X` on free rows, `A = 0` on held rows.
     pub fn recompute_acceleration(&mut self, nelt: usize, dens: &[f64]) -> Result<()> {
-        let mut r = self.dynamic_residual(dens, false);
+        let mut r = self.dynamic_residual(dens, None);
         for h in &self.held {
             r[h.row] = [0.0; W];
         }
         let scales = self.coef.map(|c| (c.mass, 0.0));
         self.solve_per_lane(nelt, scales, &mut r, "M")?;
         self.a = r;
+        self.accel_valid = true;
+        // The state is now consistent with the current load: it is the load
+        // at the start of the next step.
+        self.load_prev.copy_from_slice(&self.load);
+        self.density_prev = self.density;
+        self.load_changed = false;
         Ok(())
     }
 
@@ -418,8 +544,8 @@ impl<const W: usize> Block<W> {
         s
     }
 
-    /// `S - C V - K X` (and `- M A` if `with_inertia`).
-    pub fn dynamic_residual(&self, dens: &[f64], with_inertia: bool) -> Vec<[f64; W]> {
+    /// `S - C V - K X` (and `- M a` if `with_inertia`, with `a` the given acceleration).
+    pub fn dynamic_residual(&self, dens: &[f64], inertia: Option<&[[f64; W]]>) -> Vec<[f64; W]> {
         let n = self.x.len();
         let mut r = self.total_load(dens);
         let mut tmp = vec![[0.0; W]; n];
@@ -427,8 +553,8 @@ impl<const W: usize> Block<W> {
         add_scaled(&mut r, &tmp, self.coef.map(|c| -c.damping));
         self.unit.stiffness.apply(&self.x, &mut tmp);
         add_scaled(&mut r, &tmp, self.coef.map(|c| -c.stiffness));
-        if with_inertia {
-            self.unit.mass.apply(&self.a, &mut tmp);
+        if let Some(a) = inertia {
+            self.unit.mass.apply(a, &mut tmp);
             add_scaled(&mut r, &tmp, self.coef.map(|c| -c.mass));
         }
         r
@@ -458,7 +584,12 @@ impl<const W: usize> Block<W> {
 
     pub fn heap_bytes(&self) -> usize {
         let row = std::mem::size_of::<[f64; W]>();
-        (self.x.capacity() + self.v.capacity() + self.a.capacity() + self.load.capacity()) * row
+        (self.x.capacity()
+            + self.v.capacity()
+            + self.a.capacity()
+            + self.load.capacity()
+            + self.load_prev.capacity())
+            * row
             + self.held.capacity() * std::mem::size_of::<Held<W>>()
             + self.corrections.capacity() * std::mem::size_of::<Correction<W>>()
             + self.touched.capacity()

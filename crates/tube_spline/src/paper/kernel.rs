@@ -2,17 +2,18 @@
 //!
 //! Two sweeps over the rows, each touching every row once:
 //!
-//! 1. forward, node by node: predictor of node `j+1`
-//!    (`X* = X + dt V + dt²/2 (1-β2) A`, `V* = V + dt (1-β1) A`), right-hand
-//!    side of node `j` (`S - C V* - K X*` from the node stencils, held rows
-//!    replaced by their prescribed accelerations), forward substitution with
-//!    `L` of node `j`'s rows;
-//! 2. backward: `D⁻¹` and back substitution with `Lᵀ`, which yields `A_{i+1}`,
-//!    and the corrector `X = X* + β2 dt²/2 A`, `V = V* + β1 dt A` of that row.
+//! 1. forward, node by node: predictor of node `j+1`, right-hand side of
+//!    node `j` from the node stencils (held rows replaced by the unknown
+//!    that lands them on their targets), forward substitution with `L` of
+//!    node `j`'s rows;
+//! 2. backward: `D⁻¹` and back substitution with `Lᵀ`, which yields the
+//!    unknown, and the corrector of that row.
 //!
-//! The `W` interleaved lanes of a row are one SIMD register ([`Lane`]); on
-//! x86-64 with AVX2 and FMA the sweep is compiled for them and picked at run
-//! time, elsewhere it runs the portable lanes.
+//! The trapezoidal rule (β1 = β2 = ½, the default) runs in its increment
+//! form, the others in the acceleration form; the coefficients of both are
+//! in [`StepConstants`]. The `W` interleaved lanes of a row are one SIMD
+//! register ([`Lane`]); on x86-64 the sweep is compiled for AVX2+FMA (and
+//! AVX-512VL) and picked at run time, elsewhere it runs the portable lanes.
 
 use super::block::{Block, Correction, Held, LaneFactor, StepConstants, Unit};
 use super::lanes::{Lane, Portable};
@@ -63,6 +64,15 @@ impl Kernel {
 /// Step `blk` by one `dt` with `kernel`, which must be available (checked
 /// when it was chosen). `dens` is the assembled `∫φ` of a unit density.
 pub(crate) fn step_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
+    sweep_block(blk, k, dens, kernel);
+    blk.load_changed = false;
+    if k.trapezoidal {
+        // The increment form used `a` as scratch.
+        blk.accel_valid = false;
+    }
+}
+
+fn sweep_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
     #[cfg(target_arch = "x86_64")]
     {
         use super::lanes::x86::F64x4;
@@ -147,6 +157,11 @@ struct Parts<'a, const W: usize> {
     v: &'a mut [[f64; W]],
     a: &'a mut [[f64; W]],
     load: &'a [[f64; W]],
+    load_prev: &'a [[f64; W]],
+    /// Right-hand side weights of `load` and `load_prev`, density per lane,
+    /// and the scales of the two stencil products.
+    w_load: f64,
+    w_prev: f64,
     density: [f64; W],
     held: &'a mut [Held<W>],
     corrections: &'a [Correction<W>],
@@ -164,6 +179,41 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
         v,
         a,
         load,
+        load_prev,
+        density,
+        density_prev,
+        load_changed,
+        held,
+        corrections,
+        touched,
+        unit,
+        scale_v,
+        scale_x,
+        trap_v,
+        trap_x,
+        factor,
+        ..
+    } = blk;
+    // The increment form integrates the mean load over the step: dt²/2 S̄.
+    let (w_load, w_prev, density, scale_v, scale_x) = if k.trapezoidal {
+        let w = 0.5 * k.dt * k.dt;
+        if *load_changed {
+            let d = std::array::from_fn(|l| 0.5 * w * (density[l] + density_prev[l]));
+            (0.5 * w, 0.5 * w, d, *trap_v, *trap_x)
+        } else {
+            (w, 0.0, density.map(|d| w * d), *trap_v, *trap_x)
+        }
+    } else {
+        (1.0, 0.0, *density, *scale_v, *scale_x)
+    };
+    let parts = Parts {
+        x: &mut x[..n],
+        v: &mut v[..n],
+        a: &mut a[..n],
+        load: &load[..n],
+        load_prev: &load_prev[..n],
+        w_load,
+        w_prev,
         density,
         held,
         corrections,
@@ -171,21 +221,6 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
         unit,
         scale_v,
         scale_x,
-        factor,
-        ..
-    } = blk;
-    let parts = Parts {
-        x: &mut x[..n],
-        v: &mut v[..n],
-        a: &mut a[..n],
-        load: &load[..n],
-        density: *density,
-        held,
-        corrections,
-        touched,
-        unit,
-        scale_v: *scale_v,
-        scale_x: *scale_x,
     };
     match factor {
         LaneFactor::Shared(f) => {
@@ -193,27 +228,42 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
                 l5: &f.sub_diagonals()[..5 * n],
                 dinv: &f.inverse_pivots()[..n],
             };
-            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n]);
         }
         LaneFactor::Paired { l5, dinv } => {
             let rows = PairedRows {
                 l5: &l5[..5 * n],
                 dinv: &dinv[..n],
             };
-            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n]);
         }
         LaneFactor::PerLane { l5, dinv } => {
             let rows = LaneRows {
                 l5: &l5[..5 * n],
                 dinv: &dinv[..n],
             };
-            sweep::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n]);
         }
     }
 }
 
+/// The increment form has no predictor: compile it out.
 #[inline(always)]
-fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
+fn run<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
+    p: Parts<'_, W>,
+    f: &F,
+    k: &StepConstants,
+    dens: &[f64],
+) {
+    if k.trapezoidal {
+        sweep::<W, L, F, false>(p, f, k, dens);
+    } else {
+        sweep::<W, L, F, true>(p, f, k, dens);
+    }
+}
+
+#[inline(always)]
+fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
     p: Parts<'_, W>,
     f: &F,
     k: &StepConstants,
@@ -224,6 +274,9 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
         v,
         a,
         load,
+        load_prev,
+        w_load,
+        w_prev,
         density,
         held,
         corrections,
@@ -234,30 +287,31 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
     } = p;
     let n = x.len();
     let nodes = n / 3;
-    let inv_cx = 1.0 / k.cx;
 
-    // Prescribed accelerations of held rows, from the predictor of their row.
+    // The unknown of each held row that lands it on its target.
     for h in held.iter_mut() {
         let g = h.row;
         for l in 0..W {
-            let xs = x[g][l] + k.dt * v[g][l] + k.pred_xa * a[g][l];
-            h.accel[l] = (h.target[l] - xs) * inv_cx;
+            let reach = x[g][l] + k.held_xv * v[g][l] + k.held_xa * a[g][l];
+            h.accel[l] = (h.target[l] - reach) * k.held_scale;
         }
     }
 
     let q = L::load(&density);
     let (sv, sx) = (L::load(&scale_v), L::load(&scale_x));
     let c = Coeffs::<W, L> {
-        dt: L::splat(k.dt),
+        pred_xv: L::splat(k.pred_xv),
         pred_xa: L::splat(k.pred_xa),
         pred_va: L::splat(k.pred_va),
     };
     let (mst, sst) = (&unit.mass, &unit.stiffness);
 
     let mut y = [L::zero(); 5];
-    predict(&c, x, v, a, 0);
+    if PREDICT {
+        predict(&c, x, v, a, 0);
+    }
     for j in 0..nodes {
-        if j + 1 < nodes {
+        if PREDICT && j + 1 < nodes {
             predict(&c, x, v, a, j + 1);
         }
         // Right-hand side of node j's rows into `a` (node j's old `a` is dead:
@@ -266,7 +320,10 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
             sv,
             sx,
             q,
+            w_load: L::splat(w_load),
+            w_prev: L::splat(w_prev),
             load,
+            load_prev,
             dens,
         };
         if j == 0 {
@@ -326,8 +383,11 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
 
     // Back substitution with Lᵀ (`L[i+m][i]` sits at `5 (i+m) + m - 1`)
     // and the corrector. The five newest results in registers, `z[0] = A[i+1]`.
-    let cx = L::splat(k.cx);
-    let cv = L::splat(k.cv);
+    let (corr_xu, corr_vv, corr_vu) = (
+        L::splat(k.corr_xu),
+        L::splat(k.corr_vv),
+        L::splat(k.corr_vu),
+    );
     let mut z = [L::zero(); 5];
     for i in (0..n).rev() {
         let mut acc = L::mul(L::load(&a[i]), f.dinv(i));
@@ -344,14 +404,14 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
         }
         acc.store(&mut a[i]);
         z = [acc, z[0], z[1], z[2], z[3]];
-        L::madd(cx, acc, L::load(&x[i])).store(&mut x[i]);
-        L::madd(cv, acc, L::load(&v[i])).store(&mut v[i]);
+        L::madd(corr_xu, acc, L::load(&x[i])).store(&mut x[i]);
+        L::madd(corr_vu, acc, L::mul(corr_vv, L::load(&v[i]))).store(&mut v[i]);
     }
 }
 
 /// Predictor constants as registers.
 struct Coeffs<const W: usize, L: Lane<W>> {
-    dt: L,
+    pred_xv: L,
     pred_xa: L,
     pred_va: L,
 }
@@ -367,7 +427,7 @@ fn predict<const W: usize, L: Lane<W>>(
 ) {
     for r in 3 * node..3 * node + 3 {
         let (xr, vr, ar) = (L::load(&x[r]), L::load(&v[r]), L::load(&a[r]));
-        L::madd(c.pred_xa, ar, L::madd(c.dt, vr, xr)).store(&mut x[r]);
+        L::madd(c.pred_xa, ar, L::madd(c.pred_xv, vr, xr)).store(&mut x[r]);
         L::madd(c.pred_va, ar, vr).store(&mut v[r]);
     }
 }
@@ -376,8 +436,12 @@ fn predict<const W: usize, L: Lane<W>>(
 struct Rhs<'a, const W: usize, L> {
     sv: L,
     sx: L,
+    /// Density term per lane (weighted).
     q: L,
+    w_load: L,
+    w_prev: L,
     load: &'a [[f64; W]],
+    load_prev: &'a [[f64; W]],
     dens: &'a [f64],
 }
 
@@ -410,7 +474,12 @@ impl<const W: usize, L: Lane<W>> Rhs<'_, W, L> {
         }
         for kk in 0..3 {
             let row = row0 + kk;
-            let s = L::madd(L::splat(self.dens[row]), self.q, L::load(&self.load[row]));
+            let loads = L::madd(
+                self.w_prev,
+                L::load(&self.load_prev[row]),
+                L::mul(self.w_load, L::load(&self.load[row])),
+            );
+            let s = L::madd(L::splat(self.dens[row]), self.q, loads);
             L::madd(self.sv, mv[kk], L::madd(self.sx, kx[kk], s)).store(&mut a[row]);
         }
     }

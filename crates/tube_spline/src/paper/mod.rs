@@ -152,7 +152,13 @@ impl PaperTube {
         newmark.validate()?;
         self.config.newmark = newmark;
         self.consts = StepConstants::new(&newmark);
-        self.refactor()
+        self.refactor()?;
+        // The acceleration form needs the acceleration the velocity form did not keep.
+        let accel_kept = self.pos.accel_valid && self.rot.accel_valid;
+        if !self.consts.trapezoidal && !accel_kept {
+            self.recompute_acceleration()?;
+        }
+        Ok(())
     }
 
     /// Replace the supports. Prescribed targets restart at zero. Refactors once.
@@ -221,6 +227,14 @@ impl PaperTube {
         self.stepped_last
     }
 
+    /// Forward error of the set-up's test solves with the current
+    /// factorisations (`max |y - x|` for `F y = F x`, `x ~ 1`): about
+    /// `κ(F) ε`. Construction fails with [`TubeError::IllConditioned`] above
+    /// 1e-6; below it, this says how many digits a step keeps.
+    pub fn solve_accuracy(&self) -> f64 {
+        self.pos.forward_error.max(self.rot.forward_error)
+    }
+
     /// The step kernel in use (the fastest available by default).
     pub fn kernel(&self) -> Kernel {
         self.kernel
@@ -266,8 +280,9 @@ impl PaperTube {
     }
 
     /// Set the state of `field` by Hermite interpolation: `displacement(s)`
-    /// and `velocity(s)` give value, d/ds and d²/ds² at each node. Then call
-    /// [`PaperTube::recompute_acceleration`] for a consistent acceleration.
+    /// and `velocity(s)` give value, d/ds and d²/ds² at each node; the
+    /// acceleration is made consistent with it and the current loads
+    /// ([`PaperTube::recompute_acceleration`]). Time and step count restart at 0.
     pub fn interpolate_state(
         &mut self,
         field: Field,
@@ -296,8 +311,7 @@ impl PaperTube {
         }
         self.steps = 0;
         self.time = 0.0;
-        self.recompute_active();
-        Ok(())
+        self.recompute_acceleration()
     }
 
     /// Set the simulated time \[s\] (e.g. to resume a scenario).
@@ -381,6 +395,10 @@ impl PaperTube {
         )?;
         let (e, xi) = self.check_s(s)?;
         let phi = basis::values(xi);
+        match field {
+            Field::Position => self.pos.before_load_change(),
+            Field::Rotation => self.rot.before_load_change(),
+        }
         for (k, w) in phi.iter().enumerate() {
             if *w != 0.0 {
                 let row = 3 * e + k;
@@ -410,6 +428,10 @@ impl PaperTube {
             q.as_slice(),
         )?;
         let v = self.to_local(field, q);
+        match field {
+            Field::Position => self.pos.before_load_change(),
+            Field::Rotation => self.rot.before_load_change(),
+        }
         match field {
             Field::Position => {
                 self.pos.density = [v.x, v.y, v.z, 0.0];
@@ -447,17 +469,46 @@ impl PaperTube {
     /// (the layout of [`DofVector`]): for checkpoints, baselines, coupling.
     pub fn state(&self) -> (DofVector, DofVector, DofVector) {
         let n = self.config.elements;
-        let mut out = [DofVector::zeros(n), DofVector::zeros(n), DofVector::zeros(n)];
+        let mut out = [
+            DofVector::zeros(n),
+            DofVector::zeros(n),
+            DofVector::zeros(n),
+        ];
         lanes_to_global(&self.frame, &self.pos.x, &self.rot.x, &mut out[0]);
         lanes_to_global(&self.frame, &self.pos.v, &self.rot.v, &mut out[1]);
-        lanes_to_global(&self.frame, &self.pos.a, &self.rot.a, &mut out[2]);
+        let nelt = self.config.elements;
+        // Both blocks are SPD by construction, so the mass solve cannot fail here.
+        if let (Ok(pa), Ok(ra)) = (
+            self.pos.acceleration(nelt, &self.dens),
+            self.rot.acceleration(nelt, &self.dens),
+        ) {
+            lanes_to_global(&self.frame, &pa, &ra, &mut out[2]);
+        }
         let [x, v, a] = out;
         (x, v, a)
     }
 
     /// Acceleration DOFs of `field` at `node`.
     pub fn node_acceleration(&self, field: Field, node: usize) -> Result<NodeDofs> {
-        self.node_slot(field, Slot::A, node)
+        self.check_node(node)?;
+        let nelt = self.config.elements;
+        let (pa, ra) = (
+            self.pos.acceleration(nelt, &self.dens)?,
+            self.rot.acceleration(nelt, &self.dens)?,
+        );
+        let row = |k: usize| {
+            let r = 3 * node + k;
+            match field {
+                Field::Position => Vector3::new(pa[r][0], pa[r][1], pa[r][2]),
+                Field::Rotation => self.frame * from_rot_lanes(&ra[r]),
+            }
+        };
+        let h = self.h;
+        Ok(NodeDofs {
+            value: row(0),
+            d1: row(1) / h,
+            d2: row(2) / (h * h),
+        })
     }
 
     fn support_at(&self, node: usize) -> Option<&Support> {
@@ -475,7 +526,6 @@ impl PaperTube {
 enum Slot {
     X,
     V,
-    A,
     Load,
 }
 
@@ -484,7 +534,6 @@ impl Slot {
         match self {
             Slot::X => &b.x,
             Slot::V => &b.v,
-            Slot::A => &b.a,
             Slot::Load => &b.load,
         }
     }
@@ -492,7 +541,6 @@ impl Slot {
         match self {
             Slot::X => &mut b.x,
             Slot::V => &mut b.v,
-            Slot::A => &mut b.a,
             Slot::Load => &mut b.load,
         }
     }
@@ -559,6 +607,8 @@ impl TubeModel for PaperTube {
     }
 
     fn clear_loads(&mut self) {
+        self.pos.before_load_change();
+        self.rot.before_load_change();
         self.pos.load.iter_mut().for_each(|r| *r = [0.0; 4]);
         self.rot.load.iter_mut().for_each(|r| *r = [0.0; 4]);
         self.pos.density = [0.0; 4];
@@ -669,8 +719,16 @@ impl TubeModel for PaperTube {
         if !self.has_layout(out) {
             *out = DofVector::zeros(self.config.elements);
         }
-        let p = self.pos.dynamic_residual(&self.dens, true);
-        let r = self.rot.dynamic_residual(&self.dens, true);
+        let nelt = self.config.elements;
+        let (pa, ra) = match (
+            self.pos.acceleration(nelt, &self.dens),
+            self.rot.acceleration(nelt, &self.dens),
+        ) {
+            (Ok(pa), Ok(ra)) => (pa, ra),
+            _ => return,
+        };
+        let p = self.pos.dynamic_residual(&self.dens, Some(&pa));
+        let r = self.rot.dynamic_residual(&self.dens, Some(&ra));
         lanes_to_global(&self.frame, &p, &r, out);
     }
 

@@ -3,6 +3,7 @@
 //! (each row's factor entries are loaded once for all `W`).
 
 use super::BandedLdlt;
+use crate::banded::SymBand;
 
 impl BandedLdlt {
     /// Solve `A x = b` in place.
@@ -41,5 +42,29 @@ impl BandedLdlt {
             }
             b[i] = acc;
         }
+    }
+}
+
+impl BandedLdlt {
+    /// Forward error of a solve with a known answer: `max |y - x|` for
+    /// `A y = A x`, with `x_i = 1 + ½ sin(1.3 i + 0.7)` (no special direction:
+    /// not the rigid mode `1`). About `κ(A) ε` when the factorisation is
+    /// sound; near or above 1 when it lost all accuracy. Allocates (a set-up
+    /// check, not for the step).
+    pub fn forward_error(&self, a: &SymBand) -> f64 {
+        let n = self.n;
+        let x: Vec<f64> = (0..n)
+            .map(|i| 1.0 + 0.5 * (1.3 * i as f64 + 0.7).sin())
+            .collect();
+        let mut y = vec![0.0; n];
+        a.mul_vec(&x, &mut y);
+        self.solve_in_place(&mut y);
+        y.iter()
+            .zip(&x)
+            .map(|(v, t)| (v - t).abs())
+            .fold(
+                0.0,
+                |m, e| if e.is_nan() { f64::INFINITY } else { m.max(e) },
+            )
     }
 }

@@ -126,3 +126,27 @@ fn held_rows_become_identity_and_keep_the_rest_spd() {
     }
     assert!(BandedLdlt::factor(&a, "A").is_ok());
 }
+
+#[test]
+fn forward_error_tracks_the_condition_number() {
+    // diag(1, ε): κ = 1/ε. A well-conditioned matrix solves to ~1e-16; one
+    // with κ = 1e15 loses most digits, and the check sees it.
+    let mut rng = SplitMix64::new(2);
+    let a = random_spd_band(&mut rng, 50, 5);
+    let f = BandedLdlt::factor(&a, "A").unwrap();
+    assert!(f.forward_error(&a) < 1e-13);
+    // 2×2 blocks [[1, 1-δ], [1-δ, 1]]: eigenvalues δ and 2-δ, κ = 2/δ = 2e13.
+    // The pivot 2δ - δ² is formed by cancellation and keeps ~3 digits.
+    let n = 20;
+    let delta = 1e-13;
+    let mut b = SymBand::zeros(n, 1);
+    for i in 0..n {
+        b.set(i, i, 1.0);
+        if i % 2 == 1 {
+            b.set(i, i - 1, 1.0 - delta);
+        }
+    }
+    let f = BandedLdlt::factor(&b, "B").unwrap();
+    let e = f.forward_error(&b);
+    assert!(e > 1e-6, "forward error {e:e} should expose κ = 2e13");
+}
