@@ -119,6 +119,43 @@ impl BandedNewmark {
         }
     }
 
+    /// The highest frequency `ω_max = √λ_max(M⁻¹ K)` of the free DOFs
+    /// [rad/s], by power iteration.
+    pub fn highest_frequency(&self, iterations: usize) -> f64 {
+        let n = self.x.len();
+        let mut m = self.mass.clone();
+        for &g in &self.held {
+            m.hold(g);
+        }
+        let Ok(mf) = BandedLdlt::factor(&m, "M") else {
+            return f64::NAN;
+        };
+        let mut x: Vec<f64> = (0..n)
+            .map(|i| 1.0 + 0.5 * (0.37 * i as f64).sin())
+            .collect();
+        let (mut kx, mut mx) = (vec![0.0; n], vec![0.0; n]);
+        let mut lambda = 0.0;
+        for _ in 0..iterations {
+            for &g in &self.held {
+                x[g] = 0.0;
+            }
+            self.stiffness.mul_vec(&x, &mut kx);
+            self.mass.mul_vec(&x, &mut mx);
+            let (num, den): (f64, f64) = (
+                x.iter().zip(&kx).map(|(a, b)| a * b).sum(),
+                x.iter().zip(&mx).map(|(a, b)| a * b).sum(),
+            );
+            lambda = num / den;
+            for &g in &self.held {
+                kx[g] = 0.0;
+            }
+            mf.solve_in_place(&mut kx);
+            let norm = kx.iter().map(|v| v * v).sum::<f64>().sqrt();
+            x = kx.iter().map(|v| v / norm).collect();
+        }
+        lambda.sqrt()
+    }
+
     /// Bytes held.
     pub fn heap_bytes(&self) -> usize {
         let n = self.x.len();

@@ -82,6 +82,12 @@ fn power(tube: &PaperTube, m: Matrix, physical: bool, inverse: bool, iters: usiz
     if inverse { 1.0 / lambda } else { lambda }
 }
 
+/// `[κ(F), κ(G transverse), κ(G axial)]` of a tube along +x.
+pub fn estimate(tube: &PaperTube, iters: usize) -> [f64; 3] {
+    [Matrix::F, Matrix::GTransverse, Matrix::GAxial]
+        .map(|m| power(tube, m, false, false, iters) / power(tube, m, false, true, iters))
+}
+
 /// Condition numbers at one Nelt.
 #[derive(Debug, Serialize)]
 pub struct CondRow {

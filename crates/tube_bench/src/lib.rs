@@ -7,5 +7,7 @@ pub mod baseline;
 pub mod cond;
 pub mod orders;
 pub mod release;
+pub mod report;
+pub mod svg;
 pub mod table;
 pub mod timing;

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use nalgebra::Vector3;
 use std::process::ExitCode;
 use tube_bench::alloc::CountingAllocator;
-use tube_bench::{cond, orders, release, table};
+use tube_bench::{cond, orders, release, report, table};
 use tube_spline::scenario::{Release, ReleaseBc};
 use tube_spline::{Newmark, TubeParams};
 
@@ -88,6 +88,18 @@ enum Command {
         /// Add a hash of the bits of the final state.
         #[arg(long)]
         hash: bool,
+    },
+    /// The accuracy and speed report: writes DIR/benchmarks.md and SVG charts, prints the tables.
+    Report {
+        /// Print the figures as one JSON object instead of the tables.
+        #[arg(long)]
+        json: bool,
+        /// Only what runs in under a minute (smaller sweeps).
+        #[arg(long)]
+        quick: bool,
+        /// Where to write benchmarks.md and the charts.
+        #[arg(long, default_value = "docs")]
+        out: std::path::PathBuf,
     },
     /// Measured convergence orders in space and time against exact modes.
     Orders {
@@ -186,6 +198,19 @@ fn run(cli: Cli) -> Result<(), String> {
             r.tip_torque = torque;
             let report = release::run(&r, steps, dofs, hash).map_err(|e| e.to_string())?;
             print_json(&report)?;
+        }
+        Command::Report { json, quick, out } => {
+            let r = report::run(quick).map_err(|e| e.to_string())?;
+            report::write(&r, &out)?;
+            if json {
+                print_json(&r)?;
+            } else {
+                print!("{}", report::markdown(&r));
+                eprintln!(
+                    "tube-bench: wrote {}/benchmarks.md and its charts",
+                    out.display()
+                );
+            }
         }
         Command::Orders { json } => {
             let o = orders::run().map_err(|e| e.to_string())?;

@@ -186,3 +186,74 @@ fn table_json_has_the_paper_rows_and_the_error_pattern() {
         assert!((w[0] / w[1] - e).abs() < 0.1 * e, "ratios of {eps:?}");
     }
 }
+
+#[test]
+fn quick_report_writes_its_files_and_its_figures_hold() {
+    let dir = std::env::temp_dir().join(format!("tube-bench-report-{}", std::process::id()));
+    let (ok, out, err) = bench(&[
+        "report",
+        "--quick",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let v = json(&out);
+    for f in [
+        "benchmarks.md",
+        "convergence_space.svg",
+        "convergence_time.svg",
+        "pareto.svg",
+        "scaling.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap_or_else(|_| panic!("{f} written"));
+        assert!(text.len() > 500, "{f} is too short");
+    }
+    // Space: h⁶ until round-off (orders between Nelt 4 and 32).
+    for s in v["convergence"]["space"].as_array().unwrap() {
+        let order: Vec<f64> = s["order"].as_array().unwrap()[2..5]
+            .iter()
+            .map(|o| o.as_f64().unwrap())
+            .collect();
+        assert!(order.iter().all(|&o| o > 5.0), "{}: {order:?}", s["label"]);
+    }
+    // Time: second order.
+    for o in v["convergence"]["time"]["order"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .skip(1)
+    {
+        assert!((o.as_f64().unwrap() - 2.0).abs() < 0.05, "time order {o}");
+    }
+    // Every row of the side-by-side table has every variant, and the same release error scale.
+    for row in v["side_by_side"].as_array().unwrap() {
+        for key in ["core", "core_portable", "scalar", "paper_layout"] {
+            assert!(row["step_us"][key].as_f64().unwrap() > 0.0);
+        }
+        assert!(row["error_position"].as_f64().unwrap() < 1e-2);
+        assert!(row["memory_bytes"]["core"].as_u64().unwrap() > 0);
+    }
+    // Newmark: the accepted region is exactly where no mode is amplified.
+    for b in v["stability"]["newmark"].as_array().unwrap() {
+        let worst = b["spectral_radius"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_f64().unwrap())
+            .fold(0.0, f64::max);
+        let accepted = b["accepted"].as_bool().unwrap();
+        assert_eq!(
+            accepted,
+            worst <= 1.0 + 1e-6,
+            "β = ({}, {}): ρ = {worst}",
+            b["beta1"],
+            b["beta2"]
+        );
+    }
+    // Stress: energy never grows beyond round-off; the long run repeats bit for bit.
+    assert!(v["stability"]["worst_growth"].as_f64().unwrap() < 1e-8);
+    assert_eq!(v["stability"]["long_run"]["deterministic"], true);
+    assert!(v["stability"]["long_run"]["energy_drift"].as_f64().unwrap() < 1e-9);
+    let _ = std::fs::remove_dir_all(&dir);
+}
