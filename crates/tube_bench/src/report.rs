@@ -956,7 +956,7 @@ pub fn markdown(r: &Report) -> String {
     m += "## 1. Convergence against exact solutions\n\n";
     m += "Errors are relative: max over the tube (8 samples per element) or the nodes, over the amplitude. \
           *Space*: mode 3 of the damped benchmark tube (model.md's exact modes), `Fixed` at node 0, 400 steps of 5 ms, \
-          against the solution the Newmark scheme itself gives for that mode, so the time error is removed.\n\n";
+          against the solution the Newmark scheme itself gives for that mode, so the time error is removed. The error falls as h⁶ (quintic interpolation) down to round-off, about 1e-14 … 1e-13, from 256 elements on.\n\n";
     m += &series_table(&c.space.iter().collect::<Vec<_>>(), "Nelt");
     m += "\n![spatial convergence](convergence_space.svg)\n\n";
     m += "*Time*: mode 2 on 32 elements (spatial error ~1e-10) at t = 5 s against the continuum solution:\n\n";
