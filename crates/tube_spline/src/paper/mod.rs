@@ -15,7 +15,7 @@ use crate::Field;
 use crate::basis;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite};
-use crate::geometry::RestShape;
+use crate::geometry::{FrameSample, RestShape, rodrigues};
 use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind, TubeParams};
 use block::{Block, Coefficients, StepConstants, Unit};
@@ -235,6 +235,72 @@ impl PaperTube {
         self.pos.forward_error.max(self.rot.forward_error)
     }
 
+    /// Fill `out` with `out.len()` cross-sections equally spaced from `s = 0`
+    /// to `s = L` (one sample gives `s = 0`), like
+    /// [`TubeModel::sample_frames`] but reading the state directly: one basis
+    /// evaluation and twelve row reads per sample, no allocation.
+    pub fn sample_into(&self, out: &mut [FrameSample]) {
+        let m = out.len();
+        let l = self.config.params.length;
+        for (i, sample) in out.iter_mut().enumerate() {
+            let s = if m > 1 {
+                l * i as f64 / (m - 1) as f64
+            } else {
+                0.0
+            };
+            let (e, xi) = self.locate(s);
+            let phi = basis::values(xi);
+            let (mut x, mut t) = (Vector3::zeros(), Vector3::zeros());
+            for (k, w) in phi.iter().enumerate() {
+                let row = 3 * e + k;
+                let (p, r) = (&self.pos.x[row], &self.rot.x[row]);
+                x += Vector3::new(p[0], p[1], p[2]) * *w;
+                t += from_rot_lanes(r) * *w;
+            }
+            *sample = FrameSample {
+                s,
+                position: self.config.rest.position(s) + x,
+                frame: rodrigues(self.frame * t) * self.config.rest.frame(s),
+            };
+        }
+    }
+
+    /// Element and local coordinate of an arc length already known to be in `[0, L]`.
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let nelt = self.config.elements;
+        let e = ((s / self.h) as usize).min(nelt - 1);
+        (e, ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0))
+    }
+
+    /// Largest nodal speeds: `(|Ẋ| [m/s], |Θ̇| [rad/s])` over the nodes'
+    /// value DOFs. Allocation-free, one read of the velocity rows: cheap
+    /// enough to decide every step whether a tube may sleep.
+    pub fn max_speeds(&self) -> (f64, f64) {
+        let max = |b: &Block<4>| {
+            b.v.iter()
+                .step_by(3)
+                .map(|r| r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+                .fold(0.0, f64::max)
+                .sqrt()
+        };
+        (max(&self.pos), max(&self.rot))
+    }
+
+    /// Put the tube back at rest in its rest shape: state, prescribed targets
+    /// and time zero, acceleration consistent with the current loads (kept,
+    /// as are the factorisations).
+    pub fn reset(&mut self) -> Result<()> {
+        for b in [&mut self.pos, &mut self.rot] {
+            for v in [&mut b.x, &mut b.v, &mut b.a] {
+                v.iter_mut().for_each(|r| *r = [0.0; 4]);
+            }
+            b.held.iter_mut().for_each(|h| h.target = [0.0; 4]);
+        }
+        self.time = 0.0;
+        self.steps = 0;
+        self.recompute_acceleration()
+    }
+
     /// The step kernel in use (the fastest available by default).
     pub fn kernel(&self) -> Kernel {
         self.kernel
@@ -334,10 +400,7 @@ impl PaperTube {
         if !(0.0..=l).contains(&s) {
             return Err(TubeError::ArcLengthOutOfRange { s, length: l });
         }
-        let nelt = self.config.elements;
-        let e = ((s / self.h) as usize).min(nelt - 1);
-        let xi = ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0);
-        Ok((e, xi))
+        Ok(self.locate(s))
     }
 
     fn check_node(&self, node: usize) -> Result<()> {

@@ -758,3 +758,54 @@ fn algorithmic_energy_never_grows_anywhere_in_the_stable_newmark_region() {
         }
     }
 }
+
+#[test]
+fn reset_returns_to_rest_and_max_speeds_measure_motion() {
+    let mut tube = Release::new(16, ReleaseBc::Pinned).build().unwrap();
+    assert_eq!(tube.max_speeds(), (0.0, 0.0));
+    for _ in 0..40 {
+        tube.step().unwrap();
+    }
+    let (lin, ang) = tube.max_speeds();
+    // Independent: the largest nodal speed read through the public API.
+    let mut expect: (f64, f64) = (0.0, 0.0);
+    for j in 0..=16 {
+        expect.0 = expect
+            .0
+            .max(tube.node_velocity(Field::Position, j).unwrap().value.norm());
+        expect.1 = expect
+            .1
+            .max(tube.node_velocity(Field::Rotation, j).unwrap().value.norm());
+    }
+    assert!((lin - expect.0).abs() < 1e-15 && (ang - expect.1).abs() < 1e-15);
+    assert!(lin > 0.0 && ang > 0.0);
+    tube.reset().unwrap();
+    assert_eq!(tube.max_speeds(), (0.0, 0.0));
+    assert_eq!(tube.time(), 0.0);
+    assert_eq!(
+        tube.node_dofs(Field::Position, 16).unwrap().value,
+        Vector3::zeros()
+    );
+    tube.step().unwrap();
+    assert_eq!(tube.blocks_stepped(), 0);
+}
+
+#[test]
+fn fast_sampling_matches_the_generic_geometry() {
+    let mut r = Release::new(9, ReleaseBc::Pinned);
+    r.tip_force = Vector3::new(0.1, 0.2, -0.3);
+    r.tip_torque = Vector3::new(0.3, -0.2, 0.5);
+    let mut tube = r.build().unwrap();
+    for _ in 0..30 {
+        tube.step().unwrap();
+    }
+    let mut fast = vec![FrameSample::default(); 23];
+    let mut slow = vec![FrameSample::default(); 23];
+    tube.sample_into(&mut fast);
+    tube.sample_frames(&mut slow).unwrap();
+    for (a, b) in fast.iter().zip(&slow) {
+        assert_eq!(a.s, b.s);
+        assert!((a.position - b.position).norm() < 1e-14);
+        assert!((a.frame.matrix() - b.frame.matrix()).abs().max() < 1e-14);
+    }
+}

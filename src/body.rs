@@ -1,0 +1,99 @@
+//! `TubeBody`: the simulation behind a `Tube`, with world-space read access.
+
+use bevy::prelude::*;
+use nalgebra::{Rotation3, Vector3};
+use tube_spline::{Field, FrameSample, NodeDofs, PaperTube, TubeModel};
+
+/// The simulation of a [`Tube`](crate::Tube): the factored model and its
+/// state. Inserted by [`TubePlugin`](crate::TubePlugin); read it for
+/// positions and frames at any arc length, or take the model for what the
+/// component does not wrap (prescribed motion, energies, node DOFs).
+///
+/// Everything here is in the entity's local frame unless a method takes the
+/// entity's `GlobalTransform`, which makes it world space.
+#[derive(Component)]
+pub struct TubeBody {
+    pub(crate) model: PaperTube,
+    pub(crate) dt: f64,
+    pub(crate) substeps: u32,
+    pub(crate) loads_dirty: bool,
+    pub(crate) diverged: Option<u64>,
+    pub(crate) reset_requested: bool,
+    /// Scratch for the samples (sized once per build).
+    pub(crate) scratch: Vec<FrameSample>,
+}
+
+impl TubeBody {
+    pub(crate) fn new(model: PaperTube, dt: f64, substeps: u32, samples: usize) -> Self {
+        Self {
+            model,
+            dt,
+            substeps,
+            loads_dirty: true,
+            diverged: None,
+            reset_requested: false,
+            scratch: vec![FrameSample::default(); samples],
+        }
+    }
+
+    /// The model (the paper's oriented-spline tube).
+    pub fn model(&self) -> &PaperTube {
+        &self.model
+    }
+
+    /// The model, mutable: prescribe held DOFs, change parameters. Loads set
+    /// here are overwritten by [`TubeLoads`](crate::TubeLoads) when those change.
+    pub fn model_mut(&mut self) -> &mut PaperTube {
+        &mut self.model
+    }
+
+    /// Put the tube back at rest at the next `Writeback` (a
+    /// [`TubeReset`](crate::TubeReset) message follows).
+    pub fn request_reset(&mut self) {
+        self.reset_requested = true;
+    }
+
+    /// Time step of one model step [s] (the fixed timestep over the substeps).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Axis position at arc length `s` [m], local frame; `None` outside `[0, L]`.
+    pub fn local_position_at(&self, s: f32) -> Option<Vec3> {
+        self.model.position_at(s as f64).ok().map(to_vec3)
+    }
+
+    /// Section orientation at `s`, local frame.
+    pub fn local_frame_at(&self, s: f32) -> Option<Quat> {
+        self.model.frame_at(s as f64).ok().map(to_quat)
+    }
+
+    /// Axis position at `s` in world space.
+    pub fn position_at(&self, s: f32, global: &GlobalTransform) -> Option<Vec3> {
+        self.local_position_at(s).map(|p| global.transform_point(p))
+    }
+
+    /// Section orientation at `s` in world space.
+    pub fn frame_at(&self, s: f32, global: &GlobalTransform) -> Option<Quat> {
+        self.local_frame_at(s).map(|q| global.rotation() * q)
+    }
+
+    /// Displacement DOFs of `field` at `node` (local frame, see [`NodeDofs`]).
+    pub fn node_dofs(&self, field: Field, node: usize) -> Option<NodeDofs> {
+        self.model.node_dofs(field, node).ok()
+    }
+}
+
+pub(crate) fn to_vec3(v: Vector3<f64>) -> Vec3 {
+    Vec3::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+pub(crate) fn to_quat(r: Rotation3<f64>) -> Quat {
+    let m = r.matrix();
+    let col = |c: usize| Vec3::new(m[(0, c)] as f32, m[(1, c)] as f32, m[(2, c)] as f32);
+    Quat::from_mat3(&Mat3::from_cols(col(0), col(1), col(2))).normalize()
+}
+
+pub(crate) fn to_vector3(v: Vec3) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}

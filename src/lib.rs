@@ -1,0 +1,81 @@
+//! # bevy_tube
+//!
+//! Real-time flexible tubes (catheters, guidewires, hoses, cables) for
+//! [Bevy](https://bevy.org): the oriented-spline model of
+//! [`tube_spline`] as ECS components stepped in Bevy's fixed schedule.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_tube::prelude::*;
+//!
+//! fn main() {
+//!     App::new()
+//!         .add_plugins((MinimalPlugins, TubePlugin::default()))
+//!         .add_systems(Startup, |mut commands: Commands| {
+//!             // A 1 m hose clamped at its entity's origin, along local +X.
+//!             commands.spawn((
+//!                 Tube::new(TubeParams { length: 1.0, ..TubeParams::paper_benchmark() }, 32),
+//!                 Transform::from_xyz(0.0, 2.0, 0.0),
+//!             ));
+//!         })
+//!         .run();
+//! }
+//! ```
+//!
+//! ## How it runs
+//!
+//! A [`Tube`] describes the tube (material, elements, supports, rest shape
+//! in the entity's local frame). [`TubePlugin`] builds its simulation
+//! ([`TubeBody`]: the factored model) the first time it sees it, and then,
+//! in the fixed schedule, runs three system sets in order:
+//!
+//! | set | what happens |
+//! |---|---|
+//! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, wake touched tubes |
+//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, in parallel on Bevy's compute task pool |
+//! | [`TubeSet::Writeback`] | sample the cross-sections into [`TubeSamples`] (world space), put still tubes to sleep, reset diverged ones and write [`TubeDiverged`] / [`TubeReset`] |
+//!
+//! Order your systems against these sets: set loads before `Prepare`, read
+//! samples after `Writeback`.
+//!
+//! ## Frames and units
+//!
+//! SI units (m, kg, s, N). Loads and gravity are given in **world** space;
+//! samples are in world space; the tube's rest shape is in the entity's
+//! local frame (its `GlobalTransform` places the tube). The model is linear
+//! about its rest shape: moving the entity moves the tube rigidly, without
+//! inertial forces (the floating frame arrives with rigid-body coupling).
+//!
+//! ## Features
+//!
+//! | feature | default | what it adds |
+//! |---|---|---|
+//! | (none) | | stepping, loads, sampling, sleeping, messages: headless, no renderer, window or audio |
+//!
+//! The mesh pipeline (`render`) and gizmos (`debug`) come with their issue.
+
+mod body;
+mod loads;
+mod messages;
+mod plugin;
+mod samples;
+mod sleep;
+mod tube;
+
+pub use body::TubeBody;
+pub use loads::{TubeGravity, TubeLoads};
+pub use messages::{TubeDiverged, TubeRejected, TubeReset};
+pub use plugin::{TubePlugin, TubeSet, TubeSettings};
+pub use samples::{TubeFrame, TubeSamples};
+pub use sleep::TubeSleep;
+pub use tube::Tube;
+pub use tube_spline;
+
+/// Everything a user needs, in one `use`.
+pub mod prelude {
+    pub use crate::{
+        Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubePlugin, TubeRejected,
+        TubeReset, TubeSamples, TubeSet, TubeSleep,
+    };
+    pub use tube_spline::{Holds, RestShape, Support, SupportKind, TubeParams};
+}

@@ -1,0 +1,299 @@
+//! `TubePlugin`: build, load, step and sample tubes in the fixed schedule.
+
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+use tube_spline::{Newmark, PaperTube, TubeConfig, TubeError, TubeModel};
+
+use crate::body::{TubeBody, to_quat, to_vec3, to_vector3};
+use crate::messages::{TubeDiverged, TubeRejected, TubeReset};
+use crate::{Tube, TubeFrame, TubeGravity, TubeLoads, TubeSamples, TubeSleep};
+
+/// The phases of a tube step, in order, in the plugin's schedule.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TubeSet {
+    /// Build and rebuild bodies, follow the timestep, move loads into the models.
+    Prepare,
+    /// Step every awake tube (in parallel) and sample it.
+    Step,
+    /// Resets and messages.
+    Writeback,
+}
+
+/// Adds tube simulation to an app.
+#[derive(Clone, Debug)]
+pub struct TubePlugin {
+    /// The schedule the tubes step in (default `FixedUpdate`; `Time<Fixed>`'s
+    /// timestep is the step).
+    pub schedule: Interned<dyn ScheduleLabel>,
+    /// Model steps per fixed step (default 1): `dt = timestep / substeps`.
+    pub substeps: u32,
+}
+
+impl Default for TubePlugin {
+    fn default() -> Self {
+        Self {
+            schedule: FixedUpdate.intern(),
+            substeps: 1,
+        }
+    }
+}
+
+impl TubePlugin {
+    /// Step in another fixed-rate schedule (e.g. `FixedPostUpdate`).
+    pub fn new(schedule: impl ScheduleLabel) -> Self {
+        Self {
+            schedule: schedule.intern(),
+            ..Default::default()
+        }
+    }
+
+    /// `n ≥ 1` model steps per fixed step.
+    pub fn with_substeps(mut self, n: u32) -> Self {
+        self.substeps = n.max(1);
+        self
+    }
+}
+
+/// The plugin's settings, as a resource.
+#[derive(Resource, Clone, Copy, Debug)]
+pub struct TubeSettings {
+    pub substeps: u32,
+}
+
+impl Plugin for TubePlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<TubeGravity>()
+            .insert_resource(TubeSettings {
+                substeps: self.substeps.max(1),
+            })
+            .add_message::<TubeDiverged>()
+            .add_message::<TubeReset>()
+            .add_message::<TubeRejected>()
+            .configure_sets(
+                self.schedule,
+                (TubeSet::Prepare, TubeSet::Step, TubeSet::Writeback).chain(),
+            )
+            .add_systems(
+                self.schedule,
+                (build_bodies, follow_timestep, apply_loads)
+                    .chain()
+                    .in_set(TubeSet::Prepare),
+            )
+            .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
+            .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback));
+    }
+}
+
+fn config(tube: &Tube, dt: f64) -> TubeConfig {
+    TubeConfig {
+        params: tube.params,
+        elements: tube.elements,
+        rest: tube.rest,
+        supports: tube.supports.clone(),
+        newmark: Newmark {
+            dt,
+            beta1: tube.betas.0,
+            beta2: tube.betas.1,
+        },
+    }
+}
+
+/// Build a body for every new or changed `Tube` (one factorisation each).
+#[allow(clippy::type_complexity)]
+fn build_bodies(
+    mut commands: Commands,
+    mut tubes: Query<
+        (
+            Entity,
+            &Tube,
+            Option<&mut TubeBody>,
+            &mut TubeSleep,
+            &mut TubeSamples,
+        ),
+        Changed<Tube>,
+    >,
+    time: Res<Time<Fixed>>,
+    settings: Res<TubeSettings>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
+    for (entity, tube, body, mut sleep, mut samples) in &mut tubes {
+        let built = if tube.samples < 2 {
+            Err(TubeError::InvalidParameter {
+                field: "samples",
+                value: tube.samples as f64,
+                reason: "must be >= 2",
+            })
+        } else {
+            PaperTube::new(config(tube, dt))
+        };
+        match built {
+            Ok(model) => {
+                let fresh = TubeBody::new(model, dt, settings.substeps, tube.samples);
+                match body {
+                    Some(mut b) => *b = fresh,
+                    None => {
+                        commands.entity(entity).insert(fresh);
+                    }
+                }
+                sleep.sleeping = false;
+                sleep.still_for = 0.0;
+                samples.current.clear();
+                samples.previous.clear();
+            }
+            Err(error) => {
+                rejected.write(TubeRejected { entity, error });
+            }
+        }
+    }
+}
+
+/// A change of the fixed timestep (or substeps) refactors each body once.
+fn follow_timestep(
+    mut bodies: Query<(Entity, &mut TubeBody)>,
+    time: Res<Time<Fixed>>,
+    settings: Res<TubeSettings>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
+    for (entity, mut body) in &mut bodies {
+        if body.dt != dt || body.substeps != settings.substeps {
+            let newmark = Newmark {
+                dt,
+                ..body.model.config().newmark
+            };
+            match body.model.set_newmark(newmark) {
+                Ok(()) => {
+                    body.dt = dt;
+                    body.substeps = settings.substeps;
+                }
+                Err(error) => {
+                    rejected.write(TubeRejected { entity, error });
+                }
+            }
+        }
+    }
+}
+
+/// Move changed loads (and gravity) into the models, in the entity's frame.
+#[allow(clippy::type_complexity)]
+fn apply_loads(
+    mut bodies: Query<(
+        Entity,
+        &mut TubeBody,
+        Ref<TubeLoads>,
+        Ref<GlobalTransform>,
+        &mut TubeSleep,
+    )>,
+    gravity: Res<TubeGravity>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    for (entity, mut body, loads, global, mut sleep) in &mut bodies {
+        if !(body.loads_dirty || loads.is_changed() || global.is_changed() || gravity.is_changed())
+        {
+            continue;
+        }
+        body.loads_dirty = false;
+        let to_local = global.rotation().inverse();
+        let model = &mut body.model;
+        model.clear_loads();
+        let mut apply = || -> Result<(), TubeError> {
+            for &(s, f) in &loads.forces {
+                model.add_point_force(s as f64, to_vector3(to_local * f))?;
+            }
+            for &(s, t) in &loads.torques {
+                model.add_point_torque(s as f64, to_vector3(to_local * t))?;
+            }
+            let mass = model.config().params.mass_per_length();
+            let q = to_vector3(to_local * loads.force_density)
+                + to_vector3(to_local * gravity.0) * (mass * loads.gravity_scale as f64);
+            model.set_force_density(q)
+        };
+        if let Err(error) = apply() {
+            model.clear_loads();
+            rejected.write(TubeRejected { entity, error });
+        }
+        sleep.sleeping = false;
+        sleep.still_for = 0.0;
+    }
+}
+
+/// Step every awake tube, sample it and decide whether it sleeps: in
+/// parallel over tubes on the compute task pool.
+fn step_bodies(
+    mut bodies: Query<(
+        &mut TubeBody,
+        &GlobalTransform,
+        &mut TubeSamples,
+        &mut TubeSleep,
+    )>,
+    time: Res<Time<Fixed>>,
+) {
+    let fixed_dt = time.timestep().as_secs_f32();
+    bodies
+        .par_iter_mut()
+        .for_each(|(mut body, global, mut samples, mut sleep)| {
+            if sleep.sleeping && sleep.enabled {
+                return;
+            }
+            let body = &mut *body;
+            for _ in 0..body.substeps {
+                if let Err(TubeError::Diverged { step }) = body.model.step() {
+                    body.diverged = Some(step);
+                    return;
+                }
+            }
+            body.model.sample_into(&mut body.scratch);
+            let samples = &mut *samples;
+            std::mem::swap(&mut samples.current, &mut samples.previous);
+            samples
+                .current
+                .resize(body.scratch.len(), TubeFrame::default());
+            for (out, f) in samples.current.iter_mut().zip(&body.scratch) {
+                *out = TubeFrame {
+                    s: f.s as f32,
+                    position: global.transform_point(to_vec3(f.position)),
+                    rotation: global.rotation() * to_quat(f.frame),
+                };
+            }
+            if samples.previous.len() != samples.current.len() {
+                samples.previous.clone_from(&samples.current);
+            }
+            let (lin, ang) = body.model.max_speeds();
+            if sleep.enabled
+                && lin < sleep.linear_threshold as f64
+                && ang < sleep.angular_threshold as f64
+            {
+                sleep.still_for += fixed_dt;
+                if sleep.still_for >= sleep.time_to_sleep {
+                    sleep.sleeping = true;
+                    samples.previous.clone_from(&samples.current);
+                }
+            } else {
+                sleep.still_for = 0.0;
+            }
+        });
+}
+
+/// Reset diverged or reset-requested tubes and say so.
+fn write_back(
+    mut bodies: Query<(Entity, &mut TubeBody, &mut TubeSleep)>,
+    mut diverged: MessageWriter<TubeDiverged>,
+    mut reset: MessageWriter<TubeReset>,
+) {
+    for (entity, mut body, mut sleep) in &mut bodies {
+        if !(body.diverged.is_some() || body.reset_requested) {
+            continue;
+        }
+        if let Some(step) = body.diverged.take() {
+            diverged.write(TubeDiverged { entity, step });
+        }
+        body.reset_requested = false;
+        // A finite, valid model always resets; keep going if not.
+        let _ = body.model.reset();
+        sleep.sleeping = false;
+        sleep.still_for = 0.0;
+        reset.write(TubeReset { entity });
+    }
+}

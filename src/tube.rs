@@ -1,0 +1,62 @@
+//! The `Tube` component: what a tube is, before it moves.
+
+use bevy::prelude::*;
+use tube_spline::{RestShape, Support, TubeParams};
+
+use crate::{TubeLoads, TubeSamples, TubeSleep};
+
+/// A simulated tube. Spawn it with a `Transform`: the tube's rest shape is
+/// given in that entity's local frame (by default from the origin along
+/// local +X, like the paper's benchmark).
+///
+/// Changing any field rebuilds the simulation (one factorisation) and
+/// restarts it at rest.
+#[derive(Component, Clone, Debug, PartialEq)]
+#[require(Transform, TubeLoads, TubeSleep, TubeSamples)]
+pub struct Tube {
+    /// Material and geometry (SI units, see [`TubeParams`]).
+    pub params: TubeParams,
+    /// Number of elements `Nelt` (1 ..= `tube_spline::MAX_ELEMENTS`).
+    pub elements: usize,
+    /// Supports (default: `Fixed` at node 0, the entity's origin).
+    pub supports: Vec<Support>,
+    /// Rest shape in the entity's local frame.
+    pub rest: RestShape,
+    /// Newmark `(β1, β2)`, `β2 ≥ β1 ≥ ½` (default `(½, ½)`).
+    pub betas: (f64, f64),
+    /// Cross-sections sampled into [`TubeSamples`] after each fixed step (≥ 2).
+    pub samples: usize,
+}
+
+impl Tube {
+    /// A straight tube along local +X, clamped (`Fixed`) at node 0, with
+    /// four samples per element.
+    pub fn new(params: TubeParams, elements: usize) -> Self {
+        Self {
+            params,
+            elements,
+            supports: vec![Support::fixed(0)],
+            rest: RestShape::along_x(),
+            betas: (0.5, 0.5),
+            samples: 4 * elements + 1,
+        }
+    }
+
+    /// Replace the supports.
+    pub fn with_supports(mut self, supports: Vec<Support>) -> Self {
+        self.supports = supports;
+        self
+    }
+
+    /// Set the number of sampled cross-sections.
+    pub fn with_samples(mut self, samples: usize) -> Self {
+        self.samples = samples;
+        self
+    }
+
+    /// Set Newmark's `(β1, β2)`.
+    pub fn with_betas(mut self, beta1: f64, beta2: f64) -> Self {
+        self.betas = (beta1, beta2);
+        self
+    }
+}

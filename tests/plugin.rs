@@ -1,0 +1,347 @@
+//! Headless ECS tests: `MinimalPlugins` + `TubePlugin`, one fixed step per
+//! `app.update()`.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::{Field, Newmark, PaperTube, TubeConfig, TubeError, TubeModel};
+use nalgebra::Vector3;
+
+fn app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, TubePlugin::default()))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    app
+}
+
+fn body(app: &mut App, e: Entity) -> &TubeBody {
+    app.world().get::<TubeBody>(e).expect("a body")
+}
+
+fn stiff() -> TubeParams {
+    TubeParams {
+        length: 2.0,
+        stiffness: 1000.0,
+        twist_stiffness: 50.0,
+        damping: 16.0,
+        ..TubeParams::paper_benchmark()
+    }
+}
+
+#[test]
+fn a_tube_stepped_through_the_ecs_equals_the_core_bit_for_bit() {
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::ZERO));
+    let params = TubeParams::paper_benchmark();
+    let force = Vec3::new(0.0, 0.2, 0.1);
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::new(params, 16),
+            TubeLoads {
+                forces: vec![(12.0, force)],
+                ..default()
+            },
+        ))
+        .id();
+    for _ in 0..200 {
+        app.update();
+    }
+    let b = body(&mut app, e);
+    let steps = b.model().steps();
+    assert!(steps >= 190, "stepped {steps} times");
+    // The core alone, same dt, same loads in the same order.
+    let dt = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f64();
+    let mut core = PaperTube::new(TubeConfig {
+        params,
+        newmark: Newmark::average_acceleration(dt),
+        ..TubeConfig::paper_benchmark(16)
+    })
+    .unwrap();
+    core.clear_loads();
+    core.add_point_force(
+        12.0,
+        Vector3::new(force.x as f64, force.y as f64, force.z as f64),
+    )
+    .unwrap();
+    core.set_force_density(Vector3::zeros()).unwrap();
+    for _ in 0..steps {
+        core.step().unwrap();
+    }
+    let (a, b) = (core.state(), body(&mut app, e).model().state());
+    assert!(a == b, "ECS and core states differ");
+    assert!(a.0.position.iter().any(|r| r[1] != 0.0));
+}
+
+#[test]
+fn a_tube_under_gravity_settles_on_the_exact_static_sag_and_sleeps() {
+    // k̂ u'' = -q, u(0) = 0, u'(L) = 0: u = q (L s - s²/2) / k̂, q = μ̂ A g.
+    let mut app = app();
+    let p = stiff();
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::new(p, 8).with_samples(17),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+        ))
+        .id();
+    let mut slept_at = None;
+    for i in 0..2000 {
+        app.update();
+        if app.world().get::<TubeSleep>(e).unwrap().sleeping {
+            slept_at = Some(i);
+            break;
+        }
+    }
+    let slept_at = slept_at.expect("the tube fell asleep");
+    let q = p.mass_per_length() * 9.81;
+    let samples = app.world().get::<TubeSamples>(e).unwrap();
+    assert_eq!(samples.current.len(), 17);
+    let sag = q * p.length * p.length / (2.0 * p.stiffness);
+    for f in &samples.current {
+        let s = f.s as f64;
+        let exact = q * (p.length * s - 0.5 * s * s) / p.stiffness;
+        assert!((f.position.x as f64 - s).abs() < 1e-6, "x at s = {s}");
+        assert!(
+            ((1.0 - f.position.y as f64) - exact).abs() < 1e-3 * sag + 1e-6,
+            "sag at s = {s}: {} vs {exact}",
+            1.0 - f.position.y
+        );
+    }
+    // Asleep: no more steps.
+    let steps = body(&mut app, e).model().steps();
+    for _ in 0..20 {
+        app.update();
+    }
+    assert_eq!(
+        body(&mut app, e).model().steps(),
+        steps,
+        "slept at update {slept_at} but kept stepping"
+    );
+    // A load wakes it, and it moves.
+    app.world_mut()
+        .get_mut::<TubeLoads>(e)
+        .unwrap()
+        .forces
+        .push((2.0, Vec3::new(0.0, 0.0, 1.0)));
+    for _ in 0..5 {
+        app.update();
+    }
+    assert!(body(&mut app, e).model().steps() > steps);
+    assert!(
+        app.world()
+            .get::<TubeSamples>(e)
+            .unwrap()
+            .current
+            .last()
+            .unwrap()
+            .position
+            .z
+            > 0.0
+    );
+}
+
+#[test]
+fn loads_and_samples_are_in_world_space() {
+    // The same tube turned a quarter turn about z (its axis now along world
+    // +y), pushed by the same force turned with it: the samples turn too.
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::ZERO));
+    let turn = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
+    let f = Vec3::new(0.0, 0.0, 2.0);
+    let plain = app
+        .world_mut()
+        .spawn((
+            Tube::new(stiff(), 6),
+            TubeLoads {
+                forces: vec![(2.0, f)],
+                ..default()
+            },
+        ))
+        .id();
+    let turned = app
+        .world_mut()
+        .spawn((
+            Tube::new(stiff(), 6),
+            Transform::from_rotation(turn),
+            TubeLoads {
+                forces: vec![(2.0, turn * f)],
+                ..default()
+            },
+        ))
+        .id();
+    for _ in 0..40 {
+        app.update();
+    }
+    let a = app
+        .world()
+        .get::<TubeSamples>(plain)
+        .unwrap()
+        .current
+        .clone();
+    let b = app
+        .world()
+        .get::<TubeSamples>(turned)
+        .unwrap()
+        .current
+        .clone();
+    assert!(a.last().unwrap().position.z > 1e-3);
+    for (pa, pb) in a.iter().zip(&b) {
+        assert!((turn * pa.position - pb.position).length() < 1e-5);
+        for axis in [Vec3::X, Vec3::Z] {
+            assert!(((turn * pa.rotation) * axis - pb.rotation * axis).length() < 1e-5);
+        }
+    }
+    let tip = body(&mut app, turned)
+        .position_at(2.0, &GlobalTransform::from(Transform::from_rotation(turn)))
+        .unwrap();
+    assert!((tip - b.last().unwrap().position).length() < 1e-5);
+}
+
+#[test]
+fn parameters_and_timestep_changes_rebuild_or_refactor_once() {
+    let mut app = app();
+    let e = app.world_mut().spawn(Tube::new(stiff(), 8)).id();
+    for _ in 0..10 {
+        app.update();
+    }
+    let epoch = body(&mut app, e).model().factorisation_epoch();
+    // A new timestep: one refactorisation, dt follows.
+    app.world_mut()
+        .resource_mut::<Time<Fixed>>()
+        .set_timestep_hz(128.0);
+    for _ in 0..3 {
+        app.update();
+    }
+    let b = body(&mut app, e);
+    assert_eq!(b.model().factorisation_epoch(), epoch + 1);
+    assert!((b.dt() - 1.0 / 128.0).abs() < 1e-12);
+    // A changed Tube: rebuilt, restarted at rest.
+    app.world_mut().get_mut::<Tube>(e).unwrap().params.stiffness = 2000.0;
+    app.update();
+    let b = body(&mut app, e);
+    assert_eq!(b.model().config().params.stiffness, 2000.0);
+    assert!(b.model().steps() <= 1);
+}
+
+#[test]
+fn a_hundred_tubes_step_and_despawn_cleanly() {
+    let mut app = app();
+    let ids: Vec<Entity> = (0..100)
+        .map(|i| {
+            let mut t = Tube::new(stiff(), 1 + i % 17);
+            t.samples = 3;
+            app.world_mut()
+                .spawn((t, Transform::from_xyz(i as f32, 0.0, 0.0)))
+                .id()
+        })
+        .collect();
+    for _ in 0..10 {
+        app.update();
+    }
+    for &e in &ids {
+        assert!(body(&mut app, e).model().steps() >= 9);
+        assert!(
+            app.world()
+                .get::<TubeSamples>(e)
+                .unwrap()
+                .current
+                .iter()
+                .all(|f| f.position.is_finite())
+        );
+    }
+    for &e in ids.iter().step_by(2) {
+        app.world_mut().despawn(e);
+    }
+    for _ in 0..5 {
+        app.update();
+    }
+    assert_eq!(
+        app.world_mut()
+            .query::<&TubeBody>()
+            .iter(app.world())
+            .count(),
+        50
+    );
+}
+
+#[test]
+fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
+    let mut app = app();
+    let mut bad = stiff();
+    bad.inner_radius = 1.0;
+    let e1 = app.world_mut().spawn(Tube::new(bad, 4)).id();
+    let e2 = app
+        .world_mut()
+        .spawn((
+            Tube::new(stiff(), 4),
+            TubeLoads {
+                forces: vec![(5.0, Vec3::X)],
+                ..default()
+            },
+        ))
+        .id();
+    app.update();
+    app.update();
+    let msgs: Vec<TubeRejected> = app
+        .world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect();
+    assert!(msgs.iter().any(|m| m.entity == e1
+        && matches!(
+            m.error,
+            TubeError::InvalidParameter {
+                field: "inner_radius",
+                ..
+            }
+        )));
+    assert!(
+        msgs.iter()
+            .any(|m| m.entity == e2 && matches!(m.error, TubeError::ArcLengthOutOfRange { .. }))
+    );
+    assert!(app.world().get::<TubeBody>(e1).is_none());
+    // The rejected loads were dropped, the tube still steps at rest.
+    assert_eq!(
+        body(&mut app, e2)
+            .node_dofs(Field::Position, 4)
+            .unwrap()
+            .value
+            .x,
+        0.0
+    );
+}
+
+#[test]
+fn a_requested_reset_puts_the_tube_at_rest_and_says_so() {
+    let mut app = app();
+    let e = app.world_mut().spawn(Tube::new(stiff(), 4)).id();
+    for _ in 0..20 {
+        app.update();
+    }
+    assert!(
+        body(&mut app, e)
+            .node_dofs(Field::Position, 4)
+            .unwrap()
+            .value
+            .norm()
+            > 0.0
+    );
+    app.world_mut()
+        .get_mut::<TubeBody>(e)
+        .unwrap()
+        .request_reset();
+    app.update();
+    let resets: Vec<TubeReset> = app
+        .world_mut()
+        .resource_mut::<Messages<TubeReset>>()
+        .drain()
+        .collect();
+    assert_eq!(resets, vec![TubeReset { entity: e }]);
+    // At rest after the reset (gravity acts again from the next step on).
+    assert!(body(&mut app, e).model().steps() <= 1);
+}
