@@ -48,16 +48,20 @@
 //!
 //! ## Features
 //!
-//! | feature | default | what it adds |
-//! |---|---|---|
-//! | (none) | | stepping, loads, sampling, sleeping, messages: headless, no renderer, window or audio |
-//!
-//! The mesh pipeline (`render`) and gizmos (`debug`) come with their issue.
+//! | feature | default | what it adds | cost from clean (debug, here) |
+//! |---|---|---|---|
+//! | (none) | | stepping, loads, sampling, sleeping, messages: headless, no renderer, window or audio | ~50 s |
+//! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline | ~12 min |
+//! | `debug` | | gizmos of nodes, frames and the rest shape | + gizmo crates |
+//! | `window` | | winit and X11, for the examples only | + winit |
 
 mod body;
+pub mod geometry;
 mod loads;
 mod messages;
 mod plugin;
+#[cfg(feature = "render")]
+pub mod render;
 mod samples;
 mod sleep;
 mod tube;
@@ -66,6 +70,8 @@ pub use body::TubeBody;
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
+#[cfg(feature = "render")]
+pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
 pub use tube::Tube;
@@ -77,5 +83,7 @@ pub mod prelude {
         Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubePlugin, TubeRejected,
         TubeReset, TubeSamples, TubeSet, TubeSleep,
     };
+    #[cfg(feature = "render")]
+    pub use crate::{TubeMesh, TubeMeshPlugin};
     pub use tube_spline::{Holds, RestShape, Support, SupportKind, TubeParams};
 }

@@ -82,6 +82,12 @@ impl Plugin for TubePlugin {
             )
             .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
             .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback));
+        #[cfg(feature = "render")]
+        if app.is_plugin_added::<bevy::asset::AssetPlugin>()
+            && !app.is_plugin_added::<crate::TubeMeshPlugin>()
+        {
+            app.add_plugins(crate::TubeMeshPlugin);
+        }
     }
 }
 

@@ -1,0 +1,100 @@
+//! The examples' scenes, headless: a few hundred fixed steps each, no
+//! window, no GPU (meshes and materials are CPU-side assets).
+
+#![cfg(feature = "render")]
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::prelude::*;
+use bevy_tube::render::TubeMeshState;
+
+#[path = "../examples/paper_release.rs"]
+mod paper_release;
+#[path = "../examples/quickstart.rs"]
+mod quickstart;
+
+fn headless() -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        AssetPlugin::default(),
+        bevy::mesh::MeshPlugin,
+    ))
+    .init_asset::<StandardMaterial>()
+    .add_plugins(TubePlugin::default())
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    app
+}
+
+fn meshes_and_tubes(app: &mut App) -> Vec<(Entity, usize)> {
+    let world = app.world_mut();
+    let mut q = world.query::<(Entity, &Mesh3d, &TubeMeshState)>();
+    let list: Vec<(Entity, Handle<Mesh>)> =
+        q.iter(world).map(|(e, m, _)| (e, m.0.clone())).collect();
+    let meshes = world.resource::<Assets<Mesh>>();
+    list.into_iter()
+        .map(|(e, h)| (e, meshes.get(&h).expect("mesh asset").count_vertices()))
+        .collect()
+}
+
+#[test]
+fn quickstart_hangs_and_renders_a_mesh() {
+    let mut app = headless();
+    quickstart::scene(&mut app);
+    for _ in 0..300 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let mut q = world.query::<(&TubeSamples, &Tube)>();
+    let (samples, tube) = q.single(world).unwrap();
+    let tip = samples.current.last().unwrap().position;
+    assert!(tip.is_finite());
+    assert!(tip.y < 1.2 - 0.01, "the hose hangs: tip at {tip}");
+    let rings = tube.samples;
+    let tubes = meshes_and_tubes(&mut app);
+    assert_eq!(tubes.len(), 1);
+    assert_eq!(
+        tubes[0].1,
+        bevy_tube::geometry::TubeSurface::vertex_count(rings, 20, true)
+    );
+}
+
+#[test]
+fn paper_release_swings_back_towards_rest() {
+    let mut app = headless();
+    paper_release::scene(&mut app);
+    // Until every tube got its released initial state, then one more step.
+    for _ in 0..10 {
+        app.update();
+        let world = app.world_mut();
+        if world
+            .query::<&paper_release::Unreleased>()
+            .iter(world)
+            .count()
+            == 0
+        {
+            break;
+        }
+    }
+    app.update();
+    let tip = |app: &mut App| -> Vec<f32> {
+        let world = app.world_mut();
+        let mut q = world.query::<&TubeSamples>();
+        q.iter(world)
+            .map(|s| s.current.last().unwrap().position.y)
+            .collect()
+    };
+    let start = tip(&mut app);
+    assert_eq!(start.len(), 4);
+    assert!(
+        start.iter().all(|y| *y > 1.0),
+        "released from the stressed state: {start:?}"
+    );
+    for _ in 0..400 {
+        app.update();
+    }
+    let later = tip(&mut app);
+    assert!(later.iter().all(|y| y.is_finite()));
+    assert_eq!(meshes_and_tubes(&mut app).len(), 4);
+}

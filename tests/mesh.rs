@@ -1,0 +1,137 @@
+//! The tube mesh through the ECS (CPU-side `Mesh` assets, no GPU).
+
+#![cfg(feature = "render")]
+
+use bevy::mesh::VertexAttributeValues;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::geometry::TubeSurface;
+use bevy_tube::prelude::*;
+use bevy_tube::render::TubeMeshState;
+
+/// No camera runs here, so stand in for the visibility system: every tube
+/// is seen unless the test hides it.
+#[derive(Resource)]
+struct Seen(bool);
+
+fn app() -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        AssetPlugin::default(),
+        bevy::mesh::MeshPlugin,
+    ))
+    .add_plugins(TubePlugin::default())
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+    .insert_resource(Seen(true))
+    .add_systems(
+        PreUpdate,
+        |seen: Res<Seen>, mut q: Query<&mut ViewVisibility>| {
+            for mut v in &mut q {
+                *v = if seen.0 {
+                    ViewVisibility::VISIBLE
+                } else {
+                    ViewVisibility::HIDDEN
+                };
+            }
+        },
+    );
+    app
+}
+
+fn tube() -> Tube {
+    Tube::new(
+        TubeParams {
+            length: 1.0,
+            inner_radius: 0.01,
+            outer_radius: 0.02,
+            stiffness: 50.0,
+            twist_stiffness: 0.05,
+            density: 1000.0,
+            damping: 800.0,
+        },
+        8,
+    )
+    .with_samples(11)
+}
+
+fn positions(app: &mut App, e: Entity) -> Vec<[f32; 3]> {
+    let h = app.world().get::<Mesh3d>(e).expect("a Mesh3d").0.clone();
+    let meshes = app.world().resource::<Assets<Mesh>>();
+    match meshes.get(&h).unwrap().attribute(Mesh::ATTRIBUTE_POSITION) {
+        Some(VertexAttributeValues::Float32x3(p)) => p.clone(),
+        _ => panic!("positions"),
+    }
+}
+
+#[test]
+fn the_mesh_follows_the_samples_and_stops_updating_when_asleep() {
+    let mut app = app();
+    let e = app
+        .world_mut()
+        .spawn((
+            tube(),
+            TubeMesh { segments: 10 },
+            Transform::from_xyz(1.0, 2.0, 3.0).with_rotation(Quat::from_rotation_y(0.7)),
+        ))
+        .id();
+    for _ in 0..30 {
+        app.update();
+    }
+    let p = positions(&mut app, e);
+    assert_eq!(p.len(), TubeSurface::vertex_count(11, 10, true));
+    // Ring i's centre, mapped to world by the entity's transform, is sample
+    // i (the mesh is drawn in the entity's frame). Interpolation renders
+    // `previous → current` by the overstep, which is zero at exactly one
+    // fixed step per update: the mesh shows the previous samples.
+    let global = *app.world().get::<GlobalTransform>(e).unwrap();
+    let samples = app.world().get::<TubeSamples>(e).unwrap().previous.clone();
+    for (i, f) in samples.iter().enumerate() {
+        let ring = &p[i * 11..i * 11 + 10];
+        let centre = ring.iter().map(|v| Vec3::from_array(*v)).sum::<Vec3>() / 10.0;
+        assert!(
+            (global.transform_point(centre) - f.position).length() < 1e-5,
+            "ring {i}"
+        );
+    }
+    assert!(
+        samples.last().unwrap().position.y < 2.0,
+        "it sags under gravity"
+    );
+    // Hidden: no mesh work although the tube moves.
+    app.world_mut().resource_mut::<Seen>().0 = false;
+    app.update();
+    let hidden_from = app.world().get::<TubeMeshState>(e).unwrap().updates;
+    for _ in 0..5 {
+        app.update();
+    }
+    assert_eq!(
+        app.world().get::<TubeMeshState>(e).unwrap().updates,
+        hidden_from
+    );
+    app.world_mut().resource_mut::<Seen>().0 = true;
+    // Updates while moving; none once asleep and drawn at rest.
+    let mut asleep = false;
+    // Unresolved high modes barely decay under the trapezoidal rule (its
+    // amplification tends to 1 as ω dt grows): sleep at 1 mm/s here.
+    app.world_mut()
+        .get_mut::<TubeSleep>(e)
+        .unwrap()
+        .linear_threshold = 1e-3;
+    for _ in 0..3000 {
+        app.update();
+        if app.world().get::<TubeSleep>(e).unwrap().sleeping {
+            asleep = true;
+            break;
+        }
+    }
+    assert!(asleep, "the damped tube fell asleep");
+    app.update();
+    let n = app.world().get::<TubeMeshState>(e).unwrap().updates;
+    for _ in 0..10 {
+        app.update();
+    }
+    assert_eq!(app.world().get::<TubeMeshState>(e).unwrap().updates, n);
+    assert!(n > 30);
+}
