@@ -1,6 +1,7 @@
 //! The paper's Fig. 2: the release scenario (model.md) with Nelt = 1, 2, 4
-//! (bright to dark) beside a 128-element reference, swinging back to rest
-//! in the plane; dt = 5 ms as in the paper, `PaperClamp` at the left end.
+//! (bright to dark, top to bottom) above a 128-element reference (blue),
+//! swinging back to rest in the plane; dt = 5 ms as in the paper,
+//! `PaperClamp` at the left end. Each tube is drawn 3 m below the previous.
 //!
 //! `cargo run --release --example paper_release --features window`
 
@@ -38,7 +39,7 @@ pub fn scene(app: &mut App) {
 pub struct Unreleased(pub usize);
 
 fn setup(mut commands: Commands, mut materials: ResMut<Assets<StandardMaterial>>) {
-    for (n, c) in RUNS {
+    for (k, (n, c)) in RUNS.into_iter().enumerate() {
         let r = Release::new(n, ReleaseBc::Clamped);
         let mut tube = Tube::new(r.params, n)
             .with_supports(r.config().supports)
@@ -56,6 +57,7 @@ fn setup(mut commands: Commands, mut materials: ResMut<Assets<StandardMaterial>>
                 ..default()
             },
             TubeMesh { segments: 24 },
+            Transform::from_xyz(0.0, -3.0 * k as f32, 0.0),
             MeshMaterial3d(materials.add(StandardMaterial {
                 base_color: Color::srgb(c[0], c[1], c[2]),
                 perceptual_roughness: 0.6,
@@ -70,10 +72,10 @@ fn setup(mut commands: Commands, mut materials: ResMut<Assets<StandardMaterial>>
         },
         Transform::from_xyz(3.0, 5.0, 12.0).looking_at(Vec3::new(6.0, 0.0, 0.0), Vec3::Y),
     ));
-    // Framing the planar motion: the tube along +x, swinging in y.
+    // Framing the planar motion: the tubes along +x, swinging in y.
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(6.0, 0.5, 17.0).looking_at(Vec3::new(6.0, 0.5, 0.0), Vec3::Y),
+        Transform::from_xyz(6.0, -3.5, 21.0).looking_at(Vec3::new(6.0, -3.5, 0.0), Vec3::Y),
     ));
 }
 

@@ -22,17 +22,19 @@ pub fn scene(app: &mut App) {
         .add_systems(Update, orbit_camera);
 }
 
-/// A 1.5 m hose, 8 mm outer and 6 mm inner radius, clamped at its left end.
+/// A soft 1.5 m hose, 20 mm outer and 16 mm inner radius, clamped at its
+/// left end: it sags about 25 cm (the paper's model is linear: large sags
+/// stretch rather than swing).
 pub fn hose() -> Tube {
     Tube::new(
         TubeParams {
             length: 1.5,
-            inner_radius: 0.006,
-            outer_radius: 0.008,
-            stiffness: 40.0,
-            twist_stiffness: 0.02,
+            inner_radius: 0.016,
+            outer_radius: 0.02,
+            stiffness: 24.0,
+            twist_stiffness: 0.05,
             density: 1200.0,
-            damping: 2000.0,
+            damping: 2400.0,
         },
         24,
     )
@@ -74,12 +76,12 @@ fn setup(
     ));
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(0.0, 1.0, 3.0).looking_at(Vec3::new(0.0, 0.7, 0.0), Vec3::Y),
+        Transform::from_xyz(0.0, 1.0, 2.4).looking_at(Vec3::new(0.0, 0.8, 0.0), Vec3::Y),
         Orbit {
-            target: Vec3::new(0.0, 0.7, 0.0),
-            yaw: 0.0,
-            pitch: 0.15,
-            distance: 3.0,
+            target: Vec3::new(0.0, 0.8, 0.0),
+            yaw: 0.35,
+            pitch: 0.25,
+            distance: 2.4,
         },
     ));
 }

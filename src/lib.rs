@@ -52,10 +52,12 @@
 //! |---|---|---|---|
 //! | (none) | | stepping, loads, sampling, sleeping, messages: headless, no renderer, window or audio | ~50 s |
 //! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline | ~12 min |
-//! | `debug` | | gizmos of nodes, frames and the rest shape | + gizmo crates |
+//! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
 
 mod body;
+#[cfg(feature = "debug")]
+pub mod debug;
 pub mod geometry;
 mod loads;
 mod messages;
@@ -79,6 +81,8 @@ pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
 pub mod prelude {
+    #[cfg(feature = "debug")]
+    pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
         Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubePlugin, TubeRejected,
         TubeReset, TubeSamples, TubeSet, TubeSleep,

@@ -38,6 +38,9 @@ pub struct TubeMeshState {
     surface: TubeSurface,
     frames: Vec<TubeFrame>,
     drawn_asleep: bool,
+    /// `ViewVisibility` as the last frame ended (Bevy resets it early in
+    /// `PostUpdate`, so it is read in `PreUpdate`). Visible until known.
+    hidden_last_frame: bool,
     /// Mesh rebuilds (buffers written) so far: for tests and profiling.
     pub updates: u64,
 }
@@ -47,12 +50,18 @@ pub struct TubeMeshPlugin;
 
 impl Plugin for TubeMeshPlugin {
     fn build(&self, app: &mut App) {
-        app.add_systems(
+        app.add_systems(PreUpdate, remember_visibility).add_systems(
             PostUpdate,
             update_tube_meshes
                 .after(TransformSystems::Propagate)
                 .before(VisibilitySystems::CalculateBounds),
         );
+    }
+}
+
+fn remember_visibility(mut tubes: Query<(&ViewVisibility, &mut TubeMeshState), With<Mesh3d>>) {
+    for (v, mut state) in &mut tubes {
+        state.hidden_last_frame = !v.get();
     }
 }
 
@@ -67,19 +76,18 @@ fn update_tube_meshes(
         &TubeSleep,
         &GlobalTransform,
         Option<&Mesh3d>,
-        Option<&ViewVisibility>,
         &mut TubeMeshState,
     )>,
     mut meshes: ResMut<Assets<Mesh>>,
     time: Res<Time<Fixed>>,
 ) {
     let alpha = time.overstep_fraction().clamp(0.0, 1.0);
-    for (entity, tube, spec, samples, sleep, global, mesh3d, visible, mut state) in &mut tubes {
+    for (entity, tube, spec, samples, sleep, global, mesh3d, mut state) in &mut tubes {
         let rings = samples.current.len();
         if rings < 2 {
             continue;
         }
-        if mesh3d.is_some() && visible.is_some_and(|v| !v.get()) {
+        if mesh3d.is_some() && state.hidden_last_frame {
             continue;
         }
         if mesh3d.is_some() && sleep.sleeping && state.drawn_asleep {

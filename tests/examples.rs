@@ -81,8 +81,9 @@ fn paper_release_swings_back_towards_rest() {
     let tip = |app: &mut App| -> Vec<f32> {
         let world = app.world_mut();
         let mut q = world.query::<&TubeSamples>();
+        // Tip height over the clamped end (the tubes are drawn one above another).
         q.iter(world)
-            .map(|s| s.current.last().unwrap().position.y)
+            .map(|s| s.current.last().unwrap().position.y - s.current[0].position.y)
             .collect()
     };
     let start = tip(&mut app);
@@ -97,4 +98,24 @@ fn paper_release_swings_back_towards_rest() {
     let later = tip(&mut app);
     assert!(later.iter().all(|y| y.is_finite()));
     assert_eq!(meshes_and_tubes(&mut app).len(), 4);
+}
+
+#[test]
+fn quickstart_settles_on_the_static_sag() {
+    // The hose's static tip sag is q L² / (2 k̂) (exact in the spline space).
+    let mut app = headless();
+    quickstart::scene(&mut app);
+    for _ in 0..600 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let mut q = world.query::<(&TubeSamples, &Tube)>();
+    let (samples, tube) = q.single(world).unwrap();
+    let p = tube.params;
+    let sag = p.mass_per_length() * 9.81 * p.length * p.length / (2.0 * p.stiffness);
+    let tip = samples.current.last().unwrap().position;
+    assert!(
+        ((1.2 - tip.y) as f64 - sag).abs() < 0.05 * sag,
+        "tip {tip}, sag {sag}"
+    );
 }

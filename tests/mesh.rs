@@ -9,8 +9,8 @@ use bevy_tube::geometry::TubeSurface;
 use bevy_tube::prelude::*;
 use bevy_tube::render::TubeMeshState;
 
-/// No camera runs here, so stand in for the visibility system: every tube
-/// is seen unless the test hides it.
+/// No camera runs here, so stand in for the visibility system (which sets
+/// `ViewVisibility` in `PostUpdate`): every tube is seen unless the test hides it.
 #[derive(Resource)]
 struct Seen(bool);
 

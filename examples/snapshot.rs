@@ -1,0 +1,101 @@
+//! Render an example's scene offscreen to a PNG: no window, and no GPU
+//! needed (wgpu picks Mesa's lavapipe Vulkan driver from Debian's
+//! `mesa-vulkan-drivers`).
+//!
+//! `cargo run --release --example snapshot -- quickstart docs/quickstart.png [frames]`
+
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::RenderTarget;
+use bevy::image::Image;
+use bevy::prelude::*;
+use bevy::render::RenderPlugin;
+use bevy::render::render_resource::TextureFormat;
+use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+use bevy::time::TimeUpdateStrategy;
+use bevy::window::ExitCondition;
+use bevy_tube::prelude::*;
+use std::time::Duration;
+
+#[path = "paper_release.rs"]
+mod paper_release;
+#[path = "quickstart.rs"]
+mod quickstart;
+
+#[derive(Resource)]
+struct Target(Handle<Image>);
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let (Some(name), Some(out)) = (args.get(1), args.get(2)) else {
+        eprintln!("usage: snapshot <quickstart|paper_release> <out.png> [frames]");
+        std::process::exit(2);
+    };
+    let frames: u32 = args.get(3).and_then(|f| f.parse().ok()).unwrap_or(120);
+    let mut app = App::new();
+    let plugins = DefaultPlugins
+        .set(WindowPlugin {
+            primary_window: None,
+            exit_condition: ExitCondition::DontExit,
+            ..default()
+        })
+        .set(RenderPlugin {
+            synchronous_pipeline_compilation: true,
+            ..default()
+        });
+    // Built with the `window` feature too: we own the loop, no winit.
+    #[cfg(feature = "window")]
+    let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
+    app.add_plugins((
+        plugins,
+        TubePlugin::default().with_substeps(if name == "quickstart" { 4 } else { 1 }),
+    ))
+    // Simulated time advances a 60 Hz frame per update, however fast we render.
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        1.0 / 60.0,
+    )));
+    match name.as_str() {
+        "quickstart" => quickstart::scene(&mut app),
+        "paper_release" => paper_release::scene(&mut app),
+        other => {
+            eprintln!("unknown scene {other:?}");
+            std::process::exit(2);
+        }
+    }
+    let mut image = Image::new_target_texture(960, 540, TextureFormat::Rgba8UnormSrgb, None);
+    image.asset_usage = RenderAssetUsages::RENDER_WORLD;
+    let handle = app.world_mut().resource_mut::<Assets<Image>>().add(image);
+    app.insert_resource(Target(handle.clone()))
+        .add_systems(PostStartup, render_to_target);
+    app.finish();
+    app.cleanup();
+    for _ in 0..frames {
+        app.update();
+    }
+    app.world_mut()
+        .spawn(Screenshot::image(handle))
+        .observe(save_to_disk(out.clone()));
+    // Give the read-back a few frames to reach the disk.
+    for _ in 0..30 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(30));
+        if std::path::Path::new(out).exists() {
+            break;
+        }
+    }
+    for _ in 0..3 {
+        app.update();
+    }
+}
+
+/// Point every camera of the scene at the offscreen image.
+fn render_to_target(
+    mut commands: Commands,
+    cameras: Query<Entity, With<Camera>>,
+    target: Res<Target>,
+) {
+    for e in &cameras {
+        commands
+            .entity(e)
+            .insert(RenderTarget::from(target.0.clone()));
+    }
+}
