@@ -53,12 +53,12 @@ impl TubeBody {
         self.reset_requested = true;
     }
 
-    /// Time step of one model step [s] (the fixed timestep over the substeps).
+    /// Time step of one model step \[s\] (the fixed timestep over the substeps).
     pub fn dt(&self) -> f64 {
         self.dt
     }
 
-    /// Axis position at arc length `s` [m], local frame; `None` outside `[0, L]`.
+    /// Axis position at arc length `s` \[m\], local frame; `None` outside `[0, L]`.
     pub fn local_position_at(&self, s: f32) -> Option<Vec3> {
         self.model.position_at(s as f64).ok().map(to_vec3)
     }

@@ -13,7 +13,7 @@ pub struct TubeDebug {
     pub nodes: bool,
     pub frames: bool,
     pub rest_shape: bool,
-    /// Length of the frame axes [m] (0: a tenth of the element length).
+    /// Length of the frame axes \[m\] (0: a tenth of the element length).
     pub axis_length: f32,
 }
 

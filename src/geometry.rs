@@ -48,7 +48,7 @@ impl TubeSurface {
             && !self.positions.is_empty()
     }
 
-    /// Write the surface of the annulus `a … b` [m] swept along `frames`
+    /// Write the surface of the annulus `a … b` \[m\] swept along `frames`
     /// (each frame's local z is the section normal), in the frames' space,
     /// `segments ≥ 3` around. Allocates only when the layout changes.
     pub fn build(

@@ -32,8 +32,8 @@
 //! | set | what happens |
 //! |---|---|
 //! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, wake touched tubes |
-//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, in parallel on Bevy's compute task pool |
-//! | [`TubeSet::Writeback`] | sample the cross-sections into [`TubeSamples`] (world space), put still tubes to sleep, reset diverged ones and write [`TubeDiverged`] / [`TubeReset`] |
+//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool |
+//! | [`TubeSet::Writeback`] | reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`] |
 //!
 //! Order your systems against these sets: set loads before `Prepare`, read
 //! samples after `Writeback`.

@@ -7,11 +7,11 @@ use bevy::prelude::*;
 /// next [`TubeSet::Prepare`](crate::TubeSet::Prepare), and wakes the tube.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TubeLoads {
-    /// Point forces `(s [m], f [N])` at arc lengths of the rest shape.
+    /// Point forces `(s \[m\], f \[N\])` at arc lengths of the rest shape.
     pub forces: Vec<(f32, Vec3)>,
-    /// Point torques `(s [m], τ [N·m])`.
+    /// Point torques `(s \[m\], τ \[N·m\])`.
     pub torques: Vec<(f32, Vec3)>,
-    /// A uniform force density [N/m] on top of gravity.
+    /// A uniform force density \[N/m\] on top of gravity.
     pub force_density: Vec3,
     /// Scale of [`TubeGravity`] for this tube (0 disables it).
     pub gravity_scale: f32,
@@ -43,7 +43,7 @@ impl TubeLoads {
     }
 }
 
-/// Gravitational acceleration for every tube [m/s²], world space
+/// Gravitational acceleration for every tube \[m/s²\], world space
 /// (default `(0, -9.81, 0)`). Each tube feels it as the force density
 /// `μ̂ π (b² - a²) g` times its `gravity_scale`.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]

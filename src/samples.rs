@@ -7,7 +7,7 @@ use bevy::prelude::*;
 /// (its local z is the section normal, along the axis), world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TubeFrame {
-    /// Arc length of the rest shape [m].
+    /// Arc length of the rest shape \[m\].
     pub s: f32,
     pub position: Vec3,
     pub rotation: Quat,

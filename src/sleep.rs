@@ -3,8 +3,8 @@
 use bevy::prelude::*;
 
 /// When a tube sleeps. It falls asleep once its largest nodal speed stays
-/// below `linear_threshold` [m/s] and its largest angular speed below
-/// `angular_threshold` [rad/s] for `time_to_sleep` [s] of simulated time,
+/// below `linear_threshold` \[m/s\] and its largest angular speed below
+/// `angular_threshold` \[rad/s\] for `time_to_sleep` \[s\] of simulated time,
 /// and wakes when its `Tube` or `TubeLoads` change, gravity changes, its
 /// entity turns, or `sleeping` is set to false.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
@@ -14,7 +14,7 @@ pub struct TubeSleep {
     pub time_to_sleep: f32,
     /// Whether the tube is asleep now (write `false` to wake it).
     pub sleeping: bool,
-    /// Simulated time spent below the thresholds [s].
+    /// Simulated time spent below the thresholds \[s\].
     pub still_for: f32,
     /// Set `false` to keep this tube awake for ever.
     pub enabled: bool,

@@ -120,7 +120,7 @@ impl BandedNewmark {
     }
 
     /// The highest frequency `ω_max = √λ_max(M⁻¹ K)` of the free DOFs
-    /// [rad/s], by power iteration.
+    /// \[rad/s\], by power iteration.
     pub fn highest_frequency(&self, iterations: usize) -> f64 {
         let n = self.x.len();
         let mut m = self.mass.clone();

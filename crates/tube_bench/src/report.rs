@@ -27,7 +27,7 @@ pub struct Report {
     pub scaling: Scaling,
     pub stability: Stability,
     pub floor: Floor,
-    /// Wall time of the whole report [s].
+    /// Wall time of the whole report \[s\].
     pub seconds: f64,
 }
 
@@ -101,7 +101,7 @@ pub struct ParetoPoint {
     pub dt: f64,
     /// Relative error at t = 5 s (release, pinned, max of position and rotation).
     pub error: f64,
-    /// Wall time per simulated second [s/s].
+    /// Wall time per simulated second \[s/s\].
     pub wall_per_sim_s: f64,
 }
 
@@ -125,12 +125,12 @@ pub struct Pareto {
 pub struct SideRow {
     pub elements: usize,
     pub ndof: usize,
-    /// Median step [µs]: this core (fastest kernel), its portable kernel,
+    /// Median step \[µs\]: this core (fastest kernel), its portable kernel,
     /// the scalar banded baseline, the paper-layout baseline, dense Cholesky.
     pub step_us: StepTimes,
-    /// Set-up [µs] (construction, assembly, factorisation).
+    /// Set-up \[µs\] (construction, assembly, factorisation).
     pub setup_us: StepTimes,
-    /// Heap held [bytes], counted by the allocator.
+    /// Heap held \[bytes\], counted by the allocator.
     pub memory_bytes: Memory,
     /// Release (pinned) after 1000 steps of 5 ms against the modal series.
     pub error_position: f64,
@@ -139,7 +139,7 @@ pub struct SideRow {
     pub speedup_vs_paper_layout: f64,
     pub speedup_vs_scalar: f64,
     pub speedup_vs_dense: Option<f64>,
-    /// The paper's Table 1 step [ms] (Pentium 4, 2006: another machine).
+    /// The paper's Table 1 step \[ms\] (Pentium 4, 2006: another machine).
     pub paper_step_ms: Option<f64>,
 }
 
@@ -295,7 +295,7 @@ fn run_release(elements: usize, dt: f64, t_end: f64, modes: usize) -> TubeResult
     release_error(&tube, &r, modes)
 }
 
-/// Median of `n` individually timed calls after `warm` untimed ones [µs].
+/// Median of `n` individually timed calls after `warm` untimed ones \[µs\].
 fn median_us(mut f: impl FnMut(), warm: usize, n: usize) -> f64 {
     for _ in 0..warm {
         f();
@@ -711,7 +711,7 @@ fn spectral_radius(beta1: f64, beta2: f64, omega_dt: f64) -> f64 {
     }
 }
 
-/// The highest discrete frequency of the benchmark's position field [rad/s]:
+/// The highest discrete frequency of the benchmark's position field \[rad/s\]:
 /// power iteration on `M⁻¹ K` with the scalar baseline's matrices.
 fn omega_max(elements: usize) -> TubeResult<f64> {
     let tube = Release::new(elements, ReleaseBc::Pinned).build()?;

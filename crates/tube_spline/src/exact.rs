@@ -10,19 +10,19 @@
 use crate::Newmark;
 use crate::params::TubeParams;
 
-/// Wave speed `c = √(k̂ / (μ̂ π (b² - a²)))` [m/s] of the position field.
+/// Wave speed `c = √(k̂ / (μ̂ π (b² - a²)))` \[m/s\] of the position field.
 pub fn position_wave_speed(p: &TubeParams) -> f64 {
     (p.stiffness / (p.density * p.area())).sqrt()
 }
 
-/// Wave speed of a rotation component [m/s]: `√(ℓ̂ / (μ̂ (π/4)(b⁴-a⁴) w))`,
+/// Wave speed of a rotation component \[m/s\]: `√(ℓ̂ / (μ̂ (π/4)(b⁴-a⁴) w))`,
 /// `w = 2` for the axial component, 1 otherwise.
 pub fn rotation_wave_speed(p: &TubeParams, axial: bool) -> f64 {
     let w = if axial { 2.0 } else { 1.0 };
     (p.twist_stiffness / (p.density * p.second_moment() * w)).sqrt()
 }
 
-/// `γ = m̂ / μ̂` [1/s].
+/// `γ = m̂ / μ̂` \[1/s\].
 pub fn damping_rate(p: &TubeParams) -> f64 {
     p.damping / p.density
 }
@@ -60,9 +60,9 @@ pub struct StringMode {
     pub n: usize,
     /// Length `L` \[m\].
     pub length: f64,
-    /// Wave speed `c` [m/s].
+    /// Wave speed `c` \[m/s\].
     pub wave_speed: f64,
-    /// `γ = m̂/μ̂` [1/s].
+    /// `γ = m̂/μ̂` \[1/s\].
     pub gamma: f64,
     /// Initial amplitude (units of the field).
     pub amplitude: f64,
@@ -74,7 +74,7 @@ impl StringMode {
         wavenumber(self.n, self.length)
     }
 
-    /// `ω_n = c κ_n` [rad/s].
+    /// `ω_n = c κ_n` \[rad/s\].
     pub fn omega(&self) -> f64 {
         self.wave_speed * self.wavenumber()
     }

@@ -56,8 +56,8 @@
 //!
 //! ## Units
 //!
-//! SI throughout: lengths \[m\], `k̂` \[N\], `ℓ̂` [N·m²], `μ̂` [kg/m³], `m̂`
-//! [N·s/m⁴], forces \[N\], torques [N·m], time \[s\]. All numbers are `f64`.
+//! SI throughout: lengths \[m\], `k̂` \[N\], `ℓ̂` [N·m²], `μ̂` \[kg/m³\], `m̂`
+//! [N·s/m⁴], forces \[N\], torques \[N·m\], time \[s\]. All numbers are `f64`.
 
 // Numerical kernels index several arrays with one row index, as the formulas do.
 #![allow(clippy::needless_range_loop)]

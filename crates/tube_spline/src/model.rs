@@ -201,10 +201,10 @@ pub trait TubeModel: Send + Sync {
     /// Add a point force `f` \[N\] at arc length `s` \[m\] (global coordinates).
     fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()>;
 
-    /// Add a point torque `τ` [N·m] at arc length `s` \[m\].
+    /// Add a point torque `τ` \[N·m\] at arc length `s` \[m\].
     fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()>;
 
-    /// Set the uniform force density `q` [N/m] (gravity: `μ̂ π (b² - a²) g`).
+    /// Set the uniform force density `q` \[N/m\] (gravity: `μ̂ π (b² - a²) g`).
     fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()>;
 
     /// Set the uniform torque density [N·m/m].

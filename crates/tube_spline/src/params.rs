@@ -20,9 +20,9 @@ pub struct TubeParams {
     pub stiffness: f64,
     /// Rotational stiffness `ℓ̂` [N·m²]: energy `½ ℓ̂ ∫ |Θ'|² ds`, > 0.
     pub twist_stiffness: f64,
-    /// Density `μ̂` [kg/m³]: mass per length `μ̂ π (b² - a²)`, > 0.
+    /// Density `μ̂` \[kg/m³\]: mass per length `μ̂ π (b² - a²)`, > 0.
     pub density: f64,
-    /// Viscous friction `m̂` [N·s/m⁴] (mass-proportional damping, rate `m̂/μ̂` [1/s]), ≥ 0.
+    /// Viscous friction `m̂` [N·s/m⁴] (mass-proportional damping, rate `m̂/μ̂` \[1/s\]), ≥ 0.
     pub damping: f64,
 }
 
@@ -91,7 +91,7 @@ impl TubeParams {
         std::f64::consts::FRAC_PI_4 * (b.powi(4) - a.powi(4))
     }
 
-    /// Mass per unit length `μ̂ π (b² - a²)` [kg/m].
+    /// Mass per unit length `μ̂ π (b² - a²)` \[kg/m\].
     pub fn mass_per_length(&self) -> f64 {
         self.density * self.area()
     }

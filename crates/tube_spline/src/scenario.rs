@@ -24,7 +24,7 @@ pub struct Release {
     pub newmark: Newmark,
     /// Tip force \[N\] of the initial static state.
     pub tip_force: Vector3<f64>,
-    /// Tip torque [N·m] of the initial static state.
+    /// Tip torque \[N·m\] of the initial static state.
     pub tip_torque: Vector3<f64>,
 }
 

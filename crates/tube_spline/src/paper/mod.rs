@@ -272,7 +272,7 @@ impl PaperTube {
         (e, ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0))
     }
 
-    /// Largest nodal speeds: `(|Ẋ| [m/s], |Θ̇| [rad/s])` over the nodes'
+    /// Largest nodal speeds: `(|Ẋ| \[m/s\], |Θ̇| \[rad/s\])` over the nodes'
     /// value DOFs. Allocation-free, one read of the velocity rows: cheap
     /// enough to decide every step whether a tube may sleep.
     pub fn max_speeds(&self) -> (f64, f64) {
@@ -512,7 +512,7 @@ impl PaperTube {
         Ok(())
     }
 
-    /// Gravity `g` [m/s²] as the force density `μ̂ π (b² - a²) g`.
+    /// Gravity `g` \[m/s²\] as the force density `μ̂ π (b² - a²) g`.
     pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
         check_finite("gravity", g.as_slice())?;
         self.set_density(Field::Position, g * self.config.params.mass_per_length())
