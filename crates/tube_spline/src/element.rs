@@ -18,6 +18,9 @@ pub struct ReferenceElement {
     pub stiffness: [[f64; 6]; 6],
     /// `ℓ̂_a = ∫₀¹ H_a dξ` (dimensionless).
     pub load: [f64; 6],
+    /// `Ĉ_ab = ∫₀¹ H_a' H_b dξ` (dimensionless): couples a field's slope to
+    /// another field's value (the shear strain `u' - φ` of a beam).
+    pub coupling: [[f64; 6]; 6],
 }
 
 impl ReferenceElement {
@@ -48,10 +51,21 @@ impl ReferenceElement {
                 load[a] += w * h[a];
             }
         }
+        // Degree 4 + 5 = 9: five points are exact.
+        let mut coupling = [[0.0; 6]; 6];
+        for (x, w) in gauss_legendre(5) {
+            let (h, d) = (basis::values(x), basis::first_derivatives(x));
+            for a in 0..6 {
+                for b in 0..6 {
+                    coupling[a][b] += w * d[a] * h[b];
+                }
+            }
+        }
         Self {
             mass,
             stiffness,
             load,
+            coupling,
         }
     }
 }
@@ -102,6 +116,8 @@ mod tests {
                     e.mass[a][b]
                 );
                 assert!((e.stiffness[a][b] - s).abs() < 1e-13, "S[{a}][{b}]");
+                let c = integral(&deriv(&COEFFS[a]), &COEFFS[b]);
+                assert!((e.coupling[a][b] - c).abs() < 1e-13, "C[{a}][{b}]");
             }
         }
         // Known closed forms: ∫H0 = 1/2, ∫H1 = 1/10, ∫H2 = 1/120; M̂_00 = 181/462.

@@ -64,6 +64,7 @@
 
 pub mod banded;
 pub mod basis;
+pub mod beam;
 pub mod element;
 mod error;
 pub mod exact;

@@ -1,0 +1,692 @@
+//! A linear Timoshenko beam on the same oriented spline (issue 5, first
+//! part: straight rest shapes).
+//!
+//! Energy, with `t` the rest tangent and `⊥` the transverse part:
+//! `U = ½ ∫ [EA (X'·t)² + κGA |X'⊥ - Θ×t|² + EI |Θ'⊥|² + GJ (Θ'·t)²] ds`,
+//! kinetic `T = ½ ∫ [ρA |Ẋ|² + ρI |Θ̇⊥|² + ρJ (Θ̇·t)²] ds`. In the rest
+//! frame (`t = e_z`) the shear strains are `X_x' - Θ_y` and `X_y' + Θ_x`, so
+//! the unknowns split into two identical bending pairs `(X_x, Θ_y)` and
+//! `(X_y, -Θ_x)` (one coupled band of 6 DOFs per node, half-bandwidth 11,
+//! factored once for both), the axial `X_z` and the torsion `Θ_z` (scalar
+//! bands of half-bandwidth 5). Constant matrices: factored once, stepped by
+//! Newmark like the paper's model.
+
+mod system;
+
+use crate::Field;
+use crate::banded::SymBand;
+use crate::basis;
+use crate::element::ReferenceElement;
+use crate::error::{Result, TubeError, check_finite, check_positive};
+use crate::geometry::RestShape;
+use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::params::{Newmark, Support, SupportKind, TubeParams};
+use nalgebra::{Matrix3, Vector3};
+use system::LaneSystem;
+
+/// Elastic material [SI]: Young's modulus `E` [Pa], shear modulus `G` [Pa],
+/// density `ρ` [kg/m³], Rayleigh damping `C = α M + β K` with `α` [1/s]
+/// (mass-proportional, the paper's kind) and `β` [s] (stiffness-proportional).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeamMaterial {
+    pub youngs_modulus: f64,
+    pub shear_modulus: f64,
+    pub density: f64,
+    pub mass_damping: f64,
+    pub stiffness_damping: f64,
+}
+
+impl BeamMaterial {
+    /// From `E`, Poisson's ratio `ν` (`-1 < ν ≤ ½`) and `ρ`, undamped: `G = E / (2 (1 + ν))`.
+    pub fn from_poisson(youngs_modulus: f64, poisson: f64, density: f64) -> Result<Self> {
+        if !(poisson > -1.0 && poisson <= 0.5) {
+            return Err(TubeError::InvalidParameter {
+                field: "poisson",
+                value: poisson,
+                reason: "must be in (-1, 0.5]",
+            });
+        }
+        Ok(Self {
+            youngs_modulus,
+            shear_modulus: youngs_modulus / (2.0 * (1.0 + poisson)),
+            density,
+            mass_damping: 0.0,
+            stiffness_damping: 0.0,
+        })
+    }
+
+    /// Poisson's ratio `E/(2G) - 1`.
+    pub fn poisson(&self) -> f64 {
+        self.youngs_modulus / (2.0 * self.shear_modulus) - 1.0
+    }
+
+    fn validate(&self) -> Result<()> {
+        check_positive("youngs_modulus", self.youngs_modulus)?;
+        check_positive("shear_modulus", self.shear_modulus)?;
+        check_positive("density", self.density)?;
+        for (field, v) in [
+            ("mass_damping", self.mass_damping),
+            ("stiffness_damping", self.stiffness_damping),
+        ] {
+            check_finite(field, &[v])?;
+            if v < 0.0 {
+                return Err(TubeError::InvalidParameter {
+                    field,
+                    value: v,
+                    reason: "must be >= 0",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Cross-section constants of the annulus `a ≤ r ≤ b`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// `A = π (b² - a²)` [m²].
+    pub area: f64,
+    /// `I = (π/4)(b⁴ - a⁴)` [m⁴], about a transverse axis.
+    pub second_moment: f64,
+    /// `J = 2 I` [m⁴], polar.
+    pub polar_moment: f64,
+    /// Shear correction factor `κ` (Cowper's for a hollow circle:
+    /// `6 (1+ν)(1+m²)² / ((7+6ν)(1+m²)² + (20+12ν) m²)`, `m = a/b`).
+    pub shear_factor: f64,
+}
+
+impl Section {
+    /// The annulus with Poisson's ratio `ν`.
+    pub fn annulus(inner_radius: f64, outer_radius: f64, poisson: f64) -> Self {
+        let (a, b) = (inner_radius, outer_radius);
+        let m2 = (a / b).powi(2);
+        let q = (1.0 + m2).powi(2);
+        let i = std::f64::consts::FRAC_PI_4 * (b.powi(4) - a.powi(4));
+        Self {
+            area: std::f64::consts::PI * (b * b - a * a),
+            second_moment: i,
+            polar_moment: 2.0 * i,
+            shear_factor: 6.0 * (1.0 + poisson) * q
+                / ((7.0 + 6.0 * poisson) * q + (20.0 + 12.0 * poisson) * m2),
+        }
+    }
+}
+
+/// Everything that defines a beam tube.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BeamConfig {
+    /// Rest length `L` [m].
+    pub length: f64,
+    /// Radii `a < b` [m].
+    pub inner_radius: f64,
+    pub outer_radius: f64,
+    pub material: BeamMaterial,
+    pub elements: usize,
+    /// Straight rest shapes only in this version.
+    pub rest: RestShape,
+    /// `Fixed`: the Timoshenko clamp (values of `X` and `Θ` held).
+    pub supports: Vec<Support>,
+    pub newmark: Newmark,
+}
+
+/// The Timoshenko beam tube (see the module docs).
+#[derive(Clone, Debug)]
+pub struct BeamTube {
+    beam: BeamConfig,
+    /// The shared view for [`TubeModel::config`]: geometry, supports and
+    /// stepping; its `params` carry `k̂ = EA`, `ℓ̂ = GJ` and `μ̂ = ρ` (the
+    /// beam's own constants are in [`BeamTube::beam`]).
+    config: TubeConfig,
+    section: Section,
+    h: f64,
+    frame: Matrix3<f64>,
+    /// Bending pairs: lane 0 `(X_x, Θ_y)`, lane 1 `(X_y, -Θ_x)` (rest frame).
+    pairs: LaneSystem<2>,
+    axial: LaneSystem<1>,
+    torsion: LaneSystem<1>,
+    dens_scalar: Vec<f64>,
+    time: f64,
+    steps: u64,
+    epoch: u64,
+}
+
+/// Rows held by the supports in the pair system (6 DOFs per node: u then φ)
+/// and in a scalar system (3 DOFs per node).
+fn held_rows(supports: &[Support]) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let (mut pair, mut axial, mut torsion) = (Vec::new(), Vec::new(), Vec::new());
+    for s in supports {
+        let ks: &[usize] = match s.kind {
+            SupportKind::Fixed => &[0],
+            SupportKind::PaperClamp => &[0, 1, 2],
+        };
+        for &k in ks {
+            if s.holds.holds(Field::Position) {
+                pair.push(6 * s.node + k);
+                axial.push(3 * s.node + k);
+            }
+            if s.holds.holds(Field::Rotation) {
+                pair.push(6 * s.node + 3 + k);
+                torsion.push(3 * s.node + k);
+            }
+        }
+    }
+    (pair, axial, torsion)
+}
+
+impl BeamTube {
+    /// Build, assemble and factor.
+    pub fn new(beam: BeamConfig) -> Result<Self> {
+        beam.material.validate()?;
+        let params = TubeParams {
+            length: beam.length,
+            inner_radius: beam.inner_radius,
+            outer_radius: beam.outer_radius,
+            stiffness: 1.0,
+            twist_stiffness: 1.0,
+            density: beam.material.density,
+            damping: beam.material.mass_damping * beam.material.density,
+        };
+        let section = Section::annulus(
+            beam.inner_radius,
+            beam.outer_radius,
+            beam.material.poisson().clamp(-0.99, 0.5),
+        );
+        let m = beam.material;
+        let config = TubeConfig {
+            params: TubeParams {
+                stiffness: m.youngs_modulus * section.area,
+                twist_stiffness: m.shear_modulus * section.polar_moment,
+                ..params
+            },
+            elements: beam.elements,
+            rest: beam.rest,
+            supports: beam.supports.clone(),
+            newmark: beam.newmark,
+        };
+        config.validate()?;
+        let nelt = beam.elements;
+        let h = config.element_length();
+        let e = ReferenceElement::new();
+        let (ea, kga, ei, gj) = (
+            m.youngs_modulus * section.area,
+            section.shear_factor * m.shear_modulus * section.area,
+            m.youngs_modulus * section.second_moment,
+            m.shear_modulus * section.polar_moment,
+        );
+        let (rho_a, rho_i, rho_j) = (
+            m.density * section.area,
+            m.density * section.second_moment,
+            m.density * section.polar_moment,
+        );
+        // Scalar bands: (mass coefficient) h M̂ and (stiffness) Ŝ / h.
+        let scalar = |mass: f64, stiff: f64| {
+            let n = 3 * (nelt + 1);
+            let (mut mb, mut kb) = (SymBand::zeros(n, 5), SymBand::zeros(n, 5));
+            for el in 0..nelt {
+                for a in 0..6 {
+                    for b in 0..=a {
+                        mb.add(3 * el + a, 3 * el + b, mass * h * e.mass[a][b]);
+                        kb.add(3 * el + a, 3 * el + b, stiff / h * e.stiffness[a][b]);
+                    }
+                }
+            }
+            (mb, kb)
+        };
+        // The bending pair: 6 DOFs per node, u at 6j + k, φ at 6j + 3 + k.
+        let n2 = 6 * (nelt + 1);
+        let (mut mp, mut kp) = (SymBand::zeros(n2, 11), SymBand::zeros(n2, 11));
+        let idx = |el: usize, f: usize, a: usize| 6 * (el + a / 3) + 3 * f + a % 3;
+        for el in 0..nelt {
+            for a in 0..6 {
+                for b in 0..6 {
+                    let (ua, ub, pa, pb) =
+                        (idx(el, 0, a), idx(el, 0, b), idx(el, 1, a), idx(el, 1, b));
+                    if ua >= ub {
+                        mp.add(ua, ub, rho_a * h * e.mass[a][b]);
+                        kp.add(ua, ub, kga / h * e.stiffness[a][b]);
+                    }
+                    if pa >= pb {
+                        mp.add(pa, pb, rho_i * h * e.mass[a][b]);
+                        kp.add(pa, pb, kga * h * e.mass[a][b] + ei / h * e.stiffness[a][b]);
+                    }
+                    // -κGA ∫ u_a' φ_b: row u_a, column φ_b (and its transpose).
+                    let c = -kga * e.coupling[a][b];
+                    if ua >= pb {
+                        kp.add(ua, pb, c);
+                    } else {
+                        kp.add(pb, ua, c);
+                    }
+                }
+            }
+        }
+        let (hp, ha, ht) = held_rows(&beam.supports);
+        let (alpha, beta) = (m.mass_damping, m.stiffness_damping);
+        let (ma, ka) = scalar(rho_a, ea);
+        let (mt, kt) = scalar(rho_j, gj);
+        let mut dens_scalar = vec![0.0; 3 * (nelt + 1)];
+        for el in 0..nelt {
+            for (a, w) in e.load.iter().enumerate() {
+                dens_scalar[3 * el + a] += h * w;
+            }
+        }
+        let frame = match &beam.rest {
+            RestShape::Straight { frame, .. } => frame.into_inner(),
+        };
+        Ok(Self {
+            pairs: LaneSystem::new(mp, kp, alpha, beta, &hp, beam.newmark, "G_bending")?,
+            axial: LaneSystem::new(ma, ka, alpha, beta, &ha, beam.newmark, "F_axial")?,
+            torsion: LaneSystem::new(mt, kt, alpha, beta, &ht, beam.newmark, "G_torsion")?,
+            beam,
+            config,
+            section,
+            h,
+            frame,
+            dens_scalar,
+            time: 0.0,
+            steps: 0,
+            epoch: 0,
+        })
+    }
+
+    /// The beam's own configuration.
+    pub fn beam(&self) -> &BeamConfig {
+        &self.beam
+    }
+
+    /// The section constants in use.
+    pub fn section(&self) -> &Section {
+        &self.section
+    }
+
+    /// Static equilibrium under the current loads, at rest.
+    pub fn solve_static(&mut self) -> Result<()> {
+        if self.beam.supports.is_empty() {
+            return Err(TubeError::Unconstrained {
+                field: Field::Position,
+            });
+        }
+        self.pairs.solve_static("K_bending")?;
+        self.axial.solve_static("K_axial")?;
+        self.torsion.solve_static("K_torsion")
+    }
+
+    /// Make the acceleration consistent with the state and current loads,
+    /// which become the loads at the start of the next step (call after
+    /// setting a state and its loads, e.g. to release a static state).
+    pub fn recompute_acceleration(&mut self) -> Result<()> {
+        self.pairs.recompute_acceleration("M_bending")?;
+        self.axial.recompute_acceleration("M_axial")?;
+        self.torsion.recompute_acceleration("M_torsion")
+    }
+
+    /// Local `(X, Θ)` of one scaled-DOF row `3j + k`.
+    fn local_row(&self, slot: Slot, row: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let (node, k) = (row / 3, row % 3);
+        let pick = |sys: &LaneSystem<2>| -> ([f64; 2], [f64; 2]) {
+            let v = slot.of2(sys);
+            (v[6 * node + k], v[6 * node + 3 + k])
+        };
+        let (u, p) = pick(&self.pairs);
+        let ax = slot.of1(&self.axial)[row][0];
+        let tw = slot.of1(&self.torsion)[row][0];
+        (Vector3::new(u[0], u[1], ax), Vector3::new(-p[1], p[0], tw))
+    }
+
+    fn read(&self, field: Field, slot: Slot, row: usize) -> Vector3<f64> {
+        let (x, t) = self.local_row(slot, row);
+        self.frame * if field == Field::Position { x } else { t }
+    }
+
+    fn locate(&self, s: f64) -> Result<(usize, f64)> {
+        let l = self.beam.length;
+        if !s.is_finite() {
+            return Err(TubeError::NonFinite { field: "s" });
+        }
+        if !(0.0..=l).contains(&s) {
+            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
+        }
+        let e = ((s / self.h) as usize).min(self.beam.elements - 1);
+        Ok((e, ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0)))
+    }
+
+    /// Add `value` (global) times `w` to the load rows `3e + k` of `field`.
+    fn add_load(&mut self, field: Field, row: usize, value: Vector3<f64>) {
+        let v = self.frame.transpose() * value;
+        let (node, k) = (row / 3, row % 3);
+        match field {
+            Field::Position => {
+                self.pairs.load[6 * node + k][0] += v.x;
+                self.pairs.load[6 * node + k][1] += v.y;
+                self.axial.load[row][0] += v.z;
+            }
+            Field::Rotation => {
+                // Work τ·Θ = τ_y Θ_y + τ_x Θ_x with lane 1's φ = -Θ_x.
+                self.pairs.load[6 * node + 3 + k][0] += v.y;
+                self.pairs.load[6 * node + 3 + k][1] -= v.x;
+                self.torsion.load[row][0] += v.z;
+            }
+        }
+    }
+
+    fn before_load_change(&mut self) {
+        self.pairs.before_load_change();
+        self.axial.before_load_change();
+        self.torsion.before_load_change();
+    }
+
+    fn point_load(
+        &mut self,
+        field: Field,
+        s: f64,
+        value: Vector3<f64>,
+        name: &'static str,
+    ) -> Result<()> {
+        check_finite(name, value.as_slice())?;
+        let (e, xi) = self.locate(s)?;
+        self.before_load_change();
+        for (k, w) in basis::values(xi).iter().enumerate() {
+            if *w != 0.0 {
+                self.add_load(field, 3 * e + k, value * *w);
+            }
+        }
+        Ok(())
+    }
+
+    fn density_load(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
+        check_finite(name, q.as_slice())?;
+        self.before_load_change();
+        for row in 0..self.dens_scalar.len() {
+            let w = self.dens_scalar[row];
+            self.add_load(field, row, q * w);
+        }
+        Ok(())
+    }
+
+    /// Gravity `g` [m/s²] as the distributed load `ρ A g` (added to the loads).
+    pub fn add_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
+        self.density_load(
+            Field::Position,
+            g * (self.beam.material.density * self.section.area),
+            "gravity",
+        )
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Slot {
+    X,
+    V,
+}
+
+impl Slot {
+    fn of2(self, s: &LaneSystem<2>) -> &[[f64; 2]] {
+        match self {
+            Slot::X => &s.x,
+            Slot::V => &s.v,
+        }
+    }
+    fn of1(self, s: &LaneSystem<1>) -> &[[f64; 1]] {
+        match self {
+            Slot::X => &s.x,
+            Slot::V => &s.v,
+        }
+    }
+}
+
+impl TubeModel for BeamTube {
+    fn config(&self) -> &TubeConfig {
+        &self.config
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn step(&mut self) -> Result<()> {
+        self.pairs.step();
+        self.axial.step();
+        self.torsion.step();
+        self.steps += 1;
+        self.time += self.beam.newmark.dt;
+        let last = self.axial.x.len() - 1;
+        if self.axial.x[last][0].is_finite()
+            && self.pairs.x[2 * last + 1].iter().all(|v| v.is_finite())
+        {
+            Ok(())
+        } else {
+            Err(TubeError::Diverged { step: self.steps })
+        }
+    }
+
+    fn clear_loads(&mut self) {
+        self.before_load_change();
+        self.pairs.load.iter_mut().for_each(|r| *r = [0.0; 2]);
+        self.axial.load.iter_mut().for_each(|r| *r = [0.0; 1]);
+        self.torsion.load.iter_mut().for_each(|r| *r = [0.0; 1]);
+    }
+
+    fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
+        self.point_load(Field::Position, s, f, "force")
+    }
+
+    fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()> {
+        self.point_load(Field::Rotation, s, torque, "torque")
+    }
+
+    /// Adds the density to the loads (use `clear_loads` to replace).
+    fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        self.density_load(Field::Position, q, "force_density")
+    }
+
+    /// Adds the density to the loads (use `clear_loads` to replace).
+    fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        self.density_load(Field::Rotation, q, "torque_density")
+    }
+
+    fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
+        if node > self.beam.elements {
+            return Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.beam.elements,
+            });
+        }
+        for v in [dofs.value, dofs.d1, dofs.d2] {
+            check_finite("prescribed", v.as_slice())?;
+        }
+        let support = *self
+            .beam
+            .supports
+            .iter()
+            .find(|s| s.node == node && s.holds.holds(field))
+            .ok_or(TubeError::NodeNotHeld { node, field })?;
+        if support.kind == SupportKind::Fixed
+            && (dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros())
+        {
+            return Err(TubeError::DofNotHeld { node, field });
+        }
+        let h = self.h;
+        let local = |v: Vector3<f64>| self.frame.transpose() * v;
+        let vals = [
+            local(dofs.value),
+            local(dofs.d1) * h,
+            local(dofs.d2) * (h * h),
+        ];
+        for (k, v) in vals.iter().enumerate() {
+            let (pr, sr) = match field {
+                Field::Position => (6 * node + k, 3 * node + k),
+                Field::Rotation => (6 * node + 3 + k, 3 * node + k),
+            };
+            let (pair_val, scalar_val) = match field {
+                Field::Position => ([v.x, v.y], v.z),
+                Field::Rotation => ([v.y, -v.x], v.z),
+            };
+            if let Some(hd) = self.pairs.held.iter_mut().find(|hd| hd.0 == pr) {
+                hd.1 = pair_val;
+            }
+            let sys = if field == Field::Position {
+                &mut self.axial
+            } else {
+                &mut self.torsion
+            };
+            if let Some(hd) = sys.held.iter_mut().find(|hd| hd.0 == sr) {
+                hd.1 = [scalar_val];
+            }
+        }
+        Ok(())
+    }
+
+    fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        if node > self.beam.elements {
+            return Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.beam.elements,
+            });
+        }
+        let h = self.h;
+        Ok(NodeDofs {
+            value: self.read(field, Slot::X, 3 * node),
+            d1: self.read(field, Slot::X, 3 * node + 1) / h,
+            d2: self.read(field, Slot::X, 3 * node + 2) / (h * h),
+        })
+    }
+
+    fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        if node > self.beam.elements {
+            return Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.beam.elements,
+            });
+        }
+        let h = self.h;
+        Ok(NodeDofs {
+            value: self.read(field, Slot::V, 3 * node),
+            d1: self.read(field, Slot::V, 3 * node + 1) / h,
+            d2: self.read(field, Slot::V, 3 * node + 2) / (h * h),
+        })
+    }
+
+    fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
+        let (e, xi) = self.locate(s)?;
+        let b = basis::evaluate(xi);
+        let mut out = FieldSample::default();
+        for k in 0..6 {
+            let row = 3 * e + k;
+            let x = self.read(field, Slot::X, row);
+            out.value += x * b.value[k];
+            out.d1 += x * (b.d1[k] / self.h);
+            out.velocity += self.read(field, Slot::V, row) * b.value[k];
+        }
+        Ok(out)
+    }
+
+    fn energies(&self) -> Energies {
+        // The bending pair carries both fields; split its kinetic energy by
+        // the u and φ rows, its elastic energy stays with position (shear
+        // couples them: the split is by convention).
+        let (kp, ep) = self.pairs.energies();
+        let (ka, ea) = self.axial.energies();
+        let (kt, et) = self.torsion.energies();
+        let n = self.pairs.v.len();
+        let mut t = vec![[0.0; 2]; n];
+        let mut phi_only = self.pairs.v.clone();
+        for (i, r) in phi_only.iter_mut().enumerate() {
+            if i % 6 < 3 {
+                *r = [0.0; 2];
+            }
+        }
+        self.pairs.mass.mul_lanes(&phi_only, &mut t);
+        let k_phi: f64 = 0.5
+            * phi_only
+                .iter()
+                .zip(&t)
+                .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+                .sum::<f64>();
+        Energies {
+            kinetic_position: kp - k_phi + ka,
+            kinetic_rotation: k_phi + kt,
+            elastic_position: ep + ea,
+            elastic_rotation: et,
+        }
+    }
+
+    fn residual(&self, out: &mut DofVector) {
+        let (rp, ra, rt) = (
+            self.pairs.residual(),
+            self.axial.residual(),
+            self.torsion.residual(),
+        );
+        *out = DofVector::zeros(self.beam.elements);
+        for row in 0..3 * (self.beam.elements + 1) {
+            let (node, k) = (row / 3, row % 3);
+            let (u, p) = (rp[6 * node + k], rp[6 * node + 3 + k]);
+            let x = self.frame * Vector3::new(u[0], u[1], ra[row][0]);
+            let t = self.frame * Vector3::new(-p[1], p[0], rt[row][0]);
+            out.position[row] = [x.x, x.y, x.z];
+            out.rotation[row] = [t.x, t.y, t.z];
+        }
+    }
+
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+        let (mut p, mut a, mut t) = self.split(v);
+        let (mut op, mut oa, mut ot) = (p.clone(), a.clone(), t.clone());
+        self.pairs.tangent.mul_lanes(&p, &mut op);
+        self.axial.tangent.mul_lanes(&a, &mut oa);
+        self.torsion.tangent.mul_lanes(&t, &mut ot);
+        std::mem::swap(&mut p, &mut op);
+        std::mem::swap(&mut a, &mut oa);
+        std::mem::swap(&mut t, &mut ot);
+        self.join(&p, &a, &t, out);
+    }
+
+    fn solve_tangent(&self, b: &mut DofVector) {
+        let (mut p, mut a, mut t) = self.split(b);
+        self.pairs.factor.solve_lanes(&mut p);
+        self.axial.factor.solve_lanes(&mut a);
+        self.torsion.factor.solve_lanes(&mut t);
+        self.join(&p, &a, &t, b);
+    }
+
+    fn factorisation_epoch(&self) -> u64 {
+        self.epoch
+    }
+}
+
+/// Block vectors of the beam: bending pairs, axial, torsion.
+type BeamVectors = (Vec<[f64; 2]>, Vec<[f64; 1]>, Vec<[f64; 1]>);
+
+impl BeamTube {
+    fn split(&self, v: &DofVector) -> BeamVectors {
+        let n = 3 * (self.beam.elements + 1);
+        let (mut p, mut a, mut t) = (vec![[0.0; 2]; 2 * n], vec![[0.0; 1]; n], vec![[0.0; 1]; n]);
+        for row in 0..n {
+            let (node, k) = (row / 3, row % 3);
+            let x = self.frame.transpose() * Vector3::from(v.position[row]);
+            let r = self.frame.transpose() * Vector3::from(v.rotation[row]);
+            p[6 * node + k] = [x.x, x.y];
+            p[6 * node + 3 + k] = [r.y, -r.x];
+            a[row] = [x.z];
+            t[row] = [r.z];
+        }
+        (p, a, t)
+    }
+
+    fn join(&self, p: &[[f64; 2]], a: &[[f64; 1]], t: &[[f64; 1]], out: &mut DofVector) {
+        let n = 3 * (self.beam.elements + 1);
+        *out = DofVector::zeros(self.beam.elements);
+        for row in 0..n {
+            let (node, k) = (row / 3, row % 3);
+            let (u, ph) = (p[6 * node + k], p[6 * node + 3 + k]);
+            let x = self.frame * Vector3::new(u[0], u[1], a[row][0]);
+            let r = self.frame * Vector3::new(-ph[1], ph[0], t[row][0]);
+            out.position[row] = [x.x, x.y, x.z];
+            out.rotation[row] = [r.x, r.y, r.z];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,304 @@
+//! A generic banded Newmark system with `W` interleaved right-hand sides:
+//! `M A + C V + K X = S`, `C = α M + β K` (Rayleigh), held rows replaced by
+//! identity in the factorisation. The beam's blocks are all of this kind.
+//!
+//! The trapezoidal rule runs in increment form (as the paper model's
+//! kernel, see `crate::paper`): `F ΔX = dt²/2 S̄ + dt M V - dt²/2 K X`,
+//! `F = M + dt/2 C + dt²/4 K`; other β in acceleration form.
+
+use crate::Newmark;
+use crate::banded::{BandedLdlt, SymBand};
+use crate::error::Result;
+
+#[derive(Clone, Debug)]
+pub(crate) struct LaneSystem<const W: usize> {
+    pub mass: SymBand,
+    pub stiffness: SymBand,
+    /// Rayleigh damping `C = alpha M + beta K`.
+    pub alpha: f64,
+    pub beta: f64,
+    /// `F` unmodified (couplings of held rows) and factored with held rows as identity.
+    pub tangent: SymBand,
+    pub factor: BandedLdlt,
+    pub held: Vec<(usize, [f64; W])>,
+    pub x: Vec<[f64; W]>,
+    pub v: Vec<[f64; W]>,
+    pub a: Vec<[f64; W]>,
+    pub load: Vec<[f64; W]>,
+    pub load_prev: Vec<[f64; W]>,
+    pub load_changed: bool,
+    newmark: Newmark,
+    tmp: Vec<[f64; W]>,
+    rhs: Vec<[f64; W]>,
+    held_u: Vec<[f64; W]>,
+}
+
+impl<const W: usize> LaneSystem<W> {
+    pub fn new(
+        mass: SymBand,
+        stiffness: SymBand,
+        alpha: f64,
+        beta: f64,
+        held: &[usize],
+        newmark: Newmark,
+        name: &'static str,
+    ) -> Result<Self> {
+        let n = mass.order();
+        let mut s = Self {
+            tangent: SymBand::zeros(n, mass.half_bandwidth()),
+            factor: BandedLdlt::factor(&SymBand::zeros(0, 1), name)?,
+            mass,
+            stiffness,
+            alpha,
+            beta,
+            held: held.iter().map(|&r| (r, [0.0; W])).collect(),
+            x: vec![[0.0; W]; n],
+            v: vec![[0.0; W]; n],
+            a: vec![[0.0; W]; n],
+            load: vec![[0.0; W]; n],
+            load_prev: vec![[0.0; W]; n],
+            load_changed: false,
+            newmark,
+            tmp: vec![[0.0; W]; n],
+            rhs: vec![[0.0; W]; n],
+            held_u: vec![[0.0; W]; n],
+        };
+        s.refactor(newmark, name)?;
+        Ok(s)
+    }
+
+    fn trapezoidal(&self) -> bool {
+        self.newmark.beta1 == 0.5 && self.newmark.beta2 == 0.5
+    }
+
+    /// `F = (1 + cv α) M + (cv β + cx) K` and its factorisation.
+    pub fn refactor(&mut self, newmark: Newmark, name: &'static str) -> Result<()> {
+        self.newmark = newmark;
+        let (cv, cx) = (
+            newmark.beta1 * newmark.dt,
+            0.5 * newmark.beta2 * newmark.dt * newmark.dt,
+        );
+        let (fm, fk) = (1.0 + cv * self.alpha, cv * self.beta + cx);
+        let n = self.mass.order();
+        let kd = self.mass.half_bandwidth();
+        let mut f = SymBand::zeros(n, kd);
+        for i in 0..n {
+            for j in i.saturating_sub(kd)..=i {
+                f.set(
+                    i,
+                    j,
+                    fm * self.mass.get(i, j) + fk * self.stiffness.get(i, j),
+                );
+            }
+        }
+        self.tangent = f.clone();
+        for &(g, _) in &self.held {
+            f.hold(g);
+        }
+        self.factor = BandedLdlt::factor(&f, name)?;
+        Ok(())
+    }
+
+    pub fn before_load_change(&mut self) {
+        if !self.load_changed {
+            self.load_prev.copy_from_slice(&self.load);
+            self.load_changed = true;
+        }
+    }
+
+    /// One step. No allocation.
+    pub fn step(&mut self) {
+        let Newmark { dt, beta1, beta2 } = self.newmark;
+        let n = self.x.len();
+        // Prescribed unknowns of held rows, and F times them (moved to the rhs).
+        let trap = self.trapezoidal();
+        let (pxa, pva, cx, cv) = (
+            0.5 * dt * dt * (1.0 - beta2),
+            dt * (1.0 - beta1),
+            0.5 * beta2 * dt * dt,
+            beta1 * dt,
+        );
+        self.held_u.iter_mut().for_each(|r| *r = [0.0; W]);
+        let mut any_held = false;
+        for &(g, target) in &self.held {
+            for l in 0..W {
+                let u = if trap {
+                    target[l] - self.x[g][l]
+                } else {
+                    let xs = self.x[g][l] + dt * self.v[g][l] + pxa * self.a[g][l];
+                    (target[l] - xs) / cx
+                };
+                self.held_u[g][l] = u;
+                any_held |= u != 0.0;
+            }
+        }
+        if trap {
+            let (wl, wp) = if self.load_changed {
+                (0.25 * dt * dt, 0.25 * dt * dt)
+            } else {
+                (0.5 * dt * dt, 0.0)
+            };
+            // rhs = dt²/2 S̄ + dt M V - dt²/2 K X
+            self.mass.mul_lanes(&self.v, &mut self.tmp);
+            self.stiffness.mul_lanes(&self.x, &mut self.rhs);
+            for i in 0..n {
+                for l in 0..W {
+                    self.rhs[i][l] =
+                        wl * self.load[i][l] + wp * self.load_prev[i][l] + dt * self.tmp[i][l]
+                            - 0.5 * dt * dt * self.rhs[i][l];
+                }
+            }
+        } else {
+            for i in 0..n {
+                for l in 0..W {
+                    self.x[i][l] += dt * self.v[i][l] + pxa * self.a[i][l];
+                    self.v[i][l] += pva * self.a[i][l];
+                }
+            }
+            // rhs = S - (α M + β K) V* - K X*
+            self.mass.mul_lanes(&self.v, &mut self.tmp);
+            self.stiffness.mul_lanes(&self.x, &mut self.rhs);
+            for i in 0..n {
+                for l in 0..W {
+                    self.rhs[i][l] = self.load[i][l] - self.alpha * self.tmp[i][l] - self.rhs[i][l];
+                }
+            }
+            self.stiffness.mul_lanes(&self.v, &mut self.tmp);
+            for i in 0..n {
+                for l in 0..W {
+                    self.rhs[i][l] -= self.beta * self.tmp[i][l];
+                }
+            }
+        }
+        if any_held {
+            self.tangent.mul_lanes(&self.held_u, &mut self.tmp);
+            for i in 0..n {
+                for l in 0..W {
+                    self.rhs[i][l] -= self.tmp[i][l];
+                }
+            }
+        }
+        for &(g, _) in &self.held {
+            self.rhs[g] = self.held_u[g];
+        }
+        self.factor.solve_lanes(&mut self.rhs);
+        for i in 0..n {
+            for l in 0..W {
+                let u = self.rhs[i][l];
+                if trap {
+                    // The acceleration is output only (the increment form
+                    // does not use it): A_{n+1} = 2 (V_{n+1} - V_n)/dt - A_n.
+                    let v_new = 2.0 * u / dt - self.v[i][l];
+                    self.a[i][l] = 2.0 * (v_new - self.v[i][l]) / dt - self.a[i][l];
+                    self.x[i][l] += u;
+                    self.v[i][l] = v_new;
+                } else {
+                    self.a[i][l] = u;
+                    self.x[i][l] += cx * u;
+                    self.v[i][l] += cv * u;
+                }
+            }
+        }
+        self.load_changed = false;
+    }
+
+    /// Static equilibrium `K X = S` (held rows at their targets), `V = 0`.
+    pub fn solve_static(&mut self, name: &'static str) -> Result<()> {
+        let mut k = self.stiffness.clone();
+        let n = self.x.len();
+        let mut rhs = self.load.clone();
+        let mut t = vec![[0.0; W]; n];
+        for &(g, target) in &self.held {
+            t[g] = target;
+        }
+        let mut kt = vec![[0.0; W]; n];
+        self.stiffness.mul_lanes(&t, &mut kt);
+        for i in 0..n {
+            for l in 0..W {
+                rhs[i][l] -= kt[i][l];
+            }
+        }
+        for &(g, target) in &self.held {
+            k.hold(g);
+            rhs[g] = target;
+        }
+        BandedLdlt::factor(&k, name)?.solve_lanes(&mut rhs);
+        self.x = rhs;
+        self.v.iter_mut().for_each(|r| *r = [0.0; W]);
+        self.a.iter_mut().for_each(|r| *r = [0.0; W]);
+        self.load_prev.copy_from_slice(&self.load);
+        self.load_changed = false;
+        Ok(())
+    }
+
+    /// Make `A` consistent with the state and the current load
+    /// (`M A = S - C V - K X`, held rows 0); the current load becomes the
+    /// load at the start of the next step.
+    pub fn recompute_acceleration(&mut self, name: &'static str) -> Result<()> {
+        let mut m = self.mass.clone();
+        for &(g, _) in &self.held {
+            m.hold(g);
+        }
+        let saved = std::mem::take(&mut self.a);
+        self.a = vec![[0.0; W]; saved.len()];
+        let mut r = self.residual();
+        for &(g, _) in &self.held {
+            r[g] = [0.0; W];
+        }
+        BandedLdlt::factor(&m, name)?.solve_lanes(&mut r);
+        self.a = r;
+        self.load_prev.copy_from_slice(&self.load);
+        self.load_changed = false;
+        Ok(())
+    }
+
+    /// `(kinetic, elastic)` energies \[J\].
+    pub fn energies(&self) -> (f64, f64) {
+        let n = self.x.len();
+        let mut t = vec![[0.0; W]; n];
+        self.mass.mul_lanes(&self.v, &mut t);
+        let kin: f64 = self
+            .v
+            .iter()
+            .zip(&t)
+            .map(|(a, b)| (0..W).map(|l| a[l] * b[l]).sum::<f64>())
+            .sum();
+        self.stiffness.mul_lanes(&self.x, &mut t);
+        let ela: f64 = self
+            .x
+            .iter()
+            .zip(&t)
+            .map(|(a, b)| (0..W).map(|l| a[l] * b[l]).sum::<f64>())
+            .sum();
+        (0.5 * kin, 0.5 * ela)
+    }
+
+    /// `S - M A - C V - K X`.
+    pub fn residual(&self) -> Vec<[f64; W]> {
+        let n = self.x.len();
+        let (mut r, mut t) = (self.load.clone(), vec![[0.0; W]; n]);
+        for (vec, cm, ck) in [
+            (&self.a, 1.0, 0.0),
+            (&self.v, self.alpha, self.beta),
+            (&self.x, 0.0, 1.0),
+        ] {
+            if cm != 0.0 {
+                self.mass.mul_lanes(vec, &mut t);
+                for i in 0..n {
+                    for l in 0..W {
+                        r[i][l] -= cm * t[i][l];
+                    }
+                }
+            }
+            if ck != 0.0 {
+                self.stiffness.mul_lanes(vec, &mut t);
+                for i in 0..n {
+                    for l in 0..W {
+                        r[i][l] -= ck * t[i][l];
+                    }
+                }
+            }
+        }
+        r
+    }
+}
