@@ -149,3 +149,160 @@ fn bad_material_is_a_typed_error() {
         })
     ));
 }
+
+/// Frequencies [rad/s] of the discrete bending pair: the generalised
+/// eigenproblem `K φ = ω² M φ` on the free DOFs, dense (nalgebra).
+fn discrete_bending_frequencies(t: &BeamTube) -> Vec<f64> {
+    let held: Vec<usize> = t.pairs.held.iter().map(|h| h.0).collect();
+    let free: Vec<usize> = (0..t.pairs.mass.order())
+        .filter(|i| !held.contains(i))
+        .collect();
+    let n = free.len();
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| t.pairs.mass.get(free[i], free[j]));
+    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| t.pairs.stiffness.get(free[i], free[j]));
+    let l = m.cholesky().unwrap().l();
+    let li = l.clone().try_inverse().unwrap();
+    let c = &li * k * li.transpose();
+    let c = (&c + c.transpose()) * 0.5;
+    let mut w: Vec<f64> = c
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .map(|x| x.sqrt())
+        .collect();
+    w.sort_by(f64::total_cmp);
+    w
+}
+
+/// The continuum Timoshenko cantilever's bending frequencies, by shooting:
+/// `κGA (u'' - φ') + ρA ω² u = 0`, `EI φ'' + κGA (u' - φ) + ρI ω² φ = 0`,
+/// clamped `u = φ = 0` at 0, free `κGA (u' - φ) = EI φ' = 0` at L. RK4 from
+/// the clamp with the two independent starts, the free-end determinant's
+/// sign changes bracketed on a fine ω grid and bisected.
+fn timoshenko_frequencies(
+    ei: f64,
+    kga: f64,
+    rho_a: f64,
+    rho_i: f64,
+    l: f64,
+    count: usize,
+) -> Vec<f64> {
+    let det = |w: f64| -> f64 {
+        let rhs = |y: [f64; 4]| -> [f64; 4] {
+            let (u, du, p, dp) = (y[0], y[1], y[2], y[3]);
+            let ddu = dp - rho_a * w * w * u / kga;
+            let ddp = -(kga * (du - p) + rho_i * w * w * p) / ei;
+            [du, ddu, dp, ddp]
+        };
+        let shoot = |y0: [f64; 4]| -> [f64; 2] {
+            let steps = 4000;
+            let hs = l / steps as f64;
+            let mut y = y0;
+            let add = |a: [f64; 4], b: [f64; 4], c: f64| {
+                [
+                    a[0] + c * b[0],
+                    a[1] + c * b[1],
+                    a[2] + c * b[2],
+                    a[3] + c * b[3],
+                ]
+            };
+            for _ in 0..steps {
+                let k1 = rhs(y);
+                let k2 = rhs(add(y, k1, hs / 2.0));
+                let k3 = rhs(add(y, k2, hs / 2.0));
+                let k4 = rhs(add(y, k3, hs));
+                for i in 0..4 {
+                    y[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+            [kga * (y[1] - y[2]), ei * y[3]]
+        };
+        let a = shoot([0.0, 1.0, 0.0, 0.0]);
+        let b = shoot([0.0, 0.0, 0.0, 1.0]);
+        a[0] * b[1] - a[1] * b[0]
+    };
+    let mut roots = Vec::new();
+    let (mut w, dw) = (1e-3, 0.05);
+    let mut prev = det(w);
+    while roots.len() < count {
+        let next = det(w + dw);
+        if prev.signum() != next.signum() {
+            let (mut lo, mut hi) = (w, w + dw);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if det(mid).signum() == det(lo).signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        prev = next;
+        w += dw;
+    }
+    roots
+}
+
+#[test]
+fn bending_frequencies_match_the_continuum_timoshenko_cantilever() {
+    let t = cantilever(10);
+    let (ei, kga, _, _) = constants(&t);
+    let (rho_a, rho_i) = (
+        1000.0 * t.section().area,
+        1000.0 * t.section().second_moment,
+    );
+    let exact = timoshenko_frequencies(ei, kga, rho_a, rho_i, 1.0, 3);
+    // Independent sanity: slender (L/r = 100), so close below Euler-Bernoulli's
+    // β_n L, the gap (shear and rotary inertia) growing with the mode.
+    let eb = |b: f64| b * b * (ei / rho_a).sqrt();
+    for ((w, b), tol) in exact
+        .iter()
+        .zip([1.875_104_07, 4.694_091_13, 7.854_757_44])
+        .zip([1e-3, 5e-3, 1.5e-2])
+    {
+        assert!(
+            *w < eb(b) && (w / eb(b) - 1.0).abs() < tol,
+            "{w} vs EB {}",
+            eb(b)
+        );
+    }
+    // One band serves both bending planes (two right-hand sides), so its
+    // spectrum is each plane's.
+    let discrete = discrete_bending_frequencies(&t);
+    for (i, w) in exact.iter().enumerate() {
+        let d = discrete[i];
+        assert!((d / w - 1.0).abs() < 1e-4, "mode {}: {d} vs {w}", i + 1);
+    }
+}
+
+#[test]
+fn torsional_frequencies_are_the_strings() {
+    // GJ θ'' + ρJ ω² θ = 0, fixed-free: ω_n = (2n-1) π/(2L) √(G/ρ).
+    let t = cantilever(6);
+    let held: Vec<usize> = t.torsion.held.iter().map(|h| h.0).collect();
+    let free: Vec<usize> = (0..t.torsion.mass.order())
+        .filter(|i| !held.contains(i))
+        .collect();
+    let n = free.len();
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.mass.get(free[i], free[j]));
+    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.stiffness.get(free[i], free[j]));
+    let li = m.cholesky().unwrap().l().try_inverse().unwrap();
+    let c = &li * k * li.transpose();
+    let mut w: Vec<f64> = ((&c + c.transpose()) * 0.5)
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .map(|x| x.sqrt())
+        .collect();
+    w.sort_by(f64::total_cmp);
+    let g = t.beam().material.shear_modulus;
+    for n in 1..=3 {
+        let exact = (2 * n - 1) as f64 * std::f64::consts::PI / 2.0 * (g / 1000.0).sqrt();
+        assert!(
+            (w[n - 1] / exact - 1.0).abs() < 1e-8,
+            "mode {n}: {} vs {exact}",
+            w[n - 1]
+        );
+    }
+}
