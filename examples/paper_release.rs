@@ -87,7 +87,9 @@ fn release_new_tubes(
 ) {
     for (e, u, mut body) in &mut tubes {
         let r = Release::new(u.0, ReleaseBc::Clamped);
-        if r.initialise(body.model_mut()).is_ok() {
+        if let Some(paper) = body.paper_mut()
+            && r.initialise(paper).is_ok()
+        {
             commands.entity(e).remove::<Unreleased>();
         }
     }

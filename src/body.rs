@@ -2,7 +2,14 @@
 
 use bevy::prelude::*;
 use nalgebra::{Rotation3, Vector3};
+use tube_spline::beam::BeamTube;
 use tube_spline::{Field, FrameSample, NodeDofs, PaperTube, TubeModel};
+
+/// The model behind a body (one of the core's [`TubeModel`]s).
+pub enum BodyModel {
+    Paper(Box<PaperTube>),
+    Timoshenko(Box<BeamTube>),
+}
 
 /// The simulation of a [`Tube`](crate::Tube): the factored model and its
 /// state. Inserted by [`TubePlugin`](crate::TubePlugin); read it for
@@ -13,7 +20,7 @@ use tube_spline::{Field, FrameSample, NodeDofs, PaperTube, TubeModel};
 /// entity's `GlobalTransform`, which makes it world space.
 #[derive(Component)]
 pub struct TubeBody {
-    pub(crate) model: PaperTube,
+    pub(crate) model: BodyModel,
     pub(crate) dt: f64,
     pub(crate) substeps: u32,
     pub(crate) loads_dirty: bool,
@@ -24,7 +31,7 @@ pub struct TubeBody {
 }
 
 impl TubeBody {
-    pub(crate) fn new(model: PaperTube, dt: f64, substeps: u32, samples: usize) -> Self {
+    pub(crate) fn new(model: BodyModel, dt: f64, substeps: u32, samples: usize) -> Self {
         Self {
             model,
             dt,
@@ -36,15 +43,46 @@ impl TubeBody {
         }
     }
 
-    /// The model (the paper's oriented-spline tube).
-    pub fn model(&self) -> &PaperTube {
-        &self.model
+    /// The model, through the stepping interface all models share.
+    pub fn model(&self) -> &dyn TubeModel {
+        match &self.model {
+            BodyModel::Paper(m) => m.as_ref(),
+            BodyModel::Timoshenko(m) => m.as_ref(),
+        }
     }
 
     /// The model, mutable: prescribe held DOFs, change parameters. Loads set
     /// here are overwritten by [`TubeLoads`](crate::TubeLoads) when those change.
-    pub fn model_mut(&mut self) -> &mut PaperTube {
-        &mut self.model
+    pub fn model_mut(&mut self) -> &mut dyn TubeModel {
+        match &mut self.model {
+            BodyModel::Paper(m) => m.as_mut(),
+            BodyModel::Timoshenko(m) => m.as_mut(),
+        }
+    }
+
+    /// The paper's model, if this tube runs it (for what only it offers:
+    /// static solves, the release scenario, its kernel choice).
+    pub fn paper_mut(&mut self) -> Option<&mut PaperTube> {
+        match &mut self.model {
+            BodyModel::Paper(m) => Some(m.as_mut()),
+            BodyModel::Timoshenko(_) => None,
+        }
+    }
+
+    /// The paper's model, read-only.
+    pub fn paper(&self) -> Option<&PaperTube> {
+        match &self.model {
+            BodyModel::Paper(m) => Some(m.as_ref()),
+            BodyModel::Timoshenko(_) => None,
+        }
+    }
+
+    /// The Timoshenko beam, if this tube runs it.
+    pub fn beam_mut(&mut self) -> Option<&mut BeamTube> {
+        match &mut self.model {
+            BodyModel::Timoshenko(m) => Some(m.as_mut()),
+            BodyModel::Paper(_) => None,
+        }
     }
 
     /// Put the tube back at rest at the next `Writeback` (a
@@ -60,12 +98,12 @@ impl TubeBody {
 
     /// Axis position at arc length `s` \[m\], local frame; `None` outside `[0, L]`.
     pub fn local_position_at(&self, s: f32) -> Option<Vec3> {
-        self.model.position_at(s as f64).ok().map(to_vec3)
+        self.model().position_at(s as f64).ok().map(to_vec3)
     }
 
     /// Section orientation at `s`, local frame.
     pub fn local_frame_at(&self, s: f32) -> Option<Quat> {
-        self.model.frame_at(s as f64).ok().map(to_quat)
+        self.model().frame_at(s as f64).ok().map(to_quat)
     }
 
     /// Axis position at `s` in world space.
@@ -80,7 +118,7 @@ impl TubeBody {
 
     /// Displacement DOFs of `field` at `node` (local frame, see [`NodeDofs`]).
     pub fn node_dofs(&self, field: Field, node: usize) -> Option<NodeDofs> {
-        self.model.node_dofs(field, node).ok()
+        self.model().node_dofs(field, node).ok()
     }
 }
 

@@ -2,7 +2,6 @@
 //! frames at the nodes, and the rest shape.
 
 use bevy::prelude::*;
-use tube_spline::TubeModel;
 
 use crate::TubeBody;
 use crate::body::{to_quat, to_vec3};

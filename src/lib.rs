@@ -68,7 +68,7 @@ mod samples;
 mod sleep;
 mod tube;
 
-pub use body::TubeBody;
+pub use body::{BodyModel, TubeBody};
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
@@ -76,7 +76,7 @@ pub use plugin::{TubePlugin, TubeSet, TubeSettings};
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
-pub use tube::Tube;
+pub use tube::{Tube, TubeModelKind};
 pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
@@ -84,8 +84,8 @@ pub mod prelude {
     #[cfg(feature = "debug")]
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
-        Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubePlugin, TubeRejected,
-        TubeReset, TubeSamples, TubeSet, TubeSleep,
+        Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubePlugin,
+        TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};

@@ -3,7 +3,11 @@
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
-use tube_spline::{Newmark, PaperTube, TubeConfig, TubeError, TubeModel};
+use tube_spline::beam::{BeamConfig, BeamTube};
+use tube_spline::{Newmark, PaperTube, TubeConfig, TubeError};
+
+use crate::body::BodyModel;
+use crate::tube::TubeModelKind;
 
 use crate::body::{TubeBody, to_quat, to_vec3, to_vector3};
 use crate::messages::{TubeDiverged, TubeRejected, TubeReset};
@@ -132,7 +136,21 @@ fn build_bodies(
                 reason: "must be >= 2",
             })
         } else {
-            PaperTube::new(config(tube, dt))
+            let cfg = config(tube, dt);
+            match tube.model {
+                TubeModelKind::Paper => PaperTube::new(cfg).map(|m| BodyModel::Paper(Box::new(m))),
+                TubeModelKind::Timoshenko(material) => BeamTube::new(BeamConfig {
+                    length: cfg.params.length,
+                    inner_radius: cfg.params.inner_radius,
+                    outer_radius: cfg.params.outer_radius,
+                    material,
+                    elements: cfg.elements,
+                    rest: cfg.rest,
+                    supports: cfg.supports,
+                    newmark: cfg.newmark,
+                })
+                .map(|m| BodyModel::Timoshenko(Box::new(m))),
+            }
         };
         match built {
             Ok(model) => {
@@ -167,9 +185,9 @@ fn follow_timestep(
         if body.dt != dt || body.substeps != settings.substeps {
             let newmark = Newmark {
                 dt,
-                ..body.model.config().newmark
+                ..body.model().config().newmark
             };
-            match body.model.set_newmark(newmark) {
+            match body.model_mut().set_newmark(newmark) {
                 Ok(()) => {
                     body.dt = dt;
                     body.substeps = settings.substeps;
@@ -202,7 +220,7 @@ fn apply_loads(
         }
         body.loads_dirty = false;
         let to_local = global.rotation().inverse();
-        let model = &mut body.model;
+        let model = body.model_mut();
         model.clear_loads();
         let mut apply = || -> Result<(), TubeError> {
             for &(s, f) in &loads.forces {
@@ -245,12 +263,14 @@ fn step_bodies(
             }
             let body = &mut *body;
             for _ in 0..body.substeps {
-                if let Err(TubeError::Diverged { step }) = body.model.step() {
+                if let Err(TubeError::Diverged { step }) = body.model_mut().step() {
                     body.diverged = Some(step);
                     return;
                 }
             }
-            body.model.sample_into(&mut body.scratch);
+            let mut scratch = std::mem::take(&mut body.scratch);
+            body.model().sample_into(&mut scratch);
+            body.scratch = scratch;
             let samples = &mut *samples;
             std::mem::swap(&mut samples.current, &mut samples.previous);
             samples
@@ -266,7 +286,7 @@ fn step_bodies(
             if samples.previous.len() != samples.current.len() {
                 samples.previous.clone_from(&samples.current);
             }
-            let (lin, ang) = body.model.max_speeds();
+            let (lin, ang) = body.model().max_speeds();
             if sleep.enabled
                 && lin < sleep.linear_threshold as f64
                 && ang < sleep.angular_threshold as f64
@@ -297,7 +317,7 @@ fn write_back(
         }
         body.reset_requested = false;
         // A finite, valid model always resets; keep going if not.
-        let _ = body.model.reset();
+        let _ = body.model_mut().reset();
         sleep.sleeping = false;
         sleep.still_for = 0.0;
         reset.write(TubeReset { entity });

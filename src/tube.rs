@@ -1,7 +1,20 @@
 //! The `Tube` component: what a tube is, before it moves.
 
 use bevy::prelude::*;
+use tube_spline::beam::BeamMaterial;
 use tube_spline::{RestShape, Support, TubeParams};
+
+/// Which model a tube runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum TubeModelKind {
+    /// The paper's oriented-spline string (the default): `params` carry its
+    /// `k̂`, `ℓ̂`, `μ̂`, `m̂`.
+    #[default]
+    Paper,
+    /// A linear Timoshenko beam of this material on the same spline: from
+    /// `params` only the length and radii are used.
+    Timoshenko(BeamMaterial),
+}
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
 
@@ -16,6 +29,8 @@ use crate::{TubeLoads, TubeSamples, TubeSleep};
 pub struct Tube {
     /// Material and geometry (SI units, see [`TubeParams`]).
     pub params: TubeParams,
+    /// The model (default: the paper's).
+    pub model: TubeModelKind,
     /// Number of elements `Nelt` (1 ..= `tube_spline::MAX_ELEMENTS`).
     pub elements: usize,
     /// Supports (default: `Fixed` at node 0, the entity's origin).
@@ -34,12 +49,19 @@ impl Tube {
     pub fn new(params: TubeParams, elements: usize) -> Self {
         Self {
             params,
+            model: TubeModelKind::Paper,
             elements,
             supports: vec![Support::fixed(0)],
             rest: RestShape::along_x(),
             betas: (0.5, 0.5),
             samples: 4 * elements + 1,
         }
+    }
+
+    /// Run a Timoshenko beam of `material` instead of the paper's model.
+    pub fn with_beam(mut self, material: BeamMaterial) -> Self {
+        self.model = TubeModelKind::Timoshenko(material);
+        self
     }
 
     /// Replace the supports.

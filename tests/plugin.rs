@@ -72,7 +72,7 @@ fn a_tube_stepped_through_the_ecs_equals_the_core_bit_for_bit() {
     for _ in 0..steps {
         core.step().unwrap();
     }
-    let (a, b) = (core.state(), body(&mut app, e).model().state());
+    let (a, b) = (core.state(), body(&mut app, e).paper().unwrap().state());
     assert!(a == b, "ECS and core states differ");
     assert!(a.0.position.iter().any(|r| r[1] != 0.0));
 }
@@ -344,4 +344,48 @@ fn a_requested_reset_puts_the_tube_at_rest_and_says_so() {
     assert_eq!(resets, vec![TubeReset { entity: e }]);
     // At rest after the reset (gravity acts again from the next step on).
     assert!(body(&mut app, e).model().steps() <= 1);
+}
+
+#[test]
+fn a_timoshenko_tube_sags_by_the_beam_formula() {
+    // δ(L) = q L⁴/(8 EI) + q L²/(2 κGA), q = ρ A g: the ECS running the beam
+    // model, damped so it settles (Rayleigh α), gravity scaled to 1e-3 g.
+    use bevy_tube::tube_spline::beam::{BeamMaterial, Section};
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::new(0.0, -9.81e-3, 0.0)));
+    let mut material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    material.mass_damping = 1.0; // about critical for the first mode (ω₁ ≈ 0.56 rad/s)
+    let geometry = TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    };
+    let e = app
+        .world_mut()
+        .spawn(Tube::new(geometry, 8).with_beam(material).with_samples(9))
+        .id();
+    for _ in 0..1500 {
+        app.update();
+    }
+    let s = Section::annulus(0.0, 0.01, 0.5);
+    let (ei, kga) = (
+        1e6 * s.second_moment,
+        s.shear_factor * material.shear_modulus * s.area,
+    );
+    let q = 1000.0 * s.area * 9.81e-3;
+    let exact = q / (8.0 * ei) + q / (2.0 * kga);
+    let tip = app
+        .world()
+        .get::<TubeSamples>(e)
+        .unwrap()
+        .current
+        .last()
+        .unwrap()
+        .position;
+    assert!(
+        ((-tip.y) as f64 - exact).abs() < 1e-3 * exact,
+        "tip {tip}, exact {exact}"
+    );
+    assert!(body(&mut app, e).paper().is_none());
 }

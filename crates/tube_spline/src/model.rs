@@ -244,6 +244,33 @@ pub trait TubeModel: Send + Sync {
     /// `dt`), so caches built on [`TubeModel::solve_tangent`] know to rebuild.
     fn factorisation_epoch(&self) -> u64;
 
+    /// Change `dt` or the Newmark parameters (one refactorisation).
+    fn set_newmark(&mut self, newmark: Newmark) -> Result<()>;
+
+    /// Back to rest in the rest shape (loads kept), acceleration consistent.
+    fn reset(&mut self) -> Result<()>;
+
+    /// Largest nodal speeds `(|Ẋ| \[m/s\], |Θ̇| \[rad/s\])` (for sleeping).
+    fn max_speeds(&self) -> (f64, f64) {
+        let (mut lin, mut ang): (f64, f64) = (0.0, 0.0);
+        for j in 0..=self.config().elements {
+            if let (Ok(x), Ok(t)) = (
+                self.node_velocity(Field::Position, j),
+                self.node_velocity(Field::Rotation, j),
+            ) {
+                lin = lin.max(x.value.norm());
+                ang = ang.max(t.value.norm());
+            }
+        }
+        (lin, ang)
+    }
+
+    /// Fill `out` with equally spaced cross-sections, allocation-free (see
+    /// [`TubeModel::sample_frames`]; models may provide a faster one).
+    fn sample_into(&self, out: &mut [FrameSample]) {
+        let _ = self.sample_frames(out);
+    }
+
     /// Axis position `p(s) = p_ref(s) + X(s)` \[m\].
     fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
         Ok(self.config().rest.position(s) + self.field_at(Field::Position, s)?.value)

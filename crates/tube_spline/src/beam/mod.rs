@@ -24,9 +24,9 @@ use crate::params::{Newmark, Support, SupportKind, TubeParams};
 use nalgebra::{Matrix3, Vector3};
 use system::LaneSystem;
 
-/// Elastic material [SI]: Young's modulus `E` [Pa], shear modulus `G` [Pa],
-/// density `ρ` [kg/m³], Rayleigh damping `C = α M + β K` with `α` [1/s]
-/// (mass-proportional, the paper's kind) and `β` [s] (stiffness-proportional).
+/// Elastic material \[SI\]: Young's modulus `E` \[Pa\], shear modulus `G` \[Pa\],
+/// density `ρ` \[kg/m³\], Rayleigh damping `C = α M + β K` with `α` \[1/s\]
+/// (mass-proportional, the paper's kind) and `β` \[s\] (stiffness-proportional).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BeamMaterial {
     pub youngs_modulus: f64,
@@ -84,11 +84,11 @@ impl BeamMaterial {
 /// Cross-section constants of the annulus `a ≤ r ≤ b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Section {
-    /// `A = π (b² - a²)` [m²].
+    /// `A = π (b² - a²)` \[m²\].
     pub area: f64,
-    /// `I = (π/4)(b⁴ - a⁴)` [m⁴], about a transverse axis.
+    /// `I = (π/4)(b⁴ - a⁴)` \[m⁴\], about a transverse axis.
     pub second_moment: f64,
-    /// `J = 2 I` [m⁴], polar.
+    /// `J = 2 I` \[m⁴\], polar.
     pub polar_moment: f64,
     /// Shear correction factor `κ` (Cowper's for a hollow circle:
     /// `6 (1+ν)(1+m²)² / ((7+6ν)(1+m²)² + (20+12ν) m²)`, `m = a/b`).
@@ -115,9 +115,9 @@ impl Section {
 /// Everything that defines a beam tube.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BeamConfig {
-    /// Rest length `L` [m].
+    /// Rest length `L` \[m\].
     pub length: f64,
-    /// Radii `a < b` [m].
+    /// Radii `a < b` \[m\].
     pub inner_radius: f64,
     pub outer_radius: f64,
     pub material: BeamMaterial,
@@ -652,6 +652,33 @@ impl TubeModel for BeamTube {
 
     fn factorisation_epoch(&self) -> u64 {
         self.epoch
+    }
+
+    fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
+        newmark.validate()?;
+        self.pairs.refactor(newmark, "G_bending")?;
+        self.axial.refactor(newmark, "F_axial")?;
+        self.torsion.refactor(newmark, "G_torsion")?;
+        self.beam.newmark = newmark;
+        self.config.newmark = newmark;
+        self.epoch += 1;
+        Ok(())
+    }
+
+    fn reset(&mut self) -> Result<()> {
+        for sys in [&mut self.axial, &mut self.torsion] {
+            for v in [&mut sys.x, &mut sys.v, &mut sys.a] {
+                v.iter_mut().for_each(|r| *r = [0.0; 1]);
+            }
+            sys.held.iter_mut().for_each(|h| h.1 = [0.0; 1]);
+        }
+        for v in [&mut self.pairs.x, &mut self.pairs.v, &mut self.pairs.a] {
+            v.iter_mut().for_each(|r| *r = [0.0; 2]);
+        }
+        self.pairs.held.iter_mut().for_each(|h| h.1 = [0.0; 2]);
+        self.time = 0.0;
+        self.steps = 0;
+        self.recompute_acceleration()
     }
 }
 

@@ -306,3 +306,24 @@ fn torsional_frequencies_are_the_strings() {
         );
     }
 }
+
+#[test]
+fn reset_and_a_new_time_step_keep_the_physics() {
+    let mut t = cantilever(6);
+    t.add_point_force(1.0, Vector3::new(0.0, 1e-4, 0.0))
+        .unwrap();
+    for _ in 0..50 {
+        t.step().unwrap();
+    }
+    assert!(t.max_speeds().0 > 0.0);
+    TubeModel::reset(&mut t).unwrap();
+    assert_eq!(t.max_speeds(), (0.0, 0.0));
+    let e = t.factorisation_epoch();
+    TubeModel::set_newmark(&mut t, Newmark::average_acceleration(5e-4)).unwrap();
+    assert_eq!(t.factorisation_epoch(), e + 1);
+    // Statics do not depend on dt: still the exact tip deflection.
+    t.solve_static().unwrap();
+    let (ei, kga, _, _) = constants(&t);
+    let tip = t.node_dofs(Field::Position, 6).unwrap().value.y;
+    assert!((tip - (1e-4 / (3.0 * ei) + 1e-4 / kga)).abs() < 1e-9 * tip);
+}

@@ -816,6 +816,22 @@ impl TubeModel for PaperTube {
     fn factorisation_epoch(&self) -> u64 {
         self.epoch
     }
+
+    fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
+        PaperTube::set_newmark(self, newmark)
+    }
+
+    fn reset(&mut self) -> Result<()> {
+        PaperTube::reset(self)
+    }
+
+    fn max_speeds(&self) -> (f64, f64) {
+        PaperTube::max_speeds(self)
+    }
+
+    fn sample_into(&self, out: &mut [FrameSample]) {
+        PaperTube::sample_into(self, out)
+    }
 }
 
 #[cfg(test)]
