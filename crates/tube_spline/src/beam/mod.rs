@@ -310,6 +310,27 @@ impl BeamTube {
         self.torsion.solve_static("K_torsion")
     }
 
+    fn check_node(&self, node: usize) -> Result<()> {
+        if node > self.beam.elements {
+            return Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.beam.elements,
+            });
+        }
+        Ok(())
+    }
+
+    /// Value, d/ds and d²/ds² (physical) of one slot at a node, global.
+    fn node_slot(&self, field: Field, slot: Slot, node: usize) -> Result<NodeDofs> {
+        self.check_node(node)?;
+        let h = self.h;
+        Ok(NodeDofs {
+            value: self.read(field, slot, 3 * node),
+            d1: self.read(field, slot, 3 * node + 1) / h,
+            d2: self.read(field, slot, 3 * node + 2) / (h * h),
+        })
+    }
+
     /// Make the acceleration consistent with the state and current loads,
     /// which become the loads at the start of the next step (call after
     /// setting a state and its loads, e.g. to release a static state).
@@ -488,12 +509,7 @@ impl TubeModel for BeamTube {
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
-        if node > self.beam.elements {
-            return Err(TubeError::NodeOutOfRange {
-                node,
-                last: self.beam.elements,
-            });
-        }
+        self.check_node(node)?;
         for v in [dofs.value, dofs.d1, dofs.d2] {
             check_finite("prescribed", v.as_slice())?;
         }
@@ -540,33 +556,11 @@ impl TubeModel for BeamTube {
     }
 
     fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs> {
-        if node > self.beam.elements {
-            return Err(TubeError::NodeOutOfRange {
-                node,
-                last: self.beam.elements,
-            });
-        }
-        let h = self.h;
-        Ok(NodeDofs {
-            value: self.read(field, Slot::X, 3 * node),
-            d1: self.read(field, Slot::X, 3 * node + 1) / h,
-            d2: self.read(field, Slot::X, 3 * node + 2) / (h * h),
-        })
+        self.node_slot(field, Slot::X, node)
     }
 
     fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
-        if node > self.beam.elements {
-            return Err(TubeError::NodeOutOfRange {
-                node,
-                last: self.beam.elements,
-            });
-        }
-        let h = self.h;
-        Ok(NodeDofs {
-            value: self.read(field, Slot::V, 3 * node),
-            d1: self.read(field, Slot::V, 3 * node + 1) / h,
-            d2: self.read(field, Slot::V, 3 * node + 2) / (h * h),
-        })
+        self.node_slot(field, Slot::V, node)
     }
 
     fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {

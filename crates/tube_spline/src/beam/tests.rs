@@ -150,21 +150,19 @@ fn bad_material_is_a_typed_error() {
     ));
 }
 
-/// Frequencies [rad/s] of the discrete bending pair: the generalised
-/// eigenproblem `K φ = ω² M φ` on the free DOFs, dense (nalgebra).
-fn discrete_bending_frequencies(t: &BeamTube) -> Vec<f64> {
-    let held: Vec<usize> = t.pairs.held.iter().map(|h| h.0).collect();
-    let free: Vec<usize> = (0..t.pairs.mass.order())
+/// Frequencies of a system: the generalised eigenproblem `K φ = ω² M φ`
+/// on its free DOFs, dense (nalgebra), ascending \[rad/s\].
+fn frequencies<const W: usize>(sys: &LaneSystem<W>) -> Vec<f64> {
+    let held: Vec<usize> = sys.held.iter().map(|h| h.0).collect();
+    let free: Vec<usize> = (0..sys.mass.order())
         .filter(|i| !held.contains(i))
         .collect();
     let n = free.len();
-    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| t.pairs.mass.get(free[i], free[j]));
-    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| t.pairs.stiffness.get(free[i], free[j]));
-    let l = m.cholesky().unwrap().l();
-    let li = l.clone().try_inverse().unwrap();
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| sys.mass.get(free[i], free[j]));
+    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| sys.stiffness.get(free[i], free[j]));
+    let li = m.cholesky().unwrap().l().try_inverse().unwrap();
     let c = &li * k * li.transpose();
-    let c = (&c + c.transpose()) * 0.5;
-    let mut w: Vec<f64> = c
+    let mut w: Vec<f64> = ((&c + c.transpose()) * 0.5)
         .symmetric_eigen()
         .eigenvalues
         .iter()
@@ -269,7 +267,7 @@ fn bending_frequencies_match_the_continuum_timoshenko_cantilever() {
     }
     // One band serves both bending planes (two right-hand sides), so its
     // spectrum is each plane's.
-    let discrete = discrete_bending_frequencies(&t);
+    let discrete = frequencies(&t.pairs);
     for (i, w) in exact.iter().enumerate() {
         let d = discrete[i];
         assert!((d / w - 1.0).abs() < 1e-4, "mode {}: {d} vs {w}", i + 1);
@@ -280,22 +278,7 @@ fn bending_frequencies_match_the_continuum_timoshenko_cantilever() {
 fn torsional_frequencies_are_the_strings() {
     // GJ θ'' + ρJ ω² θ = 0, fixed-free: ω_n = (2n-1) π/(2L) √(G/ρ).
     let t = cantilever(6);
-    let held: Vec<usize> = t.torsion.held.iter().map(|h| h.0).collect();
-    let free: Vec<usize> = (0..t.torsion.mass.order())
-        .filter(|i| !held.contains(i))
-        .collect();
-    let n = free.len();
-    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.mass.get(free[i], free[j]));
-    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.stiffness.get(free[i], free[j]));
-    let li = m.cholesky().unwrap().l().try_inverse().unwrap();
-    let c = &li * k * li.transpose();
-    let mut w: Vec<f64> = ((&c + c.transpose()) * 0.5)
-        .symmetric_eigen()
-        .eigenvalues
-        .iter()
-        .map(|x| x.sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
+    let w = frequencies(&t.torsion);
     let g = t.beam().material.shear_modulus;
     for n in 1..=3 {
         let exact = (2 * n - 1) as f64 * std::f64::consts::PI / 2.0 * (g / 1000.0).sqrt();
