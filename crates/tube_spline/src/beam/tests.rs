@@ -310,3 +310,68 @@ fn reset_and_a_new_time_step_keep_the_physics() {
     let tip = t.node_dofs(Field::Position, 6).unwrap().value.y;
     assert!((tip - (1e-4 / (3.0 * ei) + 1e-4 / kga)).abs() < 1e-9 * tip);
 }
+
+#[test]
+fn rayleigh_damping_decays_each_mode_at_its_own_rate() {
+    // C = α M + β K keeps the discrete modes uncoupled: the torsion's mode 2,
+    // started from rest at amplitude q₀, follows the damped oscillator
+    // q'' + (α + β ω²) q' + ω² q = 0 exactly (up to the trapezoidal rule's
+    // O((ω dt)²) phase error, ~1e-4 here).
+    let mut material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    material.mass_damping = 0.3;
+    material.stiffness_damping = 2e-3;
+    let mut t = BeamTube::new(BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material,
+        elements: 6,
+        rest: RestShape::along_x(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(1e-4),
+    })
+    .unwrap();
+    // The discrete mode, M-normalised: φ = L⁻ᵀ e_j with M = L Lᵀ.
+    let held: Vec<usize> = t.torsion.held.iter().map(|h| h.0).collect();
+    let free: Vec<usize> = (0..t.torsion.mass.order())
+        .filter(|i| !held.contains(i))
+        .collect();
+    let n = free.len();
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.mass.get(free[i], free[j]));
+    let k = nalgebra::DMatrix::from_fn(n, n, |i, j| t.torsion.stiffness.get(free[i], free[j]));
+    let li = m.clone().cholesky().unwrap().l().try_inverse().unwrap();
+    let c = &li * &k * li.transpose();
+    let eig = ((&c + c.transpose()) * 0.5).symmetric_eigen();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let j = order[1];
+    let w = eig.eigenvalues[j].sqrt();
+    let phi = li.transpose() * eig.eigenvectors.column(j);
+    let q0 = 1e-3;
+    for (r, &row) in free.iter().enumerate() {
+        t.torsion.x[row] = [q0 * phi[r]];
+    }
+    t.recompute_acceleration().unwrap();
+    let amplitude = |t: &BeamTube| {
+        let x = nalgebra::DVector::from_fn(n, |r, _| t.torsion.x[free[r]][0]);
+        (phi.transpose() * &m * x)[0]
+    };
+    let rate = material.mass_damping + material.stiffness_damping * w * w;
+    let wd = (w * w - rate * rate / 4.0).sqrt();
+    let mut worst: f64 = 0.0;
+    for step in 1..=2000 {
+        t.step().unwrap();
+        if step % 100 == 0 {
+            let time = step as f64 * 1e-4;
+            let exact = q0
+                * (-rate * time / 2.0).exp()
+                * ((wd * time).cos() + rate / (2.0 * wd) * (wd * time).sin());
+            worst = worst.max((amplitude(&t) - exact).abs() / q0);
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "mode amplitude off by {worst:e} of q0 (rate {rate}, ω {w})"
+    );
+    assert!((-rate * 0.2 / 2.0).exp() < 0.3, "the test damps noticeably");
+}
