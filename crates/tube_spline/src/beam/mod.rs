@@ -145,6 +145,10 @@ pub struct BeamTube {
     axial: LaneSystem<1>,
     torsion: LaneSystem<1>,
     dens_scalar: Vec<f64>,
+    /// The uniform densities in the loads now (global): setting one adds the
+    /// difference, clearing the loads zeroes them.
+    force_density: Vector3<f64>,
+    torque_density: Vector3<f64>,
     time: f64,
     steps: u64,
     epoch: u64,
@@ -282,6 +286,8 @@ impl BeamTube {
             h,
             frame,
             dens_scalar,
+            force_density: Vector3::zeros(),
+            torque_density: Vector3::zeros(),
             time: 0.0,
             steps: 0,
             epoch: 0,
@@ -423,13 +429,26 @@ impl BeamTube {
         Ok(())
     }
 
-    /// Gravity `g` [m/s²] as the distributed load `ρ A g` (added to the loads).
-    pub fn add_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
-        self.density_load(
-            Field::Position,
-            g * (self.beam.material.density * self.section.area),
-            "gravity",
-        )
+    /// Set the uniform density of `field` to `q` (replacing the previous one).
+    fn set_density(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
+        check_finite(name, q.as_slice())?;
+        let old = match field {
+            Field::Position => self.force_density,
+            Field::Rotation => self.torque_density,
+        };
+        self.density_load(field, q - old, name)?;
+        match field {
+            Field::Position => self.force_density = q,
+            Field::Rotation => self.torque_density = q,
+        }
+        Ok(())
+    }
+
+    /// Gravity `g` \[m/s²\] as the force density `ρ A g` (replacing the previous density).
+    pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
+        check_finite("gravity", g.as_slice())?;
+        let q = g * (self.beam.material.density * self.section.area);
+        self.set_density(Field::Position, q, "gravity")
     }
 }
 
@@ -485,6 +504,8 @@ impl TubeModel for BeamTube {
 
     fn clear_loads(&mut self) {
         self.before_load_change();
+        self.force_density = Vector3::zeros();
+        self.torque_density = Vector3::zeros();
         self.pairs.load.iter_mut().for_each(|r| *r = [0.0; 2]);
         self.axial.load.iter_mut().for_each(|r| *r = [0.0; 1]);
         self.torsion.load.iter_mut().for_each(|r| *r = [0.0; 1]);
@@ -498,14 +519,12 @@ impl TubeModel for BeamTube {
         self.point_load(Field::Rotation, s, torque, "torque")
     }
 
-    /// Adds the density to the loads (use `clear_loads` to replace).
     fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()> {
-        self.density_load(Field::Position, q, "force_density")
+        self.set_density(Field::Position, q, "force_density")
     }
 
-    /// Adds the density to the loads (use `clear_loads` to replace).
     fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()> {
-        self.density_load(Field::Rotation, q, "torque_density")
+        self.set_density(Field::Rotation, q, "torque_density")
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {

@@ -70,7 +70,7 @@ fn distributed_load_gives_the_closed_form_deflection() {
     // scaled down to 1e-3 g to stay linear).
     for nelt in [1, 3, 8] {
         let mut t = cantilever(nelt);
-        t.add_gravity(Vector3::new(0.0, 0.0, -9.81e-3)).unwrap();
+        t.set_gravity(Vector3::new(0.0, 0.0, -9.81e-3)).unwrap();
         t.solve_static().unwrap();
         let (ei, kga, _, _) = constants(&t);
         let q = -9.81e-3 * 1000.0 * t.section().area;
@@ -374,4 +374,34 @@ fn rayleigh_damping_decays_each_mode_at_its_own_rate() {
         "mode amplitude off by {worst:e} of q0 (rate {rate}, ω {w})"
     );
     assert!((-rate * 0.2 / 2.0).exp() < 0.3, "the test damps noticeably");
+}
+
+#[test]
+fn setting_a_density_replaces_the_previous_one_in_both_models() {
+    // The TubeModel contract: set_force_density sets, it does not add.
+    let q1 = Vector3::new(0.0, 3e-4, 0.0);
+    let q2 = Vector3::new(0.0, 0.0, -2e-4);
+    let mut beam = cantilever(4);
+    beam.set_force_density(q1).unwrap();
+    beam.set_force_density(q2).unwrap();
+    beam.solve_static().unwrap();
+    let mut fresh = cantilever(4);
+    fresh.set_force_density(q2).unwrap();
+    fresh.solve_static().unwrap();
+    let (a, b) = (
+        beam.node_dofs(Field::Position, 4).unwrap().value,
+        fresh.node_dofs(Field::Position, 4).unwrap().value,
+    );
+    assert!((a - b).norm() < 1e-12 * b.norm() && b.norm() > 0.0);
+    let mut paper = crate::PaperTube::new(crate::TubeConfig::paper_benchmark(4)).unwrap();
+    paper.set_force_density(q1).unwrap();
+    paper.set_force_density(q2).unwrap();
+    paper.solve_static().unwrap();
+    let mut paper2 = crate::PaperTube::new(crate::TubeConfig::paper_benchmark(4)).unwrap();
+    paper2.set_force_density(q2).unwrap();
+    paper2.solve_static().unwrap();
+    assert_eq!(
+        paper.node_dofs(Field::Position, 4).unwrap(),
+        paper2.node_dofs(Field::Position, 4).unwrap()
+    );
 }
