@@ -3,7 +3,7 @@
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
-use tube_spline::beam::{BeamConfig, BeamTube};
+use tube_spline::beam::{BeamConfig, BeamTheory, BeamTube};
 use tube_spline::{Newmark, PaperTube, TubeConfig, TubeError};
 
 use crate::body::BodyModel;
@@ -139,17 +139,24 @@ fn build_bodies(
             let cfg = config(tube, dt);
             match tube.model {
                 TubeModelKind::Paper => PaperTube::new(cfg).map(|m| BodyModel::Paper(Box::new(m))),
-                TubeModelKind::Timoshenko(material) => BeamTube::new(BeamConfig {
-                    length: cfg.params.length,
-                    inner_radius: cfg.params.inner_radius,
-                    outer_radius: cfg.params.outer_radius,
-                    material,
-                    elements: cfg.elements,
-                    rest: cfg.rest,
-                    supports: cfg.supports,
-                    newmark: cfg.newmark,
-                })
-                .map(|m| BodyModel::Timoshenko(Box::new(m))),
+                TubeModelKind::Timoshenko(material) | TubeModelKind::EulerBernoulli(material) => {
+                    BeamTube::new(BeamConfig {
+                        length: cfg.params.length,
+                        inner_radius: cfg.params.inner_radius,
+                        outer_radius: cfg.params.outer_radius,
+                        material,
+                        elements: cfg.elements,
+                        rest: cfg.rest,
+                        supports: cfg.supports,
+                        newmark: cfg.newmark,
+                        theory: if matches!(tube.model, TubeModelKind::EulerBernoulli(_)) {
+                            BeamTheory::EulerBernoulli
+                        } else {
+                            BeamTheory::Timoshenko
+                        },
+                    })
+                    .map(|m| BodyModel::Timoshenko(Box::new(m)))
+                }
             }
         };
         match built {

@@ -14,6 +14,9 @@ pub enum TubeModelKind {
     /// A linear Timoshenko beam of this material on the same spline: from
     /// `params` only the length and radii are used.
     Timoshenko(BeamMaterial),
+    /// A linear Euler-Bernoulli beam (shear-rigid, no rotary inertia): the
+    /// clamp holds the axis' value and slope.
+    EulerBernoulli(BeamMaterial),
 }
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};

@@ -63,6 +63,19 @@ pub fn second_derivatives(x: f64) -> [f64; 6] {
     ]
 }
 
+/// `d³H_k/dξ³` for k = 0..6 (quadratics).
+#[inline]
+pub fn third_derivatives(x: f64) -> [f64; 6] {
+    [
+        -60.0 + x * (360.0 - 360.0 * x),
+        -36.0 + x * (192.0 - 180.0 * x),
+        -9.0 + x * (36.0 - 30.0 * x),
+        60.0 + x * (-360.0 + 360.0 * x),
+        -24.0 + x * (168.0 - 180.0 * x),
+        3.0 + x * (-24.0 + 30.0 * x),
+    ]
+}
+
 /// All three at once.
 #[inline]
 pub fn evaluate(x: f64) -> BasisValues {
@@ -95,7 +108,9 @@ mod tests {
         for i in 0..=50 {
             let x = i as f64 / 50.0;
             let b = evaluate(x);
+            let d3 = third_derivatives(x);
             for k in 0..6 {
+                assert!((d3[k] - power(k, 3, x)).abs() < 1e-11);
                 assert!((b.value[k] - power(k, 0, x)).abs() < 1e-14);
                 assert!((b.d1[k] - power(k, 1, x)).abs() < 1e-13);
                 assert!((b.d2[k] - power(k, 2, x)).abs() < 1e-12);

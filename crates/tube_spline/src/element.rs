@@ -21,6 +21,8 @@ pub struct ReferenceElement {
     /// `Ĉ_ab = ∫₀¹ H_a' H_b dξ` (dimensionless): couples a field's slope to
     /// another field's value (the shear strain `u' - φ` of a beam).
     pub coupling: [[f64; 6]; 6],
+    /// `B̂_ab = ∫₀¹ H_a'' H_b'' dξ` (dimensionless): Euler-Bernoulli bending.
+    pub bending: [[f64; 6]; 6],
 }
 
 impl ReferenceElement {
@@ -61,11 +63,22 @@ impl ReferenceElement {
                 }
             }
         }
+        // Degree 3 + 3 = 6: four points are exact.
+        let mut bending = [[0.0; 6]; 6];
+        for (x, w) in gauss_legendre(4) {
+            let d = basis::second_derivatives(x);
+            for a in 0..6 {
+                for b in 0..6 {
+                    bending[a][b] += w * d[a] * d[b];
+                }
+            }
+        }
         Self {
             mass,
             stiffness,
             load,
             coupling,
+            bending,
         }
     }
 }
@@ -118,6 +131,8 @@ mod tests {
                 assert!((e.stiffness[a][b] - s).abs() < 1e-13, "S[{a}][{b}]");
                 let c = integral(&deriv(&COEFFS[a]), &COEFFS[b]);
                 assert!((e.coupling[a][b] - c).abs() < 1e-13, "C[{a}][{b}]");
+                let bb = integral(&deriv(&deriv(&COEFFS[a])), &deriv(&deriv(&COEFFS[b])));
+                assert!((e.bending[a][b] - bb).abs() < 1e-11, "B[{a}][{b}]");
             }
         }
         // Known closed forms: ∫H0 = 1/2, ∫H1 = 1/10, ∫H2 = 1/120; M̂_00 = 181/462.

@@ -112,6 +112,19 @@ impl Section {
     }
 }
 
+/// Which beam theory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BeamTheory {
+    /// Shear-flexible: `X` and `Θ` independent fields, coupled by `κGA`.
+    #[default]
+    Timoshenko,
+    /// Shear-rigid: the bending rotation is the axis' slope (`Θ⊥ = t × X'`),
+    /// energy `EI ∫ |X''⊥|²` directly on the C² spline (no penalty, so no
+    /// ill-conditioning as `κGA → ∞`); no rotary inertia. The clamp
+    /// (`Support::fixed`) holds the value and the slope of the axis.
+    EulerBernoulli,
+}
+
 /// Everything that defines a beam tube.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BeamConfig {
@@ -124,9 +137,11 @@ pub struct BeamConfig {
     pub elements: usize,
     /// Straight rest shapes only in this version.
     pub rest: RestShape,
-    /// `Fixed`: the Timoshenko clamp (values of `X` and `Θ` held).
+    /// `Fixed`: the clamp (Timoshenko: values of `X` and `Θ`;
+    /// Euler-Bernoulli: value and slope of the axis, and the twist).
     pub supports: Vec<Support>,
     pub newmark: Newmark,
+    pub theory: BeamTheory,
 }
 
 /// The Timoshenko beam tube (see the module docs).
@@ -140,8 +155,10 @@ pub struct BeamTube {
     section: Section,
     h: f64,
     frame: Matrix3<f64>,
-    /// Bending pairs: lane 0 `(X_x, Θ_y)`, lane 1 `(X_y, -Θ_x)` (rest frame).
+    /// Bending pairs: lane 0 `(X_x, Θ_y)`, lane 1 `(X_y, -Θ_x)` (rest frame);
+    /// Euler-Bernoulli: lane 0 `X_x`, lane 1 `X_y` only (3 DOFs per node).
     pairs: LaneSystem<2>,
+    eb: bool,
     axial: LaneSystem<1>,
     torsion: LaneSystem<1>,
     dens_scalar: Vec<f64>,
@@ -154,9 +171,10 @@ pub struct BeamTube {
     epoch: u64,
 }
 
-/// Rows held by the supports in the pair system (6 DOFs per node: u then φ)
-/// and in a scalar system (3 DOFs per node).
-fn held_rows(supports: &[Support]) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+/// Rows held by the supports in the bending system (Timoshenko: 6 DOFs per
+/// node, u then φ; Euler-Bernoulli: 3, u only, the slope standing for the
+/// rotation) and in a scalar system (3 DOFs per node).
+fn held_rows(supports: &[Support], eb: bool) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
     let (mut pair, mut axial, mut torsion) = (Vec::new(), Vec::new(), Vec::new());
     for s in supports {
         let ks: &[usize] = match s.kind {
@@ -165,15 +183,25 @@ fn held_rows(supports: &[Support]) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
         };
         for &k in ks {
             if s.holds.holds(Field::Position) {
-                pair.push(6 * s.node + k);
+                pair.push(if eb { 3 * s.node + k } else { 6 * s.node + k });
                 axial.push(3 * s.node + k);
             }
             if s.holds.holds(Field::Rotation) {
-                pair.push(6 * s.node + 3 + k);
+                if eb {
+                    // The rotation is the slope: hold it (the paper's clamp
+                    // holds everything already).
+                    if k == 0 {
+                        pair.push(3 * s.node + 1);
+                    }
+                } else {
+                    pair.push(6 * s.node + 3 + k);
+                }
                 torsion.push(3 * s.node + k);
             }
         }
     }
+    pair.sort_unstable();
+    pair.dedup();
     (pair, axial, torsion)
 }
 
@@ -263,7 +291,23 @@ impl BeamTube {
                 }
             }
         }
-        let (hp, ha, ht) = held_rows(&beam.supports);
+        let eb = beam.theory == BeamTheory::EulerBernoulli;
+        if eb {
+            // u only: ρA h M̂ and EI B̂ / h³ (3 DOFs per node, half-bandwidth 5).
+            let n = 3 * (nelt + 1);
+            let (mut mb, mut kb) = (SymBand::zeros(n, 5), SymBand::zeros(n, 5));
+            for el in 0..nelt {
+                for a in 0..6 {
+                    for b in 0..=a {
+                        mb.add(3 * el + a, 3 * el + b, rho_a * h * e.mass[a][b]);
+                        kb.add(3 * el + a, 3 * el + b, ei / h.powi(3) * e.bending[a][b]);
+                    }
+                }
+            }
+            mp = mb;
+            kp = kb;
+        }
+        let (hp, ha, ht) = held_rows(&beam.supports, eb);
         let (alpha, beta) = (m.mass_damping, m.stiffness_damping);
         let (ma, ka) = scalar(rho_a, ea);
         let (mt, kt) = scalar(rho_j, gj);
@@ -278,6 +322,7 @@ impl BeamTube {
         };
         Ok(Self {
             pairs: LaneSystem::new(mp, kp, alpha, beta, &hp, beam.newmark, "G_bending")?,
+            eb,
             axial: LaneSystem::new(ma, ka, alpha, beta, &ha, beam.newmark, "F_axial")?,
             torsion: LaneSystem::new(mt, kt, alpha, beta, &ht, beam.newmark, "G_torsion")?,
             beam,
@@ -349,6 +394,25 @@ impl BeamTube {
     /// Local `(X, Θ)` of one scaled-DOF row `3j + k`.
     fn local_row(&self, slot: Slot, row: usize) -> (Vector3<f64>, Vector3<f64>) {
         let (node, k) = (row / 3, row % 3);
+        if self.eb {
+            // Scaled row k of Θ⊥ is h^k u^(k+1) = (scaled row k+1 of u) / h;
+            // row 2 needs the third derivative, taken on the element that
+            // starts at the node (or ends there, for the last node).
+            let v = slot.of2(&self.pairs);
+            let ax = slot.of1(&self.axial)[row][0];
+            let tw = slot.of1(&self.torsion)[row][0];
+            let slope = if k < 2 {
+                let r = v[3 * node + k + 1];
+                [r[0] / self.h, r[1] / self.h]
+            } else {
+                self.third_derivative(slot, node)
+            };
+            let u = v[3 * node + k];
+            return (
+                Vector3::new(u[0], u[1], ax),
+                Vector3::new(-slope[1], slope[0], tw),
+            );
+        }
         let pick = |sys: &LaneSystem<2>| -> ([f64; 2], [f64; 2]) {
             let v = slot.of2(sys);
             (v[6 * node + k], v[6 * node + 3 + k])
@@ -357,6 +421,24 @@ impl BeamTube {
         let ax = slot.of1(&self.axial)[row][0];
         let tw = slot.of1(&self.torsion)[row][0];
         (Vector3::new(u[0], u[1], ax), Vector3::new(-p[1], p[0], tw))
+    }
+
+    /// The third derivative of u at a node times h² (row 2 of Θ⊥ in scaled units).
+    fn third_derivative(&self, slot: Slot, node: usize) -> [f64; 2] {
+        let v = slot.of2(&self.pairs);
+        let (e, xi) = if node < self.beam.elements {
+            (node, 0.0)
+        } else {
+            (node - 1, 1.0)
+        };
+        let d3 = basis::third_derivatives(xi);
+        let mut out = [0.0; 2];
+        for (k, w) in d3.iter().enumerate() {
+            let r = v[3 * e + k];
+            out[0] += w * r[0] / self.h;
+            out[1] += w * r[1] / self.h;
+        }
+        out
     }
 
     fn read(&self, field: Field, slot: Slot, row: usize) -> Vector3<f64> {
@@ -380,11 +462,17 @@ impl BeamTube {
     fn add_load(&mut self, field: Field, row: usize, value: Vector3<f64>) {
         let v = self.frame.transpose() * value;
         let (node, k) = (row / 3, row % 3);
+        let urow = if self.eb { row } else { 6 * node + k };
         match field {
             Field::Position => {
-                self.pairs.load[6 * node + k][0] += v.x;
-                self.pairs.load[6 * node + k][1] += v.y;
+                self.pairs.load[urow][0] += v.x;
+                self.pairs.load[urow][1] += v.y;
                 self.axial.load[row][0] += v.z;
+            }
+            Field::Rotation if self.eb => {
+                // Only the twist here; transverse torques act on the slope
+                // (see `add_slope_load`).
+                self.torsion.load[row][0] += v.z;
             }
             Field::Rotation => {
                 // Work τ·Θ = τ_y Θ_y + τ_x Θ_x with lane 1's φ = -Θ_x.
@@ -393,6 +481,14 @@ impl BeamTube {
                 self.torsion.load[row][0] += v.z;
             }
         }
+    }
+
+    /// Euler-Bernoulli: a transverse torque `τ` (global) already times the
+    /// weight of row `row`'s basis slope: work `τ_y u_x' - τ_x u_y'`.
+    fn add_slope_load(&mut self, row: usize, value: Vector3<f64>) {
+        let v = self.frame.transpose() * value;
+        self.pairs.load[row][0] += v.y;
+        self.pairs.load[row][1] -= v.x;
     }
 
     fn before_load_change(&mut self) {
@@ -416,6 +512,14 @@ impl BeamTube {
                 self.add_load(field, 3 * e + k, value * *w);
             }
         }
+        if self.eb && field == Field::Rotation {
+            let h = self.h;
+            for (k, w) in basis::first_derivatives(xi).iter().enumerate() {
+                if *w != 0.0 {
+                    self.add_slope_load(3 * e + k, value * (*w / h));
+                }
+            }
+        }
         Ok(())
     }
 
@@ -425,6 +529,12 @@ impl BeamTube {
         for row in 0..self.dens_scalar.len() {
             let w = self.dens_scalar[row];
             self.add_load(field, row, q * w);
+        }
+        if self.eb && field == Field::Rotation {
+            // The integral of φ_a' is φ_a(L) - φ_a(0): only the end values' rows.
+            let last = 3 * self.beam.elements;
+            self.add_slope_load(last, q);
+            self.add_slope_load(0, -q);
         }
         Ok(())
     }
@@ -494,7 +604,11 @@ impl TubeModel for BeamTube {
         self.time += self.beam.newmark.dt;
         let last = self.axial.x.len() - 1;
         if self.axial.x[last][0].is_finite()
-            && self.pairs.x[2 * last + 1].iter().all(|v| v.is_finite())
+            && self
+                .pairs
+                .x
+                .last()
+                .is_some_and(|r| r.iter().all(|v| v.is_finite()))
         {
             Ok(())
         } else {
@@ -552,8 +666,19 @@ impl TubeModel for BeamTube {
         ];
         for (k, v) in vals.iter().enumerate() {
             let (pr, sr) = match field {
+                Field::Position if self.eb => (3 * node + k, 3 * node + k),
                 Field::Position => (6 * node + k, 3 * node + k),
+                // The rotation is the slope: its row k is u's row k + 1 (times h).
+                Field::Rotation if self.eb => (3 * node + k + 1, 3 * node + k),
                 Field::Rotation => (6 * node + 3 + k, 3 * node + k),
+            };
+            if self.eb && field == Field::Rotation && k == 2 {
+                continue; // would be the third derivative: not a DOF
+            }
+            let v = &if self.eb && field == Field::Rotation {
+                *v * h
+            } else {
+                *v
             };
             let (pair_val, scalar_val) = match field {
                 Field::Position => ([v.x, v.y], v.z),
@@ -586,6 +711,28 @@ impl TubeModel for BeamTube {
         let (e, xi) = self.locate(s)?;
         let b = basis::evaluate(xi);
         let mut out = FieldSample::default();
+        if self.eb && field == Field::Rotation {
+            // Θ⊥ = t × X' from the axis' own derivatives, the twist from its field.
+            let h = self.h;
+            let (mut th, mut dth, mut vel) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+            for k in 0..6 {
+                let row = 3 * e + k;
+                let (u, uv) = (self.pairs.x[row], self.pairs.v[row]);
+                let (tw, twv) = (self.torsion.x[row][0], self.torsion.v[row][0]);
+                th += Vector3::new(-u[1] * b.d1[k] / h, u[0] * b.d1[k] / h, tw * b.value[k]);
+                dth += Vector3::new(
+                    -u[1] * b.d2[k] / (h * h),
+                    u[0] * b.d2[k] / (h * h),
+                    tw * b.d1[k] / h,
+                );
+                vel += Vector3::new(-uv[1] * b.d1[k] / h, uv[0] * b.d1[k] / h, twv * b.value[k]);
+            }
+            return Ok(FieldSample {
+                value: self.frame * th,
+                d1: self.frame * dth,
+                velocity: self.frame * vel,
+            });
+        }
         for k in 0..6 {
             let row = 3 * e + k;
             let x = self.read(field, Slot::X, row);
@@ -603,6 +750,15 @@ impl TubeModel for BeamTube {
         let (kp, ep) = self.pairs.energies();
         let (ka, ea) = self.axial.energies();
         let (kt, et) = self.torsion.energies();
+        if self.eb {
+            // No rotary inertia: bending is all translation.
+            return Energies {
+                kinetic_position: kp + ka,
+                kinetic_rotation: kt,
+                elastic_position: ep + ea,
+                elastic_rotation: et,
+            };
+        }
         let n = self.pairs.v.len();
         let mut t = vec![[0.0; 2]; n];
         let mut phi_only = self.pairs.v.clone();
@@ -635,7 +791,8 @@ impl TubeModel for BeamTube {
         *out = DofVector::zeros(self.beam.elements);
         for row in 0..3 * (self.beam.elements + 1) {
             let (node, k) = (row / 3, row % 3);
-            let (u, p) = (rp[6 * node + k], rp[6 * node + 3 + k]);
+            let (ur, pr) = self.pair_rows(node, k);
+            let (u, p) = (rp[ur], pr.map_or([0.0; 2], |i| rp[i]));
             let x = self.frame * Vector3::new(u[0], u[1], ra[row][0]);
             let t = self.frame * Vector3::new(-p[1], p[0], rt[row][0]);
             out.position[row] = [x.x, x.y, x.z];
@@ -699,15 +856,34 @@ impl TubeModel for BeamTube {
 type BeamVectors = (Vec<[f64; 2]>, Vec<[f64; 1]>, Vec<[f64; 1]>);
 
 impl BeamTube {
+    /// Rows of node `node`'s DOF `k` in the bending system: `u`, and `φ`
+    /// (Timoshenko only: Euler-Bernoulli's rotation is not a DOF).
+    fn pair_rows(&self, node: usize, k: usize) -> (usize, Option<usize>) {
+        if self.eb {
+            (3 * node + k, None)
+        } else {
+            (6 * node + k, Some(6 * node + 3 + k))
+        }
+    }
+
+    /// Global `DofVector` → block vectors. Euler-Bernoulli ignores the
+    /// transverse rotation rows (the slope carries them).
     fn split(&self, v: &DofVector) -> BeamVectors {
         let n = 3 * (self.beam.elements + 1);
-        let (mut p, mut a, mut t) = (vec![[0.0; 2]; 2 * n], vec![[0.0; 1]; n], vec![[0.0; 1]; n]);
+        let (mut p, mut a, mut t) = (
+            vec![[0.0; 2]; self.pairs.x.len()],
+            vec![[0.0; 1]; n],
+            vec![[0.0; 1]; n],
+        );
         for row in 0..n {
             let (node, k) = (row / 3, row % 3);
             let x = self.frame.transpose() * Vector3::from(v.position[row]);
             let r = self.frame.transpose() * Vector3::from(v.rotation[row]);
-            p[6 * node + k] = [x.x, x.y];
-            p[6 * node + 3 + k] = [r.y, -r.x];
+            let (ur, pr) = self.pair_rows(node, k);
+            p[ur] = [x.x, x.y];
+            if let Some(pr) = pr {
+                p[pr] = [r.y, -r.x];
+            }
             a[row] = [x.z];
             t[row] = [r.z];
         }
@@ -719,7 +895,8 @@ impl BeamTube {
         *out = DofVector::zeros(self.beam.elements);
         for row in 0..n {
             let (node, k) = (row / 3, row % 3);
-            let (u, ph) = (p[6 * node + k], p[6 * node + 3 + k]);
+            let (ur, pr) = self.pair_rows(node, k);
+            let (u, ph) = (p[ur], pr.map_or([0.0; 2], |i| p[i]));
             let x = self.frame * Vector3::new(u[0], u[1], a[row][0]);
             let r = self.frame * Vector3::new(-ph[1], ph[0], t[row][0]);
             out.position[row] = [x.x, x.y, x.z];

@@ -16,6 +16,7 @@ fn cantilever(elements: usize) -> BeamTube {
         rest: RestShape::along_x(),
         supports: vec![Support::fixed(0)],
         newmark: Newmark::average_acceleration(1e-3),
+        theory: BeamTheory::Timoshenko,
     })
     .unwrap()
 }
@@ -140,6 +141,7 @@ fn bad_material_is_a_typed_error() {
         rest: RestShape::along_x(),
         supports: vec![Support::fixed(0)],
         newmark: Newmark::average_acceleration(1e-3),
+        theory: BeamTheory::Timoshenko,
     };
     assert!(matches!(
         BeamTube::new(cfg),
@@ -329,6 +331,7 @@ fn rayleigh_damping_decays_each_mode_at_its_own_rate() {
         rest: RestShape::along_x(),
         supports: vec![Support::fixed(0)],
         newmark: Newmark::average_acceleration(1e-4),
+        theory: BeamTheory::Timoshenko,
     })
     .unwrap();
     // The discrete mode, M-normalised: φ = L⁻ᵀ e_j with M = L Lᵀ.
@@ -404,4 +407,91 @@ fn setting_a_density_replaces_the_previous_one_in_both_models() {
         paper.node_dofs(Field::Position, 4).unwrap(),
         paper2.node_dofs(Field::Position, 4).unwrap()
     );
+}
+
+fn euler_bernoulli(elements: usize) -> BeamTube {
+    BeamTube::new(BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap(),
+        elements,
+        rest: RestShape::along_x(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(1e-3),
+        theory: BeamTheory::EulerBernoulli,
+    })
+    .unwrap()
+}
+
+#[test]
+fn euler_bernoulli_tip_force_and_tip_moment_are_exact() {
+    // Tip force: δ = P/EI (L s²/2 - s³/6), slope φ = P/EI (L s - s²/2), no
+    // shear term. Tip moment M: pure bending, δ = M s²/(2 EI), φ = M s/EI.
+    for nelt in [1, 3, 8] {
+        let mut t = euler_bernoulli(nelt);
+        let (ei, _, _, _) = constants(&t);
+        let p = 1e-4;
+        t.add_point_force(1.0, Vector3::new(0.0, p, 0.0)).unwrap();
+        t.solve_static().unwrap();
+        for i in 0..=8 {
+            let s = i as f64 / 8.0;
+            let d = t.field_at(Field::Position, s).unwrap().value.y;
+            let phi = t.field_at(Field::Rotation, s).unwrap().value.z;
+            let (de, pe) = (
+                p / ei * (s * s / 2.0 - s.powi(3) / 6.0),
+                p / ei * (s - s * s / 2.0),
+            );
+            assert!(
+                (d - de).abs() <= 1e-9 * p / (3.0 * ei),
+                "nelt {nelt} s {s}: {d} vs {de}"
+            );
+            assert!(
+                (phi - pe).abs() <= 1e-9 * p / (2.0 * ei),
+                "nelt {nelt} s {s}: φ {phi} vs {pe}"
+            );
+        }
+        // The clamp holds value and slope.
+        let n0 = t.node_dofs(Field::Position, 0).unwrap();
+        assert_eq!((n0.value.y, n0.d1.y), (0.0, 0.0));
+        assert_eq!(t.node_dofs(Field::Rotation, 0).unwrap().value.z, 0.0);
+        // The nodal rotation is the nodal slope.
+        let tip = t.node_dofs(Field::Rotation, nelt).unwrap().value.z;
+        assert!((tip - p / (2.0 * ei)).abs() < 1e-9 * p / (2.0 * ei));
+
+        let mut m = euler_bernoulli(nelt);
+        let moment = 1e-5; // about global z: bends +x towards +y
+        m.add_point_torque(1.0, Vector3::new(0.0, 0.0, moment))
+            .unwrap();
+        m.solve_static().unwrap();
+        for i in 0..=8 {
+            let s = i as f64 / 8.0;
+            let d = m.field_at(Field::Position, s).unwrap().value.y;
+            assert!(
+                (d - moment * s * s / (2.0 * ei)).abs() <= 1e-9 * moment / (2.0 * ei),
+                "moment, s {s}: {d}"
+            );
+        }
+    }
+}
+
+#[test]
+fn euler_bernoulli_frequencies_are_the_classic_beta_l() {
+    // ω_n = (β_n L)² √(EI / (ρ A L⁴)), β_n L = 1.8751, 4.6941, 7.8548.
+    let t = euler_bernoulli(10);
+    let (ei, _, _, _) = constants(&t);
+    let rho_a = 1000.0 * t.section().area;
+    let w = frequencies(&t.pairs);
+    for (n, b) in [1.875_104_068_7, 4.694_091_132_9, 7.854_757_438_2]
+        .into_iter()
+        .enumerate()
+    {
+        let exact = b * b * (ei / rho_a).sqrt();
+        assert!(
+            (w[n] / exact - 1.0).abs() < 1e-6,
+            "mode {}: {} vs {exact}",
+            n + 1,
+            w[n]
+        );
+    }
 }
