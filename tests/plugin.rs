@@ -388,4 +388,29 @@ fn a_timoshenko_tube_sags_by_the_beam_formula() {
         "tip {tip}, exact {exact}"
     );
     assert!(body(&mut app, e).paper().is_none());
+
+    // The same as Euler-Bernoulli: no shear term, q L⁴/(8 EI).
+    let eb = app
+        .world_mut()
+        .spawn(Tube {
+            model: TubeModelKind::EulerBernoulli(material),
+            ..Tube::new(geometry, 8).with_samples(9)
+        })
+        .id();
+    for _ in 0..1500 {
+        app.update();
+    }
+    let tip = app
+        .world()
+        .get::<TubeSamples>(eb)
+        .unwrap()
+        .current
+        .last()
+        .unwrap()
+        .position;
+    let exact = q / (8.0 * ei);
+    assert!(
+        ((-tip.y) as f64 - exact).abs() < 1e-3 * exact,
+        "EB tip {tip}, exact {exact}"
+    );
 }
