@@ -146,3 +146,69 @@ fn ten_thousand_steps_are_bounded_conservative_and_deterministic() {
 fn a_million_steps_are_bounded_conservative_and_deterministic() {
     check_long_run(1_000_000);
 }
+
+/// A soak: `steps` steps at Nelt = 128 with the loads changed at random
+/// every 100 steps (seeded). Returns the final state's bits and the largest
+/// state magnitude seen.
+fn soak(steps: usize) -> (Vec<u64>, f64) {
+    use tube_spline::testing::SplitMix64;
+    let mut rng = SplitMix64::new(99);
+    let mut tube = release(128, TubeParams::paper_benchmark(), 0.005).unwrap();
+    let mut largest: f64 = 0.0;
+    for i in 0..steps {
+        if i % 100 == 0 {
+            tube.clear_loads();
+            let s = rng.uniform(0.0, 12.0);
+            let f = Vector3::new(
+                rng.uniform(-0.2, 0.2),
+                rng.uniform(-0.2, 0.2),
+                rng.uniform(-0.2, 0.2),
+            );
+            tube.add_point_force(s, f).unwrap();
+            tube.add_point_torque(rng.uniform(0.0, 12.0), f * 0.1)
+                .unwrap();
+            tube.set_gravity(Vector3::new(0.0, rng.uniform(-0.5, 0.5), 0.0))
+                .unwrap();
+        }
+        tube.step().unwrap();
+        if i % 1000 == 999 {
+            largest = largest.max(tube.node_dofs(Field::Position, 128).unwrap().value.norm());
+        }
+    }
+    let (x, v, _) = tube.state();
+    let bits = [x, v]
+        .iter()
+        .flat_map(|d| {
+            d.position
+                .iter()
+                .chain(&d.rotation)
+                .flat_map(|r| r.map(f64::to_bits))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    (bits, largest)
+}
+
+fn check_soak(steps: usize) {
+    let (a, largest) = soak(steps);
+    // Bounded: damped, loads of at most ~0.35 N and 0.5 m/s² of gravity on a
+    // tube whose static tip deflection under 0.35 N is 3.5 m and under the
+    // gravity 0.5 q L²/(2 k̂) ≈ 2.2 m: the tip stays within a few times that.
+    assert!(
+        largest.is_finite() && largest < 30.0,
+        "tip reached {largest}"
+    );
+    let (b, _) = soak(steps);
+    assert!(a == b, "two soaks differ");
+}
+
+#[test]
+fn a_soak_with_random_load_changes_is_bounded_and_repeatable() {
+    check_soak(10_000);
+}
+
+#[test]
+#[ignore = "10⁶ steps: run in release with --ignored"]
+fn a_million_step_soak_with_random_load_changes_is_bounded_and_repeatable() {
+    check_soak(1_000_000);
+}
