@@ -25,8 +25,10 @@ fn run(threads: usize) -> Vec<u64> {
     };
     let ids: Vec<Entity> = (0..24)
         .map(|i| {
-            let mut sleep = TubeSleep::default();
-            sleep.enabled = false;
+            let sleep = TubeSleep {
+                enabled: false,
+                ..default()
+            };
             app.world_mut()
                 .spawn((
                     Tube::new(params, 4 + i % 9).with_samples(5),
