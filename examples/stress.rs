@@ -1,0 +1,205 @@
+//! Many tubes in one app: how much of the core's per-step cost survives in
+//! the ECS. Headless, it steps as fast as it can and prints one JSON line:
+//!
+//! `cargo run --release --example stress -- --headless --tubes 100 --elements 128 --hz 1000 --seconds 5`
+//!
+//! (the fixed-step rate it achieves, the time per tube-step inside the ECS,
+//! the ECS overhead over the bare core step, on 1 and 2 threads). Windowed
+//! (`--features window`, without `--headless`) it renders the tubes.
+
+use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::{Newmark, PaperTube, TubeConfig, TubeModel};
+use std::time::Instant;
+
+struct Args {
+    headless: bool,
+    tubes: usize,
+    elements: usize,
+    hz: f64,
+    seconds: f64,
+}
+
+fn args() -> Args {
+    let mut a = Args {
+        headless: false,
+        tubes: 100,
+        elements: 128,
+        hz: 1000.0,
+        seconds: 5.0,
+    };
+    let v: Vec<String> = std::env::args().skip(1).collect();
+    let mut i = 0;
+    while i < v.len() {
+        let next = |i: usize| v.get(i + 1).and_then(|x| x.parse::<f64>().ok());
+        match v[i].as_str() {
+            "--headless" => a.headless = true,
+            "--tubes" => a.tubes = next(i).map_or(a.tubes, |x| x as usize),
+            "--elements" => a.elements = next(i).map_or(a.elements, |x| x as usize),
+            "--hz" => a.hz = next(i).unwrap_or(a.hz),
+            "--seconds" => a.seconds = next(i).unwrap_or(a.seconds),
+            other => {
+                eprintln!("unknown argument {other:?}");
+                std::process::exit(2);
+            }
+        }
+        i += if v[i] == "--headless" { 1 } else { 2 };
+    }
+    a
+}
+
+fn params() -> TubeParams {
+    TubeParams {
+        length: 2.0,
+        stiffness: 400.0,
+        twist_stiffness: 10.0,
+        damping: 2.0,
+        ..TubeParams::paper_benchmark()
+    }
+}
+
+/// Spawn the tubes, each pushed by a force so every block steps.
+fn spawn(app: &mut App, a: &Args) {
+    for i in 0..a.tubes {
+        app.world_mut().spawn((
+            Tube::new(params(), a.elements).with_samples(a.elements + 1),
+            Transform::from_xyz((i % 10) as f32 * 0.3, 0.0, (i / 10) as f32 * 0.3),
+            TubeSleep {
+                enabled: false,
+                ..default()
+            },
+            TubeLoads {
+                forces: vec![(2.0, Vec3::new(0.1, 0.0, 0.2))],
+                torques: vec![(2.0, Vec3::new(0.01, 0.0, 0.0))],
+                ..default()
+            },
+        ));
+    }
+}
+
+/// Seconds per fixed step of the whole app on `threads` workers.
+fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins.set(TaskPoolPlugin {
+            task_pool_options: TaskPoolOptions::with_num_threads(threads),
+        }),
+        TransformPlugin,
+        TubePlugin::default(),
+    ))
+    .insert_resource(Time::<Fixed>::from_hz(a.hz))
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    spawn(&mut app, a);
+    for _ in 0..20 {
+        app.update();
+    }
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        app.update();
+    }
+    t0.elapsed().as_secs_f64() / steps as f64
+}
+
+/// Seconds per tube-step of `a.tubes` bare core tubes (no ECS), same tube,
+/// dt and sampling, stepped round-robin on one thread (the same memory
+/// traffic as the ECS).
+fn core_step_seconds(a: &Args, rounds: usize) -> f64 {
+    let mut tubes: Vec<PaperTube> = (0..a.tubes)
+        .map(|_| {
+            let mut tube = PaperTube::new(TubeConfig {
+                params: params(),
+                newmark: Newmark::average_acceleration(1.0 / a.hz),
+                ..TubeConfig::paper_benchmark(a.elements)
+            })
+            .expect("valid tube");
+            tube.add_point_force(2.0, nalgebra::Vector3::new(0.1, 0.0, 0.2))
+                .expect("valid load");
+            tube.add_point_torque(2.0, nalgebra::Vector3::new(0.01, 0.0, 0.0))
+                .expect("valid load");
+            tube
+        })
+        .collect();
+    let mut frames = vec![bevy_tube::tube_spline::FrameSample::default(); a.elements + 1];
+    for t in &mut tubes {
+        t.step().expect("finite");
+    }
+    let t0 = Instant::now();
+    for _ in 0..rounds {
+        for t in &mut tubes {
+            t.step().expect("finite");
+            t.sample_into(&mut frames);
+        }
+    }
+    t0.elapsed().as_secs_f64() / (rounds * a.tubes) as f64
+}
+
+fn main() {
+    let a = args();
+    if !a.headless {
+        windowed(&a);
+        return;
+    }
+    let steps = ((a.hz * a.seconds) as usize).max(10);
+    let core = core_step_seconds(&a, steps);
+    let one = ecs_step_seconds(&a, 1, steps);
+    let two = ecs_step_seconds(&a, 2, steps);
+    let per_tube = |t: f64| t / a.tubes as f64;
+    println!(
+        "{{\"tubes\":{},\"elements\":{},\"hz\":{},\"steps\":{},\"core_tube_step_us\":{:.3},\
+\"ecs_step_us_1_thread\":{:.1},\"ecs_step_us_2_threads\":{:.1},\
+\"ecs_tube_step_us_1_thread\":{:.3},\"ecs_tube_step_us_2_threads\":{:.3},\
+\"ecs_overhead_1_thread\":{:.3},\"achieved_hz_1_thread\":{:.0},\"achieved_hz_2_threads\":{:.0},\
+\"real_time_2_threads\":{}}}",
+        a.tubes,
+        a.elements,
+        a.hz,
+        steps,
+        core * 1e6,
+        one * 1e6,
+        two * 1e6,
+        per_tube(one) * 1e6,
+        per_tube(two) * 1e6,
+        per_tube(one) / core - 1.0,
+        1.0 / one,
+        1.0 / two,
+        1.0 / two >= a.hz
+    );
+}
+
+#[cfg(feature = "window")]
+fn windowed(a: &Args) {
+    let mut app = App::new();
+    app.add_plugins((DefaultPlugins, TubePlugin::default()))
+        .insert_resource(Time::<Fixed>::from_hz(a.hz.min(240.0)));
+    spawn(&mut app, a);
+    app.add_systems(
+        Startup,
+        |mut commands: Commands,
+         mut materials: ResMut<Assets<StandardMaterial>>,
+         q: Query<Entity, With<Tube>>| {
+            let m = materials.add(Color::srgb(0.3, 0.6, 0.9));
+            for e in &q {
+                commands
+                    .entity(e)
+                    .insert((TubeMesh { segments: 8 }, MeshMaterial3d(m.clone())));
+            }
+            commands.spawn((
+                DirectionalLight::default(),
+                Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+            ));
+            commands.spawn((
+                Camera3d::default(),
+                Transform::from_xyz(1.5, 4.0, 6.0).looking_at(Vec3::new(1.5, 0.0, 1.5), Vec3::Y),
+            ));
+        },
+    );
+    app.run();
+}
+
+#[cfg(not(feature = "window"))]
+fn windowed(_: &Args) {
+    eprintln!("windowed mode needs `--features window`; use --headless");
+    std::process::exit(2);
+}
