@@ -97,6 +97,19 @@ fn extreme_stiffness_over_mass_on_a_free_tube_is_an_error_not_garbage() {
     assert!(PaperTube::new(cfg).is_ok());
 }
 
+/// Every bit of the given state vectors, for bit-identity checks.
+fn state_bits(vectors: &[tube_spline::DofVector]) -> Vec<u64> {
+    vectors
+        .iter()
+        .flat_map(|d| {
+            d.position
+                .iter()
+                .chain(&d.rotation)
+                .flat_map(|r| r.map(f64::to_bits))
+        })
+        .collect()
+}
+
 fn long_run(steps: usize) -> (f64, f64, Vec<u64>) {
     let p = TubeParams {
         damping: 0.0,
@@ -112,16 +125,7 @@ fn long_run(steps: usize) -> (f64, f64, Vec<u64>) {
         }
     }
     let (x, v, a) = tube.state();
-    let bits = [x, v, a]
-        .iter()
-        .flat_map(|d| {
-            d.position
-                .iter()
-                .chain(&d.rotation)
-                .flat_map(|r| r.map(f64::to_bits))
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let bits = state_bits(&[x, v, a]);
     let tip = tube.node_dofs(Field::Position, 128).unwrap().value.norm();
     assert!(tip.is_finite());
     (e0, worst, bits)
@@ -176,16 +180,7 @@ fn soak(steps: usize) -> (Vec<u64>, f64) {
         }
     }
     let (x, v, _) = tube.state();
-    let bits = [x, v]
-        .iter()
-        .flat_map(|d| {
-            d.position
-                .iter()
-                .chain(&d.rotation)
-                .flat_map(|r| r.map(f64::to_bits))
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let bits = state_bits(&[x, v]);
     (bits, largest)
 }
 

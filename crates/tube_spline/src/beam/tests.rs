@@ -5,8 +5,9 @@ use super::*;
 use crate::Field;
 
 /// The peer benchmark's cantilever: L = 1 m, solid r = 1 cm, E = 1e6 Pa,
-/// ν = 0.5, ρ = 1000 kg/m³, along +x, clamped (Timoshenko: values held) at s = 0.
-fn cantilever(elements: usize) -> BeamTube {
+/// ν = 0.5, ρ = 1000 kg/m³, along +x, clamped at s = 0 (Timoshenko: values
+/// held; Euler-Bernoulli: value and slope).
+fn cantilever_with(elements: usize, theory: BeamTheory) -> BeamTube {
     BeamTube::new(BeamConfig {
         length: 1.0,
         inner_radius: 0.0,
@@ -16,9 +17,13 @@ fn cantilever(elements: usize) -> BeamTube {
         rest: RestShape::along_x(),
         supports: vec![Support::fixed(0)],
         newmark: Newmark::average_acceleration(1e-3),
-        theory: BeamTheory::Timoshenko,
+        theory,
     })
     .unwrap()
+}
+
+fn cantilever(elements: usize) -> BeamTube {
+    cantilever_with(elements, BeamTheory::Timoshenko)
 }
 
 fn constants(t: &BeamTube) -> (f64, f64, f64, f64) {
@@ -410,18 +415,7 @@ fn setting_a_density_replaces_the_previous_one_in_both_models() {
 }
 
 fn euler_bernoulli(elements: usize) -> BeamTube {
-    BeamTube::new(BeamConfig {
-        length: 1.0,
-        inner_radius: 0.0,
-        outer_radius: 0.01,
-        material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap(),
-        elements,
-        rest: RestShape::along_x(),
-        supports: vec![Support::fixed(0)],
-        newmark: Newmark::average_acceleration(1e-3),
-        theory: BeamTheory::EulerBernoulli,
-    })
-    .unwrap()
+    cantilever_with(elements, BeamTheory::EulerBernoulli)
 }
 
 #[test]
