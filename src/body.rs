@@ -3,12 +3,14 @@
 use bevy::prelude::*;
 use nalgebra::{Rotation3, Vector3};
 use tube_spline::beam::BeamTube;
-use tube_spline::{Field, FrameSample, NodeDofs, PaperTube, TubeModel};
+use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, TubeModel};
 
 /// The model behind a body (one of the core's [`TubeModel`]s).
 pub enum BodyModel {
     Paper(Box<PaperTube>),
     Timoshenko(Box<BeamTube>),
+    /// Any model on a curved rest shape.
+    Curved(Box<CurvedTube>),
 }
 
 /// The simulation of a [`Tube`](crate::Tube): the factored model and its
@@ -48,6 +50,7 @@ impl TubeBody {
         match &self.model {
             BodyModel::Paper(m) => m.as_ref(),
             BodyModel::Timoshenko(m) => m.as_ref(),
+            BodyModel::Curved(m) => m.as_ref(),
         }
     }
 
@@ -57,6 +60,7 @@ impl TubeBody {
         match &mut self.model {
             BodyModel::Paper(m) => m.as_mut(),
             BodyModel::Timoshenko(m) => m.as_mut(),
+            BodyModel::Curved(m) => m.as_mut(),
         }
     }
 
@@ -65,7 +69,7 @@ impl TubeBody {
     pub fn paper_mut(&mut self) -> Option<&mut PaperTube> {
         match &mut self.model {
             BodyModel::Paper(m) => Some(m.as_mut()),
-            BodyModel::Timoshenko(_) => None,
+            _ => None,
         }
     }
 
@@ -73,7 +77,7 @@ impl TubeBody {
     pub fn paper(&self) -> Option<&PaperTube> {
         match &self.model {
             BodyModel::Paper(m) => Some(m.as_ref()),
-            BodyModel::Timoshenko(_) => None,
+            _ => None,
         }
     }
 
@@ -81,7 +85,15 @@ impl TubeBody {
     pub fn beam_mut(&mut self) -> Option<&mut BeamTube> {
         match &mut self.model {
             BodyModel::Timoshenko(m) => Some(m.as_mut()),
-            BodyModel::Paper(_) => None,
+            _ => None,
+        }
+    }
+
+    /// The curved-rest-shape model, if this tube runs it.
+    pub fn curved_mut(&mut self) -> Option<&mut CurvedTube> {
+        match &mut self.model {
+            BodyModel::Curved(m) => Some(m.as_mut()),
+            _ => None,
         }
     }
 

@@ -4,7 +4,7 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 use tube_spline::beam::{BeamConfig, BeamTheory, BeamTube};
-use tube_spline::{Newmark, PaperTube, TubeConfig, TubeError};
+use tube_spline::{CurvedTube, Newmark, PaperTube, TubeConfig, TubeError};
 
 use crate::body::BodyModel;
 use crate::tube::TubeModelKind;
@@ -99,7 +99,7 @@ fn config(tube: &Tube, dt: f64) -> TubeConfig {
     TubeConfig {
         params: tube.params,
         elements: tube.elements,
-        rest: tube.rest,
+        rest: tube.rest.clone(),
         supports: tube.supports.clone(),
         newmark: Newmark {
             dt,
@@ -137,10 +137,14 @@ fn build_bodies(
             })
         } else {
             let cfg = config(tube, dt);
+            let curved = !cfg.rest.is_straight();
             match tube.model {
+                TubeModelKind::Paper if curved => {
+                    CurvedTube::paper(cfg).map(|m| BodyModel::Curved(Box::new(m)))
+                }
                 TubeModelKind::Paper => PaperTube::new(cfg).map(|m| BodyModel::Paper(Box::new(m))),
                 TubeModelKind::Timoshenko(material) | TubeModelKind::EulerBernoulli(material) => {
-                    BeamTube::new(BeamConfig {
+                    let beam = BeamConfig {
                         length: cfg.params.length,
                         inner_radius: cfg.params.inner_radius,
                         outer_radius: cfg.params.outer_radius,
@@ -154,8 +158,12 @@ fn build_bodies(
                         } else {
                             BeamTheory::Timoshenko
                         },
-                    })
-                    .map(|m| BodyModel::Timoshenko(Box::new(m)))
+                    };
+                    if curved {
+                        CurvedTube::beam(beam).map(|m| BodyModel::Curved(Box::new(m)))
+                    } else {
+                        BeamTube::new(beam).map(|m| BodyModel::Timoshenko(Box::new(m)))
+                    }
                 }
             }
         };

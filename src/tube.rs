@@ -38,7 +38,9 @@ pub struct Tube {
     pub elements: usize,
     /// Supports (default: `Fixed` at node 0, the entity's origin).
     pub supports: Vec<Support>,
-    /// Rest shape in the entity's local frame.
+    /// Rest shape in the entity's local frame (straight, arc, helix or
+    /// fitted curve; curved ones run [`tube_spline::CurvedTube`], see
+    /// [`Tube::with_rest`]).
     pub rest: RestShape,
     /// Newmark `(β1, β2)`, `β2 ≥ β1 ≥ ½` (default `(½, ½)`).
     pub betas: (f64, f64),
@@ -64,6 +66,18 @@ impl Tube {
     /// Run a Timoshenko beam of `material` instead of the paper's model.
     pub fn with_beam(mut self, material: BeamMaterial) -> Self {
         self.model = TubeModelKind::Timoshenko(material);
+        self
+    }
+
+    /// Use a rest shape (local frame). A fitted curve fixes the length:
+    /// `params.length` becomes its arc length. A curved rest shape runs the
+    /// six-field [`tube_spline::CurvedTube`] (the paper's energy or the
+    /// Timoshenko beam; not Euler-Bernoulli), some 6× the straight step's cost.
+    pub fn with_rest(mut self, rest: RestShape) -> Self {
+        if let Some(l) = rest.fixed_length() {
+            self.params.length = l;
+        }
+        self.rest = rest;
         self
     }
 

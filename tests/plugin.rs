@@ -414,3 +414,92 @@ fn a_timoshenko_tube_sags_by_the_beam_formula() {
         "EB tip {tip}, exact {exact}"
     );
 }
+
+#[test]
+fn a_curved_tube_runs_the_curved_model_bit_for_bit_with_the_core() {
+    // A pre-curved catheter tip: a fitted quarter circle of radius 0.3 m,
+    // Timoshenko, a point force at the tip. The ECS picks `CurvedTube` and
+    // steps it exactly as the core does; the samples follow the curve.
+    use bevy_tube::tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory};
+    use bevy_tube::tube_spline::{CurvedTube, RestShape};
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::ZERO));
+    let points: Vec<_> = (0..=16)
+        .map(|i| {
+            let phi = std::f64::consts::FRAC_PI_2 * i as f64 / 16.0;
+            Vector3::new(0.3 * phi.sin(), 0.3 * (1.0 - phi.cos()), 0.0)
+        })
+        .collect();
+    let rest = RestShape::fit(&points, None).unwrap();
+    let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    let geometry = TubeParams {
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    };
+    let tube = Tube::new(geometry, 8)
+        .with_beam(material)
+        .with_rest(rest.clone())
+        .with_samples(9);
+    let l = tube.params.length;
+    assert!((l - 0.15 * std::f64::consts::PI).abs() < 1e-6);
+    let force = Vec3::new(0.0, 0.0, 1e-4);
+    let e = app
+        .world_mut()
+        .spawn((
+            tube,
+            TubeLoads {
+                forces: vec![(l as f32, force)],
+                ..default()
+            },
+        ))
+        .id();
+    for _ in 0..100 {
+        app.update();
+    }
+    let steps = body(&mut app, e).model().steps();
+    assert!(steps >= 90);
+    let dt = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f64();
+    let mut core = CurvedTube::beam(BeamConfig {
+        length: l,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material,
+        elements: 8,
+        rest: rest.clone(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(dt),
+        theory: BeamTheory::Timoshenko,
+    })
+    .unwrap();
+    core.clear_loads();
+    // The ECS takes arc lengths as f32.
+    core.add_point_force(l as f32 as f64, Vector3::new(0.0, 0.0, force.z as f64))
+        .unwrap();
+    core.set_force_density(Vector3::zeros()).unwrap();
+    for _ in 0..steps {
+        core.step().unwrap();
+    }
+    let b = body(&mut app, e);
+    for j in 0..=8 {
+        for field in [Field::Position, Field::Rotation] {
+            assert_eq!(
+                b.model().node_dofs(field, j).unwrap(),
+                core.node_dofs(field, j).unwrap(),
+                "node {j} {field}"
+            );
+        }
+    }
+    let tip_dz = core.node_dofs(Field::Position, 8).unwrap().value.z;
+    assert!(tip_dz > 0.0, "pushed out of plane");
+    // Samples: the clamped end at the curve's start, the tip at p_ref(L) + X(L).
+    let samples = &app.world().get::<TubeSamples>(e).unwrap().current;
+    let tip = rest.position(l) + core.field_at(Field::Position, l).unwrap().value;
+    assert!(samples[0].position.length() < 1e-6);
+    let got = samples.last().unwrap().position;
+    assert!((got - Vec3::new(tip.x as f32, tip.y as f32, tip.z as f32)).length() < 1e-5);
+}

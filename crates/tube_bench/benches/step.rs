@@ -69,5 +69,54 @@ fn setup(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, kernels, setup);
+/// One step of each model at the same size and load, in the same run: the
+/// paper's, the straight Timoshenko beam, and the six-field curved tube on a
+/// straight and on an arc rest shape.
+fn models(c: &mut Criterion) {
+    use tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
+    use tube_spline::geometry::along_x_frame;
+    use tube_spline::{CurvedTube, Newmark, RestShape, Support};
+    let mut g = c.benchmark_group("step/models");
+    g.warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    let n = 128;
+    let beam = |rest: RestShape| BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap(),
+        elements: n,
+        rest,
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(1e-3),
+        theory: BeamTheory::Timoshenko,
+    };
+    let arc = RestShape::arc(Vector3::zeros(), along_x_frame(), 1.0);
+    let mut tubes: Vec<(&str, Box<dyn TubeModel>)> = vec![
+        ("paper", Box::new(release(n, true).build().unwrap())),
+        (
+            "timoshenko",
+            Box::new(BeamTube::new(beam(RestShape::along_x())).unwrap()),
+        ),
+        (
+            "curved_paper_straight",
+            Box::new(CurvedTube::paper(release(n, true).config()).unwrap()),
+        ),
+        (
+            "curved_timoshenko_arc",
+            Box::new(CurvedTube::beam(beam(arc)).unwrap()),
+        ),
+    ];
+    for (name, tube) in &mut tubes {
+        let l = tube.config().params.length;
+        tube.add_point_force(l, Vector3::new(1e-4, 2e-4, 3e-4))
+            .unwrap();
+        g.bench_function(BenchmarkId::new(*name, n), |b| {
+            b.iter(|| tube.step().unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step, kernels, setup, models);
 criterion_main!(benches);

@@ -85,6 +85,12 @@ pub enum TubeError {
     /// The requested step kernel needs CPU features this machine lacks.
     #[error("kernel {kernel} is not available on this CPU")]
     KernelUnavailable { kernel: String },
+    /// This model takes straight rest shapes only; `use_instead` names the one that takes curves.
+    #[error("{model} takes straight rest shapes only: use {use_instead} for a curved one")]
+    UnsupportedRestShape {
+        model: &'static str,
+        use_instead: &'static str,
+    },
     /// The state became non-finite during a step (cannot happen for finite
     /// input in the linear model; kept for the models that can diverge).
     #[error("the state became non-finite at step {step}")]

@@ -65,6 +65,7 @@
 pub mod banded;
 pub mod basis;
 pub mod beam;
+pub mod curved;
 pub mod element;
 mod error;
 pub mod exact;
@@ -77,6 +78,7 @@ pub mod scenario;
 #[doc(hidden)]
 pub mod testing;
 
+pub use curved::CurvedTube;
 pub use error::{Field, Result, TubeError};
 pub use geometry::{FrameSample, RestShape};
 pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};

@@ -57,25 +57,7 @@ impl TubeConfig {
                 max: MAX_ELEMENTS,
             });
         }
-        match &self.rest {
-            RestShape::Straight { origin, frame } => {
-                crate::error::check_finite("rest.origin", origin.as_slice())?;
-                crate::error::check_finite("rest.frame", frame.matrix().as_slice())?;
-                let m = frame.matrix();
-                if (m * m.transpose() - nalgebra::Matrix3::identity())
-                    .abs()
-                    .max()
-                    > 1e-9
-                    || m.determinant() < 0.0
-                {
-                    return Err(TubeError::InvalidParameter {
-                        field: "rest.frame",
-                        value: m.determinant(),
-                        reason: "must be a proper rotation (orthonormal, det = +1)",
-                    });
-                }
-            }
-        }
+        self.rest.validate(self.params.length)?;
         let mut seen = std::collections::HashSet::new();
         for s in &self.supports {
             if s.node > self.elements {
@@ -87,6 +69,52 @@ impl TubeConfig {
             if !seen.insert(s.node) {
                 return Err(TubeError::DuplicateSupport { node: s.node });
             }
+        }
+        Ok(())
+    }
+
+    /// Element index and local coordinate `ξ ∈ [0, 1]` of arc length `s` \[m\].
+    pub fn locate(&self, s: f64) -> Result<(usize, f64)> {
+        let l = self.params.length;
+        if !s.is_finite() {
+            return Err(TubeError::NonFinite { field: "s" });
+        }
+        if !(0.0..=l).contains(&s) {
+            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
+        }
+        let h = self.element_length();
+        let e = ((s / h) as usize).min(self.elements - 1);
+        Ok((e, ((s - e as f64 * h) / h).clamp(0.0, 1.0)))
+    }
+
+    /// A node index within `0..=Nelt`.
+    pub fn check_node(&self, node: usize) -> Result<()> {
+        if node > self.elements {
+            return Err(TubeError::NodeOutOfRange {
+                node,
+                last: self.elements,
+            });
+        }
+        Ok(())
+    }
+
+    /// Check a prescribed motion (see [`TubeModel::prescribe`]): a node in
+    /// range, finite values, a support holding `field` there, derivatives
+    /// only where the support holds them.
+    pub fn check_prescription(&self, node: usize, field: Field, dofs: &NodeDofs) -> Result<()> {
+        self.check_node(node)?;
+        for v in [dofs.value, dofs.d1, dofs.d2] {
+            crate::error::check_finite("prescribed", v.as_slice())?;
+        }
+        let support = self
+            .supports
+            .iter()
+            .find(|s| s.node == node && s.holds.holds(field))
+            .ok_or(TubeError::NodeNotHeld { node, field })?;
+        if support.kind == crate::SupportKind::Fixed
+            && (dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros())
+        {
+            return Err(TubeError::DofNotHeld { node, field });
         }
         Ok(())
     }

@@ -10,9 +10,11 @@
 //! - [`ldlt::BandedLdlt`]: factor once, then solve many right-hand sides,
 //!   several at a time when they are interleaved (`[f64; W]` per row).
 
+pub mod full;
 pub mod ldlt;
 
-pub use ldlt::BandedLdlt;
+pub use full::FullBand;
+pub use ldlt::{BandedLdlt, SweepRows};
 
 /// A symmetric matrix of order `n` and half-bandwidth `kd`, lower band by rows.
 #[derive(Clone, Debug, PartialEq)]
@@ -120,6 +122,34 @@ impl SymBand {
     pub fn to_dense(&self) -> nalgebra::DMatrix<f64> {
         nalgebra::DMatrix::from_fn(self.n, self.n, |i, j| self.get(i, j))
     }
+}
+
+/// `Σ_k a[k] x[k]` per lane, with four independent accumulators (so the
+/// sum vectorises; the order of the additions is fixed, so the result is
+/// deterministic).
+#[inline(always)]
+pub(crate) fn dot_lanes<const W: usize>(a: &[f64], x: &[[f64; W]]) -> [f64; W] {
+    debug_assert!(x.len() >= a.len());
+    let mut acc = [[0.0; W]; 4];
+    let (a4, ar) = a.as_chunks::<4>();
+    let (x4, xr) = x[..a.len()].as_chunks::<4>();
+    for (a, x) in a4.iter().zip(x4) {
+        for u in 0..4 {
+            for l in 0..W {
+                acc[u][l] += a[u] * x[u][l];
+            }
+        }
+    }
+    for (a, x) in ar.iter().zip(xr) {
+        for l in 0..W {
+            acc[0][l] += a * x[l];
+        }
+    }
+    let mut out = [0.0; W];
+    for l in 0..W {
+        out[l] = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]);
+    }
+    out
 }
 
 /// View a scalar slice as one-lane rows.

@@ -11,7 +11,7 @@
 //! bands of half-bandwidth 5). Constant matrices: factored once, stepped by
 //! Newmark like the paper's model.
 
-mod system;
+pub(crate) mod system;
 
 use crate::Field;
 use crate::banded::SymBand;
@@ -171,6 +171,57 @@ pub struct BeamTube {
     epoch: u64,
 }
 
+/// Section rigidities \[N, N·m²\] and inertias per length \[kg/m, kg·m\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Rigidities {
+    pub ea: f64,
+    pub kga: f64,
+    pub ei: f64,
+    pub gj: f64,
+    pub rho_a: f64,
+    pub rho_i: f64,
+    pub rho_j: f64,
+}
+
+/// Validate a beam and derive the shared [`TubeConfig`] view (its `params`
+/// carry `k̂ = EA`, `ℓ̂ = GJ`, `μ̂ = ρ`, `m̂ = α ρ`), the section and the rigidities.
+pub(crate) fn prepare(beam: &BeamConfig) -> Result<(TubeConfig, Section, Rigidities)> {
+    beam.material.validate()?;
+    let m = beam.material;
+    // A valid material has ν in (-1, 0.5] up to rounding.
+    let section = Section::annulus(
+        beam.inner_radius,
+        beam.outer_radius,
+        m.poisson().clamp(-0.99, 0.5),
+    );
+    let config = TubeConfig {
+        params: TubeParams {
+            length: beam.length,
+            inner_radius: beam.inner_radius,
+            outer_radius: beam.outer_radius,
+            stiffness: m.youngs_modulus * section.area,
+            twist_stiffness: m.shear_modulus * section.polar_moment,
+            density: m.density,
+            damping: m.mass_damping * m.density,
+        },
+        elements: beam.elements,
+        rest: beam.rest.clone(),
+        supports: beam.supports.clone(),
+        newmark: beam.newmark,
+    };
+    config.validate()?;
+    let r = Rigidities {
+        ea: m.youngs_modulus * section.area,
+        kga: section.shear_factor * m.shear_modulus * section.area,
+        ei: m.youngs_modulus * section.second_moment,
+        gj: m.shear_modulus * section.polar_moment,
+        rho_a: m.density * section.area,
+        rho_i: m.density * section.second_moment,
+        rho_j: m.density * section.polar_moment,
+    };
+    Ok((config, section, r))
+}
+
 /// Rows held by the supports in the bending system (Timoshenko: 6 DOFs per
 /// node, u then φ; Euler-Bernoulli: 3, u only, the slope standing for the
 /// rotation) and in a scalar system (3 DOFs per node).
@@ -206,50 +257,22 @@ fn held_rows(supports: &[Support], eb: bool) -> (Vec<usize>, Vec<usize>, Vec<usi
 }
 
 impl BeamTube {
-    /// Build, assemble and factor.
+    /// Build, assemble and factor (straight rest shapes; [`crate::CurvedTube::beam`] takes any).
     pub fn new(beam: BeamConfig) -> Result<Self> {
-        beam.material.validate()?;
-        let params = TubeParams {
-            length: beam.length,
-            inner_radius: beam.inner_radius,
-            outer_radius: beam.outer_radius,
-            stiffness: 1.0,
-            twist_stiffness: 1.0,
-            density: beam.material.density,
-            damping: beam.material.mass_damping * beam.material.density,
-        };
-        let section = Section::annulus(
-            beam.inner_radius,
-            beam.outer_radius,
-            beam.material.poisson().clamp(-0.99, 0.5),
-        );
+        let (config, section, r) = prepare(&beam)?;
         let m = beam.material;
-        let config = TubeConfig {
-            params: TubeParams {
-                stiffness: m.youngs_modulus * section.area,
-                twist_stiffness: m.shear_modulus * section.polar_moment,
-                ..params
-            },
-            elements: beam.elements,
-            rest: beam.rest,
-            supports: beam.supports.clone(),
-            newmark: beam.newmark,
-        };
-        config.validate()?;
         let nelt = beam.elements;
         let h = config.element_length();
         let e = ReferenceElement::new();
-        let (ea, kga, ei, gj) = (
-            m.youngs_modulus * section.area,
-            section.shear_factor * m.shear_modulus * section.area,
-            m.youngs_modulus * section.second_moment,
-            m.shear_modulus * section.polar_moment,
-        );
-        let (rho_a, rho_i, rho_j) = (
-            m.density * section.area,
-            m.density * section.second_moment,
-            m.density * section.polar_moment,
-        );
+        let Rigidities {
+            ea,
+            kga,
+            ei,
+            gj,
+            rho_a,
+            rho_i,
+            rho_j,
+        } = r;
         // Scalar bands: (mass coefficient) h M̂ and (stiffness) Ŝ / h.
         let scalar = |mass: f64, stiff: f64| {
             let n = 3 * (nelt + 1);
@@ -317,9 +340,14 @@ impl BeamTube {
                 dens_scalar[3 * el + a] += h * w;
             }
         }
-        let frame = match &beam.rest {
-            RestShape::Straight { frame, .. } => frame.into_inner(),
-        };
+        let frame = beam
+            .rest
+            .straight_frame()
+            .ok_or(TubeError::UnsupportedRestShape {
+                model: "BeamTube",
+                use_instead: "CurvedTube::beam (Timoshenko)",
+            })?
+            .into_inner();
         Ok(Self {
             pairs: LaneSystem::new(mp, kp, alpha, beta, &hp, beam.newmark, "G_bending")?,
             eb,
@@ -361,19 +389,9 @@ impl BeamTube {
         self.torsion.solve_static("K_torsion")
     }
 
-    fn check_node(&self, node: usize) -> Result<()> {
-        if node > self.beam.elements {
-            return Err(TubeError::NodeOutOfRange {
-                node,
-                last: self.beam.elements,
-            });
-        }
-        Ok(())
-    }
-
     /// Value, d/ds and d²/ds² (physical) of one slot at a node, global.
     fn node_slot(&self, field: Field, slot: Slot, node: usize) -> Result<NodeDofs> {
-        self.check_node(node)?;
+        self.config.check_node(node)?;
         let h = self.h;
         Ok(NodeDofs {
             value: self.read(field, slot, 3 * node),
@@ -446,18 +464,6 @@ impl BeamTube {
         self.frame * if field == Field::Position { x } else { t }
     }
 
-    fn locate(&self, s: f64) -> Result<(usize, f64)> {
-        let l = self.beam.length;
-        if !s.is_finite() {
-            return Err(TubeError::NonFinite { field: "s" });
-        }
-        if !(0.0..=l).contains(&s) {
-            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
-        }
-        let e = ((s / self.h) as usize).min(self.beam.elements - 1);
-        Ok((e, ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0)))
-    }
-
     /// Add `value` (global) times `w` to the load rows `3e + k` of `field`.
     fn add_load(&mut self, field: Field, row: usize, value: Vector3<f64>) {
         let v = self.frame.transpose() * value;
@@ -505,7 +511,7 @@ impl BeamTube {
         name: &'static str,
     ) -> Result<()> {
         check_finite(name, value.as_slice())?;
-        let (e, xi) = self.locate(s)?;
+        let (e, xi) = self.config.locate(s)?;
         self.before_load_change();
         for (k, w) in basis::values(xi).iter().enumerate() {
             if *w != 0.0 {
@@ -642,21 +648,7 @@ impl TubeModel for BeamTube {
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
-        self.check_node(node)?;
-        for v in [dofs.value, dofs.d1, dofs.d2] {
-            check_finite("prescribed", v.as_slice())?;
-        }
-        let support = *self
-            .beam
-            .supports
-            .iter()
-            .find(|s| s.node == node && s.holds.holds(field))
-            .ok_or(TubeError::NodeNotHeld { node, field })?;
-        if support.kind == SupportKind::Fixed
-            && (dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros())
-        {
-            return Err(TubeError::DofNotHeld { node, field });
-        }
+        self.config.check_prescription(node, field, &dofs)?;
         let h = self.h;
         let local = |v: Vector3<f64>| self.frame.transpose() * v;
         let vals = [
@@ -708,7 +700,7 @@ impl TubeModel for BeamTube {
     }
 
     fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
-        let (e, xi) = self.locate(s)?;
+        let (e, xi) = self.config.locate(s)?;
         let b = basis::evaluate(xi);
         let mut out = FieldSample::default();
         if self.eb && field == Field::Rotation {

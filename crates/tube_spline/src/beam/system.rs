@@ -7,7 +7,7 @@
 //! `F = M + dt/2 C + dt²/4 K`; other β in acceleration form.
 
 use crate::Newmark;
-use crate::banded::{BandedLdlt, SymBand};
+use crate::banded::{BandedLdlt, FullBand, SweepRows, SymBand};
 use crate::error::Result;
 
 #[derive(Clone, Debug)]
@@ -20,6 +20,11 @@ pub(crate) struct LaneSystem<const W: usize> {
     /// `F` unmodified (couplings of held rows) and factored with held rows as identity.
     pub tangent: SymBand,
     pub factor: BandedLdlt,
+    /// The factor re-laid for streaming sweeps, and `dt M`, `-dt²/2 K` by
+    /// full rows: the trapezoidal step's products and solve (see `crate::banded`).
+    pub sweeps: SweepRows,
+    mass_dt: FullBand,
+    stiffness_dt: FullBand,
     pub held: Vec<(usize, [f64; W])>,
     pub x: Vec<[f64; W]>,
     pub v: Vec<[f64; W]>,
@@ -47,6 +52,9 @@ impl<const W: usize> LaneSystem<W> {
         let mut s = Self {
             tangent: SymBand::zeros(n, mass.half_bandwidth()),
             factor: BandedLdlt::factor(&SymBand::zeros(0, 1), name)?,
+            sweeps: SweepRows::default(),
+            mass_dt: FullBand::default(),
+            stiffness_dt: FullBand::default(),
             mass,
             stiffness,
             alpha,
@@ -96,6 +104,10 @@ impl<const W: usize> LaneSystem<W> {
             f.hold(g);
         }
         self.factor = BandedLdlt::factor(&f, name)?;
+        self.sweeps.assign(&self.factor);
+        let dt = newmark.dt;
+        self.mass_dt.assign(&self.mass, dt);
+        self.stiffness_dt.assign(&self.stiffness, -0.5 * dt * dt);
         Ok(())
     }
 
@@ -106,8 +118,27 @@ impl<const W: usize> LaneSystem<W> {
         }
     }
 
-    /// One step. No allocation.
+    /// One step. No allocation. Compiled twice: for the baseline x86-64 and
+    /// with AVX2 (picked at run time). The operations and their order are the
+    /// same (no FMA contraction), so both give the same bits.
     pub fn step(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.step_avx2() };
+            return;
+        }
+        self.step_portable();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self) {
+        self.step_portable();
+    }
+
+    #[inline(always)]
+    fn step_portable(&mut self) {
         let Newmark { dt, beta1, beta2 } = self.newmark;
         let n = self.x.len();
         // Prescribed unknowns of held rows, and F times them (moved to the rhs).
@@ -138,14 +169,13 @@ impl<const W: usize> LaneSystem<W> {
             } else {
                 (0.5 * dt * dt, 0.0)
             };
-            // rhs = dt²/2 S̄ + dt M V - dt²/2 K X
-            self.mass.mul_lanes(&self.v, &mut self.tmp);
-            self.stiffness.mul_lanes(&self.x, &mut self.rhs);
+            // rhs = dt²/2 S̄ + dt M V - dt²/2 K X, one pass of two row products.
             for i in 0..n {
+                let mv = self.mass_dt.row_times(i, &self.v);
+                let kx = self.stiffness_dt.row_times(i, &self.x);
                 for l in 0..W {
                     self.rhs[i][l] =
-                        wl * self.load[i][l] + wp * self.load_prev[i][l] + dt * self.tmp[i][l]
-                            - 0.5 * dt * dt * self.rhs[i][l];
+                        wl * self.load[i][l] + wp * self.load_prev[i][l] + mv[l] + kx[l];
                 }
             }
         } else {
@@ -181,18 +211,24 @@ impl<const W: usize> LaneSystem<W> {
         for &(g, _) in &self.held {
             self.rhs[g] = self.held_u[g];
         }
-        self.factor.solve_lanes(&mut self.rhs);
-        for i in 0..n {
-            for l in 0..W {
-                let u = self.rhs[i][l];
-                if trap {
-                    // The acceleration is output only (the increment form
-                    // does not use it): A_{n+1} = 2 (V_{n+1} - V_n)/dt - A_n.
-                    let v_new = 2.0 * u / dt - self.v[i][l];
-                    self.a[i][l] = 2.0 * (v_new - self.v[i][l]) / dt - self.a[i][l];
+        self.sweeps.solve_lanes(&mut self.rhs);
+        if trap {
+            // The acceleration is output only (the increment form does not
+            // use it): A_{n+1} = 2 (V_{n+1} - V_n)/dt - A_n. One division per step.
+            let two_over_dt = 2.0 / dt;
+            for i in 0..n {
+                for l in 0..W {
+                    let u = self.rhs[i][l];
+                    let v_new = two_over_dt * u - self.v[i][l];
+                    self.a[i][l] = two_over_dt * (v_new - self.v[i][l]) - self.a[i][l];
                     self.x[i][l] += u;
                     self.v[i][l] = v_new;
-                } else {
+                }
+            }
+        } else {
+            for i in 0..n {
+                for l in 0..W {
+                    let u = self.rhs[i][l];
                     self.a[i][l] = u;
                     self.x[i][l] += cx * u;
                     self.v[i][l] += cv * u;

@@ -15,7 +15,7 @@ use crate::Field;
 use crate::basis;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite};
-use crate::geometry::{FrameSample, RestShape, rodrigues};
+use crate::geometry::{FrameSample, rodrigues};
 use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind, TubeParams};
 use block::{Block, Coefficients, StepConstants, Unit};
@@ -112,9 +112,14 @@ impl PaperTube {
         let (cp, cr) = coefficients(&config.params);
         let hp = held_rows(&config.supports, Field::Position);
         let hr = held_rows(&config.supports, Field::Rotation);
-        let frame = match &config.rest {
-            RestShape::Straight { frame, .. } => frame.into_inner(),
-        };
+        let frame = config
+            .rest
+            .straight_frame()
+            .ok_or(TubeError::UnsupportedRestShape {
+                model: "PaperTube",
+                use_instead: "CurvedTube::paper",
+            })?
+            .into_inner();
         Ok(Self {
             pos: Block::new("F", nelt, &hp, cp, &unit, &consts)?,
             rot: Block::new("G", nelt, &hr, cr, &unit, &consts)?,

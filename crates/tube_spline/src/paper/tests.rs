@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::FrameSample;
+use crate::RestShape;
 use crate::exact;
 use crate::scenario::{ModeRun, Release, ReleaseBc};
 use nalgebra::{Rotation3, Unit as NUnit};

@@ -4,7 +4,10 @@
 //! reported as [`TubeError::NotPositiveDefinite`](crate::TubeError).
 
 mod factor;
+mod rows;
 mod solve;
+
+pub use rows::SweepRows;
 
 /// The factors of `A = L D Lᵀ`, band storage nearest-diagonal first.
 #[derive(Clone, Debug, PartialEq)]

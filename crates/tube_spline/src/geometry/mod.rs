@@ -1,0 +1,275 @@
+//! Rest shapes and the Rodrigues frame of a rotation vector (Eq. 9-10).
+//!
+//! A rest shape gives the axis `p_ref(s)` and the rest frames `B_ref(s)`
+//! (local z the unit tangent) at every arc length `s`: straight, an arc or a
+//! helix of constant curvature and torsion in closed form ([`helix`]), or a
+//! curve fitted through points ([`fit`]). Curved rest frames are
+//! parallel-transport frames: they do not twist about the tangent.
+
+pub mod fit;
+mod helix;
+
+use crate::error::{Result, TubeError, check_finite};
+pub use fit::{FittedCurve, MAX_REST_POINTS};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use std::sync::Arc;
+
+/// The rest shape: axis `p_ref(s)` and rest frames `B_ref(s)` whose local z
+/// axis is the rest tangent.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum RestShape {
+    /// A straight tube: `p_ref(s) = origin + s B_ref e_z`, `B_ref = frame` constant.
+    Straight {
+        /// Position of `s = 0` \[m\].
+        origin: Vector3<f64>,
+        /// Rest frame; its third column is the rest tangent.
+        frame: Rotation3<f64>,
+    },
+    /// Constant curvature and torsion: a circular arc (`torsion = 0`) or a
+    /// helix. Starts at `origin` along `frame`'s z axis and bends toward its
+    /// x axis; a helix winds about the fixed axis `frame · (0, κ, τ)/|(0, κ, τ)|`.
+    Helix {
+        /// Position of `s = 0` \[m\].
+        origin: Vector3<f64>,
+        /// Rest frame at `s = 0`.
+        frame: Rotation3<f64>,
+        /// Curvature `κ ≥ 0` \[1/m\] (radius of the arc `1/κ`).
+        curvature: f64,
+        /// Torsion `τ` \[1/m\] (right-handed for `τ > 0`).
+        torsion: f64,
+    },
+    /// A curve fitted through points ([`FittedCurve`]); its arc length must be the tube's length.
+    Curve(Arc<FittedCurve>),
+}
+
+impl RestShape {
+    /// Straight from `origin` with the given frame.
+    pub fn straight(origin: Vector3<f64>, frame: Rotation3<f64>) -> Self {
+        Self::Straight { origin, frame }
+    }
+
+    /// The release scenario's rest shape: from the origin along +x, with the
+    /// rest frame taking local (x, y, z) to global (y, z, x).
+    pub fn along_x() -> Self {
+        Self::straight(Vector3::zeros(), along_x_frame())
+    }
+
+    /// A circular arc of `radius` \[m\] from `origin`, starting along
+    /// `frame`'s z axis and bending toward its x axis.
+    pub fn arc(origin: Vector3<f64>, frame: Rotation3<f64>, radius: f64) -> Self {
+        Self::Helix {
+            origin,
+            frame,
+            curvature: 1.0 / radius,
+            torsion: 0.0,
+        }
+    }
+
+    /// A helix of `radius` \[m\] and `pitch` \[m\] (rise per turn, right-handed
+    /// for a positive pitch): `κ = r/(r² + c²)`, `τ = c/(r² + c²)`, `c = pitch/2π`.
+    pub fn helix(origin: Vector3<f64>, frame: Rotation3<f64>, radius: f64, pitch: f64) -> Self {
+        let c = pitch / std::f64::consts::TAU;
+        let d = radius * radius + c * c;
+        Self::Helix {
+            origin,
+            frame,
+            curvature: radius / d,
+            torsion: c / d,
+        }
+    }
+
+    /// A curve fitted through `points` \[m\] (see [`FittedCurve::through`]).
+    pub fn fit(points: &[Vector3<f64>], normal: Option<Vector3<f64>>) -> Result<Self> {
+        Ok(Self::Curve(Arc::new(FittedCurve::through(points, normal)?)))
+    }
+
+    /// Whether the rest shape is a straight line.
+    pub fn is_straight(&self) -> bool {
+        self.straight_frame().is_some()
+    }
+
+    /// The constant frame of a straight shape, `None` for a curved one.
+    pub fn straight_frame(&self) -> Option<Rotation3<f64>> {
+        match self {
+            RestShape::Straight { frame, .. } => Some(*frame),
+            RestShape::Helix {
+                frame, curvature, ..
+            } if *curvature == 0.0 => Some(*frame),
+            _ => None,
+        }
+    }
+
+    /// The arc length the shape fixes (a fitted curve), or `None` (any length).
+    pub fn fixed_length(&self) -> Option<f64> {
+        match self {
+            RestShape::Curve(c) => Some(c.length()),
+            _ => None,
+        }
+    }
+
+    /// `p_ref(s)` \[m\].
+    pub fn position(&self, s: f64) -> Vector3<f64> {
+        match self {
+            RestShape::Straight { origin, frame } => origin + frame.matrix().column(2) * s,
+            RestShape::Helix {
+                origin,
+                frame,
+                curvature,
+                torsion,
+            } => origin + frame * helix::local(*curvature, *torsion, s).0,
+            RestShape::Curve(c) => c.position(s),
+        }
+    }
+
+    /// Unit rest tangent `p_ref'(s)`.
+    pub fn tangent(&self, s: f64) -> Vector3<f64> {
+        match self {
+            RestShape::Straight { frame, .. } => frame.matrix().column(2).into_owned(),
+            RestShape::Curve(c) => c.tangent(s),
+            RestShape::Helix { .. } => self.frame(s).matrix().column(2).into_owned(),
+        }
+    }
+
+    /// `B_ref(s)`.
+    pub fn frame(&self, s: f64) -> Rotation3<f64> {
+        match self {
+            RestShape::Straight { frame, .. } => *frame,
+            RestShape::Helix {
+                frame,
+                curvature,
+                torsion,
+                ..
+            } => frame * helix::local(*curvature, *torsion, s).1,
+            RestShape::Curve(c) => c.frame(s),
+        }
+    }
+
+    /// Check the shape for a tube of `length` \[m\].
+    pub fn validate(&self, length: f64) -> Result<()> {
+        let frame = match self {
+            RestShape::Straight { origin, frame } => {
+                check_finite("rest.origin", origin.as_slice())?;
+                frame
+            }
+            RestShape::Helix {
+                origin,
+                frame,
+                curvature,
+                torsion,
+            } => {
+                check_finite("rest.origin", origin.as_slice())?;
+                check_finite("rest.torsion", &[*torsion])?;
+                if !(curvature.is_finite() && *curvature >= 0.0) {
+                    return Err(TubeError::InvalidParameter {
+                        field: "rest.curvature",
+                        value: *curvature,
+                        reason: "must be finite and >= 0 (the arc bends toward the frame's x axis)",
+                    });
+                }
+                frame
+            }
+            RestShape::Curve(c) => {
+                if (c.length() - length).abs() > 1e-9 * length {
+                    return Err(TubeError::InvalidParameter {
+                        field: "rest",
+                        value: c.length(),
+                        reason: "the fitted curve's arc length must equal the tube's length",
+                    });
+                }
+                return Ok(());
+            }
+        };
+        check_finite("rest.frame", frame.matrix().as_slice())?;
+        let m = frame.matrix();
+        if (m * m.transpose() - Matrix3::identity()).abs().max() > 1e-9 || m.determinant() < 0.0 {
+            return Err(TubeError::InvalidParameter {
+                field: "rest.frame",
+                value: m.determinant(),
+                reason: "must be a proper rotation (orthonormal, det = +1)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Local (x, y, z) → global (y, z, x): the tangent along +x.
+pub fn along_x_frame() -> Rotation3<f64> {
+    Rotation3::from_matrix_unchecked(Matrix3::new(
+        0.0, 0.0, 1.0, //
+        1.0, 0.0, 0.0, //
+        0.0, 1.0, 0.0,
+    ))
+}
+
+/// Rodrigues: `R(Θ) = cos ω I + sin ω [u]× + (1 - cos ω) u uᵀ`, `ω = |Θ|`, `u = Θ/ω`.
+pub fn rodrigues(theta: Vector3<f64>) -> Rotation3<f64> {
+    let w = theta.norm();
+    if w == 0.0 {
+        return Rotation3::identity();
+    }
+    let u = theta / w;
+    let (s, c) = w.sin_cos();
+    let ux = Matrix3::new(0.0, -u.z, u.y, u.z, 0.0, -u.x, -u.y, u.x, 0.0);
+    Rotation3::from_matrix_unchecked(
+        Matrix3::identity() * c + ux * s + u * u.transpose() * (1.0 - c),
+    )
+}
+
+/// Position and frame of one cross-section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSample {
+    /// Arc length of the rest shape \[m\].
+    pub s: f64,
+    /// Axis position `p(s)` \[m\].
+    pub position: Vector3<f64>,
+    /// Frame `B(s) = R(Θ(s)) B_ref(s)`; its third column is the section normal.
+    pub frame: Rotation3<f64>,
+}
+
+impl Default for FrameSample {
+    fn default() -> Self {
+        Self {
+            s: 0.0,
+            position: Vector3::zeros(),
+            frame: Rotation3::identity(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rodrigues_matches_the_exponential_map() {
+        for theta in [
+            Vector3::new(0.3, -0.2, 0.9),
+            Vector3::new(0.0, 0.0, std::f64::consts::PI),
+            Vector3::new(1e-9, 0.0, 0.0),
+            Vector3::new(4.0, 5.0, -6.0),
+        ] {
+            let r = rodrigues(theta);
+            let e = Rotation3::from_scaled_axis(theta);
+            assert!((r.matrix() - e.matrix()).abs().max() < 1e-14);
+            // R Θ = Θ (the axis is fixed) and R is orthonormal.
+            assert!((r * theta - theta).norm() < 1e-13);
+            assert!(
+                (r.matrix() * r.matrix().transpose() - Matrix3::identity())
+                    .abs()
+                    .max()
+                    < 1e-14
+            );
+        }
+        assert_eq!(rodrigues(Vector3::zeros()), Rotation3::identity());
+    }
+
+    #[test]
+    fn along_x_frame_is_a_rotation_with_tangent_x() {
+        let r = RestShape::along_x();
+        assert!((r.tangent(0.0) - Vector3::x()).norm() == 0.0);
+        let m = r.frame(0.0).into_inner();
+        assert!((m.determinant() - 1.0).abs() < 1e-15);
+        assert!((r.position(2.5) - Vector3::new(2.5, 0.0, 0.0)).norm() == 0.0);
+    }
+}
