@@ -58,6 +58,7 @@
 mod body;
 #[cfg(feature = "debug")]
 pub mod debug;
+pub mod diagnostics;
 pub mod geometry;
 mod loads;
 mod messages;
@@ -69,6 +70,7 @@ mod sleep;
 mod tube;
 
 pub use body::{BodyModel, TubeBody};
+pub use diagnostics::TubeDiagnosticsPlugin;
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
@@ -84,8 +86,8 @@ pub mod prelude {
     #[cfg(feature = "debug")]
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
-        Tube, TubeBody, TubeDiverged, TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubePlugin,
-        TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
+        Tube, TubeBody, TubeDiagnosticsPlugin, TubeDiverged, TubeFrame, TubeGravity, TubeLoads,
+        TubeModelKind, TubePlugin, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};

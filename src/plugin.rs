@@ -63,6 +63,8 @@ impl TubePlugin {
 #[derive(Resource, Clone, Copy, Debug)]
 pub struct TubeSettings {
     pub substeps: u32,
+    /// The schedule the tubes step in.
+    pub schedule: Interned<dyn ScheduleLabel>,
 }
 
 impl Plugin for TubePlugin {
@@ -70,6 +72,7 @@ impl Plugin for TubePlugin {
         app.init_resource::<TubeGravity>()
             .insert_resource(TubeSettings {
                 substeps: self.substeps.max(1),
+                schedule: self.schedule,
             })
             .add_message::<TubeDiverged>()
             .add_message::<TubeReset>()

@@ -503,3 +503,38 @@ fn a_curved_tube_runs_the_curved_model_bit_for_bit_with_the_core() {
     let got = samples.last().unwrap().position;
     assert!((got - Vec3::new(tip.x as f32, tip.y as f32, tip.z as f32)).length() < 1e-5);
 }
+
+#[test]
+fn diagnostics_count_awake_and_sleeping_tubes_and_time_the_step() {
+    use bevy::diagnostic::DiagnosticsStore;
+    use bevy_tube::diagnostics::{TUBE_STEP_TIME, TUBES_AWAKE, TUBES_SLEEPING};
+    let mut app = app();
+    app.add_plugins(TubeDiagnosticsPlugin)
+        .insert_resource(TubeGravity(Vec3::ZERO));
+    // Two tubes at rest with no load fall asleep; one pushed keeps moving.
+    for _ in 0..2 {
+        app.world_mut().spawn(Tube::new(stiff(), 8));
+    }
+    app.world_mut().spawn((
+        Tube::new(stiff(), 8),
+        TubeSleep {
+            enabled: false,
+            ..default()
+        },
+        TubeLoads {
+            forces: vec![(2.0, Vec3::Y)],
+            ..default()
+        },
+    ));
+    for _ in 0..100 {
+        app.update();
+    }
+    let store = app.world().resource::<DiagnosticsStore>();
+    let value = |p: &bevy::diagnostic::DiagnosticPath| {
+        store.get(p).and_then(|d| d.value()).expect("measured")
+    };
+    assert_eq!(value(&TUBES_AWAKE), 1.0);
+    assert_eq!(value(&TUBES_SLEEPING), 2.0);
+    let t = value(&TUBE_STEP_TIME);
+    assert!(t > 0.0 && t.is_finite(), "step time {t} ms");
+}

@@ -4,6 +4,8 @@
 
 pub mod alloc;
 pub mod baseline;
+pub mod beam_race;
+pub mod chain;
 pub mod cond;
 pub mod orders;
 pub mod release;

@@ -27,6 +27,8 @@ pub struct Report {
     pub scaling: Scaling,
     pub stability: Stability,
     pub floor: Floor,
+    /// The beam against a rapier capsule chain.
+    pub beam_race: crate::beam_race::BeamRace,
     /// Wall time of the whole report \[s\].
     pub seconds: f64,
 }
@@ -904,6 +906,7 @@ pub fn run(quick: bool) -> TubeResult<Report> {
         long_run: long_run(if quick { 10_000 } else { 1_000_000 })?,
     };
     let floor = floor(&side_by_side, &machine);
+    let beam_race = crate::beam_race::run(quick);
     Ok(Report {
         quick,
         machine,
@@ -913,6 +916,7 @@ pub fn run(quick: bool) -> TubeResult<Report> {
         scaling,
         stability,
         floor,
+        beam_race,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
@@ -1146,6 +1150,7 @@ pub fn markdown(r: &Report) -> String {
          `cargo test --release -p tube_spline --test stress -- --ignored`.)\n",
         lr.steps, lr.elements, lr.energy_drift, lr.finite, lr.deterministic
     );
+    m += &crate::beam_race::markdown(&r.beam_race);
     m
 }
 

@@ -255,5 +255,17 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
     assert!(v["stability"]["worst_growth"].as_f64().unwrap() < 1e-8);
     assert_eq!(v["stability"]["long_run"]["deterministic"], true);
     assert!(v["stability"]["long_run"]["energy_drift"].as_f64().unwrap() < 1e-9);
+    // The beam race: the tube's settled tip is the closed form (a polynomial
+    // it holds) at every dt; the chain is within its discretisation error
+    // (lumped segments: 3.9 % at N = 5, 0.9 % at N = 10) at dt = 1e-3.
+    let race = &v["beam_race"];
+    for row in race["rows"].as_array().unwrap() {
+        let e = row["tip_error"].as_f64();
+        if row["model"] == "tube (Timoshenko)" {
+            assert!(e.unwrap().abs() < 1e-7, "tube row {row}");
+        } else if row["dt"].as_f64().unwrap() == 1e-3 {
+            assert!(e.unwrap().abs() < 5e-2, "chain row {row}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

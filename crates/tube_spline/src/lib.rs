@@ -31,7 +31,10 @@
 //! ## The API
 //!
 //! - [`TubeConfig`] (parameters, elements, rest shape, supports, Newmark)
-//!   builds a model; [`PaperTube`] is the paper's.
+//!   builds a model; [`PaperTube`] is the paper's, [`beam::BeamTube`] the
+//!   linear Timoshenko (or Euler-Bernoulli) beam, both on straight rest
+//!   shapes; [`CurvedTube`] runs either energy on any [`RestShape`] (arc,
+//!   helix, or a curve fitted through points, [`geometry`]).
 //! - [`TubeModel`] is the stepping interface all models share: loads and
 //!   prescribed motion in, [`TubeModel::step`], state and geometry out, and
 //!   the residual, tangent and current factorisation for coupling and contacts.
