@@ -308,6 +308,11 @@ pub fn markdown(r: &BeamRace) -> String {
                 .map_or("none".into(), |d| format!("{d:.4}"))
         );
     }
+    m += "\nFor reference, not measured in this run (figures the issue quotes for this machine class, the same cantilever in its linear \
+          regime, one core): MuJoCo 4's 1-D flexcomp at N = 40: 100 µs a step, stable only to dt = 1e-3 with its Euler integrator \
+          (282 µs implicit, stable to 0.05), tip error −0.04 % (−0.46 % at N = 10); MuJoCo 3.17's cable 257 µs at N = 40, growing about as N³; \
+          PyElastica 79 µs at N = 40 with dt ≤ 2e-4, tip error −0.01 %. Those engines are geometrically exact; the fair race against \
+          them is the large-deformation issue's.\n";
     m += &format!(
         "\n**The race.** At 10 elements and dt = 1e-3 the tube's tip error is {:.1e} (the settled deflection is a polynomial the quintic \
          spline holds exactly). {} The chain's best is {:.1e} at N = {}, costing {:.1}× the 10-element tube per simulated second. \

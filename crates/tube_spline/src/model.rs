@@ -278,6 +278,23 @@ pub trait TubeModel: Send + Sync {
     /// Back to rest in the rest shape (loads kept), acceleration consistent.
     fn reset(&mut self) -> Result<()>;
 
+    /// Static equilibrium under the current loads (held DOFs at their
+    /// targets), at rest. Needs a support ([`TubeError::Unconstrained`]).
+    fn solve_static(&mut self) -> Result<()>;
+
+    /// Make the acceleration consistent with the state and the current
+    /// loads, which become the loads at the start of the next step (after
+    /// setting a state and its loads, e.g. releasing a static state).
+    fn recompute_acceleration(&mut self) -> Result<()>;
+
+    /// Gravity `g` \[m/s²\] as the force density `ρ A g` (mass per length
+    /// from the configuration), replacing the previous density.
+    fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
+        crate::error::check_finite("gravity", g.as_slice())?;
+        let q = g * self.config().params.mass_per_length();
+        self.set_force_density(q)
+    }
+
     /// Largest nodal speeds `(|Ẋ| \[m/s\], |Θ̇| \[rad/s\])` (for sleeping).
     fn max_speeds(&self) -> (f64, f64) {
         let (mut lin, mut ang): (f64, f64) = (0.0, 0.0);

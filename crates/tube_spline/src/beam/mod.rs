@@ -590,6 +590,14 @@ impl Slot {
 }
 
 impl TubeModel for BeamTube {
+    fn solve_static(&mut self) -> Result<()> {
+        BeamTube::solve_static(self)
+    }
+
+    fn recompute_acceleration(&mut self) -> Result<()> {
+        BeamTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

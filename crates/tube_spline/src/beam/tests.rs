@@ -282,6 +282,43 @@ fn bending_frequencies_match_the_continuum_timoshenko_cantilever() {
 }
 
 #[test]
+fn higher_bending_modes_converge_at_a_high_order() {
+    // Modes 4 … 6 against the continuum (shooting above) at Nelt 3, 6, 12:
+    // measured orders of the relative frequency error under halving h. For
+    // degree-5 elements on second-order operators the eigenvalue error goes
+    // as h^10 asymptotically; measured here 7.3 … 9.9 (pre-asymptotic on the
+    // coarse steps), so every step must beat h^6.
+    let t = cantilever(3);
+    let (ei, kga, _, _) = constants(&t);
+    let (rho_a, rho_i) = (
+        1000.0 * t.section().area,
+        1000.0 * t.section().second_moment,
+    );
+    let exact = timoshenko_frequencies(ei, kga, rho_a, rho_i, 1.0, 6);
+    let errors: Vec<Vec<f64>> = [3, 6, 12]
+        .iter()
+        .map(|&n| {
+            let d = frequencies(&cantilever(n).pairs);
+            (3..6).map(|i| (d[i] / exact[i] - 1.0).abs()).collect()
+        })
+        .collect();
+    for mode in 0..3 {
+        for step in 0..2 {
+            let order = (errors[step][mode] / errors[step + 1][mode]).log2();
+            println!(
+                "mode {}: Nelt {} → {}: order {order:.2}",
+                mode + 4,
+                3 << step,
+                6 << step
+            );
+            assert!(order > 6.0, "mode {}: errors {:?}", mode + 4, errors);
+        }
+        // Discrete frequencies lie above the continuum's (Rayleigh-Ritz).
+        assert!(frequencies(&cantilever(12).pairs)[mode + 3] > exact[mode + 3]);
+    }
+}
+
+#[test]
 fn torsional_frequencies_are_the_strings() {
     // GJ θ'' + ρJ ω² θ = 0, fixed-free: ω_n = (2n-1) π/(2L) √(G/ρ).
     let t = cantilever(6);

@@ -386,6 +386,14 @@ impl CurvedTube {
 }
 
 impl TubeModel for CurvedTube {
+    fn solve_static(&mut self) -> Result<()> {
+        CurvedTube::solve_static(self)
+    }
+
+    fn recompute_acceleration(&mut self) -> Result<()> {
+        CurvedTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

@@ -2,7 +2,7 @@
 //!
 //! A rest shape gives the axis `p_ref(s)` and the rest frames `B_ref(s)`
 //! (local z the unit tangent) at every arc length `s`: straight, an arc or a
-//! helix of constant curvature and torsion in closed form ([`helix`]), or a
+//! helix of constant curvature and torsion in closed form (module `helix`), or a
 //! curve fitted through points ([`fit`]). Curved rest frames are
 //! parallel-transport frames: they do not twist about the tangent.
 

@@ -637,6 +637,14 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 }
 
 impl TubeModel for PaperTube {
+    fn solve_static(&mut self) -> Result<()> {
+        PaperTube::solve_static(self)
+    }
+
+    fn recompute_acceleration(&mut self) -> Result<()> {
+        PaperTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }
