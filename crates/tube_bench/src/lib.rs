@@ -10,6 +10,7 @@ pub mod cond;
 pub mod orders;
 pub mod release;
 pub mod report;
+pub mod run_file;
 pub mod svg;
 pub mod table;
 pub mod timing;

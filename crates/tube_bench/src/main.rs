@@ -101,6 +101,18 @@ enum Command {
         #[arg(long, default_value = "docs")]
         out: std::path::PathBuf,
     },
+    /// Run a tube description file (RON, see `tube_spline::file`): the final
+    /// node states as JSON, or the file's CSV time series.
+    Run {
+        /// The `.tube.ron` file.
+        file: std::path::PathBuf,
+        /// Print the final state as one JSON object (the default).
+        #[arg(long)]
+        json: bool,
+        /// Print the time series of the file's `output.csv` quantities instead.
+        #[arg(long, conflicts_with = "json")]
+        csv: bool,
+    },
     /// Measured convergence orders in space and time against exact modes.
     Orders {
         #[arg(long)]
@@ -210,6 +222,13 @@ fn run(cli: Cli) -> Result<(), String> {
                     "tube-bench: wrote {}/benchmarks.md and its charts",
                     out.display()
                 );
+            }
+        }
+        Command::Run { file, json: _, csv } => {
+            let (report, table) = tube_bench::run_file::run(&file, csv)?;
+            match table {
+                Some(t) => print!("{t}"),
+                None => print_json(&report)?,
             }
         }
         Command::Orders { json } => {

@@ -269,3 +269,65 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn asset(name: &str) -> String {
+    format!("{}/../../assets/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn run_of_the_release_file_equals_the_release_command() {
+    let (ok, out, err) = bench(&["run", &asset("paper_release.tube.ron"), "--json"]);
+    assert!(ok, "{err}");
+    let file = json(&out);
+    let (ok, out, err) = bench(&["release", "--elements", "32", "--steps", "1000", "--json"]);
+    assert!(ok, "{err}");
+    let cli = json(&out);
+    for key in [
+        "elements",
+        "ndof",
+        "steps",
+        "s",
+        "position",
+        "rotation",
+        "tip_position",
+        "tip_rotation",
+    ] {
+        assert_eq!(file[key], cli[key], "{key}");
+    }
+    assert!((file["time"].as_f64().unwrap() - 5.0).abs() < 1e-9);
+    // Twice: the same bits.
+    let (_, again, _) = bench(&["run", &asset("paper_release.tube.ron"), "--json"]);
+    assert_eq!(json(&again)["state_hash"], file["state_hash"]);
+}
+
+#[test]
+fn run_csv_has_the_requested_columns_every_period() {
+    let (ok, out, err) = bench(&["run", &asset("paper_release.tube.ron"), "--csv"]);
+    assert!(ok, "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "time,tip_x,tip_y,tip_z,energy");
+    assert_eq!(lines.len(), 1 + 1 + 1000 / 20);
+    let last: Vec<f64> = lines
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!((last[0] - 5.0).abs() < 1e-9);
+    // Damped: the energy at 5 s is below the released state's.
+    let first: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!(last[4] < first[4]);
+}
+
+#[test]
+fn run_reports_a_bad_file_with_its_position_and_fails() {
+    let dir = std::env::temp_dir().join(format!("tube-bench-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(asset("paper_release.tube.ron")).unwrap();
+    let bad = dir.join("bad.tube.ron");
+    std::fs::write(&bad, text.replace("damping: 0.5,", "damping: -0.5,")).unwrap();
+    let (ok, out, err) = bench(&["run", bad.to_str().unwrap(), "--json"]);
+    assert!(!ok && out.is_empty());
+    assert!(err.contains("bad.tube.ron:12:9: field `damping`"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

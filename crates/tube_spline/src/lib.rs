@@ -72,6 +72,7 @@ pub mod curved;
 pub mod element;
 mod error;
 pub mod exact;
+pub mod file;
 pub mod geometry;
 pub mod model;
 pub mod paper;

@@ -1,0 +1,145 @@
+//! `tube-bench run FILE`: build the tube a description file defines
+//! ([`tube_spline::file`]), step it `output.steps` times, and print the
+//! final node states (`--json`, the fields of `tube-bench release --json`)
+//! or a CSV time series of the file's `output.csv` quantities (`--csv`).
+
+use crate::timing::{median, time_us};
+use nalgebra::Vector3;
+use serde::Serialize;
+use tube_spline::file::{TubeFile, build};
+use tube_spline::{Field, TubeModel};
+
+/// The JSON `tube-bench run FILE --json` prints.
+#[derive(Debug, Serialize)]
+pub struct RunReport {
+    pub file: String,
+    pub elements: usize,
+    pub ndof: usize,
+    pub steps: u64,
+    /// Simulated time \[s\].
+    pub time: f64,
+    /// Node arc lengths \[m\].
+    pub s: Vec<f64>,
+    /// Displacement `X` at each node \[m\].
+    pub position: Vec<[f64; 3]>,
+    /// Rotation displacement `Θ` at each node \[rad\].
+    pub rotation: Vec<[f64; 3]>,
+    pub tip_position: [f64; 3],
+    pub tip_rotation: [f64; 3],
+    /// Median wall time of one step \[µs\].
+    pub step_us: Option<f64>,
+    /// Build, assembly, factorisation and initial state \[µs\].
+    pub setup_us: f64,
+    /// FNV-1a of the bits of X and V of every DOF (hex).
+    pub state_hash: String,
+}
+
+fn arr(v: Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// FNV-1a over the bits of X and V (value, d1, d2) of both fields at every node.
+pub fn state_hash(m: &dyn TubeModel) -> tube_spline::Result<u64> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for node in 0..=m.config().elements {
+        for field in [Field::Position, Field::Rotation] {
+            for d in [m.node_dofs(field, node)?, m.node_velocity(field, node)?] {
+                for x in d.value.iter().chain(d.d1.iter()).chain(d.d2.iter()) {
+                    for b in x.to_bits().to_le_bytes() {
+                        h ^= b as u64;
+                        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+                    }
+                }
+            }
+        }
+    }
+    Ok(h)
+}
+
+fn quantity(m: &dyn TubeModel, name: &str) -> tube_spline::Result<f64> {
+    let l = m.config().params.length;
+    Ok(match name {
+        "time" => m.time(),
+        "steps" => m.steps() as f64,
+        "tip_x" | "tip_y" | "tip_z" => m.position_at(l)?[(name.as_bytes()[4] - b'x') as usize],
+        "tip_rx" | "tip_ry" | "tip_rz" => m.rotation_at(l)?[(name.as_bytes()[5] - b'x') as usize],
+        "kinetic" => {
+            let e = m.energies();
+            e.kinetic_position + e.kinetic_rotation
+        }
+        "elastic" => {
+            let e = m.energies();
+            e.elastic_position + e.elastic_rotation
+        }
+        "energy" => m.energies().total(),
+        _ => f64::NAN, // refused by the parser
+    })
+}
+
+/// Run a file. With `csv`, returns the CSV text too.
+pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<String>), String> {
+    let file = TubeFile::read(path).map_err(|e| e.to_string())?;
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    let (setup_us, built) = time_us(|| build(&file, &text, &name));
+    let mut model = built.map_err(|e| e.to_string())?.model;
+    let out = &file.output;
+    let mut table = csv.then(|| out.csv.join(",") + "\n");
+    let row = |m: &dyn TubeModel, table: &mut Option<String>| -> Result<(), String> {
+        if let Some(t) = table {
+            let vals: Result<Vec<String>, _> = out
+                .csv
+                .iter()
+                .map(|q| quantity(m, q).map(|v| format!("{v:e}")))
+                .collect();
+            *t += &vals.map_err(|e| e.to_string())?.join(",");
+            *t += "\n";
+        }
+        Ok(())
+    };
+    row(model.as_ref(), &mut table)?;
+    let mut times = Vec::with_capacity(out.steps.min(1 << 20) as usize);
+    for k in 1..=out.steps {
+        let (t, r) = time_us(|| model.step());
+        r.map_err(|e| format!("{name}: step {k}: {e}"))?;
+        if times.len() < 1 << 20 {
+            times.push(t);
+        }
+        if k % out.every == 0 {
+            row(model.as_ref(), &mut table)?;
+        }
+    }
+    let m = model.as_ref();
+    let cfg = m.config();
+    let (n, l) = (cfg.elements, cfg.params.length);
+    let h = cfg.element_length();
+    let mut position = Vec::with_capacity(n + 1);
+    let mut rotation = Vec::with_capacity(n + 1);
+    for j in 0..=n {
+        position.push(arr(m
+            .node_dofs(Field::Position, j)
+            .map_err(|e| e.to_string())?
+            .value));
+        rotation.push(arr(m
+            .node_dofs(Field::Rotation, j)
+            .map_err(|e| e.to_string())?
+            .value));
+    }
+    let e = |e: tube_spline::TubeError| e.to_string();
+    let report = RunReport {
+        file: name,
+        elements: n,
+        ndof: 18 * (n + 1),
+        steps: out.steps,
+        time: m.time(),
+        s: (0..=n).map(|j| (j as f64 * h).min(l)).collect(),
+        position,
+        rotation,
+        tip_position: arr(m.field_at(Field::Position, l).map_err(e)?.value),
+        tip_rotation: arr(m.field_at(Field::Rotation, l).map_err(e)?.value),
+        step_us: (!times.is_empty()).then(|| median(times)),
+        setup_us,
+        state_hash: format!("{:016x}", state_hash(m).map_err(e)?),
+    };
+    Ok((report, table))
+}

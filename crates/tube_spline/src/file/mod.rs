@@ -1,0 +1,399 @@
+//! Tube description files: a tube, its loads, its initial state, its
+//! stepping and what to output, in RON (as Bevy assets use).
+//!
+//! ```ron
+//! // The paper's release scenario (model.md), pinned at s = 0.
+//! (
+//!     model: Paper((length: 12.0, inner_radius: 0.2, outer_radius: 0.5,
+//!                   stiffness: 1.0, twist_stiffness: 1.0, density: 1.0, damping: 0.5)),
+//!     elements: 32,
+//!     rest: Straight(origin: (0.0, 0.0, 0.0), tangent: (1.0, 0.0, 0.0)),
+//!     supports: [(node: 0, kind: Fixed, holds: Both)],
+//!     initial: Static((forces: [(s: 12.0, value: (0.0, 0.2, 0.0))])),
+//!     loads: (),
+//!     integrator: (dt: 0.005),
+//!     output: (steps: 1000, every: 10, csv: ["time", "tip_y"]),
+//! )
+//! ```
+//!
+//! # Schema
+//!
+//! | field | type | meaning |
+//! |---|---|---|
+//! | `model` | `Paper((length, inner_radius, outer_radius, stiffness, twist_stiffness, density, damping))` \| `Timoshenko(beam)` \| `EulerBernoulli(beam)` | the energy; `beam` = `(length, inner_radius, outer_radius, youngs_modulus, poisson, density, mass_damping: 0, stiffness_damping: 0)` (SI: m, Pa, kg/m³, 1/s, s) |
+//! | `elements` | integer, `1..=`[`MAX_FILE_ELEMENTS`] | `Nelt` |
+//! | `rest` | `Straight(origin, tangent, normal?)` \| `Arc(origin, tangent, normal?, radius)` \| `Helix(origin, tangent, normal?, radius, pitch)` \| `Points(points: [..], normal?)` | rest shape (m); `normal` picks the rest frame's x axis; a curved shape takes the curved model; `Points` fixes the length |
+//! | `supports` | `[(node, kind: Fixed \| PaperClamp, holds: Both \| Position \| Rotation)]` | default `[]` |
+//! | `loads` | `(gravity?, forces: [(s, value)], torques: [(s, value)], force_density?, torque_density?)` | during the run (N, N·m, N/m, m/s²); default none |
+//! | `initial` | `Rest` \| `Static(loads)` | at rest in the rest shape, or the static state under `loads` released at t = 0 |
+//! | `integrator` | `(dt, beta1: 0.5, beta2: 0.5)` | Newmark (s) |
+//! | `output` | `(steps, every: 1, csv: [names])` | steps to run ≤ [`MAX_FILE_STEPS`], CSV row period, CSV columns from [`CSV_QUANTITIES`] |
+//!
+//! # Caps
+//!
+//! A file cannot ask for more than [`MAX_FILE_ELEMENTS`] elements,
+//! [`MAX_FILE_STEPS`] steps, [`MAX_FILE_WORK`] element-steps in all,
+//! [`MAX_FILE_LOADS`] point loads or [`crate::geometry::MAX_REST_POINTS`]
+//! points, nor be longer than [`MAX_FILE_BYTES`]: a hostile file is an error,
+//! not an exhausted machine.
+//!
+//! # Errors
+//!
+//! [`FileError`] names the file, the line and column, the field and the
+//! accepted range: syntax errors from the RON parser's position, invalid
+//! values from the position of the field's key in the text.
+
+mod build;
+
+pub use build::{BuiltTube, build};
+
+use serde::Deserialize;
+use thiserror::Error;
+
+/// Most elements a file may ask for.
+pub const MAX_FILE_ELEMENTS: usize = 1 << 16;
+/// Most steps a file may ask for.
+pub const MAX_FILE_STEPS: u64 = 10_000_000;
+/// Most `elements × steps` a file may ask for (a few minutes of work).
+pub const MAX_FILE_WORK: u64 = 2_000_000_000;
+/// Most point forces plus point torques.
+pub const MAX_FILE_LOADS: usize = 4096;
+/// Largest file accepted \[bytes\].
+pub const MAX_FILE_BYTES: usize = 8 << 20;
+/// The CSV columns a file may ask for.
+pub const CSV_QUANTITIES: [&str; 11] = [
+    "time", "tip_x", "tip_y", "tip_z", "tip_rx", "tip_ry", "tip_rz", "kinetic", "elastic",
+    "energy", "steps",
+];
+
+/// A 3-vector in a file.
+pub type V3 = (f64, f64, f64);
+
+/// The whole file (see the module docs for the schema).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TubeFile {
+    pub model: ModelSpec,
+    pub elements: usize,
+    pub rest: RestSpec,
+    #[serde(default)]
+    pub supports: Vec<SupportSpec>,
+    #[serde(default)]
+    pub loads: LoadSpec,
+    #[serde(default)]
+    pub initial: InitialSpec,
+    pub integrator: IntegratorSpec,
+    pub output: OutputSpec,
+}
+
+/// The paper's parameters (SI, see [`crate::TubeParams`]).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PaperSpec {
+    pub length: f64,
+    pub inner_radius: f64,
+    pub outer_radius: f64,
+    pub stiffness: f64,
+    pub twist_stiffness: f64,
+    pub density: f64,
+    pub damping: f64,
+}
+
+/// A beam's geometry and material (SI).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BeamSpec {
+    pub length: f64,
+    pub inner_radius: f64,
+    pub outer_radius: f64,
+    pub youngs_modulus: f64,
+    pub poisson: f64,
+    pub density: f64,
+    #[serde(default)]
+    pub mass_damping: f64,
+    #[serde(default)]
+    pub stiffness_damping: f64,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+pub enum ModelSpec {
+    Paper(PaperSpec),
+    Timoshenko(BeamSpec),
+    EulerBernoulli(BeamSpec),
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum RestSpec {
+    Straight {
+        origin: V3,
+        tangent: V3,
+        #[serde(default)]
+        normal: Option<V3>,
+    },
+    Arc {
+        origin: V3,
+        tangent: V3,
+        #[serde(default)]
+        normal: Option<V3>,
+        radius: f64,
+    },
+    Helix {
+        origin: V3,
+        tangent: V3,
+        #[serde(default)]
+        normal: Option<V3>,
+        radius: f64,
+        pitch: f64,
+    },
+    Points {
+        points: Vec<V3>,
+        #[serde(default)]
+        normal: Option<V3>,
+    },
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+pub enum KindSpec {
+    #[default]
+    Fixed,
+    PaperClamp,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+pub enum HoldsSpec {
+    #[default]
+    Both,
+    Position,
+    Rotation,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SupportSpec {
+    pub node: usize,
+    #[serde(default)]
+    pub kind: KindSpec,
+    #[serde(default)]
+    pub holds: HoldsSpec,
+}
+
+/// A point load at arc length `s` \[m\].
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    pub s: f64,
+    pub value: V3,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LoadSpec {
+    /// \[m/s²\], acting on the tube's mass.
+    #[serde(default)]
+    pub gravity: Option<V3>,
+    /// Point forces \[N\].
+    #[serde(default)]
+    pub forces: Vec<PointSpec>,
+    /// Point torques \[N·m\].
+    #[serde(default)]
+    pub torques: Vec<PointSpec>,
+    /// Uniform force density \[N/m\] (on top of gravity).
+    #[serde(default)]
+    pub force_density: Option<V3>,
+    /// Uniform torque density \[N·m/m\].
+    #[serde(default)]
+    pub torque_density: Option<V3>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+pub enum InitialSpec {
+    #[default]
+    Rest,
+    Static(LoadSpec),
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    pub dt: f64,
+    #[serde(default = "half")]
+    pub beta1: f64,
+    #[serde(default = "half")]
+    pub beta2: f64,
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+fn one() -> u64 {
+    1
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    pub steps: u64,
+    #[serde(default = "one")]
+    pub every: u64,
+    #[serde(default)]
+    pub csv: Vec<String>,
+}
+
+/// What can go wrong with a file.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum FileError {
+    /// The file could not be read.
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+    /// Not valid RON, or not this schema (unknown or missing field, wrong type).
+    #[error("{path}:{line}:{column}: {message}")]
+    Syntax {
+        path: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A value out of its range. `line`/`column` point at the field's key
+    /// (0 when the field is implicit, e.g. a default).
+    #[error("{path}:{line}:{column}: field `{field}`: {message}")]
+    Invalid {
+        path: String,
+        line: usize,
+        column: usize,
+        field: String,
+        message: String,
+    },
+}
+
+impl TubeFile {
+    /// Parse `text` (`path` names it in errors). Checks the syntax, the
+    /// schema and the caps; [`build`] checks the physics.
+    pub fn parse(text: &str, path: &str) -> Result<Self, FileError> {
+        if text.len() > MAX_FILE_BYTES {
+            return Err(invalid(
+                text,
+                path,
+                "file",
+                format!("{} bytes: at most {MAX_FILE_BYTES}", text.len()),
+            ));
+        }
+        let file: TubeFile = ron::Options::default()
+            .with_recursion_limit(64)
+            .from_str(text)
+            .map_err(|e| FileError::Syntax {
+                path: path.into(),
+                line: e.span.start.line,
+                column: e.span.start.col,
+                message: e.code.to_string(),
+            })?;
+        file.check_caps(text, path)?;
+        Ok(file)
+    }
+
+    /// Read and parse a file.
+    pub fn read(path: &std::path::Path) -> Result<Self, FileError> {
+        let name = path.display().to_string();
+        let meta = std::fs::metadata(path).map_err(|e| FileError::Io {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        if meta.len() > MAX_FILE_BYTES as u64 {
+            return Err(FileError::Io {
+                path: name,
+                message: format!("{} bytes: at most {MAX_FILE_BYTES}", meta.len()),
+            });
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| FileError::Io {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        Self::parse(&text, &name)
+    }
+
+    fn check_caps(&self, text: &str, path: &str) -> Result<(), FileError> {
+        let fail = |field: &str, msg: String| Err(invalid(text, path, field, msg));
+        if self.elements == 0 || self.elements > MAX_FILE_ELEMENTS {
+            return fail(
+                "elements",
+                format!("{} not in 1..={MAX_FILE_ELEMENTS}", self.elements),
+            );
+        }
+        if self.output.steps > MAX_FILE_STEPS {
+            return fail(
+                "steps",
+                format!("{} above the cap {MAX_FILE_STEPS}", self.output.steps),
+            );
+        }
+        if self.output.steps.saturating_mul(self.elements as u64) > MAX_FILE_WORK {
+            return fail(
+                "steps",
+                format!(
+                    "elements × steps = {} above the cap {MAX_FILE_WORK}",
+                    self.output.steps as u128 * self.elements as u128
+                ),
+            );
+        }
+        if self.output.every == 0 {
+            return fail("every", "must be >= 1".into());
+        }
+        if let Some(q) = self
+            .output
+            .csv
+            .iter()
+            .find(|q| !CSV_QUANTITIES.contains(&q.as_str()))
+        {
+            return fail(
+                "csv",
+                format!("unknown quantity `{q}`: one of {CSV_QUANTITIES:?}"),
+            );
+        }
+        let loads = |l: &LoadSpec| l.forces.len() + l.torques.len();
+        let initial = match &self.initial {
+            InitialSpec::Static(l) => loads(l),
+            InitialSpec::Rest => 0,
+        };
+        if loads(&self.loads) + initial > MAX_FILE_LOADS {
+            return fail("forces", format!("more than {MAX_FILE_LOADS} point loads"));
+        }
+        Ok(())
+    }
+}
+
+/// Line and column (1-based) of the first `key:` in `text`, or `(0, 0)`.
+pub(crate) fn locate_key(text: &str, key: &str) -> (usize, usize) {
+    let key = key.rsplit('.').next().unwrap_or(key);
+    for (ln, line) in text.lines().enumerate() {
+        let code = line.split("//").next().unwrap_or("");
+        let mut from = 0;
+        while let Some(i) = code[from..].find(key) {
+            let at = from + i;
+            let before_ok = at == 0
+                || !code[..at]
+                    .chars()
+                    .next_back()
+                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
+            let after = code[at + key.len()..].trim_start();
+            if before_ok && after.starts_with(':') {
+                return (ln + 1, code[..at].chars().count() + 1);
+            }
+            from = at + key.len();
+        }
+    }
+    (0, 0)
+}
+
+pub(crate) fn invalid(text: &str, path: &str, field: &str, message: String) -> FileError {
+    let (line, column) = locate_key(text, field);
+    FileError::Invalid {
+        path: path.into(),
+        line,
+        column,
+        field: field.into(),
+        message,
+    }
+}
+
+#[cfg(test)]
+mod tests;
