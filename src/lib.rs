@@ -51,10 +51,13 @@
 //! | feature | default | what it adds | cost from clean (debug, here) |
 //! |---|---|---|---|
 //! | (none) | | stepping, loads, sampling, sleeping, messages: headless, no renderer, window or audio | ~50 s |
-//! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline | ~12 min |
+//! | `asset` | yes (via `render`) | `TubeAssetPlugin`: `.tube.ron` description files as hot-reloadable Bevy assets | + bevy_asset (seconds) |
+//! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline (implies `asset`) | ~12 min |
 //! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
 
+#[cfg(feature = "asset")]
+pub mod asset;
 mod body;
 #[cfg(feature = "debug")]
 pub mod debug;
@@ -69,6 +72,8 @@ mod samples;
 mod sleep;
 mod tube;
 
+#[cfg(feature = "asset")]
+pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
 pub use body::{BodyModel, TubeBody};
 pub use diagnostics::TubeDiagnosticsPlugin;
 pub use loads::{TubeGravity, TubeLoads};

@@ -89,8 +89,11 @@ impl Plugin for TubePlugin {
             )
             .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
             .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback));
+        // Meshes when the app has them (DefaultPlugins, or MeshPlugin added
+        // before this one); an app with assets but no meshes (e.g. tube
+        // files only) gets none.
         #[cfg(feature = "render")]
-        if app.is_plugin_added::<bevy::asset::AssetPlugin>()
+        if app.is_plugin_added::<bevy::mesh::MeshPlugin>()
             && !app.is_plugin_added::<crate::TubeMeshPlugin>()
         {
             app.add_plugins(crate::TubeMeshPlugin);
