@@ -11,6 +11,7 @@ pub mod orders;
 pub mod release;
 pub mod report;
 pub mod run_file;
+pub mod soak;
 pub mod svg;
 pub mod table;
 pub mod timing;

@@ -113,6 +113,20 @@ enum Command {
         #[arg(long, conflicts_with = "json")]
         csv: bool,
     },
+    /// The robustness soak (128 elements, random loads every 100 steps) on one
+    /// thread and on THREADS at once: JSON with every run's state hash.
+    Soak {
+        #[arg(long, default_value_t = 1_000_000)]
+        steps: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Print JSON (the only output format).
+        #[arg(long)]
+        json: bool,
+        /// Hashes are always printed (kept for symmetry with `release`).
+        #[arg(long)]
+        hash: bool,
+    },
     /// Measured convergence orders in space and time against exact modes.
     Orders {
         #[arg(long)]
@@ -229,6 +243,13 @@ fn run(cli: Cli) -> Result<(), String> {
             match table {
                 Some(t) => print!("{t}"),
                 None => print_json(&report)?,
+            }
+        }
+        Command::Soak { steps, threads, .. } => {
+            let r = tube_bench::soak::run(steps, threads.max(1)).map_err(|e| e.to_string())?;
+            print_json(&r)?;
+            if !(r.identical && r.finite) {
+                return Err("the soak runs differ or diverged".into());
             }
         }
         Command::Orders { json } => {

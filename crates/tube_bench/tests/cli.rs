@@ -331,3 +331,23 @@ fn run_reports_a_bad_file_with_its_position_and_fails() {
     assert!(err.contains("bad.tube.ron:12:9: field `damping`"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn soak_on_one_and_two_threads_ends_on_the_same_bits() {
+    let (ok, out, err) = bench(&[
+        "soak",
+        "--steps",
+        "3000",
+        "--threads",
+        "2",
+        "--json",
+        "--hash",
+    ]);
+    assert!(ok, "{err}");
+    let v = json(&out);
+    let hashes = v["hashes"].as_array().unwrap();
+    assert_eq!(hashes.len(), 3);
+    assert!(hashes.iter().all(|h| *h == hashes[0]), "{hashes:?}");
+    assert_eq!(v["identical"], true);
+    assert!(v["largest_tip"].as_f64().unwrap() < 30.0);
+}

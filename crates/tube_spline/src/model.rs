@@ -192,6 +192,15 @@ impl DofVector {
         }
     }
 
+    /// The bits of every entry, position rows then rotation rows (for
+    /// bit-for-bit determinism checks).
+    pub fn bits(&self) -> impl Iterator<Item = u64> + '_ {
+        self.position
+            .iter()
+            .chain(&self.rotation)
+            .flat_map(|r| r.map(f64::to_bits))
+    }
+
     /// The rows of one field.
     pub fn field(&self, field: Field) -> &[[f64; 3]] {
         match field {

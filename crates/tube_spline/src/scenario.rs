@@ -149,3 +149,72 @@ impl ModeRun {
         })
     }
 }
+
+/// The robustness soak: the 128-element release tube (pinned, released
+/// from a 3-D static state) with seeded random loads changed every 100
+/// steps: a point force of up to 0.2 N per component at a random `s`, a
+/// torque a tenth of it elsewhere, gravity up to ±0.5 m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Soak {
+    pub elements: usize,
+    pub seed: u64,
+}
+
+impl Default for Soak {
+    fn default() -> Self {
+        Self {
+            elements: 128,
+            seed: 99,
+        }
+    }
+}
+
+/// What a soak run saw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoakOutcome {
+    /// The bits of X and V of every DOF at the end.
+    pub bits: Vec<u64>,
+    /// Largest tip displacement seen (every 1000 steps) \[m\].
+    pub largest_tip: f64,
+}
+
+impl Soak {
+    /// Run `steps` steps.
+    pub fn run(&self, steps: usize) -> Result<SoakOutcome> {
+        let mut rng = crate::testing::SplitMix64::new(self.seed);
+        let mut r = Release::new(self.elements, ReleaseBc::Pinned);
+        r.tip_force = Vector3::new(0.1, 0.2, -0.3);
+        r.tip_torque = Vector3::new(0.02, -0.01, 0.05);
+        let mut tube = r.build()?;
+        let l = r.params.length;
+        let mut largest: f64 = 0.0;
+        for i in 0..steps {
+            if i % 100 == 0 {
+                tube.clear_loads();
+                let s = rng.uniform(0.0, l);
+                let f = Vector3::new(
+                    rng.uniform(-0.2, 0.2),
+                    rng.uniform(-0.2, 0.2),
+                    rng.uniform(-0.2, 0.2),
+                );
+                tube.add_point_force(s, f)?;
+                tube.add_point_torque(rng.uniform(0.0, l), f * 0.1)?;
+                tube.set_gravity(Vector3::new(0.0, rng.uniform(-0.5, 0.5), 0.0))?;
+            }
+            tube.step()?;
+            if i % 1000 == 999 {
+                largest = largest.max(
+                    tube.node_dofs(crate::Field::Position, self.elements)?
+                        .value
+                        .norm(),
+                );
+            }
+        }
+        let (x, v, _) = tube.state();
+        let bits = x.bits().chain(v.bits()).collect();
+        Ok(SoakOutcome {
+            bits,
+            largest_tip: largest,
+        })
+    }
+}

@@ -99,15 +99,7 @@ fn extreme_stiffness_over_mass_on_a_free_tube_is_an_error_not_garbage() {
 
 /// Every bit of the given state vectors, for bit-identity checks.
 fn state_bits(vectors: &[tube_spline::DofVector]) -> Vec<u64> {
-    vectors
-        .iter()
-        .flat_map(|d| {
-            d.position
-                .iter()
-                .chain(&d.rotation)
-                .flat_map(|r| r.map(f64::to_bits))
-        })
-        .collect()
+    vectors.iter().flat_map(|d| d.bits()).collect()
 }
 
 fn long_run(steps: usize) -> (f64, f64, Vec<u64>) {
@@ -151,37 +143,10 @@ fn a_million_steps_are_bounded_conservative_and_deterministic() {
     check_long_run(1_000_000);
 }
 
-/// A soak: `steps` steps at Nelt = 128 with the loads changed at random
-/// every 100 steps (seeded). Returns the final state's bits and the largest
-/// state magnitude seen.
+/// The soak (`tube_spline::scenario::Soak`, shared with `tube-bench soak`).
 fn soak(steps: usize) -> (Vec<u64>, f64) {
-    use tube_spline::testing::SplitMix64;
-    let mut rng = SplitMix64::new(99);
-    let mut tube = release(128, TubeParams::paper_benchmark(), 0.005).unwrap();
-    let mut largest: f64 = 0.0;
-    for i in 0..steps {
-        if i % 100 == 0 {
-            tube.clear_loads();
-            let s = rng.uniform(0.0, 12.0);
-            let f = Vector3::new(
-                rng.uniform(-0.2, 0.2),
-                rng.uniform(-0.2, 0.2),
-                rng.uniform(-0.2, 0.2),
-            );
-            tube.add_point_force(s, f).unwrap();
-            tube.add_point_torque(rng.uniform(0.0, 12.0), f * 0.1)
-                .unwrap();
-            tube.set_gravity(Vector3::new(0.0, rng.uniform(-0.5, 0.5), 0.0))
-                .unwrap();
-        }
-        tube.step().unwrap();
-        if i % 1000 == 999 {
-            largest = largest.max(tube.node_dofs(Field::Position, 128).unwrap().value.norm());
-        }
-    }
-    let (x, v, _) = tube.state();
-    let bits = state_bits(&[x, v]);
-    (bits, largest)
+    let o = tube_spline::scenario::Soak::default().run(steps).unwrap();
+    (o.bits, o.largest_tip)
 }
 
 fn check_soak(steps: usize) {
