@@ -188,10 +188,17 @@ fn build_bodies(
                 samples.previous.clear();
             }
             Err(error) => {
-                rejected.write(TubeRejected { entity, error });
+                reject(&mut rejected, entity, error);
             }
         }
     }
+}
+
+/// Log a rejection (through `tracing`, which Bevy's `LogPlugin` shows) and
+/// write its message. Each rejection happens once per change of the input.
+fn reject(writer: &mut MessageWriter<TubeRejected>, entity: Entity, error: TubeError) {
+    tracing::error!(?entity, %error, "bevy_tube: rejected");
+    writer.write(TubeRejected { entity, error });
 }
 
 /// A change of the fixed timestep (or substeps) refactors each body once.
@@ -214,7 +221,7 @@ fn follow_timestep(
                     body.substeps = settings.substeps;
                 }
                 Err(error) => {
-                    rejected.write(TubeRejected { entity, error });
+                    reject(&mut rejected, entity, error);
                 }
             }
         }
@@ -257,7 +264,7 @@ fn apply_loads(
         };
         if let Err(error) = apply() {
             model.clear_loads();
-            rejected.write(TubeRejected { entity, error });
+            reject(&mut rejected, entity, error);
         }
         sleep.sleeping = false;
         sleep.still_for = 0.0;
@@ -334,6 +341,7 @@ fn write_back(
             continue;
         }
         if let Some(step) = body.diverged.take() {
+            tracing::warn!(?entity, step, "bevy_tube: diverged, reset to rest");
             diverged.write(TubeDiverged { entity, step });
         }
         body.reset_requested = false;
