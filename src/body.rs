@@ -3,6 +3,7 @@
 use bevy::prelude::*;
 use nalgebra::{Rotation3, Vector3};
 use tube_spline::beam::BeamTube;
+use tube_spline::guard::EnergyGuard;
 use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, TubeModel};
 
 /// The model behind a body (one of the core's [`TubeModel`]s).
@@ -28,6 +29,8 @@ pub struct TubeBody {
     pub(crate) loads_dirty: bool,
     pub(crate) diverged: Option<u64>,
     pub(crate) reset_requested: bool,
+    /// The per-step energy check (see `tube_spline::guard`).
+    pub(crate) guard: EnergyGuard,
     /// Scratch for the samples (sized once per build).
     pub(crate) scratch: Vec<FrameSample>,
 }
@@ -41,6 +44,7 @@ impl TubeBody {
             loads_dirty: true,
             diverged: None,
             reset_requested: false,
+            guard: EnergyGuard::default(),
             scratch: vec![FrameSample::default(); samples],
         }
     }
@@ -57,6 +61,8 @@ impl TubeBody {
     /// The model, mutable: prescribe held DOFs, change parameters. Loads set
     /// here are overwritten by [`TubeLoads`](crate::TubeLoads) when those change.
     pub fn model_mut(&mut self) -> &mut dyn TubeModel {
+        // Whatever the caller changes, the energy guard takes a new reference.
+        self.guard.inputs_changed();
         match &mut self.model {
             BodyModel::Paper(m) => m.as_mut(),
             BodyModel::Timoshenko(m) => m.as_mut(),
@@ -67,6 +73,7 @@ impl TubeBody {
     /// The paper's model, if this tube runs it (for what only it offers:
     /// static solves, the release scenario, its kernel choice).
     pub fn paper_mut(&mut self) -> Option<&mut PaperTube> {
+        self.guard.inputs_changed();
         match &mut self.model {
             BodyModel::Paper(m) => Some(m.as_mut()),
             _ => None,
@@ -83,6 +90,7 @@ impl TubeBody {
 
     /// The Timoshenko beam, if this tube runs it.
     pub fn beam_mut(&mut self) -> Option<&mut BeamTube> {
+        self.guard.inputs_changed();
         match &mut self.model {
             BodyModel::Timoshenko(m) => Some(m.as_mut()),
             _ => None,
@@ -91,10 +99,18 @@ impl TubeBody {
 
     /// The curved-rest-shape model, if this tube runs it.
     pub fn curved_mut(&mut self) -> Option<&mut CurvedTube> {
+        self.guard.inputs_changed();
         match &mut self.model {
             BodyModel::Curved(m) => Some(m.as_mut()),
             _ => None,
         }
+    }
+
+    /// The energy guard's reference `T + U - Sᵀ X` \[J\] (model frame), once
+    /// taken after the last change of the inputs (`None` while it stands
+    /// down: driven supports, non-trapezoidal Newmark, just changed).
+    pub fn energy_reference(&self) -> Option<f64> {
+        self.guard.reference()
     }
 
     /// Put the tube back at rest at the next `Writeback` (a

@@ -217,6 +217,7 @@ fn follow_timestep(
             };
             match body.model_mut().set_newmark(newmark) {
                 Ok(()) => {
+                    body.guard.inputs_changed();
                     body.dt = dt;
                     body.substeps = settings.substeps;
                 }
@@ -247,6 +248,7 @@ fn apply_loads(
             continue;
         }
         body.loads_dirty = false;
+        body.guard.inputs_changed();
         let to_local = global.rotation().inverse();
         let model = body.model_mut();
         model.clear_loads();
@@ -291,7 +293,15 @@ fn step_bodies(
             }
             let body = &mut *body;
             for _ in 0..body.substeps {
-                if let Err(TubeError::Diverged { step }) = body.model_mut().step() {
+                let model = match &mut body.model {
+                    BodyModel::Paper(m) => m.as_mut() as &mut dyn tube_spline::TubeModel,
+                    BodyModel::Timoshenko(m) => m.as_mut(),
+                    BodyModel::Curved(m) => m.as_mut(),
+                };
+                let checked = model.step().and_then(|()| body.guard.after_step(model));
+                if let Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) =
+                    checked
+                {
                     body.diverged = Some(step);
                     return;
                 }
@@ -346,7 +356,7 @@ fn write_back(
         }
         body.reset_requested = false;
         // A finite, valid model always resets; keep going if not.
-        let _ = body.model_mut().reset();
+        let _ = body.model_mut().reset(); // (model_mut renews the guard's reference)
         sleep.sleeping = false;
         sleep.still_for = 0.0;
         reset.write(TubeReset { entity });

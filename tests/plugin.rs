@@ -538,3 +538,66 @@ fn diagnostics_count_awake_and_sleeping_tubes_and_time_the_step() {
     let t = value(&TUBE_STEP_TIME);
     assert!(t > 0.0 && t.is_finite(), "step time {t} ms");
 }
+
+#[test]
+fn the_energy_guard_watches_every_model_without_false_alarms() {
+    // Three models under gravity and point loads that change every 100
+    // steps, undamped and damped: the guard takes its reference after each
+    // change and never fires (no TubeDiverged), over 1200 fixed steps.
+    use bevy_tube::tube_spline::beam::BeamMaterial;
+    let mut app = app();
+    let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    let beam_geometry = TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    };
+    let undamped = TubeParams {
+        damping: 0.0,
+        ..stiff()
+    };
+    let tubes = [
+        app.world_mut().spawn(Tube::new(undamped, 16)).id(),
+        app.world_mut().spawn(Tube::new(stiff(), 16)).id(),
+        app.world_mut()
+            .spawn(Tube::new(beam_geometry, 8).with_beam(material))
+            .id(),
+        app.world_mut()
+            .spawn(
+                Tube::new(beam_geometry, 8)
+                    .with_beam(material)
+                    .with_rest(RestShape::arc(
+                        Vector3::zeros(),
+                        bevy_tube::tube_spline::geometry::along_x_frame(),
+                        0.5,
+                    )),
+            )
+            .id(),
+    ];
+    for &e in &tubes {
+        app.world_mut().get_mut::<TubeSleep>(e).unwrap().enabled = false;
+    }
+    for k in 0..1200 {
+        if k % 100 == 0 {
+            for &e in &tubes {
+                let l = app.world().get::<Tube>(e).unwrap().params.length as f32;
+                let f = Vec3::new(0.0, 1e-3 * (k as f32 / 100.0).sin(), 1e-3);
+                app.world_mut().get_mut::<TubeLoads>(e).unwrap().forces = vec![(l, f)];
+            }
+        }
+        app.update();
+    }
+    let diverged: Vec<TubeDiverged> = app
+        .world_mut()
+        .resource_mut::<Messages<TubeDiverged>>()
+        .drain()
+        .collect();
+    assert!(diverged.is_empty(), "{diverged:?}");
+    for &e in &tubes {
+        let b = body(&mut app, e);
+        assert!(b.energy_reference().is_some(), "the guard watches {e}");
+        // A divergence would have reset the model (steps back to 0).
+        assert!(b.model().steps() >= 1100);
+    }
+}

@@ -91,6 +91,10 @@ pub enum TubeError {
         model: &'static str,
         use_instead: &'static str,
     },
+    /// The energy guard saw `T + U - Sᵀ X` rise above what the inputs allow
+    /// (see [`crate::guard`]).
+    #[error("energy grew at step {step}: T + U - S·X = {energy:e} J above the bound {bound:e} J")]
+    EnergyGrew { step: u64, energy: f64, bound: f64 },
     /// The state became non-finite during a step (cannot happen for finite
     /// input in the linear model; kept for the models that can diverge).
     #[error("the state became non-finite at step {step}")]

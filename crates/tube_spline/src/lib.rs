@@ -74,6 +74,7 @@ mod error;
 pub mod exact;
 pub mod file;
 pub mod geometry;
+pub mod guard;
 pub mod model;
 pub mod paper;
 mod params;

@@ -296,6 +296,19 @@ pub trait TubeModel: Send + Sync {
     /// setting a state and its loads, e.g. releasing a static state).
     fn recompute_acceleration(&mut self) -> Result<()>;
 
+    /// Kinetic plus elastic energy \[J\] (`energies().total()`, allocation-free).
+    fn total_energy(&self) -> f64;
+
+    /// `Sᵀ X`: the current generalised loads times the current displacement
+    /// \[J\], allocation-free. Under constant loads and no prescribed motion
+    /// the trapezoidal rule keeps `total_energy() - load_work()` constant
+    /// (decreasing with damping): the energy guard's invariant.
+    fn load_work(&self) -> f64;
+
+    /// Whether a support has a non-zero prescribed target (motion that does
+    /// work the loads do not account for).
+    fn is_driven(&self) -> bool;
+
     /// Gravity `g` \[m/s²\] as the force density `ρ A g` (mass per length
     /// from the configuration), replacing the previous density.
     fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {

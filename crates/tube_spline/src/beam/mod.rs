@@ -598,6 +598,18 @@ impl TubeModel for BeamTube {
         BeamTube::recompute_acceleration(self)
     }
 
+    fn total_energy(&self) -> f64 {
+        self.pairs.total_energy() + self.axial.total_energy() + self.torsion.total_energy()
+    }
+
+    fn load_work(&self) -> f64 {
+        self.pairs.load_work() + self.axial.load_work() + self.torsion.load_work()
+    }
+
+    fn is_driven(&self) -> bool {
+        self.pairs.driven() || self.axial.driven() || self.torsion.driven()
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

@@ -309,6 +309,36 @@ impl<const W: usize> LaneSystem<W> {
         (0.5 * kin, 0.5 * ela)
     }
 
+    /// Kinetic plus elastic energy \[J\], allocation-free (from the full-row
+    /// `dt M` and `-dt²/2 K` of the step).
+    pub fn total_energy(&self) -> f64 {
+        let dt = self.newmark.dt;
+        let (mut kin, mut ela) = (0.0, 0.0);
+        for i in 0..self.x.len() {
+            let mv = self.mass_dt.row_times(i, &self.v);
+            let kx = self.stiffness_dt.row_times(i, &self.x);
+            for l in 0..W {
+                kin += self.v[i][l] * mv[l];
+                ela += self.x[i][l] * kx[l];
+            }
+        }
+        0.5 * kin / dt - ela / (dt * dt)
+    }
+
+    /// `Sᵀ X` \[J\].
+    pub fn load_work(&self) -> f64 {
+        self.x
+            .iter()
+            .zip(&self.load)
+            .map(|(x, s)| (0..W).map(|l| x[l] * s[l]).sum::<f64>())
+            .sum()
+    }
+
+    /// Whether a held row has a non-zero target.
+    pub fn driven(&self) -> bool {
+        self.held.iter().any(|h| h.1.iter().any(|&t| t != 0.0))
+    }
+
     /// `S - M A - C V - K X`.
     pub fn residual(&self) -> Vec<[f64; W]> {
         let n = self.x.len();

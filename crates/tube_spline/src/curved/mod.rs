@@ -394,6 +394,18 @@ impl TubeModel for CurvedTube {
         CurvedTube::recompute_acceleration(self)
     }
 
+    fn total_energy(&self) -> f64 {
+        self.system.total_energy()
+    }
+
+    fn load_work(&self) -> f64 {
+        self.system.load_work()
+    }
+
+    fn is_driven(&self) -> bool {
+        self.system.driven()
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

@@ -571,6 +571,31 @@ impl<const W: usize> Block<W> {
         (kin, ela)
     }
 
+    /// Kinetic plus elastic energy \[J\], allocation-free.
+    pub fn total_energy(&self) -> f64 {
+        0.5 * (self.unit.mass.quadratic(&self.v, self.coef.map(|c| c.mass))
+            + self
+                .unit
+                .stiffness
+                .quadratic(&self.x, self.coef.map(|c| c.stiffness)))
+    }
+
+    /// `Sᵀ X` of this block (point loads and the uniform density) \[J\].
+    pub fn load_work(&self, dens: &[f64]) -> f64 {
+        let mut w = 0.0;
+        for ((x, s), d) in self.x.iter().zip(&self.load).zip(dens) {
+            for l in 0..W {
+                w += x[l] * (s[l] + d * self.density[l]);
+            }
+        }
+        w
+    }
+
+    /// Whether a held row has a non-zero target (prescribed motion).
+    pub fn driven(&self) -> bool {
+        self.held.iter().any(|h| h.target.iter().any(|&t| t != 0.0))
+    }
+
     /// `out = F v` (unmodified tangent).
     pub fn apply_tangent(&self, k: &StepConstants, v: &[[f64; W]], out: &mut [[f64; W]]) {
         let scales = self.tangent_scales(k);

@@ -645,6 +645,18 @@ impl TubeModel for PaperTube {
         PaperTube::recompute_acceleration(self)
     }
 
+    fn total_energy(&self) -> f64 {
+        self.pos.total_energy() + self.rot.total_energy()
+    }
+
+    fn load_work(&self) -> f64 {
+        self.pos.load_work(&self.dens) + self.rot.load_work(&self.dens)
+    }
+
+    fn is_driven(&self) -> bool {
+        self.pos.driven() || self.rot.driven()
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

@@ -104,6 +104,33 @@ impl NodeStencil {
             }
         }
     }
+
+    /// `Σ_l w_l x_lᵀ A x_l`, allocation-free (the energy guard's per-step check).
+    pub fn quadratic<const W: usize>(&self, x: &[[f64; W]], w: [f64; W]) -> f64 {
+        let nodes = x.len() / 3;
+        let mut total = 0.0;
+        for j in 0..nodes {
+            for k in 0..3 {
+                let mut acc = [0.0; W];
+                let (cols, lo): (&[f64], usize) = if j == 0 {
+                    (&self.first[k], 0)
+                } else if j == nodes - 1 {
+                    (&self.last[k], 3 * (j - 1))
+                } else {
+                    (&self.interior[k], 3 * (j - 1))
+                };
+                for (c, a) in cols.iter().enumerate() {
+                    for l in 0..W {
+                        acc[l] += a * x[lo + c][l];
+                    }
+                }
+                for l in 0..W {
+                    total += w[l] * x[3 * j + k][l] * acc[l];
+                }
+            }
+        }
+        total
+    }
 }
 
 #[cfg(test)]
