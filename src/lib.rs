@@ -55,6 +55,41 @@
 //! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline (implies `asset`) | ~12 min |
 //! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
+//!
+//! ## FAQ
+//!
+//! **Which model?** [`TubeModelKind::Paper`] (the default) is the paper's:
+//! the axis behaves like a string under tension `k̂` and the frames twist
+//! independently; it is the fastest (7 µs a step at 128 elements) and the
+//! reference of the paper's Table 1. Real catheters, cables and hoses resist
+//! bending: [`Tube::with_beam`] runs a linear Timoshenko beam from physical
+//! material constants ([`tube_spline::beam::BeamMaterial`]: E, ν, ρ,
+//! damping), [`TubeModelKind::EulerBernoulli`] its shear-rigid limit. A
+//! curved rest shape ([`Tube::with_rest`]: arc, helix, fitted points) runs
+//! [`tube_spline::CurvedTube`] with either energy.
+//!
+//! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
+//! stable, so `dt` is chosen for accuracy, not stability: the fixed rate you
+//! need anyway (60 Hz for a scene, 1 kHz for haptics) is fine. Each element
+//! is a quintic: the spatial error falls as h⁶, a beam's static deflection
+//! under end and distributed loads is exact at any `Nelt`, and 8–16
+//! elements per bend you want to see resolved are plenty for the eye. The
+//! report (`docs/benchmarks.md`, `tube-bench report`) has error against cost
+//! for every (Nelt, dt) and the cheapest configuration per target error.
+//!
+//! **Units?** SI everywhere: lengths in m, forces in N, torques in N·m,
+//! densities in kg/m³, moduli in Pa, time in s. Every physical field's doc
+//! states its unit.
+//!
+//! **Large motion?** The models are linear about the rest shape: deflections
+//! up to roughly a tenth of the length look right; a soft tube hanging far
+//! under its own weight stretches instead of swinging (the large-deformation
+//! model is on the road map).
+//!
+//! **Bad input?** Nothing panics on it: every check is in `docs/checks.md`;
+//! a rejected tube or load writes [`TubeRejected`] and logs, a diverged tube
+//! (non-finite state, or energy appearing from nowhere) resets to rest and
+//! writes [`TubeDiverged`].
 
 #[cfg(feature = "asset")]
 pub mod asset;
