@@ -97,24 +97,14 @@ pub fn check(r: f64, e: f64, w: f64, step: u64) -> Result<(), TubeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
+    use crate::beam::BeamTube;
     use crate::geometry::along_x_frame;
     use crate::scenario::{Release, ReleaseBc};
-    use crate::{CurvedTube, Field, Newmark, NodeDofs, RestShape, Support};
+    use crate::{CurvedTube, Field, NodeDofs, RestShape};
     use nalgebra::Vector3;
 
     fn models() -> Vec<Box<dyn TubeModel>> {
-        let beam = |rest| BeamConfig {
-            length: 1.0,
-            inner_radius: 0.0,
-            outer_radius: 0.01,
-            material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap(),
-            elements: 8,
-            rest,
-            supports: vec![Support::fixed(0)],
-            newmark: Newmark::average_acceleration(1e-3),
-            theory: BeamTheory::Timoshenko,
-        };
+        let beam = |rest| crate::testing::peer_cantilever(8, rest);
         let mut paper = Release::new(16, ReleaseBc::Pinned);
         paper.params.damping = 0.0;
         vec![

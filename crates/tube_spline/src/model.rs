@@ -183,6 +183,24 @@ pub struct DofVector {
 }
 
 impl DofVector {
+    /// Check the layout (`3 (Nelt + 1)` rows per field) and finiteness.
+    pub fn check(&self, elements: usize, name: &'static str) -> Result<()> {
+        let n = 3 * (elements + 1);
+        for rows in [&self.position, &self.rotation] {
+            if rows.len() != n {
+                return Err(TubeError::LengthMismatch {
+                    name,
+                    got: rows.len(),
+                    expected: n,
+                });
+            }
+            if !rows.iter().flatten().all(|v| v.is_finite()) {
+                return Err(TubeError::NonFinite { field: name });
+            }
+        }
+        Ok(())
+    }
+
     /// Zeros for a tube of `elements` elements.
     pub fn zeros(elements: usize) -> Self {
         let n = 3 * (elements + 1);
@@ -295,6 +313,13 @@ pub trait TubeModel: Send + Sync {
     /// loads, which become the loads at the start of the next step (after
     /// setting a state and its loads, e.g. releasing a static state).
     fn recompute_acceleration(&mut self) -> Result<()>;
+
+    /// Set the displacement `x` and velocity `v` (scaled DOF rows, global;
+    /// see [`DofVector`]), then make the acceleration consistent with them and
+    /// the current loads. Time and step count restart at 0. Rows a model
+    /// does not carry (the Euler-Bernoulli beam's transverse rotation, which
+    /// is the axis' slope) are ignored.
+    fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()>;
 
     /// Kinetic plus elastic energy \[J\] (`energies().total()`, allocation-free).
     fn total_energy(&self) -> f64;

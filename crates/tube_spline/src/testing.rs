@@ -36,3 +36,21 @@ pub const HERMITE_POWER_COEFFS: [[f64; 6]; 6] = [
     [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
     [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
 ];
+
+/// The peer benchmark's cantilever as a Timoshenko beam (L = 1 m, solid
+/// r = 1 cm, E = 1e6 Pa, ν = 0.5, ρ = 1000 kg/m³, `Fixed` at node 0,
+/// dt = 1e-3) on `rest`.
+pub fn peer_cantilever(elements: usize, rest: crate::RestShape) -> crate::beam::BeamConfig {
+    crate::beam::BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material: crate::beam::BeamMaterial::from_poisson(1e6, 0.5, 1000.0)
+            .expect("valid material"),
+        elements,
+        rest,
+        supports: vec![crate::Support::fixed(0)],
+        newmark: crate::Newmark::average_acceleration(1e-3),
+        theory: crate::beam::BeamTheory::Timoshenko,
+    }
+}

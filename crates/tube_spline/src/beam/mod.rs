@@ -610,6 +610,23 @@ impl TubeModel for BeamTube {
         self.pairs.driven() || self.axial.driven() || self.torsion.driven()
     }
 
+    fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
+        let n = self.beam.elements;
+        x.check(n, "state")?;
+        v.check(n, "velocity")?;
+        let (p, a, t) = self.split(x);
+        self.pairs.x = p;
+        self.axial.x = a;
+        self.torsion.x = t;
+        let (p, a, t) = self.split(v);
+        self.pairs.v = p;
+        self.axial.v = a;
+        self.torsion.v = t;
+        self.steps = 0;
+        self.time = 0.0;
+        BeamTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

@@ -406,6 +406,17 @@ impl TubeModel for CurvedTube {
         self.system.driven()
     }
 
+    fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
+        let n = self.config.elements;
+        x.check(n, "state")?;
+        v.check(n, "velocity")?;
+        self.system.x = self.to_lanes(x);
+        self.system.v = self.to_lanes(v);
+        self.steps = 0;
+        self.time = 0.0;
+        CurvedTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }

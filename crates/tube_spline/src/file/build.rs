@@ -4,13 +4,13 @@
 //! [`FileError::Invalid`] at the offending field.
 
 use super::{
-    FileError, HoldsSpec, InitialSpec, KindSpec, LoadSpec, ModelSpec, RestSpec, TubeFile, V3,
-    invalid,
+    FileError, GivenSpec, HoldsSpec, InitialSpec, KindSpec, LoadSpec, ModelSpec, NodeSpec,
+    RestSpec, TubeFile, V3, invalid,
 };
 use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
 use crate::{
-    CurvedTube, Holds, Newmark, PaperTube, RestShape, Support, SupportKind, TubeConfig, TubeError,
-    TubeModel, TubeParams,
+    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, Support, SupportKind, TubeConfig,
+    TubeError, TubeModel, TubeParams,
 };
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -150,6 +150,31 @@ fn apply(model: &mut dyn TubeModel, l: &LoadSpec) -> Result<(), TubeError> {
     Ok(())
 }
 
+/// A given state as scaled DOF rows (value, `h f'`, `h² f''` per node).
+fn given_state(g: &GivenSpec, elements: usize, h: f64) -> (DofVector, DofVector) {
+    let rows = |nodes: Option<&Vec<NodeSpec>>| -> Vec<[f64; 3]> {
+        let mut out = vec![[0.0; 3]; 3 * (elements + 1)];
+        if let Some(nodes) = nodes {
+            for (j, (a, b, c)) in nodes.iter().enumerate() {
+                out[3 * j] = [a.0, a.1, a.2];
+                out[3 * j + 1] = [b.0 * h, b.1 * h, b.2 * h];
+                out[3 * j + 2] = [c.0 * h * h, c.1 * h * h, c.2 * h * h];
+            }
+        }
+        out
+    };
+    (
+        DofVector {
+            position: rows(Some(&g.position)),
+            rotation: rows(Some(&g.rotation)),
+        },
+        DofVector {
+            position: rows(g.velocity.as_ref()),
+            rotation: rows(g.angular_velocity.as_ref()),
+        },
+    )
+}
+
 /// Build the file's model, initial state and loads (`text`, `path` locate errors).
 pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileError> {
     let at = |e: TubeError| invalid(text, path, field_of(&e), e.to_string());
@@ -229,12 +254,20 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
             }
         }
     };
-    if let InitialSpec::Static(l) = &file.initial {
-        apply(model.as_mut(), l).map_err(at)?;
-        model.solve_static().map_err(at)?;
-    }
     apply(model.as_mut(), &file.loads).map_err(at)?;
-    model.recompute_acceleration().map_err(at)?;
+    match &file.initial {
+        InitialSpec::Static(l) => {
+            apply(model.as_mut(), l).map_err(at)?;
+            model.solve_static().map_err(at)?;
+            apply(model.as_mut(), &file.loads).map_err(at)?;
+            model.recompute_acceleration().map_err(at)?;
+        }
+        InitialSpec::Given(g) => {
+            let (x, v) = given_state(g, file.elements, model.config().element_length());
+            model.set_state(&x, &v).map_err(at)?;
+        }
+        InitialSpec::Rest => model.recompute_acceleration().map_err(at)?,
+    }
     Ok(BuiltTube {
         model,
         file: file.clone(),

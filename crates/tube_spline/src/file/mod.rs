@@ -25,7 +25,7 @@
 //! | `rest` | `Straight(origin, tangent, normal?)` \| `Arc(origin, tangent, normal?, radius)` \| `Helix(origin, tangent, normal?, radius, pitch)` \| `Points(points: [..], normal?)` | rest shape (m); `normal` picks the rest frame's x axis; a curved shape takes the curved model; `Points` fixes the length |
 //! | `supports` | `[(node, kind: Fixed \| PaperClamp, holds: Both \| Position \| Rotation)]` | default `[]` |
 //! | `loads` | `(gravity?, forces: [(s, value)], torques: [(s, value)], force_density?, torque_density?)` | during the run (N, N·m, N/m, m/s²); default none |
-//! | `initial` | `Rest` \| `Static(loads)` | at rest in the rest shape, or the static state under `loads` released at t = 0 |
+//! | `initial` | `Rest` \| `Static(loads)` \| `Given((position, rotation, velocity?, angular_velocity?))` | at rest in the rest shape; the static state under `loads` released at t = 0; or a given state, one `(value, d/ds, d²/ds²)` per node and field |
 //! | `integrator` | `(dt, beta1: 0.5, beta2: 0.5)` | Newmark (s) |
 //! | `output` | `(steps, every: 1, csv: [names])` | steps to run ≤ [`MAX_FILE_STEPS`], CSV row period, CSV columns from [`CSV_QUANTITIES`] |
 //!
@@ -211,6 +211,23 @@ pub enum InitialSpec {
     #[default]
     Rest,
     Static(LoadSpec),
+    Given(GivenSpec),
+}
+
+/// A node's value, `d/ds` and `d²/ds²` (global; m, 1, 1/m or rad, rad/m, rad/m²).
+pub type NodeSpec = (V3, V3, V3);
+
+/// An explicit initial state: one entry per node (`Nelt + 1`) for each
+/// field; velocities default to zero.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GivenSpec {
+    pub position: Vec<NodeSpec>,
+    pub rotation: Vec<NodeSpec>,
+    #[serde(default)]
+    pub velocity: Option<Vec<NodeSpec>>,
+    #[serde(default)]
+    pub angular_velocity: Option<Vec<NodeSpec>>,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
@@ -352,8 +369,26 @@ impl TubeFile {
         let loads = |l: &LoadSpec| l.forces.len() + l.torques.len();
         let initial = match &self.initial {
             InitialSpec::Static(l) => loads(l),
-            InitialSpec::Rest => 0,
+            InitialSpec::Rest | InitialSpec::Given(_) => 0,
         };
+        if let InitialSpec::Given(g) = &self.initial {
+            let n = self.elements + 1;
+            for (field, rows) in [
+                ("position", Some(&g.position)),
+                ("rotation", Some(&g.rotation)),
+                ("velocity", g.velocity.as_ref()),
+                ("angular_velocity", g.angular_velocity.as_ref()),
+            ] {
+                if let Some(rows) = rows
+                    && rows.len() != n
+                {
+                    return fail(
+                        field,
+                        format!("{} nodes given, the tube has {n} (Nelt + 1)", rows.len()),
+                    );
+                }
+            }
+        }
         if loads(&self.loads) + initial > MAX_FILE_LOADS {
             return fail("forces", format!("more than {MAX_FILE_LOADS} point loads"));
         }

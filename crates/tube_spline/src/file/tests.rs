@@ -169,3 +169,59 @@ fn a_huge_file_is_refused_before_parsing() {
     let text = format!("{GOOD}{}", " ".repeat(MAX_FILE_BYTES));
     assert!(matches!(error_of(&text), FileError::Invalid { .. }));
 }
+
+#[test]
+fn a_given_state_starts_the_run_as_set_state_does() {
+    // X(s) = (0, c s², 0), Θ = 0, V = 0 on the 4-element tube of GOOD (L = 2, along z).
+    let c = 0.01;
+    let nodes: Vec<String> = (0..=4)
+        .map(|j| {
+            let s = 0.5 * j as f64;
+            format!(
+                "((0.0, {:?}, 0.0), (0.0, {:?}, 0.0), (0.0, {:?}, 0.0))",
+                c * s * s,
+                2.0 * c * s,
+                2.0 * c
+            )
+        })
+        .collect();
+    let zeros = ["((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))"; 5].join(", ");
+    let text = GOOD.replace(
+        "    integrator:",
+        &format!(
+            "    initial: Given((position: [{}], rotation: [{zeros}])),\n    integrator:",
+            nodes.join(", ")
+        ),
+    );
+    let file = TubeFile::parse(&text, "g.ron").unwrap();
+    let mut built = build(&file, &text, "g.ron").unwrap();
+    let mut api = crate::PaperTube::new(built.model.config().clone()).unwrap();
+    let mut x = crate::DofVector::zeros(4);
+    for j in 0..=4 {
+        let s = 0.5 * j as f64;
+        x.position[3 * j] = [0.0, c * s * s, 0.0];
+        x.position[3 * j + 1] = [0.0, 2.0 * c * s * 0.5, 0.0];
+        x.position[3 * j + 2] = [0.0, 2.0 * c * 0.25, 0.0];
+    }
+    api.set_state(&x, &crate::DofVector::zeros(4)).unwrap();
+    let tip = |m: &dyn TubeModel| m.field_at(Field::Position, 2.0).unwrap().value;
+    assert!((tip(built.model.as_ref()).y - 4.0 * c).abs() < 1e-15);
+    for _ in 0..50 {
+        built.model.step().unwrap();
+        api.step().unwrap();
+    }
+    assert_eq!(tip(built.model.as_ref()), tip(&api));
+    // One node short: refused at the field.
+    let short = text.replacen(
+        "((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), ",
+        "",
+        1,
+    );
+    match error_of(&short) {
+        FileError::Invalid { field, message, .. } => {
+            assert_eq!(field, "rotation", "{message}");
+            assert!(message.contains("4 nodes given"), "{message}");
+        }
+        e => panic!("{e}"),
+    }
+}

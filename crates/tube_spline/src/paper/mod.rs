@@ -657,6 +657,22 @@ impl TubeModel for PaperTube {
         self.pos.driven() || self.rot.driven()
     }
 
+    fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
+        let n = self.config.elements;
+        x.check(n, "state")?;
+        v.check(n, "velocity")?;
+        for (slot, d) in [(Slot::X, x), (Slot::V, v)] {
+            for field in [Field::Position, Field::Rotation] {
+                for (row, r) in d.field(field).iter().enumerate() {
+                    self.write_row(field, slot, row, Vector3::from(*r));
+                }
+            }
+        }
+        self.steps = 0;
+        self.time = 0.0;
+        PaperTube::recompute_acceleration(self)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }
