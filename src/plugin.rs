@@ -135,11 +135,11 @@ fn build_bodies(
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
     for (entity, tube, body, mut sleep, mut samples) in &mut tubes {
-        let built = if tube.samples < 2 {
+        let built = if !(2..=crate::tube::MAX_SAMPLES).contains(&tube.samples) {
             Err(TubeError::InvalidParameter {
                 field: "samples",
                 value: tube.samples as f64,
-                reason: "must be >= 2",
+                reason: "must be in 2..=1048576",
             })
         } else {
             let cfg = config(tube, dt);

@@ -17,12 +17,16 @@ use bevy::transform::TransformSystems;
 use crate::geometry::TubeSurface;
 use crate::{Tube, TubeFrame, TubeSamples, TubeSleep};
 
+/// Most sides around a tube mesh.
+pub const MAX_SEGMENTS: usize = 1024;
+
 /// Render this tube. The axial resolution is the tube's samples
 /// ([`Tube::samples`]); `segments` sets the resolution around.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
 #[require(Visibility, TubeMeshState)]
 pub struct TubeMesh {
-    /// Vertices around each ring (≥ 3).
+    /// Vertices around each ring, `3..=`[`MAX_SEGMENTS`] (outside it the
+    /// mesh is not built and a `TubeRejected` is written once).
     pub segments: usize,
 }
 
@@ -43,6 +47,8 @@ pub struct TubeMeshState {
     hidden_last_frame: bool,
     /// Mesh rebuilds (buffers written) so far: for tests and profiling.
     pub updates: u64,
+    /// A bad `segments` was reported (once, until it changes to a valid one).
+    rejected: bool,
 }
 
 /// Builds and updates tube meshes.
@@ -80,9 +86,26 @@ fn update_tube_meshes(
     )>,
     mut meshes: ResMut<Assets<Mesh>>,
     time: Res<Time<Fixed>>,
+    mut rejected: MessageWriter<crate::TubeRejected>,
 ) {
     let alpha = time.overstep_fraction().clamp(0.0, 1.0);
     for (entity, tube, spec, samples, sleep, global, mesh3d, mut state) in &mut tubes {
+        // 3 sides make a closed wall; more than MAX_SEGMENTS is no mesh a
+        // screen shows, and a hostile value must not allocate.
+        if !(3..=MAX_SEGMENTS).contains(&spec.segments) {
+            if !state.rejected {
+                let error = tube_spline::TubeError::InvalidParameter {
+                    field: "segments",
+                    value: spec.segments as f64,
+                    reason: "must be in 3..=1024",
+                };
+                tracing::error!(?entity, %error, "bevy_tube: rejected");
+                rejected.write(crate::TubeRejected { entity, error });
+                state.rejected = true;
+            }
+            continue;
+        }
+        state.rejected = false;
         let rings = samples.current.len();
         if rings < 2 {
             continue;
@@ -111,8 +134,9 @@ fn update_tube_meshes(
             tube.params.inner_radius as f32,
             tube.params.outer_radius as f32,
         );
-        let relayout = !state.surface.fits(rings, spec.segments, a > 0.0);
-        state.surface.build(&state.frames, a, b, spec.segments);
+        let segments = spec.segments;
+        let relayout = !state.surface.fits(rings, segments, a > 0.0);
+        state.surface.build(&state.frames, a, b, segments);
         if state.surface.positions.is_empty() {
             continue;
         }

@@ -21,6 +21,10 @@ pub enum TubeModelKind {
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
 
+/// Most cross-sections a tube may sample (a larger request is rejected, not
+/// allocated).
+pub const MAX_SAMPLES: usize = 1 << 20;
+
 /// A simulated tube. Spawn it with a `Transform`: the tube's rest shape is
 /// given in that entity's local frame (by default from the origin along
 /// local +X, like the paper's benchmark).
@@ -44,7 +48,8 @@ pub struct Tube {
     pub rest: RestShape,
     /// Newmark `(β1, β2)`, `β2 ≥ β1 ≥ ½` (default `(½, ½)`).
     pub betas: (f64, f64),
-    /// Cross-sections sampled into [`TubeSamples`] after each fixed step (≥ 2).
+    /// Cross-sections sampled into [`TubeSamples`] after each fixed step
+    /// (`2..=`[`MAX_SAMPLES`]).
     pub samples: usize,
 }
 

@@ -135,3 +135,38 @@ fn the_mesh_follows_the_samples_and_stops_updating_when_asleep() {
     assert_eq!(app.world().get::<TubeMeshState>(e).unwrap().updates, n);
     assert!(n > 30);
 }
+
+#[test]
+fn a_hostile_segment_count_is_rejected_once_and_builds_no_mesh() {
+    let mut app = app();
+    let e = app
+        .world_mut()
+        .spawn((
+            tube(),
+            TubeMesh {
+                segments: usize::MAX,
+            },
+        ))
+        .id();
+    let drain = |app: &mut App| -> Vec<TubeRejected> {
+        app.world_mut()
+            .resource_mut::<Messages<TubeRejected>>()
+            .drain()
+            .collect()
+    };
+    app.update();
+    app.update();
+    let first = drain(&mut app);
+    assert_eq!(first.len(), 1, "{first:?}");
+    // Once: not again on later frames.
+    for _ in 0..4 {
+        app.update();
+    }
+    assert!(drain(&mut app).is_empty());
+    assert!(app.world().get::<Mesh3d>(e).is_none());
+    // A valid count afterwards builds the mesh.
+    app.world_mut().get_mut::<TubeMesh>(e).unwrap().segments = 8;
+    app.update();
+    app.update();
+    assert!(app.world().get::<Mesh3d>(e).is_some());
+}

@@ -305,6 +305,26 @@ fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
             .any(|m| m.entity == e2 && matches!(m.error, TubeError::ArcLengthOutOfRange { .. }))
     );
     assert!(app.world().get::<TubeBody>(e1).is_none());
+    // A hostile sample count is refused, not allocated.
+    let e3 = app
+        .world_mut()
+        .spawn(Tube::new(stiff(), 4).with_samples(usize::MAX))
+        .id();
+    app.update();
+    let msgs: Vec<TubeRejected> = app
+        .world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect();
+    assert!(msgs.iter().any(|m| m.entity == e3
+        && matches!(
+            m.error,
+            TubeError::InvalidParameter {
+                field: "samples",
+                ..
+            }
+        )));
+    assert!(app.world().get::<TubeBody>(e3).is_none());
     // The rejected loads were dropped, the tube still steps at rest.
     assert_eq!(
         body(&mut app, e2)
