@@ -118,7 +118,7 @@ pub use plugin::{TubePlugin, TubeSet, TubeSettings};
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
-pub use tube::{Tube, TubeModelKind};
+pub use tube::{MAX_SAMPLES, Tube, TubeModelKind};
 pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
