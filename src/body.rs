@@ -14,6 +14,16 @@ pub enum BodyModel {
     Curved(Box<CurvedTube>),
 }
 
+impl BodyModel {
+    fn as_dyn_mut(&mut self) -> &mut dyn TubeModel {
+        match self {
+            BodyModel::Paper(m) => m.as_mut(),
+            BodyModel::Timoshenko(m) => m.as_mut(),
+            BodyModel::Curved(m) => m.as_mut(),
+        }
+    }
+}
+
 /// The simulation of a [`Tube`](crate::Tube): the factored model and its
 /// state. Inserted by [`TubePlugin`](crate::TubePlugin); read it for
 /// positions and frames at any arc length, or take the model for what the
@@ -63,11 +73,14 @@ impl TubeBody {
     pub fn model_mut(&mut self) -> &mut dyn TubeModel {
         // Whatever the caller changes, the energy guard takes a new reference.
         self.guard.inputs_changed();
-        match &mut self.model {
-            BodyModel::Paper(m) => m.as_mut(),
-            BodyModel::Timoshenko(m) => m.as_mut(),
-            BodyModel::Curved(m) => m.as_mut(),
-        }
+        self.model.as_dyn_mut()
+    }
+
+    /// Step the model once and run the energy guard after it.
+    pub(crate) fn step_checked(&mut self) -> tube_spline::Result<()> {
+        let model = self.model.as_dyn_mut();
+        model.step()?;
+        self.guard.after_step(model)
     }
 
     /// The paper's model, if this tube runs it (for what only it offers:

@@ -293,12 +293,7 @@ fn step_bodies(
             }
             let body = &mut *body;
             for _ in 0..body.substeps {
-                let model = match &mut body.model {
-                    BodyModel::Paper(m) => m.as_mut() as &mut dyn tube_spline::TubeModel,
-                    BodyModel::Timoshenko(m) => m.as_mut(),
-                    BodyModel::Curved(m) => m.as_mut(),
-                };
-                let checked = model.step().and_then(|()| body.guard.after_step(model));
+                let checked = body.step_checked();
                 if let Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) =
                     checked
                 {

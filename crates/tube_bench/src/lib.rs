@@ -7,6 +7,7 @@ pub mod baseline;
 pub mod beam_race;
 pub mod chain;
 pub mod cond;
+pub mod hash;
 pub mod orders;
 pub mod release;
 pub mod report;

@@ -17,16 +17,8 @@ pub struct ReleaseReport {
     /// Simulated time `steps · dt` \[s\].
     pub time: f64,
     pub bc: &'static str,
-    /// Node arc lengths \[m\].
-    pub s: Vec<f64>,
-    /// Displacement `X` at each node \[m\].
-    pub position: Vec<[f64; 3]>,
-    /// Rotation displacement `Θ` at each node \[rad\].
-    pub rotation: Vec<[f64; 3]>,
-    /// `X(L)` \[m\].
-    pub tip_position: [f64; 3],
-    /// `Θ(L)` \[rad\].
-    pub tip_rotation: [f64; 3],
+    #[serde(flatten)]
+    pub state: NodeStates,
     /// Median wall time of one step \[µs\] (null for zero steps).
     pub step_us: Option<f64>,
     /// Wall time of construction: allocation, assembly, supports, factorisations \[µs\].
@@ -75,29 +67,51 @@ pub fn run_timed(tube: &mut PaperTube, steps: usize) -> TubeResult<Option<f64>> 
 
 /// FNV-1a over the bits of every DOF of X, V and A of both fields.
 pub fn state_hash(tube: &PaperTube) -> TubeResult<u64> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |v: Vector3<f64>| {
-        for x in v.iter() {
-            for b in x.to_bits().to_le_bytes() {
-                h ^= b as u64;
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        }
-    };
+    let mut dofs = Vec::new();
     for node in 0..=tube.config().elements {
         for field in [Field::Position, Field::Rotation] {
-            for d in [
-                tube.node_dofs(field, node)?,
-                tube.node_velocity(field, node)?,
-                tube.node_acceleration(field, node)?,
-            ] {
-                eat(d.value);
-                eat(d.d1);
-                eat(d.d2);
-            }
+            dofs.push(tube.node_dofs(field, node)?);
+            dofs.push(tube.node_velocity(field, node)?);
+            dofs.push(tube.node_acceleration(field, node)?);
         }
     }
-    Ok(h)
+    Ok(crate::hash::hash_dofs(dofs))
+}
+
+/// Node arc lengths and displacements, and the tip's, of any model: the
+/// fields `release --json` and `run --json` share.
+#[derive(Debug, Serialize)]
+pub struct NodeStates {
+    /// Node arc lengths \[m\].
+    pub s: Vec<f64>,
+    /// Displacement `X` at each node \[m\].
+    pub position: Vec<[f64; 3]>,
+    /// Rotation displacement `Θ` at each node \[rad\].
+    pub rotation: Vec<[f64; 3]>,
+    /// `X(L)` \[m\].
+    pub tip_position: [f64; 3],
+    /// `Θ(L)` \[rad\].
+    pub tip_rotation: [f64; 3],
+}
+
+impl NodeStates {
+    pub fn of(m: &dyn TubeModel) -> TubeResult<Self> {
+        let cfg = m.config();
+        let (n, l, h) = (cfg.elements, cfg.params.length, cfg.element_length());
+        let mut position = Vec::with_capacity(n + 1);
+        let mut rotation = Vec::with_capacity(n + 1);
+        for j in 0..=n {
+            position.push(arr(m.node_dofs(Field::Position, j)?.value));
+            rotation.push(arr(m.node_dofs(Field::Rotation, j)?.value));
+        }
+        Ok(Self {
+            s: (0..=n).map(|j| (j as f64 * h).min(l)).collect(),
+            position,
+            rotation,
+            tip_position: arr(m.field_at(Field::Position, l)?.value),
+            tip_rotation: arr(m.field_at(Field::Rotation, l)?.value),
+        })
+    }
 }
 
 /// Run the scenario.
@@ -105,21 +119,14 @@ pub fn run(r: &Release, steps: usize, dofs: bool, hash: bool) -> TubeResult<Rele
     let (mut tube, setup_us, memory_bytes) = build_measured(r)?;
     let step_us = run_timed(&mut tube, steps)?;
     let n = r.elements;
-    let h = tube.element_length();
-    let mut position = Vec::with_capacity(n + 1);
-    let mut rotation = Vec::with_capacity(n + 1);
-    let mut pd = Vec::new();
-    let mut rd = Vec::new();
-    for j in 0..=n {
-        let x = tube.node_dofs(Field::Position, j)?;
-        let t = tube.node_dofs(Field::Rotation, j)?;
-        position.push(arr(x.value));
-        rotation.push(arr(t.value));
-        let per = |d: tube_spline::NodeDofs| [0, 1, 2].map(|c| [d.value[c], d.d1[c], d.d2[c]]);
-        pd.push(per(x));
-        rd.push(per(t));
+    let per = |d: tube_spline::NodeDofs| [0, 1, 2].map(|c| [d.value[c], d.d1[c], d.d2[c]]);
+    let (mut pd, mut rd) = (Vec::new(), Vec::new());
+    if dofs {
+        for j in 0..=n {
+            pd.push(per(tube.node_dofs(Field::Position, j)?));
+            rd.push(per(tube.node_dofs(Field::Rotation, j)?));
+        }
     }
-    let l = r.params.length;
     Ok(ReleaseReport {
         elements: n,
         ndof: 18 * (n + 1),
@@ -129,11 +136,7 @@ pub fn run(r: &Release, steps: usize, dofs: bool, hash: bool) -> TubeResult<Rele
             ReleaseBc::Pinned => "pinned",
             ReleaseBc::Clamped => "clamped",
         },
-        s: (0..=n).map(|j| (j as f64 * h).min(l)).collect(),
-        position,
-        rotation,
-        tip_position: arr(tube.field_at(Field::Position, l)?.value),
-        tip_rotation: arr(tube.field_at(Field::Rotation, l)?.value),
+        state: NodeStates::of(&tube)?,
         step_us,
         setup_us,
         memory_bytes,

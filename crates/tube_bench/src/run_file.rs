@@ -3,8 +3,8 @@
 //! final node states (`--json`, the fields of `tube-bench release --json`)
 //! or a CSV time series of the file's `output.csv` quantities (`--csv`).
 
+use crate::release::NodeStates;
 use crate::timing::{median, time_us};
-use nalgebra::Vector3;
 use serde::Serialize;
 use tube_spline::file::{TubeFile, build};
 use tube_spline::{Field, TubeModel};
@@ -18,14 +18,8 @@ pub struct RunReport {
     pub steps: u64,
     /// Simulated time \[s\].
     pub time: f64,
-    /// Node arc lengths \[m\].
-    pub s: Vec<f64>,
-    /// Displacement `X` at each node \[m\].
-    pub position: Vec<[f64; 3]>,
-    /// Rotation displacement `Θ` at each node \[rad\].
-    pub rotation: Vec<[f64; 3]>,
-    pub tip_position: [f64; 3],
-    pub tip_rotation: [f64; 3],
+    #[serde(flatten)]
+    pub state: NodeStates,
     /// Median wall time of one step \[µs\].
     pub step_us: Option<f64>,
     /// Build, assembly, factorisation and initial state \[µs\].
@@ -34,26 +28,16 @@ pub struct RunReport {
     pub state_hash: String,
 }
 
-fn arr(v: Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-
 /// FNV-1a over the bits of X and V (value, d1, d2) of both fields at every node.
 pub fn state_hash(m: &dyn TubeModel) -> tube_spline::Result<u64> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut dofs = Vec::new();
     for node in 0..=m.config().elements {
         for field in [Field::Position, Field::Rotation] {
-            for d in [m.node_dofs(field, node)?, m.node_velocity(field, node)?] {
-                for x in d.value.iter().chain(d.d1.iter()).chain(d.d2.iter()) {
-                    for b in x.to_bits().to_le_bytes() {
-                        h ^= b as u64;
-                        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-                    }
-                }
-            }
+            dofs.push(m.node_dofs(field, node)?);
+            dofs.push(m.node_velocity(field, node)?);
         }
     }
-    Ok(h)
+    Ok(crate::hash::hash_dofs(dofs))
 }
 
 fn quantity(m: &dyn TubeModel, name: &str) -> tube_spline::Result<f64> {
@@ -110,21 +94,7 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
         }
     }
     let m = model.as_ref();
-    let cfg = m.config();
-    let (n, l) = (cfg.elements, cfg.params.length);
-    let h = cfg.element_length();
-    let mut position = Vec::with_capacity(n + 1);
-    let mut rotation = Vec::with_capacity(n + 1);
-    for j in 0..=n {
-        position.push(arr(m
-            .node_dofs(Field::Position, j)
-            .map_err(|e| e.to_string())?
-            .value));
-        rotation.push(arr(m
-            .node_dofs(Field::Rotation, j)
-            .map_err(|e| e.to_string())?
-            .value));
-    }
+    let n = m.config().elements;
     let e = |e: tube_spline::TubeError| e.to_string();
     let report = RunReport {
         file: name,
@@ -132,11 +102,7 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
         ndof: 18 * (n + 1),
         steps: out.steps,
         time: m.time(),
-        s: (0..=n).map(|j| (j as f64 * h).min(l)).collect(),
-        position,
-        rotation,
-        tip_position: arr(m.field_at(Field::Position, l).map_err(e)?.value),
-        tip_rotation: arr(m.field_at(Field::Rotation, l).map_err(e)?.value),
+        state: NodeStates::of(m).map_err(e)?,
         step_us: (!times.is_empty()).then(|| median(times)),
         setup_us,
         state_hash: format!("{:016x}", state_hash(m).map_err(e)?),

@@ -21,14 +21,7 @@ pub struct SoakReport {
 }
 
 fn fnv(bits: &[u64]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for w in bits {
-        for b in w.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
+    format!("{:016x}", crate::hash::fnv1a(bits.iter().copied()))
 }
 
 pub fn run(steps: usize, threads: usize) -> tube_spline::Result<SoakReport> {

@@ -26,6 +26,18 @@ pub struct ReferenceElement {
 }
 
 impl ReferenceElement {
+    /// `∫ φ_r ds` per scalar row `r = 3j + k` of a uniform tube of `elements`
+    /// elements of length `h` \[m\]: the load vector of a unit density.
+    pub fn assembled_load(&self, elements: usize, h: f64) -> Vec<f64> {
+        let mut out = vec![0.0; 3 * (elements + 1)];
+        for e in 0..elements {
+            for (a, w) in self.load.iter().enumerate() {
+                out[3 * e + a] += h * w;
+            }
+        }
+        out
+    }
+
     /// Integrate by Gauss-Legendre, exact for these polynomial degrees.
     pub fn new() -> Self {
         let mut mass = [[0.0; 6]; 6];

@@ -173,6 +173,28 @@ impl Energies {
     }
 }
 
+/// The uniform force and torque densities a model's loads hold now
+/// (global): setting one adds the difference to the loads, clearing the
+/// loads zeroes both.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Densities {
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+}
+
+impl Densities {
+    /// Make `field`'s density `q`; returns the change to add to the loads.
+    pub fn replace(&mut self, field: Field, q: Vector3<f64>) -> Vector3<f64> {
+        let slot = match field {
+            Field::Position => &mut self.force,
+            Field::Rotation => &mut self.torque,
+        };
+        let change = q - *slot;
+        *slot = q;
+        change
+    }
+}
+
 /// One 3-vector per scaled DOF row of each field, global coordinates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DofVector {

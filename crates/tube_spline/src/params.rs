@@ -7,8 +7,10 @@ use crate::error::{Result, TubeError, check_positive};
 /// about 3 GB; the step stays linear in `Nelt` up to it.
 pub const MAX_ELEMENTS: usize = 1 << 20;
 
-/// Material and geometry of the paper's tube (SI units throughout).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Material and geometry of the paper's tube (SI units throughout). Also
+/// the `Paper(..)` model of a tube file ([`crate::file`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TubeParams {
     /// Rest length `L` \[m\], > 0.
     pub length: f64,

@@ -19,7 +19,7 @@ use crate::basis;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite, check_positive};
 use crate::geometry::RestShape;
-use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind, TubeParams};
 use nalgebra::{Matrix3, Vector3};
 use system::LaneSystem;
@@ -164,8 +164,7 @@ pub struct BeamTube {
     dens_scalar: Vec<f64>,
     /// The uniform densities in the loads now (global): setting one adds the
     /// difference, clearing the loads zeroes them.
-    force_density: Vector3<f64>,
-    torque_density: Vector3<f64>,
+    densities: Densities,
     time: f64,
     steps: u64,
     epoch: u64,
@@ -334,12 +333,7 @@ impl BeamTube {
         let (alpha, beta) = (m.mass_damping, m.stiffness_damping);
         let (ma, ka) = scalar(rho_a, ea);
         let (mt, kt) = scalar(rho_j, gj);
-        let mut dens_scalar = vec![0.0; 3 * (nelt + 1)];
-        for el in 0..nelt {
-            for (a, w) in e.load.iter().enumerate() {
-                dens_scalar[3 * el + a] += h * w;
-            }
-        }
+        let dens_scalar = e.assembled_load(nelt, h);
         let frame = beam
             .rest
             .straight_frame()
@@ -359,8 +353,7 @@ impl BeamTube {
             h,
             frame,
             dens_scalar,
-            force_density: Vector3::zeros(),
-            torque_density: Vector3::zeros(),
+            densities: Densities::default(),
             time: 0.0,
             steps: 0,
             epoch: 0,
@@ -548,23 +541,8 @@ impl BeamTube {
     /// Set the uniform density of `field` to `q` (replacing the previous one).
     fn set_density(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
         check_finite(name, q.as_slice())?;
-        let old = match field {
-            Field::Position => self.force_density,
-            Field::Rotation => self.torque_density,
-        };
-        self.density_load(field, q - old, name)?;
-        match field {
-            Field::Position => self.force_density = q,
-            Field::Rotation => self.torque_density = q,
-        }
-        Ok(())
-    }
-
-    /// Gravity `g` \[m/s²\] as the force density `ρ A g` (replacing the previous density).
-    pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
-        check_finite("gravity", g.as_slice())?;
-        let q = g * (self.beam.material.density * self.section.area);
-        self.set_density(Field::Position, q, "gravity")
+        let change = self.densities.replace(field, q);
+        self.density_load(field, change, name)
     }
 }
 
@@ -661,8 +639,7 @@ impl TubeModel for BeamTube {
 
     fn clear_loads(&mut self) {
         self.before_load_change();
-        self.force_density = Vector3::zeros();
-        self.torque_density = Vector3::zeros();
+        self.densities = Densities::default();
         self.pairs.load.iter_mut().for_each(|r| *r = [0.0; 2]);
         self.axial.load.iter_mut().for_each(|r| *r = [0.0; 1]);
         self.torsion.load.iter_mut().for_each(|r| *r = [0.0; 1]);

@@ -35,7 +35,7 @@ use crate::beam::system::LaneSystem;
 use crate::beam::{BeamConfig, BeamTheory, prepare};
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite};
-use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind};
 use crate::quadrature::gauss_legendre;
 use nalgebra::{Matrix3, SMatrix, Vector3};
@@ -82,8 +82,7 @@ pub struct CurvedTube {
     system: LaneSystem<1>,
     /// `∫ H_a ds` per scalar row `3 j + k`.
     dens: Vec<f64>,
-    force_density: Vector3<f64>,
-    torque_density: Vector3<f64>,
+    densities: Densities,
     time: f64,
     steps: u64,
     epoch: u64,
@@ -229,12 +228,7 @@ impl CurvedTube {
         let held = held_rows(&config.supports);
         let system = LaneSystem::new(mass, stiff, alpha, beta, &held, config.newmark, "F_curved")?;
         let e = ReferenceElement::new();
-        let mut dens = vec![0.0; 3 * (nelt + 1)];
-        for el in 0..nelt {
-            for (a, w) in e.load.iter().enumerate() {
-                dens[3 * el + a] += h * w;
-            }
-        }
+        let dens = e.assembled_load(nelt, h);
         Ok(Self {
             config,
             model,
@@ -242,8 +236,7 @@ impl CurvedTube {
             h,
             system,
             dens,
-            force_density: Vector3::zeros(),
-            torque_density: Vector3::zeros(),
+            densities: Densities::default(),
             time: 0.0,
             steps: 0,
             epoch: 0,
@@ -273,12 +266,6 @@ impl CurvedTube {
     /// Make the acceleration consistent with the state and current loads.
     pub fn recompute_acceleration(&mut self) -> Result<()> {
         self.system.recompute_acceleration("M_curved")
-    }
-
-    /// Gravity `g` \[m/s²\] as the force density (mass per length) `g`.
-    pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
-        check_finite("gravity", g.as_slice())?;
-        self.set_force_density(g * self.coefficients.lin)
     }
 
     fn offset(field: Field) -> usize {
@@ -321,18 +308,11 @@ impl CurvedTube {
 
     fn set_density(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
         check_finite(name, q.as_slice())?;
-        let old = match field {
-            Field::Position => self.force_density,
-            Field::Rotation => self.torque_density,
-        };
+        let change = self.densities.replace(field, q);
         self.system.before_load_change();
         for r in 0..self.dens.len() {
             let w = self.dens[r];
-            self.add_to_load(field, r, (q - old) * w);
-        }
-        match field {
-            Field::Position => self.force_density = q,
-            Field::Rotation => self.torque_density = q,
+            self.add_to_load(field, r, change * w);
         }
         Ok(())
     }
@@ -449,8 +429,7 @@ impl TubeModel for CurvedTube {
 
     fn clear_loads(&mut self) {
         self.system.before_load_change();
-        self.force_density = Vector3::zeros();
-        self.torque_density = Vector3::zeros();
+        self.densities = Densities::default();
         self.system.load.iter_mut().for_each(|r| *r = [0.0]);
     }
 

@@ -12,7 +12,7 @@ use crate::{
     CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, Support, SupportKind, TubeConfig,
     TubeError, TubeModel, TubeParams,
 };
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Rotation3, Vector3};
 
 /// A model built from a file, initial state and run loads applied.
 pub struct BuiltTube {
@@ -57,36 +57,16 @@ fn frame(tangent: V3, normal: Option<V3>) -> Result<Rotation3<f64>, (&'static st
         return Err(("tangent", "must be finite and non-zero".into()));
     }
     let t = t.normalize();
-    let n = match normal {
-        Some(n) => {
-            let n = v(n);
-            if !n.iter().all(|x| x.is_finite()) {
-                return Err(("normal", "must be finite".into()));
-            }
-            let p = n - t * n.dot(&t);
-            if p.norm() < 1e-9 * n.norm().max(1e-300) || n.norm() == 0.0 {
-                return Err(("normal", "must not be parallel to the tangent".into()));
-            }
-            p.normalize()
+    if let Some(n) = normal {
+        let n = v(n);
+        if !n.iter().all(|x| x.is_finite()) {
+            return Err(("normal", "must be finite".into()));
         }
-        None => {
-            // The axis least aligned with the tangent (global y for a tangent along x).
-            let a = t.abs();
-            let e = if a.x <= a.y && a.x <= a.z {
-                Vector3::x()
-            } else if a.y <= a.z {
-                Vector3::y()
-            } else {
-                Vector3::z()
-            };
-            (e - t * e.dot(&t)).normalize()
+        if n.norm() == 0.0 || (n - t * n.dot(&t)).norm() < 1e-9 * n.norm() {
+            return Err(("normal", "must not be parallel to the tangent".into()));
         }
-    };
-    Ok(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-        n,
-        t.cross(&n),
-        t,
-    ])))
+    }
+    Ok(crate::geometry::frame_from_tangent(t, normal.map(v)))
 }
 
 fn rest(spec: &RestSpec) -> Result<RestShape, (&'static str, String)> {
@@ -207,12 +187,7 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
         ModelSpec::Paper(p) => {
             let params = TubeParams {
                 length: fixed_length.unwrap_or(p.length),
-                inner_radius: p.inner_radius,
-                outer_radius: p.outer_radius,
-                stiffness: p.stiffness,
-                twist_stiffness: p.twist_stiffness,
-                density: p.density,
-                damping: p.damping,
+                ..p
             };
             let cfg = TubeConfig {
                 params,
@@ -254,19 +229,18 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
             }
         }
     };
+    if let InitialSpec::Static(l) = &file.initial {
+        apply(model.as_mut(), l).map_err(at)?;
+        model.solve_static().map_err(at)?;
+    }
     apply(model.as_mut(), &file.loads).map_err(at)?;
     match &file.initial {
-        InitialSpec::Static(l) => {
-            apply(model.as_mut(), l).map_err(at)?;
-            model.solve_static().map_err(at)?;
-            apply(model.as_mut(), &file.loads).map_err(at)?;
-            model.recompute_acceleration().map_err(at)?;
-        }
+        // set_state makes the acceleration consistent with the run's loads.
         InitialSpec::Given(g) => {
             let (x, v) = given_state(g, file.elements, model.config().element_length());
             model.set_state(&x, &v).map_err(at)?;
         }
-        InitialSpec::Rest => model.recompute_acceleration().map_err(at)?,
+        InitialSpec::Static(_) | InitialSpec::Rest => model.recompute_acceleration().map_err(at)?,
     }
     Ok(BuiltTube {
         model,

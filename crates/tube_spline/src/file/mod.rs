@@ -86,19 +86,6 @@ pub struct TubeFile {
     pub output: OutputSpec,
 }
 
-/// The paper's parameters (SI, see [`crate::TubeParams`]).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct PaperSpec {
-    pub length: f64,
-    pub inner_radius: f64,
-    pub outer_radius: f64,
-    pub stiffness: f64,
-    pub twist_stiffness: f64,
-    pub density: f64,
-    pub damping: f64,
-}
-
 /// A beam's geometry and material (SI).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -117,7 +104,8 @@ pub struct BeamSpec {
 
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 pub enum ModelSpec {
-    Paper(PaperSpec),
+    /// The paper's parameters (SI, see [`crate::TubeParams`]).
+    Paper(crate::TubeParams),
     Timoshenko(BeamSpec),
     EulerBernoulli(BeamSpec),
 }

@@ -18,7 +18,7 @@
 use crate::basis;
 use crate::error::{Result, TubeError};
 use crate::quadrature::gauss_legendre;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Rotation3, Vector3};
 
 /// Cuts per span of the fitted cubic.
 pub const SUBDIVISIONS: usize = 8;
@@ -166,27 +166,9 @@ fn transport(
     t: &[Vector3<f64>],
     normal: Option<Vector3<f64>>,
 ) -> Vec<Rotation3<f64>> {
-    let t0 = t[0];
-    let pick = normal
-        .map(|n| n - t0 * n.dot(&t0))
-        .filter(|n| n.norm() > 1e-9)
-        .unwrap_or_else(|| {
-            let a = t0.abs();
-            let e = if a.x <= a.y && a.x <= a.z {
-                Vector3::x()
-            } else if a.y <= a.z {
-                Vector3::y()
-            } else {
-                Vector3::z()
-            };
-            e - t0 * e.dot(&t0)
-        });
-    let frame = |r: Vector3<f64>, t: Vector3<f64>| {
-        let r = (r - t * r.dot(&t)).normalize();
-        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[r, t.cross(&r), t]))
-    };
-    let mut r = pick.normalize();
-    let mut out = vec![frame(r, t0)];
+    let first = super::frame_from_tangent(t[0], normal);
+    let mut r = first * Vector3::x();
+    let mut out = vec![first];
     for k in 0..p.len() - 1 {
         let v1 = p[k + 1] - p[k];
         let c1 = v1.dot(&v1);
@@ -199,7 +181,7 @@ fn transport(
         } else {
             rl
         };
-        out.push(frame(r, t[k + 1]));
+        out.push(super::frame_from_tangent(t[k + 1], Some(r)));
     }
     out
 }

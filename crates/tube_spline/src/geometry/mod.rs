@@ -193,6 +193,31 @@ impl RestShape {
     }
 }
 
+/// A unit normal to the unit vector `t`: the coordinate axis least aligned
+/// with it, made normal (global y for a tangent along x, matching
+/// [`RestShape::along_x`]).
+pub fn default_normal(t: Vector3<f64>) -> Vector3<f64> {
+    let a = t.abs();
+    let e = if a.x <= a.y && a.x <= a.z {
+        Vector3::x()
+    } else if a.y <= a.z {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    (e - t * e.dot(&t)).normalize()
+}
+
+/// The frame with z axis the unit tangent `t` and x axis `normal` made
+/// normal to it (`None`, or a normal parallel to `t`: [`default_normal`]).
+pub fn frame_from_tangent(t: Vector3<f64>, normal: Option<Vector3<f64>>) -> Rotation3<f64> {
+    let x = normal
+        .map(|n| n - t * n.dot(&t))
+        .filter(|n| n.norm() > 1e-9)
+        .map_or_else(|| default_normal(t), |n| n.normalize());
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, t.cross(&x), t]))
+}
+
 /// Local (x, y, z) → global (y, z, x): the tangent along +x.
 pub fn along_x_frame() -> Rotation3<f64> {
     Rotation3::from_matrix_unchecked(Matrix3::new(

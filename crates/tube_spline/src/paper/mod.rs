@@ -101,13 +101,7 @@ impl PaperTube {
             mass: NodeStencil::from_element(&element.mass, h),
             stiffness: NodeStencil::from_element(&element.stiffness, 1.0 / h),
         };
-        let n = 3 * (nelt + 1);
-        let mut dens = vec![0.0; n];
-        for e in 0..nelt {
-            for (a, w) in element.load.iter().enumerate() {
-                dens[3 * e + a] += h * w;
-            }
-        }
+        let dens = element.assembled_load(nelt, h);
         let consts = StepConstants::new(&config.newmark);
         let (cp, cr) = coefficients(&config.params);
         let hp = held_rows(&config.supports, Field::Position);

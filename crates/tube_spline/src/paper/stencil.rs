@@ -81,26 +81,38 @@ impl NodeStencil {
         }
     }
 
+    /// Row `3j + k` of `A x` for `W` interleaved vectors of `nodes` nodes.
+    #[inline]
+    fn row_times<const W: usize>(
+        &self,
+        x: &[[f64; W]],
+        nodes: usize,
+        j: usize,
+        k: usize,
+    ) -> [f64; W] {
+        let mut acc = [0.0; W];
+        let (cols, lo): (&[f64], usize) = if j == 0 {
+            (&self.first[k], 0)
+        } else if j == nodes - 1 {
+            (&self.last[k], 3 * (j - 1))
+        } else {
+            (&self.interior[k], 3 * (j - 1))
+        };
+        for (c, a) in cols.iter().enumerate() {
+            for l in 0..W {
+                acc[l] += a * x[lo + c][l];
+            }
+        }
+        acc
+    }
+
     /// `y = A x` for `W` interleaved vectors (not the hot path: energies,
     /// residuals, initial accelerations).
     pub fn apply<const W: usize>(&self, x: &[[f64; W]], y: &mut [[f64; W]]) {
         let nodes = x.len() / 3;
         for j in 0..nodes {
             for k in 0..3 {
-                let mut acc = [0.0; W];
-                let (cols, lo): (&[f64], usize) = if j == 0 {
-                    (&self.first[k], 0)
-                } else if j == nodes - 1 {
-                    (&self.last[k], 3 * (j - 1))
-                } else {
-                    (&self.interior[k], 3 * (j - 1))
-                };
-                for (c, a) in cols.iter().enumerate() {
-                    for l in 0..W {
-                        acc[l] += a * x[lo + c][l];
-                    }
-                }
-                y[3 * j + k] = acc;
+                y[3 * j + k] = self.row_times(x, nodes, j, k);
             }
         }
     }
@@ -111,21 +123,9 @@ impl NodeStencil {
         let mut total = 0.0;
         for j in 0..nodes {
             for k in 0..3 {
-                let mut acc = [0.0; W];
-                let (cols, lo): (&[f64], usize) = if j == 0 {
-                    (&self.first[k], 0)
-                } else if j == nodes - 1 {
-                    (&self.last[k], 3 * (j - 1))
-                } else {
-                    (&self.interior[k], 3 * (j - 1))
-                };
-                for (c, a) in cols.iter().enumerate() {
-                    for l in 0..W {
-                        acc[l] += a * x[lo + c][l];
-                    }
-                }
+                let ax = self.row_times(x, nodes, j, k);
                 for l in 0..W {
-                    total += w[l] * x[3 * j + k][l] * acc[l];
+                    total += w[l] * x[3 * j + k][l] * ax[l];
                 }
             }
         }
