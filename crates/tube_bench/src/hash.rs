@@ -28,13 +28,15 @@ pub fn hash_dofs(dofs: impl IntoIterator<Item = NodeDofs>) -> u64 {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn fnv1a_matches_the_reference_vectors() {
-        // FNV-1a 64 of the empty input and of the 8 bytes of 0u64.
-        assert_eq!(super::fnv1a([]), 0xcbf2_9ce4_8422_2325);
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for _ in 0..8 {
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        assert_eq!(super::fnv1a([0]), h);
+    fn fnv1a_follows_its_definition() {
+        // Empty input: the offset basis. Zero bytes leave the XOR a no-op, so
+        // eight of them multiply by the prime eight times.
+        const BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+        const PRIME: u64 = 0x0000_0100_0000_01b3;
+        assert_eq!(super::fnv1a([]), BASIS);
+        assert_eq!(super::fnv1a([0]), BASIS.wrapping_mul(PRIME.wrapping_pow(8)));
+        // Order and every bit count.
+        assert_ne!(super::fnv1a([1, 2]), super::fnv1a([2, 1]));
+        assert_ne!(super::fnv1a([1 << 63]), super::fnv1a([0]));
     }
 }
