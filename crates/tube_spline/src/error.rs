@@ -35,8 +35,12 @@ pub enum TubeError {
     #[error("`{field}` must be finite")]
     NonFinite { field: &'static str },
     /// The element count is zero or above [`crate::MAX_ELEMENTS`].
-    #[error("invalid element count {elements}: must be in 1..={max}")]
-    InvalidElementCount { elements: usize, max: usize },
+    #[error("invalid element count {elements}: must be in {min}..={max}")]
+    InvalidElementCount {
+        elements: usize,
+        min: usize,
+        max: usize,
+    },
     /// A node index beyond the last node.
     #[error("node {node} out of range: the tube has nodes 0..={last}")]
     NodeOutOfRange { node: usize, last: usize },
@@ -95,6 +99,17 @@ pub enum TubeError {
     /// (see [`crate::guard`]).
     #[error("energy grew at step {step}: T + U - S·X = {energy:e} J above the bound {bound:e} J")]
     EnergyGrew { step: u64, energy: f64, bound: f64 },
+    /// A nonlinear solve (the large-deformation rod's Newton iterations)
+    /// did not reach its tolerance; the state is left as before the call.
+    #[error(
+        "{solve} did not converge in {iterations} iterations (last increment {increment:e} m, tolerance {tolerance:e} m)"
+    )]
+    NotConverged {
+        solve: &'static str,
+        iterations: usize,
+        increment: f64,
+        tolerance: f64,
+    },
     /// The state became non-finite during a step (cannot happen for finite
     /// input in the linear model; kept for the models that can diverge).
     #[error("the state became non-finite at step {step}")]

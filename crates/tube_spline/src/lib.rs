@@ -79,6 +79,7 @@ pub mod model;
 pub mod paper;
 mod params;
 pub mod quadrature;
+pub mod rod;
 pub mod scenario;
 #[doc(hidden)]
 pub mod testing;
@@ -89,3 +90,4 @@ pub use geometry::{FrameSample, RestShape};
 pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 pub use paper::{Kernel, PaperTube};
 pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};
+pub use rod::{RodOptions, RodSolver, RodTube};

@@ -54,6 +54,7 @@ impl TubeConfig {
         if self.elements == 0 || self.elements > MAX_ELEMENTS {
             return Err(TubeError::InvalidElementCount {
                 elements: self.elements,
+                min: 1,
                 max: MAX_ELEMENTS,
             });
         }

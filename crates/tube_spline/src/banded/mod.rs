@@ -77,6 +77,39 @@ impl SymBand {
         &self.data[i * (self.kd + 1)..(i + 1) * (self.kd + 1)]
     }
 
+    /// Copy `other` (same order and bandwidth) into `self`, allocation-free.
+    pub fn copy_from(&mut self, other: &SymBand) {
+        debug_assert_eq!((self.n, self.kd), (other.n, other.kd));
+        self.data.copy_from_slice(&other.data);
+    }
+
+    /// `self += scale · other` (same order and bandwidth), allocation-free.
+    pub fn add_scaled(&mut self, other: &SymBand, scale: f64) {
+        debug_assert_eq!((self.n, self.kd), (other.n, other.kd));
+        for (a, b) in self.data.iter_mut().zip(&other.data) {
+            *a += scale * b;
+        }
+    }
+
+    /// Set every entry to zero, keeping the storage.
+    pub fn fill_zero(&mut self) {
+        self.data.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    /// `xᵀ A x` without allocation.
+    pub fn quadratic(&self, x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..self.n {
+            let row = self.row(i);
+            let mut acc = row[0] * x[i];
+            for m in 1..=self.kd.min(i) {
+                acc += 2.0 * row[m] * x[i - m];
+            }
+            sum += x[i] * acc;
+        }
+        sum
+    }
+
     /// Replace row and column `i` by those of the identity: the way a held DOF
     /// leaves the system while keeping its band layout.
     pub fn hold(&mut self, i: usize) {

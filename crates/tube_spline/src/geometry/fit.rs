@@ -170,17 +170,7 @@ fn transport(
     let mut r = first * Vector3::x();
     let mut out = vec![first];
     for k in 0..p.len() - 1 {
-        let v1 = p[k + 1] - p[k];
-        let c1 = v1.dot(&v1);
-        let rl = r - v1 * (2.0 / c1 * v1.dot(&r));
-        let tl = t[k] - v1 * (2.0 / c1 * v1.dot(&t[k]));
-        let v2 = t[k + 1] - tl;
-        let c2 = v2.dot(&v2);
-        r = if c2 > 0.0 {
-            rl - v2 * (2.0 / c2 * v2.dot(&rl))
-        } else {
-            rl
-        };
+        r = super::double_reflection(r, p[k], t[k], p[k + 1], t[k + 1]);
         out.push(super::frame_from_tangent(t[k + 1], Some(r)));
     }
     out

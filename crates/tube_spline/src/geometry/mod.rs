@@ -218,6 +218,32 @@ pub fn frame_from_tangent(t: Vector3<f64>, normal: Option<Vector3<f64>>) -> Rota
     Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, t.cross(&x), t]))
 }
 
+/// One double-reflection step of parallel transport (Wang, Jüttler, Zheng
+/// and Liu 2008): the normal `r` at `(p0, t0)` carried to `(p1, t1)`
+/// (unit tangents), fourth-order accurate in the spacing.
+pub fn double_reflection(
+    r: Vector3<f64>,
+    p0: Vector3<f64>,
+    t0: Vector3<f64>,
+    p1: Vector3<f64>,
+    t1: Vector3<f64>,
+) -> Vector3<f64> {
+    let v1 = p1 - p0;
+    let c1 = v1.dot(&v1);
+    if c1 == 0.0 {
+        return r;
+    }
+    let rl = r - v1 * (2.0 / c1 * v1.dot(&r));
+    let tl = t0 - v1 * (2.0 / c1 * v1.dot(&t0));
+    let v2 = t1 - tl;
+    let c2 = v2.dot(&v2);
+    if c2 > 0.0 {
+        rl - v2 * (2.0 / c2 * v2.dot(&rl))
+    } else {
+        rl
+    }
+}
+
 /// Local (x, y, z) → global (y, z, x): the tangent along +x.
 pub fn along_x_frame() -> Rotation3<f64> {
     Rotation3::from_matrix_unchecked(Matrix3::new(

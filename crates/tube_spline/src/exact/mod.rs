@@ -185,3 +185,5 @@ mod tests {
         }
     }
 }
+
+pub mod elastica;

@@ -1,0 +1,346 @@
+//! The rod's stored energy per unit rest length and its derivatives.
+//!
+//! At a section, with `a = p'` (the axis' derivative in the rest arc
+//! length), the director `n` (the section's normal, unnormalised: `d = n/|n|`)
+//! and `m = n'`, written through the invariants `A = a·a`, `N = n·n`,
+//! `P = a·n`, `M = m·m`, `Q = n·m`:
+//!
+//! `ψ = ½ EA (a·d - 1)² + ½ κGA |a - (a·d) d|² + ½ EI |d'|² + ½ k_g (|n|² - 1)²`
+//! `  = ½ EA (P/√N - 1)² + ½ κGA (A - P²/N) + ½ EI (M/N - Q²/N²) + ½ k_g (N - 1)²`.
+//!
+//! Stretch and shear are Reissner's strains against the director, bending
+//! is the director's curvature `|d'|` (the isotropic annulus: no preferred
+//! bending axis). The physical terms depend on `n` only through `d`, so
+//! `|n|` is a gauge; the last term fixes it at 1 and does no physics. All
+//! of it is frame-indifferent: a rigid motion of any size stores nothing.
+//!
+//! The time stepper needs `ψ`, its gradient, its Hessian and a *discrete
+//! gradient* ([`Density::discrete_gradient`]): `ḡ(y₀, y₁)` with
+//! `ḡ · (y₁ - y₀) = ψ(y₁) - ψ(y₀)` exactly, which makes the midpoint step
+//! conserve energy (Gonzalez 1996).
+
+use nalgebra::{Matrix3, Vector3};
+
+/// `y = (a, n, m) = (p', n, n')` at one section: `a`, `n` dimensionless, `m` \[1/m\].
+pub(crate) type Strain = [Vector3<f64>; 3];
+
+/// Stiffnesses: `EA`, `κGA`, gauge `k_g` \[N\], `EI` [N·m²] (the rod takes
+/// `k_g = √(κGA EI) / h`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Density {
+    pub ea: f64,
+    pub kga: f64,
+    pub ei: f64,
+    pub gauge: f64,
+}
+
+/// `∂²ψ/∂y²` as 3×3 blocks, `blocks[i][j] = ∂²ψ/∂y_i∂y_j` (slots a, n, m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Hessian {
+    pub blocks: [[Matrix3<f64>; 3]; 3],
+}
+
+/// The invariants as pairs of slots: `A = a·a`, `N = n·n`, `P = a·n`, `M = m·m`, `Q = n·m`.
+const PAIRS: [(usize, usize); 5] = [(0, 0), (1, 1), (0, 1), (2, 2), (1, 2)];
+
+/// `ψ`, `∂ψ/∂I_i` and `∂²ψ/∂I_i∂I_j` in the order of [`PAIRS`].
+struct Derivatives {
+    psi: f64,
+    d1: [f64; 5],
+    d2: [[f64; 5]; 5],
+}
+
+impl Density {
+    fn derivatives(&self, y: &Strain) -> Option<Derivatives> {
+        let [a, n, m] = y;
+        let nn = n.dot(n);
+        if !(nn > 1e-24 && nn.is_finite() && a.iter().chain(m.iter()).all(|v| v.is_finite())) {
+            return None;
+        }
+        let (p, mm, q) = (a.dot(n), m.dot(m), n.dot(m));
+        let Density { ea, kga, ei, gauge } = *self;
+        let (i1, rs) = (1.0 / nn, 1.0 / nn.sqrt());
+        let (i2, i3) = (i1 * i1, i1 * i1 * i1);
+        // Indices: A 0, N 1, P 2, M 3, Q 4.
+        let mut d1 = [0.0; 5];
+        let mut d2 = [[0.0; 5]; 5];
+        // Stretch ½ EA (u - 1)², u = P N^{-1/2}.
+        let u = p * rs;
+        let (u_p, u_n) = (rs, -0.5 * p * rs * i1);
+        let (u_pn, u_nn) = (-0.5 * rs * i1, 0.75 * p * rs * i2);
+        let s = ea * (u - 1.0);
+        d1[2] += s * u_p;
+        d1[1] += s * u_n;
+        d2[2][2] += ea * u_p * u_p;
+        d2[2][1] += ea * u_p * u_n + s * u_pn;
+        d2[1][1] += ea * u_n * u_n + s * u_nn;
+        // Shear ½ κGA (A - P²/N).
+        d1[0] += 0.5 * kga;
+        d1[2] += -kga * p * i1;
+        d1[1] += 0.5 * kga * p * p * i2;
+        d2[2][2] += -kga * i1;
+        d2[2][1] += kga * p * i2;
+        d2[1][1] += -kga * p * p * i3;
+        // Bending ½ EI (M/N - Q²/N²).
+        d1[3] += 0.5 * ei * i1;
+        d1[4] += -ei * q * i2;
+        d1[1] += 0.5 * ei * (-mm * i2 + 2.0 * q * q * i3);
+        d2[3][1] += -0.5 * ei * i2;
+        d2[4][4] += -ei * i2;
+        d2[4][1] += 2.0 * ei * q * i3;
+        d2[1][1] += 0.5 * ei * (2.0 * mm * i3 - 6.0 * q * q * i2 * i2);
+        // Gauge ½ k_g (N - 1)².
+        d1[1] += gauge * (nn - 1.0);
+        d2[1][1] += gauge;
+        for i in 0..5 {
+            for j in 0..i {
+                d2[j][i] = d2[i][j];
+            }
+        }
+        // `A - P²/N = |a × n|²/N` and `M/N - Q²/N² = |n × m|²/N²` (Lagrange's
+        // identity): no cancellation of two numbers near 1, so `ψ` keeps its
+        // relative precision near rest, which the discrete gradient's
+        // energy difference needs.
+        let psi = 0.5 * ea * (u - 1.0) * (u - 1.0)
+            + 0.5 * kga * a.cross(n).norm_squared() * i1
+            + 0.5 * ei * n.cross(m).norm_squared() * i2
+            + 0.5 * gauge * (nn - 1.0) * (nn - 1.0);
+        Some(Derivatives { psi, d1, d2 })
+    }
+
+    /// `ψ(y)` \[J/m\]; `None` when `n` is zero or an entry is not finite.
+    pub fn value(&self, y: &Strain) -> Option<f64> {
+        self.derivatives(y).map(|d| d.psi)
+    }
+
+    /// `∇I_i` restricted to slot `slot`.
+    fn invariant_gradient(y: &Strain, i: usize, slot: usize) -> Vector3<f64> {
+        let (al, be) = PAIRS[i];
+        let mut g = Vector3::zeros();
+        if slot == al {
+            g += y[be];
+        }
+        if slot == be {
+            g += y[al];
+        }
+        g
+    }
+
+    /// `ψ` and `∂ψ/∂y`.
+    pub fn gradient(&self, y: &Strain) -> Option<(f64, Strain)> {
+        let d = self.derivatives(y)?;
+        let mut g = [Vector3::zeros(); 3];
+        for (slot, gs) in g.iter_mut().enumerate() {
+            for i in 0..5 {
+                if d.d1[i] != 0.0 {
+                    *gs += Self::invariant_gradient(y, i, slot) * d.d1[i];
+                }
+            }
+        }
+        Some((d.psi, g))
+    }
+
+    /// `∂²ψ/∂y² = Σ ψ_ij ∇I_i ∇I_jᵀ + Σ ψ_i ∇²I_i`.
+    pub fn hessian(&self, y: &Strain) -> Option<Hessian> {
+        let d = self.derivatives(y)?;
+        let mut grads = [[Vector3::zeros(); 3]; 5];
+        for (i, gi) in grads.iter_mut().enumerate() {
+            for slot in 0..3 {
+                gi[slot] = Self::invariant_gradient(y, i, slot);
+            }
+        }
+        let mut blocks = [[Matrix3::zeros(); 3]; 3];
+        for (r, row) in blocks.iter_mut().enumerate() {
+            for (c, block) in row.iter_mut().enumerate() {
+                // Σ_i (Σ_j ψ_ij ∇_c I_j) ∇_r I_i ᵀ-outer.
+                for i in 0..5 {
+                    let mut col = Vector3::zeros();
+                    for j in 0..5 {
+                        if d.d2[i][j] != 0.0 {
+                            col += grads[j][c] * d.d2[i][j];
+                        }
+                    }
+                    *block += grads[i][r] * col.transpose();
+                }
+            }
+        }
+        // ∇²(u_α·u_β) = I at (α, β) and (β, α).
+        for (i, &(al, be)) in PAIRS.iter().enumerate() {
+            let id = Matrix3::identity() * d.d1[i];
+            blocks[al][be] += id;
+            blocks[be][al] += id;
+        }
+        Some(Hessian { blocks })
+    }
+
+    /// The discrete gradient from `y0` (energy `psi0`) to `y1` (`psi1`):
+    /// the average vector field `∫₀¹ ∇ψ(y₀ + τ Δy) dτ` by two-point Gauss in
+    /// `τ`, plus Gonzalez's correction along `W Δy` (metric
+    /// `|Δa|² + |Δn|² + h² |Δm|²`, `h` the element length \[m\]) that closes
+    /// the energy difference exactly (the quadrature leaves `O(|Δy|⁵)`).
+    /// The quadrature part is the gradient in `y₁` of a potential, with the
+    /// symmetric Jacobian [`Density::average_hessian`], so Newton's method
+    /// on the step converges quadratically up to the tiny correction. When
+    /// the remaining difference is within round-off of its terms the
+    /// correction is left out (it would be noise divided by `|Δy|²`).
+    pub fn discrete_gradient(
+        &self,
+        y0: &Strain,
+        psi0: f64,
+        y1: &Strain,
+        psi1: f64,
+        h: f64,
+    ) -> Option<Strain> {
+        let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
+        let mut g = [Vector3::zeros(); 3];
+        for (tau, w) in AVERAGE_POINTS {
+            let (_, gj) = self.gradient(&[0, 1, 2].map(|i| y0[i] + dy[i] * tau))?;
+            for i in 0..3 {
+                g[i] += gj[i] * w;
+            }
+        }
+        let w = [1.0, 1.0, h * h];
+        let n2: f64 = (0..3).map(|i| w[i] * dy[i].norm_squared()).sum();
+        let work: f64 = (0..3).map(|i| g[i].dot(&dy[i])).sum();
+        let delta = psi1 - psi0 - work;
+        let noise = 64.0 * f64::EPSILON * (psi0.abs() + psi1.abs() + work.abs());
+        if n2 == 0.0 || delta.abs() <= noise {
+            return Some(g);
+        }
+        let k = delta / n2;
+        Some([0, 1, 2].map(|i| g[i] + dy[i] * (k * w[i])))
+    }
+
+    /// `∂/∂y₁` of the quadrature part of [`Density::discrete_gradient`]:
+    /// `Σ_j w_j τ_j H(y₀ + τ_j Δy)` (symmetric).
+    pub fn average_hessian(&self, y0: &Strain, y1: &Strain) -> Option<Hessian> {
+        let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
+        let mut blocks = [[Matrix3::zeros(); 3]; 3];
+        for (tau, w) in AVERAGE_POINTS {
+            let hj = self.hessian(&[0, 1, 2].map(|i| y0[i] + dy[i] * tau))?;
+            for r in 0..3 {
+                for c in 0..3 {
+                    blocks[r][c] += hj.blocks[r][c] * (w * tau);
+                }
+            }
+        }
+        Some(Hessian { blocks })
+    }
+}
+
+/// Two-point Gauss-Legendre on `[0, 1]`: `(τ, weight)`.
+const AVERAGE_POINTS: [(f64, f64); 2] = [
+    (0.5 - 0.288_675_134_594_812_9, 0.5),
+    (0.5 + 0.288_675_134_594_812_9, 0.5),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::SplitMix64;
+
+    fn random_strain(rng: &mut SplitMix64) -> Strain {
+        let mut v = || {
+            Vector3::new(
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+            )
+        };
+        let a = Vector3::z() + v() * 0.4;
+        let n = Vector3::z() + v() * 0.4;
+        [a, n, v() * 3.0]
+    }
+
+    const D: Density = Density {
+        ea: 3.0,
+        kga: 1.3,
+        ei: 0.7,
+        gauge: 2.1,
+    };
+
+    fn perturb(y: &Strain, i: usize, e: f64) -> Strain {
+        let mut z = *y;
+        z[i / 3][i % 3] += e;
+        z
+    }
+
+    #[test]
+    fn gradient_matches_central_differences() {
+        let mut rng = SplitMix64::new(11);
+        for _ in 0..50 {
+            let y = random_strain(&mut rng);
+            let (_, g) = D.gradient(&y).unwrap();
+            for i in 0..9 {
+                let e = 1e-6;
+                let fd = (D.value(&perturb(&y, i, e)).unwrap()
+                    - D.value(&perturb(&y, i, -e)).unwrap())
+                    / (2.0 * e);
+                assert!(
+                    (g[i / 3][i % 3] - fd).abs() < 1e-7 * (1.0 + fd.abs()),
+                    "{i}: {} vs {fd}",
+                    g[i / 3][i % 3]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn hessian_matches_differences_of_the_gradient() {
+        let mut rng = SplitMix64::new(12);
+        for _ in 0..50 {
+            let y = random_strain(&mut rng);
+            let h = D.hessian(&y).unwrap();
+            for j in 0..9 {
+                let e = 1e-6;
+                let gp = D.gradient(&perturb(&y, j, e)).unwrap().1;
+                let gm = D.gradient(&perturb(&y, j, -e)).unwrap().1;
+                for i in 0..9 {
+                    let fd = (gp[i / 3][i % 3] - gm[i / 3][i % 3]) / (2.0 * e);
+                    let v = h.blocks[i / 3][j / 3][(i % 3, j % 3)];
+                    assert!(
+                        (v - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "({i},{j}): {v} vs {fd}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn discrete_gradient_closes_the_energy_difference() {
+        let mut rng = SplitMix64::new(13);
+        let h = 0.1;
+        for _ in 0..100 {
+            let y0 = random_strain(&mut rng);
+            let y1 = random_strain(&mut rng);
+            let (p0, p1) = (D.value(&y0).unwrap(), D.value(&y1).unwrap());
+            let g = D.discrete_gradient(&y0, p0, &y1, p1, h).unwrap();
+            let work: f64 = (0..3).map(|i| g[i].dot(&(y1[i] - y0[i]))).sum();
+            assert!((work - (p1 - p0)).abs() < 1e-12 * (1.0 + p0.abs() + p1.abs()));
+        }
+    }
+
+    #[test]
+    fn rigid_rotation_stores_nothing_and_a_circle_stores_its_bending() {
+        let r = crate::geometry::rodrigues(Vector3::new(0.3, -1.2, 2.0));
+        let y = [r * Vector3::z(), r * Vector3::z(), Vector3::zeros()];
+        assert!(D.value(&y).unwrap().abs() < 1e-15);
+        // On a circle of radius R, d' = -p/R²-ish: |d'| = 1/R, ψ = ½ EI / R².
+        let rr = 0.25;
+        let y = [Vector3::x(), Vector3::x(), Vector3::y() / rr];
+        assert!((D.value(&y).unwrap() - 0.5 * D.ei / (rr * rr)).abs() < 1e-12);
+        // Pure shear γ: ψ = ½ κGA γ² (director along z, axis tilted).
+        let g = 0.01;
+        let y = [Vector3::new(g, 0.0, 1.0), Vector3::z(), Vector3::zeros()];
+        assert!((D.value(&y).unwrap() - 0.5 * D.kga * g * g).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_zero_director_is_refused() {
+        assert!(
+            D.value(&[Vector3::z(), Vector3::zeros(), Vector3::x()])
+                .is_none()
+        );
+    }
+}

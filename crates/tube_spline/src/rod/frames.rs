@@ -1,0 +1,93 @@
+//! The rod's frames: the Bishop (parallel-transported) frame of the
+//! director field, carried from the base frame at `s = 0` along `s`, turned
+//! by the twist `φ(s)` about the director.
+
+use super::RodTube;
+use crate::FrameSample;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+/// Transport steps per element (each the smallest rotation between
+/// successive directors: parallel transport along the sphere's geodesic,
+/// second order in the step).
+const STEPS_PER_ELEMENT: usize = 16;
+
+/// The frame with third column `d` whose first column is `r` turned by `φ` about `d`.
+fn frame_with_twist(d: Vector3<f64>, r: Vector3<f64>, phi: f64) -> Rotation3<f64> {
+    let b = d.cross(&r);
+    let (s, c) = phi.sin_cos();
+    let x = r * c + b * s;
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, d.cross(&x), d]))
+}
+
+/// `r` turned by the smallest rotation taking the unit `d0` to the unit `d1`,
+/// then made normal to `d1`.
+fn carry(r: Vector3<f64>, d0: Vector3<f64>, d1: Vector3<f64>) -> Vector3<f64> {
+    let k = d0.cross(&d1);
+    let c = d0.dot(&d1);
+    let r = if c > -1.0 + 1e-12 {
+        r * c + k.cross(&r) + k * (k.dot(&r) / (1.0 + c))
+    } else {
+        r
+    };
+    (r - d1 * d1.dot(&r)).normalize()
+}
+
+impl RodTube {
+    /// Axis point and unit director at arc length `s ∈ [0, L]`.
+    fn point_director(&self, s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let s = s.clamp(0.0, self.beam.length);
+        let e = ((s / self.h) as usize).min(self.beam.elements - 1);
+        let xi = ((s - e as f64 * self.h) / self.h).clamp(0.0, 1.0);
+        let p = self.field_rows(&self.x, 0, e, xi)[0];
+        let n = self.field_rows(&self.x, 1, e, xi)[0];
+        (p, n.normalize())
+    }
+
+    /// Point, unit director and transported normal at `s` (allocation-free).
+    pub(super) fn bishop_at(&self, s: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (mut p, mut d) = self.point_director(0.0);
+        let mut r = self.base * Vector3::x();
+        let steps = ((s / self.h) * STEPS_PER_ELEMENT as f64).ceil().max(1.0) as usize;
+        for i in 1..=steps {
+            let (p1, d1) = self.point_director(s * i as f64 / steps as f64);
+            r = carry(r, d, d1);
+            (p, d) = (p1, d1);
+        }
+        (p, d, r)
+    }
+
+    /// The section's frame at `s`: Bishop frame turned by `φ(s)`.
+    pub(super) fn material_frame_at(&self, s: f64) -> Rotation3<f64> {
+        let (_, d, r) = self.bishop_at(s);
+        frame_with_twist(d, r, self.twist_at(s).unwrap_or(0.0))
+    }
+
+    /// Equally spaced sections from `s = 0` to `L`, one transport pass
+    /// (sub-stepped to the resolution of [`RodTube::bishop_at`]).
+    pub(super) fn sample_frames_rod(&self, out: &mut [FrameSample]) {
+        let m = out.len();
+        let l = self.beam.length;
+        let (mut p, mut d) = self.point_director(0.0);
+        let mut r = self.base * Vector3::x();
+        let mut s_prev = 0.0;
+        for (i, sample) in out.iter_mut().enumerate() {
+            let s = if m > 1 {
+                l * i as f64 / (m - 1) as f64
+            } else {
+                0.0
+            };
+            let steps = (((s - s_prev) / self.h) * STEPS_PER_ELEMENT as f64).ceil() as usize;
+            for k in 1..=steps {
+                let (p1, d1) = self.point_director(s_prev + (s - s_prev) * k as f64 / steps as f64);
+                r = carry(r, d, d1);
+                (p, d) = (p1, d1);
+            }
+            s_prev = s;
+            *sample = FrameSample {
+                s,
+                position: p,
+                frame: frame_with_twist(d, r, self.twist_at(s).unwrap_or(0.0)),
+            };
+        }
+    }
+}

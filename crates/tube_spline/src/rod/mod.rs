@@ -1,0 +1,1084 @@
+//! Large deformation: a geometrically exact rod on the same quintic splines.
+//!
+//! The linear models are linear about the rest shape; a soft tube hanging
+//! under its own weight, coiled by an end torque or dragged around a corner
+//! is far outside them. [`RodTube`] is the Simo-Reissner (Cosserat) rod with
+//! an isotropic section: two quintic Hermite splines in the rest arc length
+//! `s` (C², the scaled DOFs of [`crate::basis`], global coordinates): the
+//! axis `p(s)` and the *director* `n(s)`, the section's normal (`d = n/|n|`),
+//! plus a scalar twist `φ(s)`. Stored energy:
+//!
+//! `U = ∫ [½ EA (p'·d - 1)² + ½ κGA |p' - (p'·d) d|² + ½ EI |d'|² + ½ GJ φ'²] ds`,
+//!
+//! kinetic energy `T = ½ ∫ [ρA |ṗ|² + ρI |ṅ|² + ρJ φ̇²] ds`.
+//!
+//! ## Why this form
+//!
+//! - **No rotation parameters for bending.** The section's bending
+//!   rotation is the director's direction, a vector field, so no rotation
+//!   vector can reach the `|Θ| = 2π` singularity: a tube rolled into a full
+//!   circle, or several, is as regular as a straight one.
+//! - **Twist is a scalar.** The section turns by `φ(s)` about `d` relative
+//!   to the director's parallel-transported (Bishop) frame, carried along
+//!   `s` from the base frame at `s = 0` and in time from step to step
+//!   ([`RodTube::base_frame`]); any number of full turns is a number like
+//!   any other. For the annulus (isotropic bending) the material frame does
+//!   not enter the bending energy, so `φ` has a linear system of its own
+//!   (half-bandwidth 5, factored once).
+//! - **Frame-indifferent**: a rigid motion of any size stores no energy;
+//!   small deformations of a straight rod give the linear Timoshenko beam
+//!   ([`crate::beam::BeamTube`]) with the same `EA`, `κGA`, `EI`, `GJ`.
+//!   (The paper's model is not the small-deformation limit of any rod: its
+//!   `k̂ |X'|²` is a string's energy, not a beam's.)
+//! - **Stretch and shear** are Reissner's, so the soft rod of the peer
+//!   benchmark (whose shear strain near the clamp is 3 %) matches the
+//!   extensible, shearable elastica, and `EA`, `κGA → ∞` the inextensible one.
+//!
+//! Left out, and its size: `ρI |ṅ|²` is the rotary inertia exactly while
+//! `|n| = 1` (the gauge term `½ k_g (|n|² - 1)²` keeps it there; the radial
+//! part of `ṅ` is the gauge's own, decoupled motion), and the twist-bending
+//! coupling through the Bishop frame's holonomy (the twist moment `GJ φ'`
+//! does not enter the bending equilibrium; exact with no twisting torque,
+//! e.g. a free distal end).
+//!
+//! ## The step
+//!
+//! The midpoint rule with a discrete gradient (Gonzalez 1996):
+//! `M (v₁ - v₀)/dt = f̄ - ∇̄U(x₀, x₁) - α M v̄`, `x₁ - x₀ = dt v̄`,
+//! `v̄ = (v₀ + v₁)/2`, where `∇̄U` closes the energy difference exactly at each
+//! quadrature point. Without damping `T + U - fᵀx` is then conserved up to
+//! the Newton tolerance for any `dt` and any deformation (the trapezoidal
+//! rule is not energy-stable for nonlinear rods); with `α > 0` it
+//! decreases. Each step solves for `x₁` by Newton iterations on the
+//! residual `r(x₁)` with the tangent `F = (2/dt² + α/dt) M + ½ K(x̄)`, a band
+//! of half-bandwidth 35 (18 DOFs per node), refactored as [`RodSolver`]
+//! says. The linear models are the same interface with one exact Newton
+//! step and a constant `F`.
+//!
+//! Supports: holding position fixes `p` at the node (`PaperClamp`: also
+//! `p'`, `p''`); holding rotation fixes the director there (the clamp's
+//! third axis) and the twist `φ`.
+
+mod energy;
+mod frames;
+pub(crate) mod step;
+#[cfg(test)]
+mod tests;
+
+use crate::Field;
+use crate::banded::{BandedLdlt, SymBand};
+use crate::beam::system::LaneSystem;
+use crate::beam::{BeamConfig, Section};
+use crate::element::ReferenceElement;
+use crate::error::{Result, TubeError, check_finite, check_positive};
+use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::params::{Holds, Newmark, SupportKind};
+use energy::{Density, Strain};
+use nalgebra::{Rotation3, Vector3};
+
+/// Gauss points per element: exact for the linear limit (the director's
+/// values squared are degree 10), with room for the rational energy of
+/// large bending.
+const QUADRATURE_POINTS: usize = 6;
+
+/// When the rod refactors its tangent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RodSolver {
+    /// Full Newton: a fresh tangent and factorisation at every iteration.
+    Newton,
+    /// Keep the factorisation across iterations and steps while it
+    /// converges: refactor when a step needs more than `refactor_after`
+    /// iterations or an increment fails to halve. Most steps of a smooth
+    /// motion then cost gradient evaluations and solves only.
+    Lazy { refactor_after: usize },
+    /// One linearised solve per step with a fresh tangent, no iteration
+    /// (Rosenbrock-like): cheapest, energy no longer exactly conserved.
+    Linearised,
+}
+
+impl Default for RodSolver {
+    fn default() -> Self {
+        RodSolver::Lazy { refactor_after: 4 }
+    }
+}
+
+/// Newton settings of a [`RodTube`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RodOptions {
+    pub solver: RodSolver,
+    /// Converged when the largest increment is below `tolerance × L`
+    /// (dimensionless; default 1e-10).
+    pub tolerance: f64,
+    /// Iterations before a step fails with [`TubeError::NotConverged`].
+    pub max_iterations: usize,
+    /// Controlled numerical dissipation `χ ≥ 0` (dimensionless): each step
+    /// adds the force `χ/2 H_R Δy` per quadrature point (`H_R = R H₀ Rᵀ`: the
+    /// energy's Hessian at rest turned by the section's rotation `R`, so
+    /// rigid motion dissipates nothing; `Δy` the step's strain change),
+    /// which removes `χ/2 Δyᵀ H_R Δy ≥ 0` of energy. A mode of frequency `ω` gets the damping
+    /// ratio `χ ω dt / 4`: the stiff, nearly massless modes of the director
+    /// (`ω dt ≫ 1`), which the midpoint rule would leave flipping sign
+    /// every step, are removed in a few steps, while the first bending mode
+    /// of the soft rod at `dt = 1/60` s keeps 99.8 % of its amplitude a
+    /// period. `χ = 0` conserves energy exactly. Default 0.1.
+    pub dissipation: f64,
+}
+
+impl Default for RodOptions {
+    fn default() -> Self {
+        Self {
+            solver: RodSolver::default(),
+            tolerance: 1e-10,
+            max_iterations: 30,
+            dissipation: 0.1,
+        }
+    }
+}
+
+impl RodOptions {
+    fn validate(&self) -> Result<()> {
+        check_positive("tolerance", self.tolerance)?;
+        check_finite("dissipation", &[self.dissipation])?;
+        if self.dissipation < 0.0 {
+            return Err(TubeError::InvalidParameter {
+                field: "dissipation",
+                value: self.dissipation,
+                reason: "must be >= 0",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(TubeError::InvalidParameter {
+                field: "max_iterations",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        if let RodSolver::Lazy { refactor_after: 0 } = self.solver {
+            return Err(TubeError::InvalidParameter {
+                field: "refactor_after",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Work counters since construction (for benchmarks and the report).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RodStats {
+    /// Newton solves (one per increment).
+    pub iterations: u64,
+    /// Tangent assemblies and factorisations.
+    pub refactors: u64,
+    /// Iterations of the last step.
+    pub last_iterations: usize,
+}
+
+/// One Gauss point of the reference element: weight and the basis'
+/// values and first derivatives in `s` for the scaled DOFs (`N'/h` \[1/m\]).
+#[derive(Clone, Copy, Debug)]
+struct QuadPoint {
+    weight: f64,
+    value: [f64; 6],
+    d1: [f64; 6],
+}
+
+/// A point torque \[N·m\] at local coordinate `xi` of element `element`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PointTorque {
+    element: usize,
+    xi: f64,
+    torque: Vector3<f64>,
+}
+
+/// A support as the rod holds it.
+#[derive(Clone, Copy, Debug)]
+struct RodSupport {
+    node: usize,
+    kind: SupportKind,
+    holds: Holds,
+    /// Targets of the node's scaled axis rows (`p`, `h p'`, `h² p''`), total \[m\].
+    target: [Vector3<f64>; 3],
+    /// The clamp frame; its third column is the director held.
+    frame: Rotation3<f64>,
+}
+
+/// Section rigidities of a rod, to give them directly (a cable with
+/// measured stiffnesses, or the inextensible limit): `EA`, `κGA` \[N\],
+/// `EI`, `GJ` [N·m²].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RodRigidities {
+    pub ea: f64,
+    pub kga: f64,
+    pub ei: f64,
+    pub gj: f64,
+}
+
+impl RodRigidities {
+    fn validate(&self) -> Result<()> {
+        check_positive("ea", self.ea)?;
+        check_positive("kga", self.kga)?;
+        check_positive("ei", self.ei)?;
+        check_positive("gj", self.gj)
+    }
+}
+
+/// Vector row of axis DOF `k` (0 value, 1 `h p'`, 2 `h² p''`) of node `j`.
+#[inline]
+pub(crate) fn axis_row(j: usize, k: usize) -> usize {
+    6 * j + k
+}
+
+/// Vector row of director DOF `k` of node `j`.
+#[inline]
+pub(crate) fn director_row(j: usize, k: usize) -> usize {
+    6 * j + 3 + k
+}
+
+/// The large-deformation rod (see the module docs).
+#[derive(Clone, Debug)]
+pub struct RodTube {
+    beam: BeamConfig,
+    /// The shared view for [`TubeModel::config`] (as [`crate::beam::BeamTube`]'s).
+    config: TubeConfig,
+    section: Section,
+    rigidities: RodRigidities,
+    density: Density,
+    options: RodOptions,
+    h: f64,
+    rest_frame: Rotation3<f64>,
+    origin: Vector3<f64>,
+    quad: Vec<QuadPoint>,
+    /// Vector rows: per node `p`, `h p'`, `h² p''`, `n`, `h n'`, `h² n''`
+    /// (total, \[m\] and dimensionless), and their rates.
+    x: Vec<[f64; 3]>,
+    v: Vec<[f64; 3]>,
+    /// `x` at the start of the (sub-)step being solved.
+    x_start: Vec<[f64; 3]>,
+    /// `x`, `v` before the step (restored if it fails).
+    x_saved: Vec<[f64; 3]>,
+    v_saved: Vec<[f64; 3]>,
+    /// Mean velocity over the last (sub-)step, `(x₁ - x₀)/dt`: the
+    /// predictor, and the velocity reported for the director.
+    v_mid: Vec<[f64; 3]>,
+    v_mid_saved: Vec<[f64; 3]>,
+    /// `∂²ψ/∂y²` at rest (positive semi-definite): the metric of the
+    /// controlled dissipation.
+    rest_hessian: energy::Hessian,
+    /// The rest tangent (unit).
+    rest_tangent: Vector3<f64>,
+    /// Round-off level of the internal forces on one row \[N\].
+    residual_floor: f64,
+    /// `(p', n, n')` and `ψ` at each Gauss point of `x`, and of the Newton iterate.
+    strain: Vec<Strain>,
+    psi: Vec<f64>,
+    trial_strain: Vec<Strain>,
+    trial_psi: Vec<f64>,
+    mass: SymBand,
+    /// The tangent last assembled (held rows included).
+    tangent: SymBand,
+    /// `tangent` with held rows made identity: what `factor` factors.
+    work: SymBand,
+    factor: BandedLdlt,
+    factor_valid: bool,
+    /// Generalised forces \[N\] (point forces, force density) on the rows,
+    /// now and at the start of the step.
+    load: Vec<[f64; 3]>,
+    load_prev: Vec<[f64; 3]>,
+    load_changed: bool,
+    torques: Vec<PointTorque>,
+    torque_density: Vector3<f64>,
+    /// `∫ φ_r ds` per scalar row of one field (the load vector of a unit density).
+    dens_scalar: Vec<f64>,
+    densities: Densities,
+    supports: Vec<RodSupport>,
+    /// Twist `φ` \[rad\] per scaled row (`φ`, `h φ'`, `h² φ''`).
+    twist: LaneSystem<1>,
+    /// The Bishop frame at `s = 0` (third column the unit director there).
+    base: Rotation3<f64>,
+    res: Vec<f64>,
+    dx: Vec<f64>,
+    rhs: Vec<f64>,
+    tmp: Vec<f64>,
+    /// `x - x_start` (flat).
+    moved: Vec<f64>,
+    /// Residual at the end of the last step or static solve \[N\].
+    last_residual: Vec<[f64; 3]>,
+    stats: RodStats,
+    time: f64,
+    steps: u64,
+    epoch: u64,
+}
+
+impl RodTube {
+    /// Build a rod with default Newton settings and the rigidities of the
+    /// beam's material and annulus. `beam.theory` is not used (the rod is
+    /// always shear-flexible). Straight rest shapes.
+    pub fn new(beam: BeamConfig) -> Result<Self> {
+        Self::with_options(beam, RodOptions::default())
+    }
+
+    /// Build a rod with the given Newton settings.
+    pub fn with_options(beam: BeamConfig, options: RodOptions) -> Result<Self> {
+        let (_, _, r) = crate::beam::prepare(&beam)?;
+        let rig = RodRigidities {
+            ea: r.ea,
+            kga: r.kga,
+            ei: r.ei,
+            gj: r.gj,
+        };
+        Self::with_rigidities(beam, options, rig)
+    }
+
+    /// Build a rod with rigidities given directly (the beam's material then
+    /// gives the density and damping only).
+    pub fn with_rigidities(
+        beam: BeamConfig,
+        options: RodOptions,
+        rigidities: RodRigidities,
+    ) -> Result<Self> {
+        options.validate()?;
+        rigidities.validate()?;
+        let (config, section, r) = crate::beam::prepare(&beam)?;
+        let rest_frame = beam
+            .rest
+            .straight_frame()
+            .ok_or(TubeError::UnsupportedRestShape {
+                model: "RodTube",
+                use_instead: "CurvedTube (linear)",
+            })?;
+        let m = beam.material;
+        if m.stiffness_damping != 0.0 {
+            return Err(TubeError::InvalidParameter {
+                field: "stiffness_damping",
+                value: m.stiffness_damping,
+                reason: "the rod takes mass-proportional damping only (its stiffness changes with the shape)",
+            });
+        }
+        // One quintic element cannot keep its director's length through a
+        // bend of 90° or more (it collapses mid-element): two and up can.
+        if beam.elements < 2 {
+            return Err(TubeError::InvalidElementCount {
+                elements: beam.elements,
+                min: 2,
+                max: crate::MAX_ELEMENTS,
+            });
+        }
+        let origin = beam.rest.position(0.0);
+        let nelt = beam.elements;
+        let h = config.element_length();
+        let e = ReferenceElement::new();
+        let rows = 6 * (nelt + 1);
+        let n = 3 * rows;
+        let mut mass = SymBand::zeros(n, 35);
+        for el in 0..nelt {
+            for a in 0..6 {
+                for b in 0..6 {
+                    let (ja, ka, jb, kb) = (el + a / 3, a % 3, el + b / 3, b % 3);
+                    for (field, inertia) in [(0, r.rho_a), (1, r.rho_i)] {
+                        let (ra, rb) = if field == 0 {
+                            (axis_row(ja, ka), axis_row(jb, kb))
+                        } else {
+                            (director_row(ja, ka), director_row(jb, kb))
+                        };
+                        if ra >= rb {
+                            for c in 0..3 {
+                                mass.add(3 * ra + c, 3 * rb + c, inertia * h * e.mass[a][b]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Twist: ρJ h M̂ and GJ Ŝ / h, held where a support holds rotation.
+        let trows = 3 * (nelt + 1);
+        let (mut mt, mut kt) = (SymBand::zeros(trows, 5), SymBand::zeros(trows, 5));
+        for el in 0..nelt {
+            for a in 0..6 {
+                for b in 0..=a {
+                    mt.add(3 * el + a, 3 * el + b, r.rho_j * h * e.mass[a][b]);
+                    kt.add(
+                        3 * el + a,
+                        3 * el + b,
+                        rigidities.gj / h * e.stiffness[a][b],
+                    );
+                }
+            }
+        }
+        let mut twist_held = Vec::new();
+        for s in &beam.supports {
+            if s.holds.holds(Field::Rotation) {
+                let ks: &[usize] = match s.kind {
+                    SupportKind::Fixed => &[0],
+                    SupportKind::PaperClamp => &[0, 1, 2],
+                };
+                twist_held.extend(ks.iter().map(|k| 3 * s.node + k));
+            }
+        }
+        let twist = LaneSystem::new(
+            mt,
+            kt,
+            m.mass_damping,
+            0.0,
+            &twist_held,
+            beam.newmark,
+            "G_twist",
+        )?;
+        let quad = crate::quadrature::gauss_legendre(QUADRATURE_POINTS)
+            .into_iter()
+            .map(|(xi, w)| {
+                let d1 = crate::basis::first_derivatives(xi);
+                QuadPoint {
+                    weight: w,
+                    value: crate::basis::values(xi),
+                    d1: d1.map(|v| v / h),
+                }
+            })
+            .collect();
+        let t = rest_frame * Vector3::z();
+        let supports = beam
+            .supports
+            .iter()
+            .map(|s| RodSupport {
+                node: s.node,
+                kind: s.kind,
+                holds: s.holds,
+                target: [origin + t * (s.node as f64 * h), t * h, Vector3::zeros()],
+                frame: rest_frame,
+            })
+            .collect();
+        let nq = nelt * QUADRATURE_POINTS;
+        let density = Density {
+            ea: rigidities.ea,
+            kga: rigidities.kga,
+            ei: rigidities.ei,
+            // Between the bending scale `EI/h²` (the gauge's radial stiffness
+            // must hold the director's length against the bending terms) and
+            // `κGA` (its transverse curvature `2 k_g (|n|² - 1)`, negative
+            // where `|n| < 1`, must stay below the physical stiffnesses).
+            gauge: (rigidities.kga * rigidities.ei).sqrt() / h,
+        };
+        let mut rod = Self {
+            density,
+            rigidities,
+            options,
+            h,
+            rest_frame,
+            origin,
+            quad,
+            x: vec![[0.0; 3]; rows],
+            v: vec![[0.0; 3]; rows],
+            x_start: vec![[0.0; 3]; rows],
+            x_saved: vec![[0.0; 3]; rows],
+            v_saved: vec![[0.0; 3]; rows],
+            v_mid: vec![[0.0; 3]; rows],
+            v_mid_saved: vec![[0.0; 3]; rows],
+            rest_hessian: density
+                .hessian(&[t, t, Vector3::zeros()])
+                .expect("the rest state has a unit director"),
+            rest_tangent: t,
+            residual_floor: 1e3
+                * f64::EPSILON
+                * h
+                * (rigidities.ea + 2.0 * rigidities.kga + rigidities.ei / (h * h)),
+            strain: vec![[Vector3::zeros(); 3]; nq],
+            psi: vec![0.0; nq],
+            trial_strain: vec![[Vector3::zeros(); 3]; nq],
+            trial_psi: vec![0.0; nq],
+            tangent: SymBand::zeros(n, 35),
+            work: SymBand::zeros(n, 35),
+            factor: BandedLdlt::factor(&SymBand::zeros(0, 1), "F_rod")?,
+            factor_valid: false,
+            mass,
+            load: vec![[0.0; 3]; rows],
+            load_prev: vec![[0.0; 3]; rows],
+            load_changed: false,
+            torques: Vec::new(),
+            torque_density: Vector3::zeros(),
+            dens_scalar: e.assembled_load(nelt, h),
+            densities: Densities::default(),
+            supports,
+            twist,
+            base: rest_frame,
+            res: vec![0.0; n],
+            dx: vec![0.0; n],
+            rhs: vec![0.0; n],
+            tmp: vec![0.0; n],
+            moved: vec![0.0; n],
+            last_residual: vec![[0.0; 3]; rows],
+            stats: RodStats::default(),
+            time: 0.0,
+            steps: 0,
+            epoch: 0,
+            beam,
+            config,
+            section,
+        };
+        rod.reset_state();
+        Ok(rod)
+    }
+
+    /// The beam configuration the rod was built with.
+    pub fn beam(&self) -> &BeamConfig {
+        &self.beam
+    }
+
+    /// The section constants of the annulus.
+    pub fn section(&self) -> &Section {
+        &self.section
+    }
+
+    /// The rigidities in use.
+    pub fn rigidities(&self) -> RodRigidities {
+        self.rigidities
+    }
+
+    /// Newton settings.
+    pub fn options(&self) -> RodOptions {
+        self.options
+    }
+
+    /// Change the Newton settings (the next step refactors).
+    pub fn set_options(&mut self, options: RodOptions) -> Result<()> {
+        options.validate()?;
+        self.options = options;
+        self.factor_valid = false;
+        Ok(())
+    }
+
+    /// Work counters (iterations, refactorisations).
+    pub fn stats(&self) -> RodStats {
+        self.stats
+    }
+
+    /// The Bishop frame at `s = 0`: the frame `φ` is measured from (third
+    /// column the unit director).
+    pub fn base_frame(&self) -> Rotation3<f64> {
+        self.base
+    }
+
+    /// Twist angle `φ(s)` \[rad\] of the section about the director,
+    /// relative to the parallel-transported frame.
+    pub fn twist_at(&self, s: f64) -> Result<f64> {
+        let (e, xi) = self.config.locate(s)?;
+        let nb = crate::basis::values(xi);
+        Ok((0..6).map(|k| nb[k] * self.twist.x[3 * e + k][0]).sum())
+    }
+
+    /// Unit director `d(s)` (the section normal).
+    pub fn director_at(&self, s: f64) -> Result<Vector3<f64>> {
+        let (e, xi) = self.config.locate(s)?;
+        Ok(self.field_rows(&self.x, 1, e, xi)[0].normalize())
+    }
+
+    /// Field `f` (0 axis, 1 director) of element `e` at `xi`: value, d/ds, d²/ds².
+    fn field_rows(&self, x: &[[f64; 3]], f: usize, e: usize, xi: f64) -> [Vector3<f64>; 3] {
+        let b = crate::basis::evaluate(xi);
+        let h = self.h;
+        let mut out = [Vector3::zeros(); 3];
+        for k in 0..6 {
+            let (j, kk) = (e + k / 3, k % 3);
+            let row = if f == 0 {
+                axis_row(j, kk)
+            } else {
+                director_row(j, kk)
+            };
+            let q = Vector3::from(x[row]);
+            out[0] += q * b.value[k];
+            out[1] += q * (b.d1[k] / h);
+            out[2] += q * (b.d2[k] / (h * h));
+        }
+        out
+    }
+
+    /// Rest rows (scaled, total) of node `j`: axis then director.
+    fn rest_rows(&self, j: usize) -> [Vector3<f64>; 6] {
+        let t = self.rest_frame * Vector3::z();
+        let z = Vector3::zeros();
+        [
+            self.origin + t * (j as f64 * self.h),
+            t * self.h,
+            z,
+            t,
+            z,
+            z,
+        ]
+    }
+
+    /// Rest state, zero velocity, base frame the rest frame.
+    fn reset_state(&mut self) {
+        for j in 0..=self.beam.elements {
+            let r = self.rest_rows(j);
+            for (k, rk) in r.iter().enumerate() {
+                self.x[6 * j + k] = (*rk).into();
+            }
+        }
+        self.v.iter_mut().for_each(|r| *r = [0.0; 3]);
+        self.v_mid.iter_mut().for_each(|r| *r = [0.0; 3]);
+        self.base = self.rest_frame;
+        self.twist.x.iter_mut().for_each(|r| *r = [0.0]);
+        self.twist.v.iter_mut().for_each(|r| *r = [0.0]);
+        self.twist.a.iter_mut().for_each(|r| *r = [0.0]);
+        self.refresh_strain();
+        self.time = 0.0;
+        self.steps = 0;
+        self.factor_valid = false;
+    }
+
+    /// Strains and energy densities of the current state.
+    fn refresh_strain(&mut self) {
+        for e in 0..self.beam.elements {
+            for (q, qp) in self.quad.iter().enumerate() {
+                let y = strain_of(&self.x, e, qp);
+                self.strain[e * QUADRATURE_POINTS + q] = y;
+                self.psi[e * QUADRATURE_POINTS + q] =
+                    self.density.value(&y).unwrap_or(f64::INFINITY);
+            }
+        }
+    }
+
+    fn before_load_change(&mut self) {
+        if !self.load_changed {
+            self.load_prev.copy_from_slice(&self.load);
+            self.load_changed = true;
+        }
+        self.twist.before_load_change();
+    }
+
+    /// Elastic energy of bending, stretch and shear \[J\].
+    fn elastic_axis(&self) -> f64 {
+        let mut u = 0.0;
+        for e in 0..self.beam.elements {
+            for (q, qp) in self.quad.iter().enumerate() {
+                u += qp.weight * self.h * self.psi[e * QUADRATURE_POINTS + q];
+            }
+        }
+        u
+    }
+
+    fn kinetic_axis(&self) -> f64 {
+        0.5 * self.mass.quadratic(self.v.as_flattened())
+    }
+
+    /// Interface rows (position: axis displacement; rotation: the
+    /// small-rotation vector `t × (n - t) + φ t` of the director and twist).
+    fn to_dofs(&self, x: &[[f64; 3]], twist: &[[f64; 1]], displacement: bool, out: &mut DofVector) {
+        let t = self.rest_frame * Vector3::z();
+        for j in 0..=self.beam.elements {
+            let r = self.rest_rows(j);
+            for k in 0..3 {
+                let (mut p, mut nn) = (
+                    Vector3::from(x[axis_row(j, k)]),
+                    Vector3::from(x[director_row(j, k)]),
+                );
+                if displacement {
+                    p -= r[k];
+                    nn -= r[3 + k];
+                }
+                out.position[3 * j + k] = p.into();
+                out.rotation[3 * j + k] = (t.cross(&nn) + t * twist[3 * j + k][0]).into();
+            }
+        }
+    }
+}
+
+/// `(p', n, n')` of element `e` at Gauss point `qp` of the rows `x`.
+fn strain_of(x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
+    let mut y = [Vector3::zeros(); 3];
+    for k in 0..6 {
+        let (j, kk) = (e + k / 3, k % 3);
+        let p = Vector3::from(x[axis_row(j, kk)]);
+        let n = Vector3::from(x[director_row(j, kk)]);
+        y[0] += p * qp.d1[k];
+        y[1] += n * qp.value[k];
+        y[2] += n * qp.d1[k];
+    }
+    y
+}
+
+impl TubeModel for RodTube {
+    fn config(&self) -> &TubeConfig {
+        &self.config
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn step(&mut self) -> Result<()> {
+        self.step_dynamic()
+    }
+
+    fn clear_loads(&mut self) {
+        self.before_load_change();
+        self.load.iter_mut().for_each(|r| *r = [0.0; 3]);
+        self.twist.load.iter_mut().for_each(|r| *r = [0.0]);
+        self.torques.clear();
+        self.torque_density = Vector3::zeros();
+        self.densities = Densities::default();
+        self.factor_valid = false;
+    }
+
+    fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
+        check_finite("force", f.as_slice())?;
+        let (e, xi) = self.config.locate(s)?;
+        self.before_load_change();
+        let nb = crate::basis::values(xi);
+        for k in 0..6 {
+            let row = axis_row(e + k / 3, k % 3);
+            for c in 0..3 {
+                self.load[row][c] += nb[k] * f[c];
+            }
+        }
+        Ok(())
+    }
+
+    fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()> {
+        check_finite("torque", torque.as_slice())?;
+        let (element, xi) = self.config.locate(s)?;
+        self.torques.push(PointTorque {
+            element,
+            xi,
+            torque,
+        });
+        // Its direction follows the section: the tangent changes.
+        self.factor_valid = false;
+        Ok(())
+    }
+
+    fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        check_finite("force_density", q.as_slice())?;
+        self.before_load_change();
+        let change = self.densities.replace(Field::Position, q);
+        for (i, w) in self.dens_scalar.iter().enumerate() {
+            let row = axis_row(i / 3, i % 3);
+            for c in 0..3 {
+                self.load[row][c] += w * change[c];
+            }
+        }
+        Ok(())
+    }
+
+    fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()> {
+        check_finite("torque_density", q.as_slice())?;
+        self.densities.replace(Field::Rotation, q);
+        self.torque_density = q;
+        self.factor_valid = false;
+        Ok(())
+    }
+
+    fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
+        self.config.check_prescription(node, field, &dofs)?;
+        let rest = self.rest_rows(node);
+        let h = self.h;
+        let rest_frame = self.rest_frame;
+        let sup = self
+            .supports
+            .iter_mut()
+            .find(|s| s.node == node)
+            .ok_or(TubeError::NodeNotHeld { node, field })?;
+        match field {
+            Field::Position => {
+                sup.target = [
+                    rest[0] + dofs.value,
+                    rest[1] + dofs.d1 * h,
+                    rest[2] + dofs.d2 * (h * h),
+                ];
+            }
+            Field::Rotation => {
+                sup.frame = crate::geometry::rodrigues(dofs.value) * rest_frame;
+            }
+        }
+        Ok(())
+    }
+
+    fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        self.config.check_node(node)?;
+        let h = self.h;
+        match field {
+            Field::Position => {
+                let r = self.rest_rows(node);
+                let row = |k: usize| Vector3::from(self.x[axis_row(node, k)]) - r[k];
+                Ok(NodeDofs {
+                    value: row(0),
+                    d1: row(1) / h,
+                    d2: row(2) / (h * h),
+                })
+            }
+            Field::Rotation => {
+                let s = (node as f64 * h).min(self.beam.length);
+                let sample = self.field_at(Field::Rotation, s)?;
+                Ok(NodeDofs {
+                    value: sample.value,
+                    d1: sample.d1,
+                    d2: Vector3::zeros(),
+                })
+            }
+        }
+    }
+
+    fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
+        self.config.check_node(node)?;
+        let h = self.h;
+        match field {
+            Field::Position => {
+                let row = |k: usize| Vector3::from(self.v[axis_row(node, k)]);
+                Ok(NodeDofs {
+                    value: row(0),
+                    d1: row(1) / h,
+                    d2: row(2) / (h * h),
+                })
+            }
+            Field::Rotation => {
+                let s = (node as f64 * h).min(self.beam.length);
+                Ok(NodeDofs {
+                    value: self.field_at(Field::Rotation, s)?.velocity,
+                    d1: Vector3::zeros(),
+                    d2: Vector3::zeros(),
+                })
+            }
+        }
+    }
+
+    fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
+        let (e, xi) = self.config.locate(s)?;
+        match field {
+            Field::Position => {
+                let p = self.field_rows(&self.x, 0, e, xi);
+                let pv = self.field_rows(&self.v, 0, e, xi);
+                let t = self.rest_frame * Vector3::z();
+                Ok(FieldSample {
+                    value: p[0] - (self.origin + t * s),
+                    d1: p[1] - t,
+                    velocity: pv[0],
+                })
+            }
+            Field::Rotation => {
+                let frame = self.material_frame_at(s);
+                let rel = frame * self.rest_frame.inverse();
+                let n = self.field_rows(&self.x, 1, e, xi);
+                let nv = self.field_rows(&self.v_mid, 1, e, xi);
+                let len = n[0].norm();
+                let d = n[0] / len;
+                let nb = crate::basis::evaluate(xi);
+                let (mut dphi, mut phidot) = (0.0, 0.0);
+                for k in 0..6 {
+                    dphi += nb.d1[k] / self.h * self.twist.x[3 * e + k][0];
+                    phidot += nb.value[k] * self.twist.v[3 * e + k][0];
+                }
+                // Curvature d × d' and spin d × ḋ, plus the twist's rates.
+                Ok(FieldSample {
+                    value: rel.scaled_axis(),
+                    d1: d.cross(&n[1]) / len + d * dphi,
+                    velocity: d.cross(&nv[0]) / len + d * phidot,
+                })
+            }
+        }
+    }
+
+    fn energies(&self) -> Energies {
+        let (kt, ut) = self.twist.energies();
+        Energies {
+            kinetic_position: self.kinetic_axis(),
+            kinetic_rotation: kt,
+            elastic_position: self.elastic_axis(),
+            elastic_rotation: ut,
+        }
+    }
+
+    fn residual(&self, out: &mut DofVector) {
+        *out = DofVector::zeros(self.beam.elements);
+        let tw = self.twist.residual();
+        self.to_dofs(&self.last_residual, &tw, false, out);
+    }
+
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+        let (mut rows, tw) = self.rows_of(v);
+        let mut y = vec![0.0; rows.len() * 3];
+        self.tangent.mul_vec(rows.as_flattened(), &mut y);
+        rows.as_flattened_mut().copy_from_slice(&y);
+        let mut o = vec![[0.0]; tw.len()];
+        self.twist.tangent.mul_lanes(&tw, &mut o);
+        *out = DofVector::zeros(self.beam.elements);
+        self.to_dofs(&rows, &o, false, out);
+    }
+
+    fn solve_tangent(&self, b: &mut DofVector) {
+        let (mut rows, mut tw) = self.rows_of(b);
+        if self.factor_valid {
+            self.solve_work(rows.as_flattened_mut());
+        }
+        self.twist.factor.solve_lanes(&mut tw);
+        self.to_dofs(&rows, &tw, false, b);
+    }
+
+    fn factorisation_epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
+        newmark.validate()?;
+        self.twist.refactor(newmark, "G_twist")?;
+        self.beam.newmark = newmark;
+        self.config.newmark = newmark;
+        self.factor_valid = false;
+        self.epoch += 1;
+        Ok(())
+    }
+
+    fn reset(&mut self) -> Result<()> {
+        self.reset_state();
+        self.load_prev.copy_from_slice(&self.load);
+        self.load_changed = false;
+        self.twist.recompute_acceleration("M_twist")
+    }
+
+    fn solve_static(&mut self) -> Result<()> {
+        self.solve_static_rod()
+    }
+
+    fn recompute_acceleration(&mut self) -> Result<()> {
+        self.load_prev.copy_from_slice(&self.load);
+        self.load_changed = false;
+        self.update_twist_loads();
+        self.twist.recompute_acceleration("M_twist")
+    }
+
+    /// The rotation rows are read as small rotations `Θ`: the director
+    /// rows become `t + Θ × t` (value) and `Θ⁽ᵏ⁾ × t`, the twist `Θ · t`.
+    fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
+        x.check(self.beam.elements, "state")?;
+        v.check(self.beam.elements, "velocity")?;
+        let (rows, tw) = self.rows_of(x);
+        let (vrows, vtw) = self.rows_of(v);
+        for j in 0..=self.beam.elements {
+            let r = self.rest_rows(j);
+            for k in 0..6 {
+                let i = 6 * j + k;
+                self.x[i] = (r[k] + Vector3::from(rows[i])).into();
+            }
+        }
+        self.v.copy_from_slice(&vrows);
+        self.v_mid.copy_from_slice(&vrows);
+        self.twist.x.copy_from_slice(&tw);
+        self.twist.v.copy_from_slice(&vtw);
+        self.refresh_strain();
+        if self.psi.iter().any(|p| !p.is_finite()) {
+            self.reset_state();
+            return Err(TubeError::InvalidParameter {
+                field: "state",
+                value: 0.0,
+                reason: "gives a zero director somewhere",
+            });
+        }
+        let d0 = Vector3::from(self.x[director_row(0, 0)]).normalize();
+        let turn = Rotation3::rotation_between(&(self.rest_frame * Vector3::z()), &d0)
+            .unwrap_or_else(Rotation3::identity);
+        self.base = turn * self.rest_frame;
+        self.time = 0.0;
+        self.steps = 0;
+        self.factor_valid = false;
+        self.recompute_acceleration()
+    }
+
+    fn total_energy(&self) -> f64 {
+        self.kinetic_axis() + self.elastic_axis() + self.twist.total_energy()
+    }
+
+    fn load_work(&self) -> f64 {
+        let mut w = 0.0;
+        for j in 0..=self.beam.elements {
+            let r = self.rest_rows(j);
+            for k in 0..3 {
+                let i = axis_row(j, k);
+                w += (Vector3::from(self.x[i]) - r[k]).dot(&Vector3::from(self.load[i]));
+            }
+        }
+        w + self.twist.load_work()
+    }
+
+    /// Prescribed motion away from rest, and torque loads (their work
+    /// depends on the path in 3-D): both do work the guard cannot count.
+    fn is_driven(&self) -> bool {
+        let moved = self.supports.iter().any(|s| {
+            let r = self.rest_rows(s.node);
+            s.target[..] != r[..3] || s.frame != self.rest_frame
+        });
+        moved
+            || !self.torques.is_empty()
+            || self.torque_density != Vector3::zeros()
+            || self.twist.driven()
+    }
+
+    fn sample_into(&self, out: &mut [crate::FrameSample]) {
+        self.sample_frames_rod(out);
+    }
+
+    fn sample_frames(&self, out: &mut [crate::FrameSample]) -> Result<()> {
+        self.sample_frames_rod(out);
+        Ok(())
+    }
+
+    fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
+        let (e, xi) = self.config.locate(s)?;
+        Ok(self.field_rows(&self.x, 0, e, xi)[0])
+    }
+
+    fn tangent_at(&self, s: f64) -> Result<Vector3<f64>> {
+        let (e, xi) = self.config.locate(s)?;
+        Ok(self.field_rows(&self.x, 0, e, xi)[1])
+    }
+
+    fn rotation_at(&self, s: f64) -> Result<Vector3<f64>> {
+        Ok(self.field_at(Field::Rotation, s)?.value)
+    }
+
+    fn frame_at(&self, s: f64) -> Result<Rotation3<f64>> {
+        self.config.locate(s)?;
+        Ok(self.material_frame_at(s))
+    }
+
+    fn node_frames(&self, out: &mut [crate::FrameSample]) -> Result<()> {
+        let last = self.beam.elements;
+        if out.len() != last + 1 {
+            return Err(TubeError::LengthMismatch {
+                name: "node_frames.out",
+                got: out.len(),
+                expected: last + 1,
+            });
+        }
+        for (j, sample) in out.iter_mut().enumerate() {
+            let s = (j as f64 * self.h).min(self.beam.length);
+            *sample = crate::FrameSample {
+                s,
+                position: Vector3::from(self.x[axis_row(j, 0)]),
+                frame: self.material_frame_at(s),
+            };
+        }
+        Ok(())
+    }
+}
+
+impl RodTube {
+    /// Interface rows to internal rows (director `Θ × t`) and twist (`Θ · t`).
+    fn rows_of(&self, v: &DofVector) -> (Vec<[f64; 3]>, Vec<[f64; 1]>) {
+        let t = self.rest_frame * Vector3::z();
+        let nodes = self.beam.elements + 1;
+        let mut rows = vec![[0.0; 3]; 6 * nodes];
+        let mut tw = vec![[0.0]; 3 * nodes];
+        for j in 0..nodes {
+            for k in 0..3 {
+                let th = Vector3::from(v.rotation[3 * j + k]);
+                rows[axis_row(j, k)] = v.position[3 * j + k];
+                rows[director_row(j, k)] = th.cross(&t).into();
+                tw[3 * j + k] = [th.dot(&t)];
+            }
+        }
+        (rows, tw)
+    }
+}

@@ -1,0 +1,746 @@
+//! The rod's Newton iterations: residual, tangent, constraints, the
+//! dynamic step and the static solve (see the module docs of [`super`]).
+
+use super::{QUADRATURE_POINTS, RodSolver, RodTube, axis_row, director_row, strain_of};
+use crate::Field;
+use crate::error::{Result, TubeError};
+use crate::params::SupportKind;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+/// What the residual balances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Mode {
+    /// The midpoint step, `c_m = 2/dt² + α/dt`.
+    Dynamic { cm: f64 },
+    /// Statics under `lambda ×` the loads.
+    Static { lambda: f64 },
+}
+
+/// Flat index of scalar DOF: vector row `r`, component `c`.
+#[inline]
+fn flat(row: usize, c: usize) -> usize {
+    3 * row + c
+}
+
+/// How many axis rows (value, `h p'`, `h² p''`) a support holding position holds.
+fn held_orders(kind: SupportKind) -> usize {
+    match kind {
+        SupportKind::PaperClamp => 3,
+        SupportKind::Fixed => 1,
+    }
+}
+
+impl RodTube {
+    /// Visit the held scalar rows (flat indices).
+    fn for_held(&self, mut held: impl FnMut(usize)) {
+        for s in &self.supports {
+            let j = s.node;
+            if s.holds.holds(Field::Position) {
+                let orders = held_orders(s.kind);
+                for k in 0..orders {
+                    (0..3).for_each(|c| held(flat(axis_row(j, k), c)));
+                }
+            }
+            if s.holds.holds(Field::Rotation) {
+                (0..3).for_each(|c| held(flat(director_row(j, 0), c)));
+            }
+        }
+    }
+
+    /// Put the held rows of `x` at their targets (the clamp's director is
+    /// its frame's third axis, of unit length).
+    fn apply_targets(&mut self) {
+        for s in &self.supports {
+            let j = s.node;
+            if s.holds.holds(Field::Position) {
+                let orders = held_orders(s.kind);
+                for k in 0..orders {
+                    self.x[axis_row(j, k)] = s.target[k].into();
+                }
+            }
+            if s.holds.holds(Field::Rotation) {
+                self.x[director_row(j, 0)] = (s.frame * Vector3::z()).into();
+            }
+        }
+    }
+
+    /// Residual (into `res`, global, held rows included) and, if asked, the
+    /// tangent (into `tangent`) at the iterate `x`; strains into `trial_*`.
+    #[cfg(test)]
+    pub(super) fn evaluate_public(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
+        self.evaluate(mode, with_tangent)
+    }
+
+    fn evaluate(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
+        let h = self.h;
+        let n = self.res.len();
+        let x = std::mem::take(&mut self.x);
+        let out = self.evaluate_at(&x, mode, with_tangent, n, h);
+        self.x = x;
+        out
+    }
+
+    fn evaluate_at(
+        &mut self,
+        x: &[[f64; 3]],
+        mode: Mode,
+        with_tangent: bool,
+        n: usize,
+        h: f64,
+    ) -> Result<()> {
+        if with_tangent {
+            self.tangent.fill_zero();
+        }
+        // Loads and inertia.
+        let (lambda, half) = match mode {
+            Mode::Dynamic { cm } => {
+                // Inertia in increment form: `M (x₁ - x₀)` is small, so
+                // no cancellation between two large terms.
+                for ((d, a), b) in self
+                    .moved
+                    .iter_mut()
+                    .zip(x.as_flattened())
+                    .zip(self.x_start.as_flattened())
+                {
+                    *d = a - b;
+                }
+                self.mass.mul_vec(&self.moved, &mut self.tmp);
+                let blend = if self.load_changed { 0.5 } else { 0.0 };
+                let (l, lp) = (self.load.as_flattened(), self.load_prev.as_flattened());
+                for i in 0..n {
+                    let f = (1.0 - blend) * l[i] + blend * lp[i];
+                    self.res[i] = f + self.rhs[i] - cm * self.tmp[i];
+                }
+                if with_tangent {
+                    self.tangent.add_scaled(&self.mass, cm);
+                }
+                (1.0, 0.5)
+            }
+            Mode::Static { lambda } => {
+                let l = self.load.as_flattened();
+                for i in 0..n {
+                    self.res[i] = lambda * l[i];
+                }
+                (lambda, 1.0)
+            }
+        };
+        let nelt = self.beam.elements;
+        let density = self.density;
+        let tq = self.torque_density * lambda;
+        let chi = self.options.dissipation;
+        for e in 0..nelt {
+            for q in 0..QUADRATURE_POINTS {
+                let qp = self.quad[q];
+                let idx = e * QUADRATURE_POINTS + q;
+                let y1 = strain_of(x, e, &qp);
+                let collapsed = || TubeError::Diverged { step: self.steps };
+                let psi1 = density.value(&y1).ok_or_else(collapsed)?;
+                let (mut g, hess, n_load) = match mode {
+                    Mode::Dynamic { .. } => {
+                        let (y0, psi0) = (self.strain[idx], self.psi[idx]);
+                        let g = density
+                            .discrete_gradient(&y0, psi0, &y1, psi1, h)
+                            .ok_or_else(collapsed)?;
+                        let mid = [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5);
+                        let hess = if with_tangent {
+                            density.average_hessian(&y0, &y1)
+                        } else {
+                            None
+                        };
+                        (g, hess, mid[1])
+                    }
+                    Mode::Static { .. } => {
+                        let (_, g) = density.gradient(&y1).ok_or_else(collapsed)?;
+                        let hess = if with_tangent {
+                            density.hessian(&y1)
+                        } else {
+                            None
+                        };
+                        (g, hess, y1[1])
+                    }
+                };
+                // Controlled dissipation `χ/2 H_R Δy` (see `RodOptions::dissipation`):
+                // the rest Hessian turned with the section, `H_R = R H₀ Rᵀ`, so
+                // a rigid rotation of any section dissipates nothing.
+                let metric = match mode {
+                    Mode::Dynamic { .. } if chi > 0.0 => {
+                        let y0 = self.strain[idx];
+                        let turn =
+                            Rotation3::rotation_between(&self.rest_tangent, &(y0[1] + y1[1]))
+                                .unwrap_or_else(Rotation3::identity);
+                        let r = turn.matrix();
+                        let hr = self
+                            .rest_hessian
+                            .blocks
+                            .map(|row| row.map(|b| r * b * r.transpose()));
+                        let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
+                        for a in 0..3 {
+                            for c in 0..3 {
+                                g[a] += hr[a][c] * dy[c] * (0.5 * chi);
+                            }
+                        }
+                        Some(hr)
+                    }
+                    _ => None,
+                };
+                self.trial_strain[idx] = y1;
+                self.trial_psi[idx] = psi1;
+                let wh = qp.weight * h;
+                // A distributed torque turns the director.
+                let (tg, tk) = torque_force(tq, &n_load);
+                g[1] -= tg;
+                let shape = ElementShape::at(&qp.value, &qp.d1);
+                for l in 0..12 {
+                    let f = shape.combine(l, &g) * wh;
+                    let row = 6 * e + l;
+                    for c in 0..3 {
+                        self.res[flat(row, c)] -= f[c];
+                    }
+                }
+                if let Some(mut hs) = hess {
+                    hs.blocks[1][1] += tk * half;
+                    if let Some(hr) = metric {
+                        for a in 0..3 {
+                            for c in 0..3 {
+                                hs.blocks[a][c] += hr[a][c] * (0.5 * chi);
+                            }
+                        }
+                    }
+                    for r in hs.blocks.iter_mut().flatten() {
+                        *r *= wh;
+                    }
+                    shape.add_tangent(&mut self.tangent, e, &hs.blocks);
+                }
+            }
+        }
+        // Point torques turn the director at their points.
+        for i in 0..self.torques.len() {
+            let pt = self.torques[i];
+            let nb = crate::basis::values(pt.xi);
+            let mut n = Vector3::zeros();
+            for k in 0..6 {
+                let row = director_row(pt.element + k / 3, k % 3);
+                let q = Vector3::from(x[row]);
+                n += match mode {
+                    Mode::Dynamic { .. } => (q + Vector3::from(self.x_start[row])) * (0.5 * nb[k]),
+                    Mode::Static { .. } => q * nb[k],
+                };
+            }
+            let (tg, tk) = torque_force(pt.torque * lambda, &n);
+            for k in 0..6 {
+                let row = director_row(pt.element + k / 3, k % 3);
+                for c in 0..3 {
+                    self.res[flat(row, c)] += tg[c] * nb[k];
+                }
+            }
+            if with_tangent {
+                let z = Matrix3::zeros();
+                let blocks = [[z, z, z], [z, tk * half, z], [z, z, z]];
+                ElementShape::at(&nb, &[0.0; 6]).add_tangent(
+                    &mut self.tangent,
+                    pt.element,
+                    &blocks,
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Factor the current tangent (plus `shift × M`) with the held rows made identity.
+    fn factor_work(&mut self, shift: f64) -> Result<()> {
+        let mut work = std::mem::replace(&mut self.work, crate::banded::SymBand::zeros(0, 0));
+        work.copy_from(&self.tangent);
+        if shift != 0.0 {
+            work.add_scaled(&self.mass, shift);
+        }
+        self.for_held(|i| work.hold(i));
+        self.work = work;
+        self.factor_valid = false;
+        self.factor.refactor(&self.work, "F_rod")?;
+        self.factor_valid = true;
+        self.stats.refactors += 1;
+        self.epoch += 1;
+        Ok(())
+    }
+
+    /// `b ← F̃⁻¹ b` with the current factorisation; `zero_held` puts the
+    /// held rows of `b` to zero first (a Newton increment keeps the targets).
+    pub(super) fn solve_constrained(&self, b: &mut [f64], zero_held: bool) {
+        if zero_held {
+            self.for_held(|i| b[i] = 0.0);
+        }
+        self.factor.solve_in_place(b);
+    }
+
+    /// `b ← F⁻¹ b` for [`crate::TubeModel::solve_tangent`].
+    pub(super) fn solve_work(&self, b: &mut [f64]) {
+        self.solve_constrained(b, false);
+    }
+
+    /// Newton on `mode` from the current `x` (targets applied). Returns the
+    /// iterations; on error `x` is not restored (the callers do).
+    ///
+    /// Converged when the largest increment is below `tolerance × L` (or
+    /// below 1000 times that and no longer shrinking), or when the
+    /// residual is down to the round-off of the internal forces
+    /// (`residual_floor`: the softest DOFs of a stiff rod, the director's
+    /// second derivatives, then have increments far above the tolerance
+    /// that are noise). A static tangent that is not positive definite (far
+    /// from equilibrium) is shifted by `μ M`, Levenberg-Marquardt style, `μ`
+    /// halved as the iteration settles.
+    fn newton(&mut self, mode: Mode, solver: RodSolver, max_iterations: usize) -> Result<usize> {
+        let tol = self.options.tolerance * self.beam.length;
+        let mut last = f64::INFINITY;
+        let mut ratio = 0.0;
+        let mut it = 0;
+        let mut shift = 0.0;
+        loop {
+            let refactor = match solver {
+                RodSolver::Newton => true,
+                RodSolver::Linearised => it == 0,
+                RodSolver::Lazy { refactor_after } => {
+                    !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
+                }
+            };
+            // Near the round-off floor increments stop shrinking: accept.
+            let stalled = last <= 1e3 * tol && ratio >= 0.5;
+            let done = it > 0 && (last <= tol || stalled || solver == RodSolver::Linearised);
+            self.evaluate(mode, refactor && !done)?;
+            if done || (it > 0 && self.free_residual() <= self.residual_floor) {
+                return Ok(it);
+            }
+            if it >= max_iterations || (it > 3 && ratio > 4.0 && last > 1e3 * tol) {
+                return Err(TubeError::NotConverged {
+                    solve: match mode {
+                        Mode::Dynamic { .. } => "the rod's step",
+                        Mode::Static { .. } => "the rod's static solve",
+                    },
+                    iterations: it,
+                    increment: last,
+                    tolerance: tol,
+                });
+            }
+            if refactor {
+                match (self.factor_work(shift), mode) {
+                    (Ok(()), _) => {
+                        if ratio < 0.5 {
+                            shift *= 0.5;
+                        }
+                    }
+                    (Err(TubeError::NotPositiveDefinite { .. }), Mode::Static { .. }) => {
+                        shift = if shift == 0.0 {
+                            self.mass_shift()
+                        } else {
+                            4.0 * shift
+                        };
+                        it += 1;
+                        ratio = 0.0;
+                        continue;
+                    }
+                    (Err(e), _) => return Err(e),
+                }
+            }
+            let mut dx = std::mem::take(&mut self.dx);
+            dx.copy_from_slice(&self.res);
+            self.solve_constrained(&mut dx, true);
+            // Damped Newton in statics: no row moves more than a tenth of the
+            // length (axis) or a tenth of a radian (director) in one
+            // iteration, so a linearisation far from the solution cannot
+            // throw the iterate into a loop of the rod.
+            let (mut big_axis, mut big_dir): (f64, f64) = (0.0, 0.0);
+            for (i, d) in dx.iter().enumerate() {
+                if (i / 3) % 6 < 3 {
+                    big_axis = big_axis.max(d.abs());
+                } else {
+                    big_dir = big_dir.max(d.abs());
+                }
+            }
+            let limit = match mode {
+                Mode::Static { .. } => (0.1 * self.beam.length / big_axis)
+                    .min(0.1 / big_dir)
+                    .min(1.0),
+                Mode::Dynamic { .. } => 1.0,
+            };
+            let mut inc: f64 = 0.0;
+            for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(dx.iter_mut()) {
+                *d *= limit;
+                *xi += *d;
+                inc = inc.max(d.abs());
+            }
+            self.dx = dx;
+            if !inc.is_finite() {
+                return Err(TubeError::Diverged { step: self.steps });
+            }
+            ratio = inc / last;
+            last = inc;
+            it += 1;
+            self.stats.iterations += 1;
+        }
+    }
+
+    /// Largest residual entry on the free rows \[N\].
+    fn free_residual(&mut self) -> f64 {
+        let mut r = std::mem::take(&mut self.dx);
+        r.copy_from_slice(&self.res);
+        self.for_held(|i| r[i] = 0.0);
+        let m = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        self.dx = r;
+        m
+    }
+
+    /// A first Levenberg-Marquardt shift: `μ M` with `μ` a thousandth of the
+    /// ratio of the largest stiffness to the largest mass on the diagonal.
+    fn mass_shift(&self) -> f64 {
+        let n = self.tangent.order();
+        let (mut k, mut m): (f64, f64) = (0.0, 0.0);
+        for i in 0..n {
+            k = k.max(self.tangent.get(i, i).abs());
+            m = m.max(self.mass.get(i, i));
+        }
+        1e-3 * k / m
+    }
+
+    /// One step (see the module docs): the midpoint step of the axis and
+    /// director, then the base frame, the twist's loads and targets and its
+    /// linear step. A midpoint step whose Newton iterations fail is split in
+    /// two halves (up to 16 sub-steps), each energy-consistent, before the
+    /// step gives up with the state unchanged.
+    pub(super) fn step_dynamic(&mut self) -> Result<()> {
+        let dt = self.beam.newmark.dt;
+        self.x_saved.copy_from_slice(&self.x);
+        self.v_saved.copy_from_slice(&self.v);
+        self.v_mid_saved.copy_from_slice(&self.v_mid);
+        if let Err(e) = self.advance(dt, 0) {
+            self.x.copy_from_slice(&self.x_saved);
+            self.v.copy_from_slice(&self.v_saved);
+            self.v_mid.copy_from_slice(&self.v_mid_saved);
+            self.factor_valid = false;
+            self.refresh_strain();
+            return Err(e);
+        }
+        self.store_residual();
+        self.transport_base();
+        self.update_twist_loads();
+        self.update_twist_targets();
+        self.twist.step();
+        if self.load_changed {
+            self.load_prev.copy_from_slice(&self.load);
+            self.load_changed = false;
+        }
+        self.time += dt;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// `dt` of midpoint steps, halved on failure down to `dt / 16`.
+    fn advance(&mut self, dt: f64, depth: u32) -> Result<()> {
+        match self.midpoint(dt) {
+            Ok(()) => Ok(()),
+            Err(e) if depth >= 4 => Err(e),
+            Err(_) => {
+                self.advance(0.5 * dt, depth + 1)?;
+                self.advance(0.5 * dt, depth + 1)
+            }
+        }
+    }
+
+    /// One midpoint step of length `dt` of the axis and director; on
+    /// failure the state is as before.
+    fn midpoint(&mut self, dt: f64) -> Result<()> {
+        let alpha = self.beam.material.mass_damping;
+        let cm = 2.0 / (dt * dt) + alpha / dt;
+        self.x_start.copy_from_slice(&self.x);
+        self.mass.mul_vec(self.v.as_flattened(), &mut self.rhs);
+        self.rhs.iter_mut().for_each(|r| *r *= 2.0 / dt);
+        // Predict with the last step's mean velocity: the velocity of a
+        // DOF with next to no inertia (the director's derivatives) flips
+        // sign every step under the midpoint rule, its mean does not.
+        for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
+            for c in 0..3 {
+                x[c] += dt * v[c];
+            }
+        }
+        self.apply_targets();
+        let (solver, max) = (self.options.solver, self.options.max_iterations);
+        match self.newton(Mode::Dynamic { cm }, solver, max) {
+            Ok(it) => self.stats.last_iterations = it,
+            Err(e) => {
+                self.x.copy_from_slice(&self.x_start);
+                self.factor_valid = false;
+                return Err(e);
+            }
+        }
+        for i in 0..self.x.len() {
+            for c in 0..3 {
+                let mean = (self.x[i][c] - self.x_start[i][c]) / dt;
+                self.v_mid[i][c] = mean;
+                self.v[i][c] = 2.0 * mean - self.v[i][c];
+            }
+        }
+        std::mem::swap(&mut self.strain, &mut self.trial_strain);
+        std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        Ok(())
+    }
+
+    fn store_residual(&mut self) {
+        for (row, r) in self.last_residual.iter_mut().zip(self.res.chunks_exact(3)) {
+            row.copy_from_slice(r);
+        }
+    }
+
+    /// Carry the base frame to the new tangent at `s = 0` by the smallest rotation.
+    fn transport_base(&mut self) {
+        let t_new = Vector3::from(self.x[director_row(0, 0)]).normalize();
+        let t_old = self.base * Vector3::z();
+        if let Some(turn) = Rotation3::rotation_between(&t_old, &t_new) {
+            self.base = turn * self.base;
+        }
+    }
+
+    /// The twist parts `τ · t` of the torque loads at the current shape.
+    pub(super) fn update_twist_loads(&mut self) {
+        if self.torques.is_empty() && self.torque_density == Vector3::zeros() {
+            return;
+        }
+        self.twist.before_load_change();
+        self.twist.load.iter_mut().for_each(|r| *r = [0.0]);
+        let h = self.h;
+        for i in 0..self.torques.len() {
+            let pt = self.torques[i];
+            let d = self.field_rows(&self.x, 1, pt.element, pt.xi)[0].normalize();
+            let nb = crate::basis::values(pt.xi);
+            for k in 0..6 {
+                self.twist.load[3 * pt.element + k][0] += nb[k] * pt.torque.dot(&d);
+            }
+        }
+        if self.torque_density != Vector3::zeros() {
+            for e in 0..self.beam.elements {
+                for q in 0..QUADRATURE_POINTS {
+                    let (w, nb) = (self.quad[q].weight, self.quad[q].value);
+                    let d = self.strain[e * QUADRATURE_POINTS + q][1].normalize();
+                    for k in 0..6 {
+                        self.twist.load[3 * e + k][0] +=
+                            w * h * nb[k] * self.torque_density.dot(&d);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Twist targets of the clamps: the angle from the parallel-transported
+    /// frame to the clamp frame about the axis, unwrapped to the nearest
+    /// turn of the current twist (so a spinning instrument winds it up).
+    fn update_twist_targets(&mut self) {
+        for i in 0..self.supports.len() {
+            let s = self.supports[i];
+            if !s.holds.holds(Field::Rotation) {
+                continue;
+            }
+            let sj = (s.node as f64 * self.h).min(self.beam.length);
+            let (_, t, r) = self.bishop_at(sj);
+            let cx = s.frame * Vector3::x();
+            let cx = (cx - t * t.dot(&cx)).normalize();
+            let psi = t.dot(&r.cross(&cx)).atan2(r.dot(&cx));
+            let current = self.twist.x[3 * s.node][0];
+            let tau = std::f64::consts::TAU;
+            let target = current + (psi - current + std::f64::consts::PI).rem_euclid(tau)
+                - std::f64::consts::PI;
+            if let Some(hd) = self.twist.held.iter_mut().find(|hd| hd.0 == 3 * s.node) {
+                hd.1 = [target];
+            }
+        }
+    }
+
+    /// Static equilibrium: Newton with load increments (halved on failure
+    /// down to 1/64 of the load), and where that fails, pseudo-transient
+    /// continuation from the last good state.
+    pub(super) fn solve_static_rod(&mut self) -> Result<()> {
+        if self.supports.is_empty() {
+            return Err(TubeError::Unconstrained {
+                field: Field::Position,
+            });
+        }
+        let saved = self.x.clone();
+        self.apply_targets();
+        let (mut lambda, mut inc) = (0.0_f64, 1.0_f64);
+        let mut ok = self.x.clone();
+        while lambda < 1.0 {
+            let trial = (lambda + inc).min(1.0);
+            match self.newton(Mode::Static { lambda: trial }, RodSolver::Newton, 40) {
+                Ok(_) => {
+                    lambda = trial;
+                    ok.copy_from_slice(&self.x);
+                    inc = (inc * 2.0).min(1.0);
+                }
+                Err(_) if inc > 1.0 / 64.0 => {
+                    self.x.copy_from_slice(&ok);
+                    inc *= 0.5;
+                }
+                Err(_) => {
+                    self.x.copy_from_slice(&ok);
+                    if let Err(e) = self.continuation() {
+                        self.x = saved;
+                        self.refresh_strain();
+                        self.factor_valid = false;
+                        return Err(e);
+                    }
+                    lambda = 1.0;
+                }
+            }
+        }
+        std::mem::swap(&mut self.strain, &mut self.trial_strain);
+        std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        self.store_residual();
+        self.v.iter_mut().for_each(|r| *r = [0.0; 3]);
+        self.v_mid.iter_mut().for_each(|r| *r = [0.0; 3]);
+        self.load_prev.copy_from_slice(&self.load);
+        self.load_changed = false;
+        self.transport_base();
+        self.update_twist_loads();
+        self.update_twist_targets();
+        self.twist.solve_static("K_twist")?;
+        self.factor_valid = false;
+        Ok(())
+    }
+
+    /// Pseudo-transient continuation under the full load: `(K + μ M) Δx = r`
+    /// with `μ` following the residual (switched evolution relaxation,
+    /// `μ ← μ ‖r‖/‖r_prev‖`): a damped implicit flow to a stable equilibrium
+    /// far from the start, Newton's method near it.
+    fn continuation(&mut self) -> Result<()> {
+        let tol = self.options.tolerance * self.beam.length;
+        let mode = Mode::Static { lambda: 1.0 };
+        self.evaluate(mode, true)?;
+        let mut mu = self.mass_shift();
+        let mut r_prev = self.free_residual();
+        let mut last = f64::INFINITY;
+        for _ in 0..5000 {
+            let r = self.free_residual();
+            if r <= self.residual_floor || last <= tol {
+                return Ok(());
+            }
+            mu *= (r / r_prev).clamp(0.1, 10.0);
+            r_prev = r;
+            if mu < 1e-12 * self.mass_shift() {
+                mu = 0.0;
+            }
+            match self.factor_work(mu) {
+                Ok(()) => {}
+                Err(TubeError::NotPositiveDefinite { .. }) => {
+                    mu = if mu == 0.0 {
+                        self.mass_shift()
+                    } else {
+                        10.0 * mu
+                    };
+                    continue;
+                }
+                Err(e) => return Err(e),
+            }
+            let mut dx = std::mem::take(&mut self.dx);
+            dx.copy_from_slice(&self.res);
+            self.solve_constrained(&mut dx, true);
+            last = 0.0;
+            for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(&dx) {
+                *xi += d;
+                last = last.max(d.abs());
+            }
+            self.dx = dx;
+            if !last.is_finite() {
+                return Err(TubeError::Diverged { step: self.steps });
+            }
+            self.stats.iterations += 1;
+            self.evaluate(mode, true)?;
+        }
+        Err(TubeError::NotConverged {
+            solve: "the rod's static solve (continuation)",
+            iterations: 5000,
+            increment: last,
+            tolerance: tol,
+        })
+    }
+}
+
+/// Generalised force of a torque `τ` on the director `n` (`δW = τ · (d ×
+/// δd)`: `g = (τ × d)/|n|` on `n`) and the symmetric part of its negative
+/// derivative, `(u dᵀ + d uᵀ)/|n|²` with `u = τ × d` (exact in a plane,
+/// where the derivative is symmetric).
+fn torque_force(tau: Vector3<f64>, a: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+    if tau == Vector3::zeros() {
+        return (Vector3::zeros(), Matrix3::zeros());
+    }
+    let l = a.norm();
+    let t = a / l;
+    let u = tau.cross(&t);
+    let k = (u * t.transpose() + t * u.transpose()) / (l * l);
+    (u / l, k)
+}
+
+/// How the 12 vector rows of an element (per node: axis `p`, `h p'`,
+/// `h² p''`, director `n`, `h n'`, `h² n''`) enter the strain `(a, n, m)` at
+/// one point: axis rows through `a = p'` with `N'/h`, director rows through
+/// `n` with `N` and `m = n'` with `N'/h`.
+struct ElementShape {
+    value: [f64; 6],
+    d1: [f64; 6],
+}
+
+impl ElementShape {
+    fn at(value: &[f64; 6], d1: &[f64; 6]) -> Self {
+        Self {
+            value: *value,
+            d1: *d1,
+        }
+    }
+
+    /// `(field, basis index)` of local row `l`.
+    #[inline]
+    fn split(l: usize) -> (usize, usize) {
+        ((l % 6) / 3, 3 * (l / 6) + l % 3)
+    }
+
+    /// `Σ_slot coef · g[slot]` for local row `l`.
+    #[inline]
+    fn combine(&self, l: usize, g: &[Vector3<f64>; 3]) -> Vector3<f64> {
+        match Self::split(l) {
+            (0, b) => g[0] * self.d1[b],
+            (_, b) => g[1] * self.value[b] + g[2] * self.d1[b],
+        }
+    }
+
+    /// The slots `(slot, coefficient)` of local row `l` (unused entries 0).
+    #[inline]
+    fn slots(&self, l: usize) -> [(usize, f64); 2] {
+        match Self::split(l) {
+            (0, b) => [(0, self.d1[b]), (0, 0.0)],
+            (_, b) => [(1, self.value[b]), (2, self.d1[b])],
+        }
+    }
+
+    /// Add `Bᵀ H B` of this point to the lower band of element `e`'s rows.
+    fn add_tangent(&self, band: &mut crate::banded::SymBand, e: usize, h: &[[Matrix3<f64>; 3]; 3]) {
+        for l in 0..12 {
+            let sl = self.slots(l);
+            for k in 0..=l {
+                let sk = self.slots(k);
+                let mut b = Matrix3::zeros();
+                for &(ra, ca) in &sl {
+                    if ca == 0.0 {
+                        continue;
+                    }
+                    for &(rb, cb) in &sk {
+                        if cb != 0.0 {
+                            b += h[ra][rb] * (ca * cb);
+                        }
+                    }
+                }
+                let (rl, rk) = (6 * e + l, 6 * e + k);
+                for c in 0..3 {
+                    let top = if k == l { c + 1 } else { 3 };
+                    for d in 0..top {
+                        band.add(flat(rl, c), flat(rk, d), b[(c, d)]);
+                    }
+                }
+            }
+        }
+    }
+}

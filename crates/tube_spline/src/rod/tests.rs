@@ -1,0 +1,380 @@
+//! The rod against independent truths: the elastica (shooting, see
+//! [`crate::exact::elastica`]), the circle of a tip moment, the linear
+//! Timoshenko beam in the small-deformation limit, energy conservation.
+
+use super::*;
+use crate::exact::elastica::Elastica;
+use crate::geometry::along_x_frame;
+use crate::testing::peer_cantilever;
+use crate::{RestShape, TubeModel};
+
+const G: f64 = 9.81;
+
+fn soft(elements: usize) -> BeamConfig {
+    peer_cantilever(elements, RestShape::along_x())
+}
+
+fn tip(rod: &RodTube) -> Vector3<f64> {
+    rod.position_at(rod.beam().length).unwrap() - rod.position_at(0.0).unwrap()
+}
+
+fn elastica_of(rod: &RodTube, rigid: bool) -> Elastica {
+    let r = rod.rigidities();
+    Elastica {
+        length: rod.beam().length,
+        ei: r.ei,
+        ea: (!rigid).then_some(r.ea),
+        kga: (!rigid).then_some(r.kga),
+        load: rod.beam().material.density * rod.section().area * G,
+        tip_force: [0.0, 0.0],
+        tip_moment: 0.0,
+    }
+}
+
+fn relative_errors(got: Vector3<f64>, want: [f64; 2]) -> (f64, f64) {
+    (
+        (got.x - want[0]).abs() / want[0].abs(),
+        (got.z - want[1]).abs() / want[1].abs(),
+    )
+}
+
+#[test]
+fn soft_cantilever_matches_the_extensible_shearable_elastica() {
+    let mut errors = Vec::new();
+    for n in [4, 8, 16] {
+        let mut rod = RodTube::new(soft(n)).unwrap();
+        rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+        rod.solve_static().unwrap();
+        let want = elastica_of(&rod, false).solve(4000, 40).unwrap();
+        errors.push(relative_errors(tip(&rod), want.position));
+    }
+    // The bound (0.1 %) at Nelt ≤ 16, and convergence with Nelt.
+    let (ex, ez) = errors[2];
+    assert!(ex < 1e-3 && ez < 1e-3, "{errors:?}");
+    assert!(
+        errors[1].0 < errors[0].0 && errors[2].0 < errors[1].0,
+        "{errors:?}"
+    );
+}
+
+#[test]
+fn stiff_stretch_and_shear_approach_the_inextensible_elastica() {
+    // EA and κGA ten times the material's: strains ~1e-3, whose effect on
+    // the tip is a tenth of the soft rod's (0.2 % in x, 0.5 % in z): within
+    // 0.1 % of the inextensible elastica, and to the elastica with these
+    // stiffnesses as closely as the soft rod.
+    let beam = soft(16);
+    let r = RodTube::new(beam.clone()).unwrap().rigidities();
+    let stiff = RodRigidities {
+        ea: r.ea * 10.0,
+        kga: r.kga * 10.0,
+        ..r
+    };
+    let mut rod = RodTube::with_rigidities(beam, RodOptions::default(), stiff).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    rod.solve_static().unwrap();
+    let inextensible = elastica_of(&rod, true).solve(4000, 40).unwrap();
+    let (ex, ez) = relative_errors(tip(&rod), inextensible.position);
+    assert!(ex < 1e-3 && ez < 1e-3, "inextensible: {ex:e} {ez:e}");
+    let same = elastica_of(&rod, false).solve(4000, 40).unwrap();
+    let (ex, ez) = relative_errors(tip(&rod), same.position);
+    assert!(ex < 1e-3 && ez < 1e-3, "same stiffness: {ex:e} {ez:e}");
+}
+
+#[test]
+fn a_tip_moment_of_two_pi_ei_over_l_rolls_a_full_circle() {
+    let mut rod = RodTube::new(soft(16)).unwrap();
+    let (l, ei) = (rod.beam().length, rod.rigidities().ei);
+    // Turning +x toward +z is about -y.
+    rod.add_point_torque(l, Vector3::new(0.0, -std::f64::consts::TAU * ei / l, 0.0))
+        .unwrap();
+    rod.solve_static().unwrap();
+    let radius = l / std::f64::consts::TAU;
+    let across = (rod.position_at(0.5 * l).unwrap() - rod.position_at(0.0).unwrap()).norm();
+    assert!(
+        (0.5 * across - radius).abs() < 1e-3 * radius,
+        "{} vs {radius}",
+        0.5 * across
+    );
+    assert!(tip(&rod).norm() < 1e-3 * radius, "tip {:?}", tip(&rod));
+    // The tip's director is back along +x, after a full turn.
+    let d = rod.director_at(l).unwrap();
+    assert!((d - Vector3::x()).norm() < 1e-3, "{d:?}");
+}
+
+#[test]
+fn small_deformations_give_the_linear_timoshenko_beam() {
+    // Gravity scaled to a 1e-6 L tip deflection: the nonlinear terms are
+    // 1e-6 of the linear ones.
+    let beam = soft(8);
+    let mut lin = crate::beam::BeamTube::new(beam.clone()).unwrap();
+    let mut rod = RodTube::new(beam).unwrap();
+    let g = Vector3::new(0.0, -1e-7 * G, -2e-7 * G);
+    lin.set_gravity(g).unwrap();
+    rod.set_gravity(g).unwrap();
+    lin.solve_static().unwrap();
+    rod.solve_static().unwrap();
+    let (a, b) = (lin.position_at(1.0).unwrap(), rod.position_at(1.0).unwrap());
+    let defl = (a - Vector3::x()).norm();
+    assert!((a - b).norm() < 1e-4 * defl, "{a:?} vs {b:?}");
+    // Released: the same motion (midpoint = trapezoidal rule for constant loads).
+    lin.clear_loads();
+    rod.clear_loads();
+    lin.recompute_acceleration().unwrap();
+    rod.recompute_acceleration().unwrap();
+    let mut worst: f64 = 0.0;
+    for _ in 0..300 {
+        lin.step().unwrap();
+        rod.step().unwrap();
+        let d = (lin.position_at(1.0).unwrap() - rod.position_at(1.0).unwrap()).norm();
+        worst = worst.max(d);
+    }
+    assert!(worst < 1e-4 * defl, "{worst:e} vs {defl:e}");
+}
+
+/// The soft cantilever released from horizontal under gravity; returns
+/// `(largest rise, final change)` of `H = T + U - fᵀx` over `seconds` and the
+/// lowest tip height.
+fn release(n: usize, dt: f64, dissipation: f64, seconds: f64) -> (f64, f64, f64, f64) {
+    let mut beam = soft(n);
+    beam.newmark = Newmark::average_acceleration(dt);
+    let options = RodOptions {
+        dissipation,
+        ..RodOptions::default()
+    };
+    let mut rod = RodTube::with_options(beam, options).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    rod.recompute_acceleration().unwrap();
+    let h0 = rod.total_energy() - rod.load_work();
+    let (mut rise, mut z_min) = (f64::NEG_INFINITY, 0.0_f64);
+    for _ in 0..(seconds / dt).round() as usize {
+        rod.step()
+            .unwrap_or_else(|e| panic!("Nelt {n}, dt {dt}: {e}"));
+        rise = rise.max(rod.total_energy() - rod.load_work() - h0);
+        z_min = z_min.min(tip(&rod).z);
+    }
+    let scale = rod.load_work().abs();
+    (
+        rise,
+        rod.total_energy() - rod.load_work() - h0,
+        z_min,
+        scale,
+    )
+}
+
+#[test]
+fn undamped_energy_consistent_release_conserves_energy() {
+    // χ = 0: the discrete gradient makes the step conserve H exactly, up to
+    // the Newton tolerance (1e-10 L per step) while the rod whips around.
+    let (rise, change, z_min, scale) = release(4, 1e-3, 0.0, 5.0);
+    assert!(z_min < -0.9, "it fell: {z_min}");
+    assert!(
+        rise < 1e-8 * scale && change.abs() < 1e-8 * scale,
+        "rise {rise:e}, change {change:e} of {scale:e} J"
+    );
+}
+
+#[test]
+fn released_from_horizontal_never_gains_energy_at_any_nelt_and_dt() {
+    // The default controlled dissipation: H only decreases, at dt = 1/60 s
+    // and 1e-3 s, at every Nelt the rod takes (2 and up; no explosion: a
+    // step that failed would panic).
+    for (n, dt, seconds) in [
+        (2, 1.0 / 60.0, 20.0),
+        (4, 1.0 / 60.0, 20.0),
+        (8, 1.0 / 60.0, 20.0),
+        (16, 1.0 / 60.0, 20.0),
+        (8, 1e-3, 5.0),
+    ] {
+        let (rise, change, z_min, scale) =
+            release(n, dt, RodOptions::default().dissipation, seconds);
+        assert!(
+            rise <= 1e-9 * scale,
+            "Nelt {n}, dt {dt}: rose by {rise:e} J"
+        );
+        assert!(
+            change < 0.0 && z_min < -0.9,
+            "Nelt {n}, dt {dt}: {change:e} J, tip down to {z_min}"
+        );
+    }
+}
+
+#[test]
+fn rigid_turns_of_the_clamp_store_no_energy() {
+    let mut rod = RodTube::new(soft(8)).unwrap();
+    for (axis, angle) in [
+        (Vector3::z(), std::f64::consts::FRAC_PI_2),
+        (Vector3::y(), std::f64::consts::PI),
+    ] {
+        // Turned in small static increments (a kinematic instrument).
+        for k in 1..=16 {
+            let th = axis * (angle * k as f64 / 16.0);
+            rod.prescribe(
+                0,
+                Field::Rotation,
+                NodeDofs {
+                    value: th,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            rod.solve_static().unwrap();
+        }
+        let e = rod.energies();
+        assert!(e.elastic_position < 1e-12, "{e:?}");
+        let want = crate::geometry::rodrigues(axis * angle) * Vector3::x();
+        assert!(
+            (tip(&rod) - want).norm() < 1e-9,
+            "{:?} vs {want:?}",
+            tip(&rod)
+        );
+        rod.reset().unwrap();
+        rod.prescribe(0, Field::Rotation, NodeDofs::default())
+            .unwrap();
+    }
+}
+
+#[test]
+fn three_full_turns_of_twist_wind_up_and_follow() {
+    let mut beam = soft(8);
+    beam.newmark = Newmark::average_acceleration(1e-3);
+    beam.material.mass_damping = 20.0;
+    let mut rod = RodTube::new(beam).unwrap();
+    let axis = along_x_frame() * Vector3::z();
+    let turns = 3.0 * std::f64::consts::TAU;
+    for k in 1..=3000 {
+        let th = axis * (turns * (k as f64 / 3000.0));
+        rod.prescribe(
+            0,
+            Field::Rotation,
+            NodeDofs {
+                value: th,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        rod.step().unwrap();
+    }
+    for _ in 0..2000 {
+        rod.step().unwrap();
+    }
+    // Free tip, no twisting load: the whole rod turns with the clamp.
+    let phi_tip = rod.twist_at(1.0).unwrap();
+    assert!((phi_tip - turns).abs() < 1e-3, "{phi_tip}");
+    let f = rod.frame_at(1.0).unwrap() * Vector3::x();
+    let want = along_x_frame() * Vector3::x();
+    assert!((f - want).norm() < 1e-3, "{f:?} vs {want:?}");
+}
+
+#[test]
+fn the_solvers_agree_and_lazy_refactors_a_quarter_as_often() {
+    let mut tips = Vec::new();
+    let mut stats = Vec::new();
+    for solver in [
+        RodSolver::Newton,
+        RodSolver::default(),
+        RodSolver::Linearised,
+    ] {
+        let mut beam = soft(8);
+        beam.newmark = Newmark::average_acceleration(1e-3);
+        let options = RodOptions {
+            solver,
+            ..RodOptions::default()
+        };
+        let mut rod = RodTube::with_options(beam, options).unwrap();
+        rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+        rod.recompute_acceleration().unwrap();
+        for _ in 0..500 {
+            rod.step().unwrap();
+        }
+        tips.push(tip(&rod));
+        stats.push(rod.stats());
+    }
+    assert!((tips[0] - tips[1]).norm() < 1e-8, "{tips:?}");
+    assert!((tips[0] - tips[2]).norm() < 1e-2, "{tips:?}");
+    assert!(stats[1].refactors * 4 < stats[0].refactors, "{stats:?}");
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let mut beam = soft(4);
+    beam.material.stiffness_damping = 0.1;
+    assert!(matches!(
+        RodTube::new(beam),
+        Err(TubeError::InvalidParameter {
+            field: "stiffness_damping",
+            ..
+        })
+    ));
+    let beam = peer_cantilever(4, RestShape::arc(Vector3::zeros(), along_x_frame(), 0.5));
+    assert!(matches!(
+        RodTube::new(beam),
+        Err(TubeError::UnsupportedRestShape { .. })
+    ));
+    let r = RodRigidities {
+        ea: 1.0,
+        kga: 0.0,
+        ei: 1.0,
+        gj: 1.0,
+    };
+    assert!(matches!(
+        RodTube::with_rigidities(soft(4), RodOptions::default(), r),
+        Err(TubeError::InvalidParameter { field: "kga", .. })
+    ));
+    let o = RodOptions {
+        tolerance: -1.0,
+        ..RodOptions::default()
+    };
+    assert!(RodTube::with_options(soft(4), o).is_err());
+    let mut rod = RodTube::new(soft(4)).unwrap();
+    assert!(
+        rod.add_point_torque(0.5, Vector3::new(f64::NAN, 0.0, 0.0))
+            .is_err()
+    );
+    assert!(
+        rod.prescribe(3, Field::Position, NodeDofs::default())
+            .is_err()
+    );
+}
+
+#[test]
+fn the_tangent_is_the_derivative_of_the_residual() {
+    // Statics: F = -∂r/∂x exactly (the analytic Hessian, checked by central
+    // differences of the residual at a random bent state).
+    let mut rod = RodTube::new(soft(3)).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    let mut rng = crate::testing::SplitMix64::new(5);
+    for row in rod.x.iter_mut() {
+        for c in row.iter_mut() {
+            *c += rng.uniform(-0.05, 0.05);
+        }
+    }
+    rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, true)
+        .unwrap();
+    let tangent = rod.tangent.clone();
+    let n = rod.res.len();
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let e = 1e-6;
+        let x0 = rod.x.clone();
+        rod.x[j / 3][j % 3] += e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rp = rod.res.clone();
+        rod.x[j / 3][j % 3] -= 2.0 * e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rm = rod.res.clone();
+        rod.x = x0;
+        for i in 0..n {
+            let fd = -(rp[i] - rm[i]) / (2.0 * e);
+            let k = if i.abs_diff(j) <= 35 {
+                tangent.get(i, j)
+            } else {
+                0.0
+            };
+            worst = worst.max((k - fd).abs() / (1.0 + fd.abs()));
+        }
+    }
+    assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
+}
