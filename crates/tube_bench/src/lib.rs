@@ -8,6 +8,7 @@ pub mod beam_race;
 pub mod chain;
 pub mod cond;
 pub mod hash;
+pub mod large;
 pub mod orders;
 pub mod release;
 pub mod report;

@@ -127,6 +127,16 @@ enum Command {
         #[arg(long)]
         hash: bool,
     },
+    /// Large deformation (report section 7): the soft cantilever through
+    /// the rod model, statics against the elastica, the release from
+    /// horizontal per solver, Nelt and dt.
+    Large {
+        /// Fewer resolutions, 2 s runs.
+        #[arg(long)]
+        quick: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Measured convergence orders in space and time against exact modes.
     Orders {
         #[arg(long)]
@@ -250,6 +260,14 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&r)?;
             if !(r.identical && r.finite) {
                 return Err("the soak runs differ or diverged".into());
+            }
+        }
+        Command::Large { quick, json } => {
+            let r = tube_bench::large::run(quick);
+            if json {
+                print_json(&r)?;
+            } else {
+                print!("{}", tube_bench::large::markdown(&r));
             }
         }
         Command::Orders { json } => {

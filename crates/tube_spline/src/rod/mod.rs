@@ -120,7 +120,9 @@ pub struct RodOptions {
     /// (`ω dt ≫ 1`), which the midpoint rule would leave flipping sign
     /// every step, are removed in a few steps, while the first bending mode
     /// of the soft rod at `dt = 1/60` s keeps 99.8 % of its amplitude a
-    /// period. `χ = 0` conserves energy exactly. Default 0.1.
+    /// period. `χ = 0` conserves energy exactly, but then nothing removes
+    /// those modes and a violent motion (the soft rod whipping after its
+    /// fall) can stall Newton's method. Default 0.1.
     pub dissipation: f64,
 }
 

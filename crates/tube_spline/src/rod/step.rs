@@ -128,7 +128,11 @@ impl RodTube {
         let density = self.density;
         let tq = self.torque_density * lambda;
         let chi = self.options.dissipation;
+        let mut local = [[0.0_f64; 36]; 36];
         for e in 0..nelt {
+            if with_tangent {
+                local.iter_mut().for_each(|r| r.fill(0.0));
+            }
             for q in 0..QUADRATURE_POINTS {
                 let qp = self.quad[q];
                 let idx = e * QUADRATURE_POINTS + q;
@@ -209,8 +213,11 @@ impl RodTube {
                     for r in hs.blocks.iter_mut().flatten() {
                         *r *= wh;
                     }
-                    shape.add_tangent(&mut self.tangent, e, &hs.blocks);
+                    shape.accumulate(&mut local, &hs.blocks);
                 }
+            }
+            if with_tangent {
+                scatter(&mut self.tangent, e, &local);
             }
         }
         // Point torques turn the director at their points.
@@ -236,11 +243,9 @@ impl RodTube {
             if with_tangent {
                 let z = Matrix3::zeros();
                 let blocks = [[z, z, z], [z, tk * half, z], [z, z, z]];
-                ElementShape::at(&nb, &[0.0; 6]).add_tangent(
-                    &mut self.tangent,
-                    pt.element,
-                    &blocks,
-                );
+                let mut local = [[0.0_f64; 36]; 36];
+                ElementShape::at(&nb, &[0.0; 6]).accumulate(&mut local, &blocks);
+                scatter(&mut self.tangent, pt.element, &local);
             }
         }
         Ok(())
@@ -285,9 +290,10 @@ impl RodTube {
     /// residual is down to the round-off of the internal forces
     /// (`residual_floor`: the softest DOFs of a stiff rod, the director's
     /// second derivatives, then have increments far above the tolerance
-    /// that are noise). A static tangent that is not positive definite (far
-    /// from equilibrium) is shifted by `μ M`, Levenberg-Marquardt style, `μ`
-    /// halved as the iteration settles.
+    /// that are noise). A tangent that is not positive definite (far from
+    /// equilibrium; in a step, the director's nearly massless modes at a
+    /// violent moment) is shifted by `μ M`, Levenberg-Marquardt style, `μ`
+    /// halved as the iteration settles: the converged step is the same.
     fn newton(&mut self, mode: Mode, solver: RodSolver, max_iterations: usize) -> Result<usize> {
         let tol = self.options.tolerance * self.beam.length;
         let mut last = f64::INFINITY;
@@ -327,7 +333,9 @@ impl RodTube {
                             shift *= 0.5;
                         }
                     }
-                    (Err(TubeError::NotPositiveDefinite { .. }), Mode::Static { .. }) => {
+                    (Err(TubeError::NotPositiveDefinite { .. }), _)
+                        if shift < 1e12 * self.mass_shift() =>
+                    {
                         shift = if shift == 0.0 {
                             self.mass_shift()
                         } else {
@@ -716,8 +724,9 @@ impl ElementShape {
         }
     }
 
-    /// Add `Bᵀ H B` of this point to the lower band of element `e`'s rows.
-    fn add_tangent(&self, band: &mut crate::banded::SymBand, e: usize, h: &[[Matrix3<f64>; 3]; 3]) {
+    /// Add `Bᵀ H B` of this point to the element matrix `local` (lower
+    /// triangle, flat element index `3 l + c`).
+    fn accumulate(&self, local: &mut [[f64; 36]; 36], h: &[[Matrix3<f64>; 3]; 3]) {
         for l in 0..12 {
             let sl = self.slots(l);
             for k in 0..=l {
@@ -733,13 +742,24 @@ impl ElementShape {
                         }
                     }
                 }
-                let (rl, rk) = (6 * e + l, 6 * e + k);
                 for c in 0..3 {
                     let top = if k == l { c + 1 } else { 3 };
                     for d in 0..top {
-                        band.add(flat(rl, c), flat(rk, d), b[(c, d)]);
+                        local[3 * l + c][3 * k + d] += b[(c, d)];
                     }
                 }
+            }
+        }
+    }
+}
+
+/// Add an element matrix (lower triangle) to the band rows of element `e`.
+fn scatter(band: &mut crate::banded::SymBand, e: usize, local: &[[f64; 36]; 36]) {
+    let base = 18 * e;
+    for (i, row) in local.iter().enumerate() {
+        for (j, v) in row.iter().enumerate().take(i + 1) {
+            if *v != 0.0 {
+                band.add(base + i, base + j, *v);
             }
         }
     }

@@ -1,0 +1,355 @@
+//! Large deformation: the soft cantilever of the peer benchmark (L = 1 m,
+//! solid r = 1 cm, E = 1e6 Pa, ν = 0.5, ρ = 1000 kg/m³, clamped horizontal,
+//! g = 9.81) through [`tube_spline::RodTube`], against independent truths:
+//! the planar elastica by shooting ([`tube_spline::exact::elastica`]) for
+//! the static tip, the circle of a tip moment `2π EI/L`, and, for the motion
+//! released from horizontal, the finest run (Nelt 16, dt = 2.5e-4 s) as the
+//! reference trajectory. Cost is wall time per simulated second on one core,
+//! per solver option (how much of the constant factorisation survives).
+
+use crate::timing::median;
+use serde::Serialize;
+use std::time::Instant;
+use tube_spline::exact::elastica::Elastica;
+use tube_spline::testing::peer_cantilever;
+use tube_spline::{Newmark, RestShape, RodOptions, RodRigidities, RodSolver, RodTube, TubeModel};
+
+const G: f64 = 9.81;
+
+/// One static resolution.
+#[derive(Debug, Serialize)]
+pub struct StaticRow {
+    pub elements: usize,
+    /// Relative tip errors against the extensible, shearable elastica.
+    pub error_x: f64,
+    pub error_z: f64,
+    /// With `EA`, `κGA` ×10, against the inextensible elastica.
+    pub stiff_error_x: f64,
+    pub stiff_error_z: f64,
+    /// Tip moment `2π EI/L`: relative error of the circle's radius.
+    pub circle_radius_error: f64,
+    /// Wall time of the static solve \[ms\].
+    pub solve_ms: f64,
+}
+
+/// One (Nelt, dt, solver, dissipation) release run.
+#[derive(Debug, Serialize)]
+pub struct DynamicRow {
+    pub elements: usize,
+    pub dt: f64,
+    pub solver: &'static str,
+    pub dissipation: f64,
+    /// Median over repeats of the mean wall time of a step \[µs\].
+    pub step_us: f64,
+    pub iterations_per_step: f64,
+    pub refactors_per_step: f64,
+    /// Simulated seconds per wall second.
+    pub sim_per_wall: f64,
+    /// RMS distance of the tip from the reference over the first second,
+    /// sampled every 0.1 s, relative to L.
+    pub trajectory_error: f64,
+    /// `H = T + U - fᵀx` after the run minus before, relative to the work of gravity.
+    pub energy_change: f64,
+    /// Largest rise of `H` over the run, relative (0 or round-off: never grows).
+    pub energy_rise: f64,
+    /// `None`, or the error of the step that failed.
+    pub failure: Option<String>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Large {
+    pub exact_tip: [f64; 2],
+    pub exact_tip_inextensible: [f64; 2],
+    pub statics: Vec<StaticRow>,
+    pub seconds: f64,
+    pub dynamics: Vec<DynamicRow>,
+}
+
+fn soft(elements: usize, dt: f64) -> tube_spline::beam::BeamConfig {
+    let mut b = peer_cantilever(elements, RestShape::along_x());
+    b.newmark = Newmark::average_acceleration(dt);
+    b
+}
+
+fn tip(rod: &RodTube) -> nalgebra::Vector3<f64> {
+    let l = rod.beam().length;
+    rod.position_at(l).unwrap() - rod.position_at(0.0).unwrap()
+}
+
+fn elastica(rod: &RodTube, rigid: bool) -> Elastica {
+    let r = rod.rigidities();
+    Elastica {
+        length: rod.beam().length,
+        ei: r.ei,
+        ea: (!rigid).then_some(r.ea),
+        kga: (!rigid).then_some(r.kga),
+        load: rod.beam().material.density * rod.section().area * G,
+        tip_force: [0.0, 0.0],
+        tip_moment: 0.0,
+    }
+}
+
+fn rel(got: f64, want: f64) -> f64 {
+    (got - want).abs() / want.abs()
+}
+
+fn static_row(n: usize, exact: [f64; 2], inextensible: [f64; 2]) -> StaticRow {
+    let gravity = nalgebra::Vector3::new(0.0, 0.0, -G);
+    let mut rod = RodTube::new(soft(n, 1e-3)).expect("valid rod");
+    rod.set_gravity(gravity).expect("finite");
+    let t0 = Instant::now();
+    let ok = rod.solve_static().is_ok();
+    let solve_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t = tip(&rod);
+    let (error_x, error_z) = if ok {
+        (rel(t.x, exact[0]), rel(t.z, exact[1]))
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+    let r = rod.rigidities();
+    let stiff = RodRigidities {
+        ea: 10.0 * r.ea,
+        kga: 10.0 * r.kga,
+        ..r
+    };
+    let mut s =
+        RodTube::with_rigidities(soft(n, 1e-3), RodOptions::default(), stiff).expect("valid rod");
+    s.set_gravity(gravity).expect("finite");
+    let (stiff_error_x, stiff_error_z) = match s.solve_static() {
+        Ok(()) => {
+            let t = tip(&s);
+            (rel(t.x, inextensible[0]), rel(t.z, inextensible[1]))
+        }
+        Err(_) => (f64::NAN, f64::NAN),
+    };
+    let mut c = RodTube::new(soft(n, 1e-3)).expect("valid rod");
+    let (l, ei) = (c.beam().length, r.ei);
+    c.add_point_torque(
+        l,
+        nalgebra::Vector3::new(0.0, -std::f64::consts::TAU * ei / l, 0.0),
+    )
+    .expect("finite");
+    let circle_radius_error = match c.solve_static() {
+        Ok(()) => {
+            let across = (c.position_at(0.5 * l).unwrap() - c.position_at(0.0).unwrap()).norm();
+            rel(0.5 * across, l / std::f64::consts::TAU)
+        }
+        Err(_) => f64::NAN,
+    };
+    StaticRow {
+        elements: n,
+        error_x,
+        error_z,
+        stiff_error_x,
+        stiff_error_z,
+        circle_radius_error,
+        solve_ms,
+    }
+}
+
+/// Tip samples every 0.1 s over the first second, the wall time, counters,
+/// energy change and rise, or the failure.
+struct Run {
+    samples: Vec<nalgebra::Vector3<f64>>,
+    wall: f64,
+    steps: u64,
+    iterations: u64,
+    refactors: u64,
+    change: f64,
+    rise: f64,
+    failure: Option<String>,
+}
+
+fn release(n: usize, dt: f64, solver: RodSolver, dissipation: f64, seconds: f64) -> Run {
+    let options = RodOptions {
+        solver,
+        dissipation,
+        ..RodOptions::default()
+    };
+    let mut rod = RodTube::with_options(soft(n, dt), options).expect("valid rod");
+    rod.set_gravity(nalgebra::Vector3::new(0.0, 0.0, -G))
+        .expect("finite");
+    rod.recompute_acceleration().expect("factorable");
+    let h0 = rod.total_energy() - rod.load_work();
+    let steps = (seconds / dt).round() as usize;
+    let every = (0.1 / dt).round() as usize;
+    let (mut samples, mut rise, mut failure) = (Vec::new(), f64::NEG_INFINITY, None);
+    let mut wall = 0.0;
+    for k in 1..=steps {
+        let t0 = Instant::now();
+        let r = rod.step();
+        wall += t0.elapsed().as_secs_f64();
+        if let Err(e) = r {
+            failure = Some(e.to_string());
+            break;
+        }
+        rise = rise.max(rod.total_energy() - rod.load_work() - h0);
+        if k % every == 0 && samples.len() < 10 {
+            samples.push(tip(&rod));
+        }
+    }
+    let st = rod.stats();
+    Run {
+        samples,
+        wall,
+        steps: rod.steps(),
+        iterations: st.iterations,
+        refactors: st.refactors,
+        change: rod.total_energy() - rod.load_work() - h0,
+        rise,
+        failure,
+    }
+}
+
+fn solver_name(s: RodSolver) -> &'static str {
+    match s {
+        RodSolver::Newton => "Newton",
+        RodSolver::Lazy { .. } => "lazy",
+        RodSolver::Linearised => "linearised",
+    }
+}
+
+/// Run the section (`quick`: fewer resolutions, shorter runs).
+pub fn run(quick: bool) -> Large {
+    let probe = RodTube::new(soft(4, 1e-3)).expect("valid rod");
+    let exact = elastica(&probe, false)
+        .solve(4000, 40)
+        .expect("elastica")
+        .position;
+    let inextensible = elastica(&probe, true)
+        .solve(4000, 40)
+        .expect("elastica")
+        .position;
+    let ns: &[usize] = if quick { &[4, 16] } else { &[2, 4, 8, 16, 32] };
+    let statics = ns
+        .iter()
+        .map(|&n| static_row(n, exact, inextensible))
+        .collect();
+    let seconds = if quick { 2.0 } else { 20.0 };
+    let reference = release(
+        16,
+        2.5e-4,
+        RodSolver::Newton,
+        RodOptions::default().dissipation,
+        1.0,
+    );
+    let work = probe.beam().material.density * probe.section().area * G * 0.5;
+    let dyn_ns: &[usize] = if quick { &[8] } else { &[4, 8, 16] };
+    let mut dynamics = Vec::new();
+    for &n in dyn_ns {
+        for dt in [1e-3, 1.0 / 60.0] {
+            for solver in [
+                RodSolver::Newton,
+                RodSolver::default(),
+                RodSolver::Linearised,
+            ] {
+                for chi in [RodOptions::default().dissipation, 0.0] {
+                    if chi == 0.0 && solver != RodSolver::Newton {
+                        continue;
+                    }
+                    let repeats = if quick { 1 } else { 3 };
+                    let mut times = Vec::new();
+                    let mut last = None;
+                    for _ in 0..repeats {
+                        let run = release(n, dt, solver, chi, seconds);
+                        times.push(run.wall / run.steps.max(1) as f64 * 1e6);
+                        last = Some(run);
+                    }
+                    let run = last.expect("one repeat");
+                    let m = run.samples.len().min(reference.samples.len());
+                    let trajectory_error = if m == 0 {
+                        f64::NAN
+                    } else {
+                        (run.samples[..m]
+                            .iter()
+                            .zip(&reference.samples)
+                            .map(|(a, b)| (a - b).norm_squared())
+                            .sum::<f64>()
+                            / m as f64)
+                            .sqrt()
+                    };
+                    let step_us = median(times);
+                    let steps = run.steps.max(1) as f64;
+                    dynamics.push(DynamicRow {
+                        elements: n,
+                        dt,
+                        solver: solver_name(solver),
+                        dissipation: chi,
+                        step_us,
+                        iterations_per_step: run.iterations as f64 / steps,
+                        refactors_per_step: run.refactors as f64 / steps,
+                        sim_per_wall: dt / (step_us * 1e-6),
+                        trajectory_error,
+                        energy_change: run.change / work,
+                        energy_rise: run.rise.max(0.0) / work,
+                        failure: run.failure,
+                    });
+                }
+            }
+        }
+    }
+    Large {
+        exact_tip: exact,
+        exact_tip_inextensible: inextensible,
+        statics,
+        seconds,
+        dynamics,
+    }
+}
+
+/// The report's section.
+pub fn markdown(r: &Large) -> String {
+    let mut m = String::from("\n## 7. Large deformation: the soft cantilever\n\n");
+    m += &format!(
+        "`RodTube` (a Simo-Reissner rod on the same quintic splines: axis and director, scalar twist; see \
+         `tube_spline::rod`) on the peer benchmark's rod, L = 1 m, r = 1 cm, E = 1e6 Pa, ν = 0.5, ρ = 1000 kg/m³, \
+         clamped horizontal under g = 9.81: its tip ends at ({:.6}, {:.6}) m (the extensible, shearable elastica \
+         by shooting, RK4 with 4000 steps, converged to 1e-10; inextensible: ({:.6}, {:.6}) m).\n\n",
+        r.exact_tip[0], r.exact_tip[1], r.exact_tip_inextensible[0], r.exact_tip_inextensible[1]
+    );
+    m += "### Statics\n\n| Nelt | tip x error | tip z error | EA, κGA ×10 vs inextensible: x | z | circle radius (tip moment 2πEI/L) | solve (ms) |\n|---:|---:|---:|---:|---:|---:|---:|\n";
+    for s in &r.statics {
+        m += &format!(
+            "| {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.1} |\n",
+            s.elements,
+            s.error_x,
+            s.error_z,
+            s.stiff_error_x,
+            s.stiff_error_z,
+            s.circle_radius_error,
+            s.solve_ms
+        );
+    }
+    m += "\nThe issue's bound is 0.1 % in x and z at Nelt ≤ 16. Peers quoted by the issue (not measured here), at 40 \
+          segments: MuJoCo 4 flexcomp −0.31 % in z, +4.0 % in x; PyElastica about +0.5 % in z, −0.6 % in x.\n\n";
+    m += &format!(
+        "### Released from horizontal\n\nThe same rod, straight and at rest, released under gravity, {:.0} s simulated, one core. \
+         Trajectory error: RMS distance of the tip from the reference run (Nelt 16, dt = 2.5e-4 s, Newton, default \
+         dissipation) at 0.1 s, 0.2 s, … 1 s, over L. Energy: `H = T + U − fᵀx` at the end minus at the start, and its \
+         largest rise, over the work of gravity of the fall (ρAgL/2). χ is the controlled dissipation \
+         (`RodOptions::dissipation`; χ = 0 is the energy-conserving step).\n\n",
+        r.seconds
+    );
+    m += "| Nelt | dt (s) | solver | χ | step (µs) | Newton its/step | factorisations/step | sim s per wall s | trajectory error | ΔH | largest rise | failure |\n|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
+    for d in &r.dynamics {
+        m += &format!(
+            "| {} | {:.4} | {} | {} | {:.1} | {:.2} | {:.2} | {:.0} | {:.2e} | {:+.3} | {:.1e} | {} |\n",
+            d.elements,
+            d.dt,
+            d.solver,
+            d.dissipation,
+            d.step_us,
+            d.iterations_per_step,
+            d.refactors_per_step,
+            d.sim_per_wall,
+            d.trajectory_error,
+            d.energy_change,
+            d.energy_rise,
+            d.failure.as_deref().unwrap_or("-")
+        );
+    }
+    m += "\nPeers quoted by the issue for this release (not measured here; one core, 40 segments): MuJoCo 4 flexcomp \
+          282 µs a step implicit, stable to dt = 0.05 (177 simulated seconds per wall second), 100 µs with Euler \
+          (dt ≤ 1e-3: 10 per second); MuJoCo 3.17 cable 257 µs (dt ≤ 1e-3); PyElastica 79 µs (dt ≤ 2e-4: 2.5 per second).\n";
+    m
+}
