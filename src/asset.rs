@@ -82,15 +82,15 @@ impl TubeAsset {
         let cfg = built.model.config();
         let model = match file.model {
             ModelSpec::Paper(_) => TubeModelKind::Paper,
-            ModelSpec::Timoshenko(b) | ModelSpec::EulerBernoulli(b) => {
+            ModelSpec::Timoshenko(b) | ModelSpec::EulerBernoulli(b) | ModelSpec::Rod(b) => {
                 let mut m = BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density)
                     .expect("checked by build");
                 m.mass_damping = b.mass_damping;
                 m.stiffness_damping = b.stiffness_damping;
-                if matches!(file.model, ModelSpec::Timoshenko(_)) {
-                    TubeModelKind::Timoshenko(m)
-                } else {
-                    TubeModelKind::EulerBernoulli(m)
+                match file.model {
+                    ModelSpec::Timoshenko(_) => TubeModelKind::Timoshenko(m),
+                    ModelSpec::Rod(_) => TubeModelKind::Rod(m),
+                    _ => TubeModelKind::EulerBernoulli(m),
                 }
             }
         };

@@ -4,7 +4,7 @@ use bevy::prelude::*;
 use nalgebra::{Rotation3, Vector3};
 use tube_spline::beam::BeamTube;
 use tube_spline::guard::EnergyGuard;
-use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, TubeModel};
+use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, RodTube, TubeModel};
 
 /// The model behind a body (one of the core's [`TubeModel`]s).
 pub enum BodyModel {
@@ -12,6 +12,8 @@ pub enum BodyModel {
     Timoshenko(Box<BeamTube>),
     /// Any model on a curved rest shape.
     Curved(Box<CurvedTube>),
+    /// The large-deformation rod.
+    Rod(Box<RodTube>),
 }
 
 impl BodyModel {
@@ -20,6 +22,7 @@ impl BodyModel {
             BodyModel::Paper(m) => m.as_mut(),
             BodyModel::Timoshenko(m) => m.as_mut(),
             BodyModel::Curved(m) => m.as_mut(),
+            BodyModel::Rod(m) => m.as_mut(),
         }
     }
 }
@@ -65,6 +68,7 @@ impl TubeBody {
             BodyModel::Paper(m) => m.as_ref(),
             BodyModel::Timoshenko(m) => m.as_ref(),
             BodyModel::Curved(m) => m.as_ref(),
+            BodyModel::Rod(m) => m.as_ref(),
         }
     }
 
@@ -115,6 +119,16 @@ impl TubeBody {
         self.guard.inputs_changed();
         match &mut self.model {
             BodyModel::Curved(m) => Some(m.as_mut()),
+            _ => None,
+        }
+    }
+
+    /// The large-deformation rod, if this tube runs it (Newton settings,
+    /// twist, director, work counters).
+    pub fn rod_mut(&mut self) -> Option<&mut RodTube> {
+        self.guard.inputs_changed();
+        match &mut self.model {
+            BodyModel::Rod(m) => Some(m.as_mut()),
             _ => None,
         }
     }

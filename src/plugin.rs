@@ -4,7 +4,7 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 use tube_spline::beam::{BeamConfig, BeamTheory, BeamTube};
-use tube_spline::{CurvedTube, Newmark, PaperTube, TubeConfig, TubeError};
+use tube_spline::{CurvedTube, Newmark, PaperTube, RodTube, TubeConfig, TubeError};
 
 use crate::body::BodyModel;
 use crate::tube::TubeModelKind;
@@ -149,7 +149,9 @@ fn build_bodies(
                     CurvedTube::paper(cfg).map(|m| BodyModel::Curved(Box::new(m)))
                 }
                 TubeModelKind::Paper => PaperTube::new(cfg).map(|m| BodyModel::Paper(Box::new(m))),
-                TubeModelKind::Timoshenko(material) | TubeModelKind::EulerBernoulli(material) => {
+                TubeModelKind::Timoshenko(material)
+                | TubeModelKind::EulerBernoulli(material)
+                | TubeModelKind::Rod(material) => {
                     let beam = BeamConfig {
                         length: cfg.params.length,
                         inner_radius: cfg.params.inner_radius,
@@ -165,7 +167,9 @@ fn build_bodies(
                             BeamTheory::Timoshenko
                         },
                     };
-                    if curved {
+                    if matches!(tube.model, TubeModelKind::Rod(_)) {
+                        RodTube::new(beam).map(|m| BodyModel::Rod(Box::new(m)))
+                    } else if curved {
                         CurvedTube::beam(beam).map(|m| BodyModel::Curved(Box::new(m)))
                     } else {
                         BeamTube::new(beam).map(|m| BodyModel::Timoshenko(Box::new(m)))

@@ -17,6 +17,11 @@ pub enum TubeModelKind {
     /// A linear Euler-Bernoulli beam (shear-rigid, no rotary inertia): the
     /// clamp holds the axis' value and slope.
     EulerBernoulli(BeamMaterial),
+    /// Large deformation: the geometrically exact (Simo-Reissner) rod of
+    /// this material ([`tube_spline::RodTube`]): hangs, coils and swings
+    /// through any rotation. Straight rest shapes, 2 elements or more; some
+    /// 10-100× the linear beam's step (Newton iterations).
+    Rod(BeamMaterial),
 }
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
@@ -71,6 +76,12 @@ impl Tube {
     /// Run a Timoshenko beam of `material` instead of the paper's model.
     pub fn with_beam(mut self, material: BeamMaterial) -> Self {
         self.model = TubeModelKind::Timoshenko(material);
+        self
+    }
+
+    /// Use the large-deformation rod of this material (see [`TubeModelKind::Rod`]).
+    pub fn with_rod(mut self, material: BeamMaterial) -> Self {
+        self.model = TubeModelKind::Rod(material);
         self
     }
 

@@ -525,6 +525,83 @@ fn a_curved_tube_runs_the_curved_model_bit_for_bit_with_the_core() {
 }
 
 #[test]
+fn a_soft_rod_falls_through_the_ecs_as_the_core_rod_does() {
+    // The peer benchmark's soft rod as the large-deformation model under
+    // the default gravity: the ECS steps the core `RodTube` bit for bit, and
+    // within 1 s the tip swings down to nearly a length below the clamp.
+    use bevy_tube::tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory};
+    use bevy_tube::tube_spline::{RestShape, RodTube};
+    let mut app = app();
+    let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    let geometry = TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    };
+    let e = app
+        .world_mut()
+        .spawn(Tube::new(geometry, 8).with_rod(material).with_samples(17))
+        .id();
+    let g = app.world().resource::<TubeGravity>().0;
+    let mut lowest = f32::INFINITY;
+    for _ in 0..64 {
+        app.update();
+        let samples = &app.world().get::<TubeSamples>(e).unwrap().current;
+        if let Some(tip) = samples.last() {
+            lowest = lowest.min(-tip.position.dot(g.normalize()));
+        }
+    }
+    // It swung down through the vertical (then whips on).
+    assert!(lowest < -0.8, "lowest tip height {lowest}");
+    let steps = body(&mut app, e).model().steps();
+    assert!(steps >= 60, "{steps}");
+    let dt = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f64();
+    let mut core = RodTube::new(BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material,
+        elements: 8,
+        rest: RestShape::along_x(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(dt),
+        theory: BeamTheory::Timoshenko,
+    })
+    .unwrap();
+    // As the ECS applies loads: cleared, then the density, its first step
+    // blending no load into gravity.
+    core.clear_loads();
+    core.set_gravity(Vector3::new(g.x as f64, g.y as f64, g.z as f64))
+        .unwrap();
+    for _ in 0..steps {
+        core.step().unwrap();
+    }
+    let b = body(&mut app, e);
+    for j in 0..=8 {
+        assert_eq!(
+            b.model().node_dofs(Field::Position, j).unwrap(),
+            core.node_dofs(Field::Position, j).unwrap(),
+            "node {j}"
+        );
+    }
+    let tip = core.position_at(1.0).unwrap();
+    let samples = &app.world().get::<TubeSamples>(e).unwrap().current;
+    assert_eq!(samples.len(), 17);
+    assert!(
+        samples
+            .iter()
+            .all(|s| s.position.is_finite() && s.rotation.is_finite())
+    );
+    let got = samples.last().unwrap().position;
+    assert!((got - Vec3::new(tip.x as f32, tip.y as f32, tip.z as f32)).length() < 1e-5);
+}
+
+#[test]
 fn diagnostics_count_awake_and_sleeping_tubes_and_time_the_step() {
     use bevy::diagnostic::DiagnosticsStore;
     use bevy_tube::diagnostics::{TUBE_STEP_TIME, TUBES_AWAKE, TUBES_SLEEPING};
@@ -561,7 +638,7 @@ fn diagnostics_count_awake_and_sleeping_tubes_and_time_the_step() {
 
 #[test]
 fn the_energy_guard_watches_every_model_without_false_alarms() {
-    // Three models under gravity and point loads that change every 100
+    // Every model under gravity and point loads that change every 100
     // steps, undamped and damped: the guard takes its reference after each
     // change and never fires (no TubeDiverged), over 1200 fixed steps.
     use bevy_tube::tube_spline::beam::BeamMaterial;
@@ -593,6 +670,9 @@ fn the_energy_guard_watches_every_model_without_false_alarms() {
                         0.5,
                     )),
             )
+            .id(),
+        app.world_mut()
+            .spawn(Tube::new(beam_geometry, 8).with_rod(material))
             .id(),
     ];
     for &e in &tubes {

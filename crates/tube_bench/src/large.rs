@@ -61,7 +61,8 @@ pub struct Large {
     pub exact_tip: [f64; 2],
     pub exact_tip_inextensible: [f64; 2],
     pub statics: Vec<StaticRow>,
-    pub seconds: f64,
+    /// Simulated seconds per run at dt = 1e-3 and at 1/60 s.
+    pub seconds: [f64; 2],
     pub dynamics: Vec<DynamicRow>,
 }
 
@@ -225,7 +226,13 @@ pub fn run(quick: bool) -> Large {
         .iter()
         .map(|&n| static_row(n, exact, inextensible))
         .collect();
-    let seconds = if quick { 2.0 } else { 20.0 };
+    // Simulated time per run: 20 s at the frame rate, 2 s at 1 kHz (the
+    // whip is over by then); --quick: 2 s and 1 s.
+    let seconds = |dt: f64| match (quick, dt < 0.005) {
+        (false, false) => 20.0,
+        (false, true) | (true, false) => 2.0,
+        (true, true) => 1.0,
+    };
     let reference = release(
         16,
         2.5e-4,
@@ -247,13 +254,17 @@ pub fn run(quick: bool) -> Large {
                     if chi == 0.0 && solver != RodSolver::Newton {
                         continue;
                     }
-                    let repeats = if quick { 1 } else { 3 };
+                    // Three repeats (median) where a run is short.
                     let mut times = Vec::new();
                     let mut last = None;
-                    for _ in 0..repeats {
-                        let run = release(n, dt, solver, chi, seconds);
+                    for _ in 0..3 {
+                        let run = release(n, dt, solver, chi, seconds(dt));
                         times.push(run.wall / run.steps.max(1) as f64 * 1e6);
+                        let long = run.wall > 2.0 || quick;
                         last = Some(run);
+                        if long {
+                            break;
+                        }
                     }
                     let run = last.expect("one repeat");
                     let m = run.samples.len().min(reference.samples.len());
@@ -292,7 +303,7 @@ pub fn run(quick: bool) -> Large {
         exact_tip: exact,
         exact_tip_inextensible: inextensible,
         statics,
-        seconds,
+        seconds: [seconds(1e-3), seconds(1.0 / 60.0)],
         dynamics,
     }
 }
@@ -323,12 +334,12 @@ pub fn markdown(r: &Large) -> String {
     m += "\nThe issue's bound is 0.1 % in x and z at Nelt ≤ 16. Peers quoted by the issue (not measured here), at 40 \
           segments: MuJoCo 4 flexcomp −0.31 % in z, +4.0 % in x; PyElastica about +0.5 % in z, −0.6 % in x.\n\n";
     m += &format!(
-        "### Released from horizontal\n\nThe same rod, straight and at rest, released under gravity, {:.0} s simulated, one core. \
+        "### Released from horizontal\n\nThe same rod, straight and at rest, released under gravity, {:.0} s simulated at dt = 1e-3 s and {:.0} s at 1/60 s, one core. \
          Trajectory error: RMS distance of the tip from the reference run (Nelt 16, dt = 2.5e-4 s, Newton, default \
          dissipation) at 0.1 s, 0.2 s, … 1 s, over L. Energy: `H = T + U − fᵀx` at the end minus at the start, and its \
          largest rise, over the work of gravity of the fall (ρAgL/2). χ is the controlled dissipation \
          (`RodOptions::dissipation`; χ = 0 is the energy-conserving step).\n\n",
-        r.seconds
+        r.seconds[0], r.seconds[1]
     );
     m += "| Nelt | dt (s) | solver | χ | step (µs) | Newton its/step | factorisations/step | sim s per wall s | trajectory error | ΔH | largest rise | failure |\n|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
     for d in &r.dynamics {

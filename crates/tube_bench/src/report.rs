@@ -29,6 +29,7 @@ pub struct Report {
     pub floor: Floor,
     /// The beam against a rapier capsule chain.
     pub beam_race: crate::beam_race::BeamRace,
+    pub large: crate::large::Large,
     /// Wall time of the whole report \[s\].
     pub seconds: f64,
 }
@@ -907,6 +908,7 @@ pub fn run(quick: bool) -> TubeResult<Report> {
     };
     let floor = floor(&side_by_side, &machine);
     let beam_race = crate::beam_race::run(quick);
+    let large = crate::large::run(quick);
     Ok(Report {
         quick,
         machine,
@@ -917,6 +919,7 @@ pub fn run(quick: bool) -> TubeResult<Report> {
         stability,
         floor,
         beam_race,
+        large,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
@@ -1151,6 +1154,7 @@ pub fn markdown(r: &Report) -> String {
         lr.steps, lr.elements, lr.energy_drift, lr.finite, lr.deterministic
     );
     m += &crate::beam_race::markdown(&r.beam_race);
+    m += &crate::large::markdown(&r.large);
     m
 }
 

@@ -267,6 +267,35 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
             assert!(e.unwrap().abs() < 5e-2, "chain row {row}");
         }
     }
+    // Large deformation: the 16-element rod's static tip within the issue's
+    // 0.1 % of the elastica, the circle of a tip moment within 0.1 % of its
+    // radius; released from horizontal, no Newton-iterated step fails and H
+    // never rises beyond round-off.
+    let large = &v["large"];
+    let sixteen = large["statics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["elements"] == 16)
+        .expect("a 16-element row");
+    for key in [
+        "error_x",
+        "error_z",
+        "stiff_error_x",
+        "stiff_error_z",
+        "circle_radius_error",
+    ] {
+        assert!(sixteen[key].as_f64().unwrap() < 1e-3, "{key}: {sixteen}");
+    }
+    // (The one linearised solve a step is not energy-stable: the report
+    // shows it growing at 1/60 s.)
+    for row in large["dynamics"].as_array().unwrap() {
+        if row["solver"] != "linearised" {
+            assert!(row["energy_rise"].as_f64().unwrap() < 1e-9, "{row}");
+            assert!(row["failure"].is_null(), "{row}");
+            assert!(row["trajectory_error"].as_f64().unwrap() < 2e-2, "{row}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

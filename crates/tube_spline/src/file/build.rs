@@ -9,8 +9,8 @@ use super::{
 };
 use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
 use crate::{
-    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, Support, SupportKind, TubeConfig,
-    TubeError, TubeModel, TubeParams,
+    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, RodTube, Support, SupportKind,
+    TubeConfig, TubeError, TubeModel, TubeParams,
 };
 use nalgebra::{Rotation3, Vector3};
 
@@ -202,7 +202,7 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
                 Box::new(CurvedTube::paper(cfg).map_err(at)?)
             }
         }
-        ModelSpec::Timoshenko(b) | ModelSpec::EulerBernoulli(b) => {
+        ModelSpec::Timoshenko(b) | ModelSpec::EulerBernoulli(b) | ModelSpec::Rod(b) => {
             let mut material =
                 BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density).map_err(at)?;
             material.mass_damping = b.mass_damping;
@@ -222,7 +222,9 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
                     BeamTheory::Timoshenko
                 },
             };
-            if straight {
+            if matches!(file.model, ModelSpec::Rod(_)) {
+                Box::new(RodTube::new(beam).map_err(at)?)
+            } else if straight {
                 Box::new(BeamTube::new(beam).map_err(at)?)
             } else {
                 Box::new(CurvedTube::beam(beam).map_err(at)?)
