@@ -278,6 +278,12 @@ pub struct RodTube {
     trial_strain: Vec<Strain>,
     trial_psi: Vec<f64>,
     mass: SymBand,
+    /// `h M̂` per scalar row of one field (half-bandwidth 5): the mass is
+    /// `ρA` times it on the axis and `ρI` on the director, each component
+    /// apart ([`RodTube::mass_apply`] uses it instead of `mass`).
+    unit_mass: SymBand,
+    /// `ρA`, `ρI` \[kg/m, kg·m\].
+    inertias: [f64; 2],
     /// The tangent last assembled (held rows included).
     tangent: SymBand,
     /// `tangent` with held rows made identity: what `factor` factors.
@@ -393,6 +399,14 @@ impl RodTube {
                 }
             }
         }
+        let mut unit_mass = SymBand::zeros(3 * (nelt + 1), 5);
+        for el in 0..nelt {
+            for a in 0..6 {
+                for b in 0..=a {
+                    unit_mass.add(3 * el + a, 3 * el + b, h * e.mass[a][b]);
+                }
+            }
+        }
         // Twist: ρJ h M̂ and GJ Ŝ / h, held where a support holds rotation.
         let trows = 3 * (nelt + 1);
         let (mut mt, mut kt) = (SymBand::zeros(trows, 5), SymBand::zeros(trows, 5));
@@ -493,6 +507,8 @@ impl RodTube {
             factor: BandedLdlt::factor(&SymBand::zeros(0, 1), "F_rod")?,
             factor_valid: false,
             mass,
+            unit_mass,
+            inertias: [r.rho_a, r.rho_i],
             load: vec![[0.0; 3]; rows],
             load_prev: vec![[0.0; 3]; rows],
             load_changed: false,
@@ -657,6 +673,28 @@ impl RodTube {
             }
         }
         u
+    }
+
+    /// `out = M v` (flat rows) through the per-field scalar band: 12 flops
+    /// per entry instead of the 71 of the coupled band.
+    pub(crate) fn mass_apply(&self, v: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        let flat_of = |r: usize, f: usize, c: usize| 3 * (6 * (r / 3) + 3 * f + r % 3) + c;
+        for i in 0..self.unit_mass.order() {
+            let row = self.unit_mass.row(i);
+            for (f, rho) in self.inertias.iter().enumerate() {
+                for c in 0..3 {
+                    let fi = flat_of(i, f, c);
+                    let mut acc = row[0] * v[fi];
+                    for m in 1..=5.min(i) {
+                        let fj = flat_of(i - m, f, c);
+                        acc += row[m] * v[fj];
+                        out[fj] += rho * row[m] * v[fi];
+                    }
+                    out[fi] += rho * acc;
+                }
+            }
+        }
     }
 
     fn kinetic_axis(&self) -> f64 {

@@ -104,7 +104,9 @@ impl RodTube {
                 {
                     *d = a - b;
                 }
-                self.mass.mul_vec(&self.moved, &mut self.tmp);
+                let mut tmp = std::mem::take(&mut self.tmp);
+                self.mass_apply(&self.moved, &mut tmp);
+                self.tmp = tmp;
                 let blend = if self.load_changed { 0.5 } else { 0.0 };
                 let (l, lp) = (self.load.as_flattened(), self.load_prev.as_flattened());
                 for i in 0..n {
@@ -458,7 +460,9 @@ impl RodTube {
         let alpha = self.beam.material.mass_damping;
         let cm = 2.0 / (dt * dt) + alpha / dt;
         self.x_start.copy_from_slice(&self.x);
-        self.mass.mul_vec(self.v.as_flattened(), &mut self.rhs);
+        let mut rhs = std::mem::take(&mut self.rhs);
+        self.mass_apply(self.v.as_flattened(), &mut rhs);
+        self.rhs = rhs;
         self.rhs.iter_mut().for_each(|r| *r *= 2.0 / dt);
         // Predict with the last step's mean velocity: the velocity of a
         // DOF with next to no inertia (the director's derivatives) flips

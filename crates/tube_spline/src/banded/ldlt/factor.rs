@@ -18,6 +18,7 @@ impl BandedLdlt {
             l: vec![0.0; n * kd],
             d: vec![0.0; n],
             dinv: vec![0.0; n],
+            scratch: Vec::new(),
         };
         f.refactor(a, name)?;
         Ok(f)
@@ -33,8 +34,11 @@ impl BandedLdlt {
         self.l.resize(n * kd, 0.0);
         self.d.resize(n, 0.0);
         self.dinv.resize(n, 0.0);
-        // u[j - lo] = L[i][j] D[j] for the row being built.
-        let mut u = vec![0.0; kd];
+        // u[j - lo] = L[i][j] D[j] for the row being built (kept storage:
+        // a refactorisation of the same shape allocates nothing).
+        let mut u = std::mem::take(&mut self.scratch);
+        u.clear();
+        u.resize(kd, 0.0);
         for i in 0..n {
             let lo = i.saturating_sub(kd);
             let row = a.row(i);
@@ -51,6 +55,7 @@ impl BandedLdlt {
                 di -= u[j - lo] * self.l[i * kd + (i - j - 1)];
             }
             if !(di.is_finite() && di > PIVOT_RELATIVE_FLOOR * row[0].abs()) {
+                self.scratch = u;
                 return Err(TubeError::NotPositiveDefinite {
                     matrix: name,
                     row: i,
@@ -60,6 +65,7 @@ impl BandedLdlt {
             self.d[i] = di;
             self.dinv[i] = 1.0 / di;
         }
+        self.scratch = u;
         Ok(())
     }
 }

@@ -20,6 +20,8 @@ pub struct BandedLdlt {
     d: Vec<f64>,
     /// `1 / D[i]`, so the back substitution multiplies.
     dinv: Vec<f64>,
+    /// One row of `L D` under construction (refactorisation scratch).
+    scratch: Vec<f64>,
 }
 
 impl BandedLdlt {
