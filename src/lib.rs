@@ -66,7 +66,8 @@
 //! material constants ([`tube_spline::beam::BeamMaterial`]: E, ν, ρ,
 //! damping), [`TubeModelKind::EulerBernoulli`] its shear-rigid limit. A
 //! curved rest shape ([`Tube::with_rest`]: arc, helix, fitted points) runs
-//! [`tube_spline::CurvedTube`] with either energy.
+//! [`tube_spline::CurvedTube`] with either energy. [`Tube::with_rod`] runs
+//! the large-deformation rod ([`TubeModelKind::Rod`]).
 //!
 //! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
 //! stable, so `dt` is chosen for accuracy, not stability: the fixed rate you
@@ -81,10 +82,15 @@
 //! densities in kg/m³, moduli in Pa, time in s. Every physical field's doc
 //! states its unit.
 //!
-//! **Large motion?** The models are linear about the rest shape: deflections
-//! up to roughly a tenth of the length look right; a soft tube hanging far
-//! under its own weight stretches instead of swinging (the large-deformation
-//! model is on the road map).
+//! **Large motion?** The paper's model and the beams are linear about the
+//! rest shape: deflections up to roughly a tenth of the length look right; a
+//! soft tube hanging far under its own weight stretches instead of swinging.
+//! [`Tube::with_rod`] runs [`tube_spline::RodTube`], a geometrically exact
+//! (Simo-Reissner) rod: any rotation, hanging, coiling, full turns of twist;
+//! its static tip is within 1e-5 of the elastica at 16 elements. It costs
+//! Newton iterations with a refactored band (hundreds of µs a step at 8
+//! elements, see section 7 of `docs/benchmarks.md`), straight rest shapes
+//! only, 2 elements or more.
 //!
 //! **Bad input?** Nothing panics on it: every check is in `docs/checks.md`;
 //! a rejected tube or load writes [`TubeRejected`] and logs, a diverged tube

@@ -170,3 +170,49 @@ fn a_hostile_segment_count_is_rejected_once_and_builds_no_mesh() {
     app.update();
     assert!(app.world().get::<Mesh3d>(e).is_some());
 }
+
+#[test]
+fn a_rod_renders_through_the_same_mesh_and_its_rings_stay_round() {
+    // The large-deformation rod falls through a large rotation: each ring
+    // of the mesh is centred on its sample and stays a circle of radius b
+    // normal to the section frame (the rod's frames are orthonormal).
+    let mut app = app();
+    let material =
+        bevy_tube::tube_spline::beam::BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    let geometry = TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    };
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::new(geometry, 6).with_rod(material).with_samples(11),
+            TubeMesh { segments: 10 },
+        ))
+        .id();
+    for _ in 0..20 {
+        app.update();
+    }
+    let p = positions(&mut app, e);
+    let samples = app.world().get::<TubeSamples>(e).unwrap().previous.clone();
+    assert!(samples.last().unwrap().position.y < -0.3, "it fell");
+    for (i, f) in samples.iter().enumerate() {
+        let ring = &p[i * 11..i * 11 + 10];
+        let centre = ring.iter().map(|v| Vec3::from_array(*v)).sum::<Vec3>() / 10.0;
+        assert!((centre - f.position).length() < 1e-5, "ring {i}");
+        for v in ring {
+            let r = Vec3::from_array(*v) - f.position;
+            assert!(
+                (r.length() - 0.01).abs() < 1e-5,
+                "ring {i} radius {}",
+                r.length()
+            );
+            assert!(
+                r.dot(f.rotation * Vec3::Z).abs() < 1e-5,
+                "ring {i} in the section plane"
+            );
+        }
+    }
+}

@@ -34,7 +34,9 @@
 //!   builds a model; [`PaperTube`] is the paper's, [`beam::BeamTube`] the
 //!   linear Timoshenko (or Euler-Bernoulli) beam, both on straight rest
 //!   shapes; [`CurvedTube`] runs either energy on any [`RestShape`] (arc,
-//!   helix, or a curve fitted through points, [`geometry`]).
+//!   helix, or a curve fitted through points, [`geometry`]); [`RodTube`] is
+//!   the geometrically exact rod for large deformation ([`rod`]: axis and
+//!   director splines, Newton iterations on an energy-consistent step).
 //! - [`TubeModel`] is the stepping interface all models share: loads and
 //!   prescribed motion in, [`TubeModel::step`], state and geometry out, and
 //!   the residual, tangent and current factorisation for coupling and contacts.
