@@ -4,10 +4,12 @@
 //! `cargo run --release --example stress -- --headless --tubes 100 --elements 128 --hz 1000 --seconds 5`
 //!
 //! (the fixed-step rate it achieves, the time per tube-step inside the ECS,
-//! the ECS overhead over the bare core step, on 1 and 2 threads). Windowed
-//! (`--features window`, without `--headless`) it renders the tubes.
+//! the ECS overhead over the bare core step, on 1 and 2 threads). Bevy's
+//! task pools are global to a process, so each thread count runs in a child
+//! process of this one (`--ecs-threads K`). Windowed (`--features window`,
+//! without `--headless`) it renders the tubes.
 
-use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
+use bevy::app::{TaskPoolOptions, TaskPoolPlugin, TaskPoolThreadAssignmentPolicy};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
@@ -20,6 +22,8 @@ struct Args {
     elements: usize,
     hz: f64,
     seconds: f64,
+    /// Child mode: measure the ECS only, on this many threads.
+    ecs_threads: Option<usize>,
 }
 
 fn args() -> Args {
@@ -29,6 +33,7 @@ fn args() -> Args {
         elements: 128,
         hz: 1000.0,
         seconds: 5.0,
+        ecs_threads: None,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -40,6 +45,7 @@ fn args() -> Args {
             "--elements" => a.elements = next(i).map_or(a.elements, |x| x as usize),
             "--hz" => a.hz = next(i).unwrap_or(a.hz),
             "--seconds" => a.seconds = next(i).unwrap_or(a.seconds),
+            "--ecs-threads" => a.ecs_threads = next(i).map(|x| x as usize),
             other => {
                 eprintln!("unknown argument {other:?}");
                 std::process::exit(2);
@@ -81,10 +87,32 @@ fn spawn(app: &mut App, a: &Args) {
 
 /// Seconds per fixed step of the whole app on `threads` workers.
 fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
+    // `threads` workers in the compute pool (where the tubes step), none in
+    // the other pools.
+    let none = || TaskPoolThreadAssignmentPolicy {
+        min_threads: 0,
+        max_threads: 0,
+        percent: 0.0,
+        on_thread_spawn: None,
+        on_thread_destroy: None,
+    };
+    let options = TaskPoolOptions {
+        min_total_threads: threads,
+        max_total_threads: threads,
+        io: none(),
+        async_compute: none(),
+        compute: TaskPoolThreadAssignmentPolicy {
+            min_threads: threads,
+            max_threads: threads,
+            percent: 1.0,
+            on_thread_spawn: None,
+            on_thread_destroy: None,
+        },
+    };
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins.set(TaskPoolPlugin {
-            task_pool_options: TaskPoolOptions::with_num_threads(threads),
+            task_pool_options: options,
         }),
         TransformPlugin,
         TubePlugin::default(),
@@ -142,9 +170,24 @@ fn main() {
         return;
     }
     let steps = ((a.hz * a.seconds) as usize).max(10);
+    if let Some(threads) = a.ecs_threads {
+        println!("{}", ecs_step_seconds(&a, threads.max(1), steps));
+        return;
+    }
     let core = core_step_seconds(&a, steps);
-    let one = ecs_step_seconds(&a, 1, steps);
-    let two = ecs_step_seconds(&a, 2, steps);
+    let child = |threads: usize| -> f64 {
+        let out = std::process::Command::new(std::env::current_exe().expect("this program"))
+            .args(std::env::args().skip(1))
+            .args(["--ecs-threads", &threads.to_string()])
+            .output()
+            .expect("the child measurement runs");
+        String::from_utf8_lossy(&out.stdout)
+            .trim()
+            .parse()
+            .expect("the child prints seconds per step")
+    };
+    let one = child(1);
+    let two = child(2);
     let per_tube = |t: f64| t / a.tubes as f64;
     println!(
         "{{\"tubes\":{},\"elements\":{},\"hz\":{},\"steps\":{},\"core_tube_step_us\":{:.3},\
