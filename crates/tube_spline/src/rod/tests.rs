@@ -380,3 +380,36 @@ fn the_tangent_is_the_derivative_of_the_residual() {
     }
     assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
 }
+
+/// Tip position at t = 0.5 s of the release from horizontal.
+fn tip_at_half_second(n: usize, dt: f64) -> Vector3<f64> {
+    let mut beam = soft(n);
+    beam.newmark = Newmark::average_acceleration(dt);
+    let mut rod = RodTube::new(beam).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    rod.recompute_acceleration().unwrap();
+    for _ in 0..(0.5 / dt).round() as usize {
+        rod.step().unwrap();
+    }
+    tip(&rod)
+}
+
+#[test]
+fn the_released_trajectory_converges_in_nelt_and_dt() {
+    // Against the finest run (Nelt 16, dt = 2.5e-4 s), the tip at 0.5 s (half
+    // way down): the error falls with Nelt at dt = 1e-3 and with dt at Nelt 16.
+    let reference = tip_at_half_second(16, 2.5e-4);
+    let e = |n, dt| (tip_at_half_second(n, dt) - reference).norm();
+    let by_n = [e(4, 1e-3), e(8, 1e-3), e(16, 1e-3)];
+    let by_dt = [e(16, 4e-3), e(16, 2e-3), e(16, 1e-3)];
+    eprintln!("tip error at 0.5 s: Nelt 4, 8, 16 {by_n:?} m; dt 4, 2, 1 ms {by_dt:?} m");
+    assert!(
+        by_n[0] > 2.0 * by_n[1] && by_n[1] > by_n[2],
+        "in Nelt: {by_n:?}"
+    );
+    assert!(
+        by_dt[0] > 2.0 * by_dt[1] && by_dt[1] > 2.0 * by_dt[2],
+        "in dt: {by_dt:?}"
+    );
+    assert!(by_n[2] < 1e-3, "{by_n:?}");
+}
