@@ -263,7 +263,7 @@ impl RodTube {
         self.for_held(|i| work.hold(i));
         self.work = work;
         self.factor_valid = false;
-        self.factor.refactor(&self.work, "F_rod")?;
+        self.factor.refactor_right_looking(&self.work, "F_rod")?;
         self.factor_valid = true;
         self.stats.refactors += 1;
         self.epoch += 1;

@@ -22,7 +22,17 @@ fn random_spd_band(rng: &mut SplitMix64, n: usize, kd: usize) -> SymBand {
 #[test]
 fn ldlt_rebuilds_a() {
     let mut rng = SplitMix64::new(7);
-    for &(n, kd) in &[(1, 5), (6, 5), (40, 5), (37, 17), (25, 1), (30, 0)] {
+    for &(n, kd) in &[
+        (1, 5),
+        (6, 5),
+        (40, 5),
+        (37, 17),
+        (25, 1),
+        (30, 0),
+        (5, 35),
+        (162, 35),
+        (40, 12),
+    ] {
         let a = random_spd_band(&mut rng, n, kd);
         let f = BandedLdlt::factor(&a, "A").unwrap();
         let l = DMatrix::from_fn(n, n, |i, j| f.l(i, j));
@@ -36,7 +46,7 @@ fn ldlt_rebuilds_a() {
 #[test]
 fn banded_solve_matches_dense_cholesky() {
     let mut rng = SplitMix64::new(11);
-    for &(n, kd) in &[(3, 5), (50, 5), (200, 5), (90, 17)] {
+    for &(n, kd) in &[(3, 5), (50, 5), (200, 5), (90, 17), (120, 35)] {
         let a = random_spd_band(&mut rng, n, kd);
         let f = BandedLdlt::factor(&a, "A").unwrap();
         let b: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
@@ -149,4 +159,33 @@ fn forward_error_tracks_the_condition_number() {
     let f = BandedLdlt::factor(&b, "B").unwrap();
     let e = f.forward_error(&b);
     assert!(e > 1e-6, "forward error {e:e} should expose κ = 2e13");
+}
+
+#[test]
+fn right_looking_gives_the_same_factors() {
+    let mut rng = SplitMix64::new(21);
+    for &(n, kd) in &[(1, 35), (7, 35), (162, 35), (60, 11), (30, 5)] {
+        let a = random_spd_band(&mut rng, n, kd);
+        let left = BandedLdlt::factor(&a, "a").unwrap();
+        let mut right = BandedLdlt::factor(&SymBand::zeros(0, 1), "a").unwrap();
+        right.refactor_right_looking(&a, "a").unwrap();
+        for i in 0..n {
+            assert!((left.pivots()[i] - right.pivots()[i]).abs() <= 1e-12 * left.pivots()[i].abs());
+            for j in i.saturating_sub(kd)..i {
+                assert!(
+                    (left.l(i, j) - right.l(i, j)).abs() <= 1e-12 * (1.0 + left.l(i, j).abs()),
+                    "n={n} kd={kd} ({i},{j})"
+                );
+            }
+        }
+    }
+    let mut bad = SymBand::zeros(40, 35);
+    for i in 0..40 {
+        bad.set(i, i, if i == 17 { -1.0 } else { 1.0 });
+    }
+    let mut f = BandedLdlt::factor(&SymBand::zeros(0, 1), "a").unwrap();
+    assert!(matches!(
+        f.refactor_right_looking(&bad, "bad"),
+        Err(crate::TubeError::NotPositiveDefinite { row: 17, .. })
+    ));
 }
