@@ -99,6 +99,7 @@
 
 #[cfg(feature = "asset")]
 pub mod asset;
+pub mod attach;
 mod body;
 #[cfg(feature = "debug")]
 pub mod debug;
@@ -115,6 +116,7 @@ mod tube;
 
 #[cfg(feature = "asset")]
 pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
+pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeReactions};
 pub use body::{BodyModel, TubeBody};
 pub use diagnostics::TubeDiagnosticsPlugin;
 pub use loads::{TubeGravity, TubeLoads};
@@ -132,8 +134,9 @@ pub mod prelude {
     #[cfg(feature = "debug")]
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
-        Tube, TubeBody, TubeDiagnosticsPlugin, TubeDiverged, TubeFrame, TubeGravity, TubeLoads,
-        TubeModelKind, TubePlugin, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
+        Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin, TubeDiverged,
+        TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubeNode, TubePlugin, TubeReaction,
+        TubeReactions, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};

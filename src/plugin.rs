@@ -88,7 +88,8 @@ impl Plugin for TubePlugin {
                     .in_set(TubeSet::Prepare),
             )
             .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
-            .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback));
+            .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback))
+            .add_plugins(crate::attach::TubeAttachmentPlugin);
         // Meshes when the app has them (DefaultPlugins, or MeshPlugin added
         // before this one); an app with assets but no meshes (e.g. tube
         // files only) gets none.
@@ -235,7 +236,7 @@ fn follow_timestep(
 
 /// Move changed loads (and gravity) into the models, in the entity's frame.
 #[allow(clippy::type_complexity)]
-fn apply_loads(
+pub(crate) fn apply_loads(
     mut bodies: Query<(
         Entity,
         &mut TubeBody,

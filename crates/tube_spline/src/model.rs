@@ -344,6 +344,20 @@ pub trait TubeModel: Send + Sync {
     /// is the axis' slope) are ignored.
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()>;
 
+    /// What the tube does to the support holding `node` after the last step
+    /// or static solve: `(force [N], torque [N·m])`, global coordinates, the
+    /// support's reaction turned around (the held rows of
+    /// [`TubeModel::residual`]). Allocates (the residual); models may do better.
+    fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        self.config().check_node(node)?;
+        let mut r = DofVector::zeros(self.config().elements);
+        self.residual(&mut r);
+        Ok((
+            Vector3::from(r.position[3 * node]),
+            Vector3::from(r.rotation[3 * node]),
+        ))
+    }
+
     /// Kinetic plus elastic energy \[J\] (`energies().total()`, allocation-free).
     fn total_energy(&self) -> f64;
 

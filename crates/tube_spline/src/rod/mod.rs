@@ -697,6 +697,20 @@ impl RodTube {
         }
     }
 
+    /// Row `i` of the twist system's residual `S - M A - C V - K X` \[N·m\],
+    /// allocation-free.
+    fn twist_residual_at(&self, i: usize) -> f64 {
+        let t = &self.twist;
+        let n = t.x.len();
+        let kd = t.mass.half_bandwidth();
+        let mut r = t.load[i][0];
+        for j in i.saturating_sub(kd)..(i + kd + 1).min(n) {
+            let (m, k) = (t.mass.get(i, j), t.stiffness.get(i, j));
+            r -= m * (t.a[j][0] + t.alpha * t.v[j][0]) + k * (t.x[j][0] + t.beta * t.v[j][0]);
+        }
+        r
+    }
+
     fn kinetic_axis(&self) -> f64 {
         0.5 * self.mass.quadratic(self.v.as_flattened())
     }
@@ -1024,6 +1038,18 @@ impl TubeModel for RodTube {
         self.steps = 0;
         self.factor_valid = false;
         self.recompute_acceleration()
+    }
+
+    /// The force on the held axis row and, from the director's row and the
+    /// twist, the torque `d × r_n + r_φ d` (`δW = r_n · (δθ × d)`), at the
+    /// current director `d` of the node: right at any rotation. Allocation-free.
+    fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        self.config.check_node(node)?;
+        let force = Vector3::from(self.last_residual[axis_row(node, 0)]);
+        let rn = Vector3::from(self.last_residual[director_row(node, 0)]);
+        let d = Vector3::from(self.x[director_row(node, 0)]).normalize();
+        let twist = self.twist_residual_at(3 * node);
+        Ok((force, d.cross(&rn) + d * twist))
     }
 
     fn total_energy(&self) -> f64 {

@@ -1,0 +1,277 @@
+//! Attachments: tube nodes held at other entities' poses (instruments), and
+//! the force and torque the tube exerts on them.
+//!
+//! A [`TubeAttachments`] on a tube entity lists the nodes it holds at the
+//! pose of another entity (any entity with a `GlobalTransform`: a handle the
+//! user moves, a rapier kinematic body) times a local offset. Each fixed
+//! step, in [`TubeSet::Prepare`], the node's held DOFs are prescribed to that
+//! pose (the node needs a support holding them: `Tube::supports`); the model
+//! reaches it at the end of the step. After the step, in
+//! [`TubeSet::Writeback`], [`TubeReactions`] holds what the tube does to each
+//! target: the support's reaction turned around, in world space, the torque
+//! about the attachment point. A haptic loop reads it after every fixed step.
+//!
+//! Ordering: the targets' `GlobalTransform`s are read as propagated at the end
+//! of the previous frame (Bevy propagates transforms in `PostUpdate`), so a
+//! target moved in `Update` drives the tube from the next frame's fixed
+//! steps on. Large rotations of the held node are exact with the rod model
+//! ([`crate::TubeModelKind::Rod`]); the paper's model and the linear beams
+//! take the prescribed rotation as their rotation field's value, right for
+//! small rotations only (a floating frame for them is still to come).
+
+use bevy::prelude::*;
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use tube_spline::{Field, NodeDofs, TubeError};
+
+use crate::body::{TubeBody, to_vec3, to_vector3};
+use crate::messages::TubeRejected;
+use crate::{TubeSet, TubeSettings, TubeSleep};
+
+/// A node of a tube.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TubeNode {
+    /// Node 0 (`s = 0`, the default clamp).
+    #[default]
+    First,
+    /// Node `Nelt` (`s = L`).
+    Last,
+    /// Node `j`, `0..=Nelt`.
+    Index(usize),
+}
+
+/// One held node (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TubeAttachment {
+    /// The entity whose pose holds the node.
+    pub target: Entity,
+    pub node: TubeNode,
+    /// The node's pose in the target's frame (translation \[m\]): the node's
+    /// section frame (its third axis the tube's tangent) is
+    /// `target · offset`.
+    pub offset: Transform,
+    /// Hold the orientation too (a weld) or the position only (a ball joint).
+    pub orientation: bool,
+}
+
+impl TubeAttachment {
+    /// Weld `node` to `target` at `offset`.
+    pub fn weld(target: Entity, node: TubeNode, offset: Transform) -> Self {
+        Self {
+            target,
+            node,
+            offset,
+            orientation: true,
+        }
+    }
+
+    /// Hold `node`'s position only at `target · offset`.
+    pub fn ball(target: Entity, node: TubeNode, offset: Transform) -> Self {
+        Self {
+            target,
+            node,
+            offset,
+            orientation: false,
+        }
+    }
+}
+
+/// The nodes a tube holds at other entities' poses.
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+#[require(TubeReactions)]
+pub struct TubeAttachments(pub Vec<TubeAttachment>);
+
+/// What the tube does to one attachment's target after the last fixed step
+/// (world space).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TubeReaction {
+    pub target: Option<Entity>,
+    /// Force on the target \[N\].
+    pub force: Vec3,
+    /// Torque on the target about the attachment point [N·m] (zero for a ball).
+    pub torque: Vec3,
+}
+
+/// One [`TubeReaction`] per attachment, in the order of [`TubeAttachments`].
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct TubeReactions(pub Vec<TubeReaction>);
+
+/// Drives attachments and reads reactions (added by `TubePlugin`).
+pub struct TubeAttachmentPlugin;
+
+impl Plugin for TubeAttachmentPlugin {
+    fn build(&self, app: &mut App) {
+        let schedule = app.world().resource::<TubeSettings>().schedule;
+        app.add_systems(
+            schedule,
+            drive_attachments
+                .in_set(TubeSet::Prepare)
+                .after(crate::plugin::apply_loads),
+        )
+        .add_systems(schedule, read_reactions.in_set(TubeSet::Writeback));
+    }
+}
+
+/// The previous prescribed rotation vectors, to keep them continuous past π.
+#[derive(Component, Default)]
+struct Unwrapped(Vec<Vector3<f64>>);
+
+fn node_index(node: TubeNode, elements: usize) -> usize {
+    match node {
+        TubeNode::First => 0,
+        TubeNode::Last => elements,
+        TubeNode::Index(j) => j,
+    }
+}
+
+/// The rotation vector of `r` nearest to `previous` (adding whole turns
+/// about its axis), so a target turning past half a turn keeps a continuous
+/// rotation field value.
+fn unwrap_near(r: Rotation3<f64>, previous: Vector3<f64>) -> Vector3<f64> {
+    let theta = r.scaled_axis();
+    let angle = theta.norm();
+    if angle == 0.0 {
+        return theta;
+    }
+    let axis = theta / angle;
+    let tau = std::f64::consts::TAU;
+    // Same rotation: (angle + 2πk) axis, or (2πk - angle)(-axis).
+    let mut best = theta;
+    for k in -2..=2 {
+        for cand in [
+            axis * (angle + tau * k as f64),
+            -axis * (tau * k as f64 - angle),
+        ] {
+            if (cand - previous).norm() < (best - previous).norm() {
+                best = cand;
+            }
+        }
+    }
+    best
+}
+
+#[allow(clippy::type_complexity)]
+fn drive_attachments(
+    mut commands: Commands,
+    mut tubes: Query<(
+        Entity,
+        &TubeAttachments,
+        &mut TubeBody,
+        &GlobalTransform,
+        &mut TubeSleep,
+        Option<&mut Unwrapped>,
+    )>,
+    targets: Query<&GlobalTransform>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    for (entity, attachments, mut body, tube_global, mut sleep, unwrapped) in &mut tubes {
+        let mut previous = match unwrapped {
+            Some(u) => std::mem::take(&mut u.into_inner().0),
+            None => Vec::new(),
+        };
+        previous.resize(attachments.0.len(), Vector3::zeros());
+        let to_local = tube_global.affine().inverse();
+        let mut failed = None;
+        for (a, prev) in attachments.0.iter().zip(previous.iter_mut()) {
+            let Ok(target) = targets.get(a.target) else {
+                failed = Some(TubeError::InvalidParameter {
+                    field: "attachment.target",
+                    value: a.target.to_bits() as f64,
+                    reason: "has no GlobalTransform",
+                });
+                break;
+            };
+            let world = target.mul_transform(a.offset);
+            let local = to_local * world.affine();
+            let (_, rot, pos) = local.to_scale_rotation_translation();
+            let cfg = body.model().config();
+            let j = node_index(a.node, cfg.elements);
+            if let Err(e) = cfg.check_node(j) {
+                failed = Some(e);
+                break;
+            }
+            let s = (j as f64 * cfg.element_length()).min(cfg.params.length);
+            let displacement = to_vector3(pos) - cfg.rest.position(s);
+            let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                rot.w as f64,
+                rot.x as f64,
+                rot.y as f64,
+                rot.z as f64,
+            ));
+            let turn = q.to_rotation_matrix() * cfg.rest.frame(s).inverse();
+            let theta = unwrap_near(turn, *prev);
+            let moved = body
+                .node_dofs(Field::Position, j)
+                .is_none_or(|d| (d.value - displacement).norm() > 1e-9)
+                || (a.orientation && (theta - *prev).norm() > 1e-9);
+            *prev = theta;
+            let model = body.model_mut();
+            let r = model
+                .prescribe(
+                    j,
+                    Field::Position,
+                    NodeDofs {
+                        value: displacement,
+                        ..default()
+                    },
+                )
+                .and_then(|()| {
+                    if a.orientation {
+                        model.prescribe(
+                            j,
+                            Field::Rotation,
+                            NodeDofs {
+                                value: theta,
+                                ..default()
+                            },
+                        )
+                    } else {
+                        Ok(())
+                    }
+                });
+            if let Err(e) = r {
+                failed = Some(e);
+                break;
+            }
+            if moved {
+                sleep.sleeping = false;
+                sleep.still_for = 0.0;
+            }
+        }
+        commands.entity(entity).insert(Unwrapped(previous));
+        if let Some(error) = failed {
+            tracing::error!(?entity, %error, "bevy_tube: attachment rejected");
+            rejected.write(TubeRejected { entity, error });
+        }
+    }
+}
+
+fn read_reactions(
+    mut tubes: Query<(
+        &TubeAttachments,
+        &TubeBody,
+        &GlobalTransform,
+        &mut TubeReactions,
+    )>,
+) {
+    for (attachments, body, tube_global, mut reactions) in &mut tubes {
+        let model = body.model();
+        let elements = model.config().elements;
+        let (_, rot, _) = tube_global.to_scale_rotation_translation();
+        reactions
+            .0
+            .resize(attachments.0.len(), TubeReaction::default());
+        for (a, out) in attachments.0.iter().zip(reactions.0.iter_mut()) {
+            let j = node_index(a.node, elements);
+            let (force, torque) = model.node_load_on_support(j).unwrap_or_default();
+            *out = TubeReaction {
+                target: Some(a.target),
+                force: rot * to_vec3(force),
+                torque: if a.orientation {
+                    rot * to_vec3(torque)
+                } else {
+                    Vec3::ZERO
+                },
+            };
+        }
+    }
+}

@@ -1,0 +1,237 @@
+//! Attachments through the ECS: a tube held by an instrument entity, the
+//! reaction it exerts on it, and large rigid motion of the instrument.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::Field;
+use bevy_tube::tube_spline::beam::BeamMaterial;
+
+fn app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, TubePlugin::default()))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    app
+}
+
+/// The rest frame of a tube along +x (`RestShape::along_x`): section axes
+/// global y and z, tangent global x.
+fn along_x() -> Transform {
+    Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)))
+}
+
+fn geometry() -> TubeParams {
+    TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    }
+}
+
+#[test]
+fn a_beam_held_by_an_instrument_weighs_on_it() {
+    // A stiff, damped Timoshenko beam welded at node 0 to an instrument at
+    // the origin, under gravity: once settled, the tube pulls the instrument
+    // down by its weight m g and twists it by the weight's moment m g L/2
+    // about the attachment (equilibrium of the tube; the sag is 1e-4 L, so the
+    // lever arm is L/2 to that order).
+    let mut app = app();
+    let mut material = BeamMaterial::from_poisson(1e9, 0.3, 1000.0).unwrap();
+    material.mass_damping = 40.0;
+    let instrument = app.world_mut().spawn(Transform::default()).id();
+    let tube = app
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 8).with_beam(material),
+            TubeAttachments(vec![TubeAttachment::weld(
+                instrument,
+                TubeNode::First,
+                along_x(),
+            )]),
+            TubeSleep {
+                enabled: false,
+                ..default()
+            },
+        ))
+        .id();
+    for _ in 0..600 {
+        app.update();
+    }
+    let g = app.world().resource::<TubeGravity>().0;
+    let area = std::f32::consts::PI * 0.01 * 0.01;
+    let weight = g * (1000.0 * area * 1.0);
+    let r = app.world().get::<TubeReactions>(tube).unwrap().0[0];
+    assert_eq!(r.target, Some(instrument));
+    assert!(
+        (r.force - weight).length() < 1e-3 * weight.length(),
+        "{:?} vs {weight:?}",
+        r.force
+    );
+    let moment = Vec3::new(0.5, 0.0, 0.0).cross(weight);
+    assert!(
+        (r.torque - moment).length() < 2e-3 * moment.length(),
+        "{:?} vs {moment:?}",
+        r.torque
+    );
+}
+
+#[test]
+fn a_rod_follows_its_instrument_through_half_a_turn_and_stores_no_energy() {
+    // The large-deformation rod (E = 1e8 Pa: a softer one turned this fast
+    // winds into a loop, which is physics, not the coupling) welded to a
+    // handle that moves 0.3 m and turns 180° about the vertical over 2 s:
+    // settled, the tube is its rest shape carried by the handle (no energy
+    // from rigid motion), and the handle feels no load.
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::ZERO));
+    let mut material = BeamMaterial::from_poisson(1e8, 0.5, 1000.0).unwrap();
+    material.mass_damping = 8.0;
+    let handle = app.world_mut().spawn(Transform::default()).id();
+    let offset = along_x();
+    let tube = app
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 8).with_rod(material),
+            TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, offset)]),
+        ))
+        .id();
+    let dt = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f32();
+    let steps = (2.0 / dt) as usize;
+    for k in 0..steps + (4.0 / dt) as usize {
+        let f = (k.min(steps) as f32 / steps as f32).min(1.0);
+        // Smooth in time: no jerk at the start or the end.
+        let w = f * f * (3.0 - 2.0 * f);
+        *app.world_mut().get_mut::<Transform>(handle).unwrap() =
+            Transform::from_xyz(0.3 * w, 0.0, 0.0)
+                .with_rotation(Quat::from_rotation_y(std::f32::consts::PI * w));
+        app.update();
+    }
+    let body = app.world().get::<TubeBody>(tube).unwrap();
+    let e = body.model().energies();
+    assert!(e.elastic_position < 1e-9, "{e:?}");
+    // Rest shape carried by the handle: along +x from the origin, turned by
+    // 180° about y: along -x from (0.3, 0, 0).
+    for j in 0..=8 {
+        let p = body.model().position_at(j as f64 / 8.0).unwrap();
+        let want = nalgebra::Vector3::new(0.3 - j as f64 / 8.0, 0.0, 0.0);
+        assert!((p - want).norm() < 1e-5, "node {j}: {p:?} vs {want:?}");
+    }
+    let _ = body.model().node_dofs(Field::Position, 0).unwrap();
+    // The handle feels under 1e-4 of the rod's bending force scale EI/L²
+    // (0.79 N; what is left is the damped motion's inertia).
+    let r = app.world().get::<TubeReactions>(tube).unwrap().0[0];
+    let scale = 1e8 * std::f32::consts::FRAC_PI_4 * 1e-8;
+    assert!(
+        r.force.length() < 1e-4 * scale && r.torque.length() < 1e-4 * scale,
+        "{r:?}"
+    );
+}
+
+#[test]
+fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
+    let mut first = app();
+    let nowhere = first.world_mut().spawn_empty().id();
+    let tube = first
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 4),
+            TubeAttachments(vec![TubeAttachment::ball(
+                nowhere,
+                TubeNode::First,
+                Transform::default(),
+            )]),
+        ))
+        .id();
+    first.update();
+    first.update();
+    let rejected: Vec<TubeRejected> = first
+        .world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect();
+    assert!(rejected.iter().any(|r| r.entity == tube), "{rejected:?}");
+    // A node without a support is refused with the core's typed error.
+    let mut app2 = app();
+    let handle = app2.world_mut().spawn(Transform::default()).id();
+    let t2 = app2
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 4),
+            TubeAttachments(vec![TubeAttachment::weld(
+                handle,
+                TubeNode::Last,
+                Transform::default(),
+            )]),
+        ))
+        .id();
+    app2.update();
+    app2.update();
+    let rejected: Vec<TubeRejected> = app2
+        .world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect();
+    assert!(
+        rejected.iter().any(|r| r.entity == t2
+            && matches!(
+                r.error,
+                bevy_tube::tube_spline::TubeError::NodeNotHeld { node: 4, .. }
+            )),
+        "{rejected:?}"
+    );
+}
+
+#[test]
+fn the_papers_tube_follows_a_translated_instrument_rigidly() {
+    // A linear model under a translation of its held end (no rotation): once
+    // the handle stops, every node has moved by the translation and the
+    // energy is gone (the paper's model is translation-invariant).
+    let mut app = app();
+    app.insert_resource(TubeGravity(Vec3::ZERO));
+    let handle = app.world_mut().spawn(Transform::default()).id();
+    let params = TubeParams {
+        length: 1.0,
+        stiffness: 200.0,
+        twist_stiffness: 5.0,
+        damping: 100.0,
+        ..TubeParams::paper_benchmark()
+    };
+    let tube = app
+        .world_mut()
+        .spawn((
+            Tube::new(params, 8),
+            TubeAttachments(vec![TubeAttachment::weld(
+                handle,
+                TubeNode::First,
+                along_x(),
+            )]),
+            TubeSleep {
+                enabled: false,
+                ..default()
+            },
+        ))
+        .id();
+    let shift = Vec3::new(0.05, -0.1, 0.02);
+    for k in 0..600 {
+        let w = (k as f32 / 100.0).min(1.0);
+        *app.world_mut().get_mut::<Transform>(handle).unwrap() =
+            Transform::from_translation(shift * w);
+        app.update();
+    }
+    // What is left is the unresolved high modes, which the trapezoidal rule
+    // barely damps at ω dt ≫ 1 (~1e-6 m here): under 1 % of the elastic
+    // energy the move stored (1.4e-3 J).
+    let body = app.world().get::<TubeBody>(tube).unwrap();
+    let e = body.model().energies();
+    assert!(e.elastic_position + e.elastic_rotation < 1e-5, "{e:?}");
+    for j in 0..=8 {
+        let d = body.model().node_dofs(Field::Position, j).unwrap().value;
+        let want = nalgebra::Vector3::new(shift.x as f64, shift.y as f64, shift.z as f64);
+        assert!((d - want).norm() < 1e-5, "node {j}: {d:?}");
+    }
+}
