@@ -132,6 +132,13 @@ fn a_rod_follows_its_instrument_through_half_a_turn_and_stores_no_energy() {
     );
 }
 
+fn drain_rejected(app: &mut App) -> Vec<TubeRejected> {
+    app.world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect()
+}
+
 #[test]
 fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
     let mut first = app();
@@ -149,11 +156,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
         .id();
     first.update();
     first.update();
-    let rejected: Vec<TubeRejected> = first
-        .world_mut()
-        .resource_mut::<Messages<TubeRejected>>()
-        .drain()
-        .collect();
+    let rejected = drain_rejected(&mut first);
     assert!(rejected.iter().any(|r| r.entity == tube), "{rejected:?}");
     // A node without a support is refused with the core's typed error.
     let mut app2 = app();
@@ -171,11 +174,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
         .id();
     app2.update();
     app2.update();
-    let rejected: Vec<TubeRejected> = app2
-        .world_mut()
-        .resource_mut::<Messages<TubeRejected>>()
-        .drain()
-        .collect();
+    let rejected = drain_rejected(&mut app2);
     assert!(
         rejected.iter().any(|r| r.entity == t2
             && matches!(
