@@ -20,6 +20,8 @@ use std::time::Duration;
 mod paper_release;
 #[path = "quickstart.rs"]
 mod quickstart;
+#[path = "soft_cable.rs"]
+mod soft_cable;
 
 #[derive(Resource)]
 struct Target(Handle<Image>);
@@ -27,7 +29,7 @@ struct Target(Handle<Image>);
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (Some(name), Some(out)) = (args.get(1), args.get(2)) else {
-        eprintln!("usage: snapshot <quickstart|paper_release> <out.png> [frames]");
+        eprintln!("usage: snapshot <quickstart|paper_release|soft_cable> <out.png> [frames]");
         std::process::exit(2);
     };
     let frames: u32 = args.get(3).and_then(|f| f.parse().ok()).unwrap_or(120);
@@ -56,6 +58,7 @@ fn main() {
     match name.as_str() {
         "quickstart" => quickstart::scene(&mut app),
         "paper_release" => paper_release::scene(&mut app),
+        "soft_cable" => soft_cable::scene(&mut app),
         other => {
             eprintln!("unknown scene {other:?}");
             std::process::exit(2);

@@ -12,6 +12,8 @@ use bevy_tube::render::TubeMeshState;
 mod paper_release;
 #[path = "../examples/quickstart.rs"]
 mod quickstart;
+#[path = "../examples/soft_cable.rs"]
+mod soft_cable;
 
 fn headless() -> App {
     let mut app = App::new();
@@ -119,3 +121,32 @@ fn quickstart_settles_on_the_static_sag() {
         "tip {tip}, sag {sag}"
     );
 }
+
+#[test]
+fn soft_cable_hangs_on_the_elastica_where_the_beam_cannot() {
+    // The scene's two cables after 30 s (α = 1/s damps the swing): the rod's
+    // tip within 1 % of L of the elastica's (0.0745, -0.9752) m from its
+    // clamp; the linear beam's is metres below (its small-deflection
+    // formula, 49 m static), far outside the picture's physics.
+    let mut app = headless();
+    soft_cable::scene(&mut app);
+    for _ in 0..(30 * 64) {
+        app.update();
+    }
+    let world = app.world_mut();
+    let mut q = world.query::<(&TubeSamples, &GlobalTransform, Has<soft_cable::Rod>)>();
+    let mut seen = 0;
+    for (samples, global, is_rod) in q.iter(world) {
+        let clamp = global.translation();
+        let tip = samples.current.last().unwrap().position - clamp;
+        if is_rod {
+            let err = ((tip.x - 0.0745).powi(2) + (tip.y + 0.9752).powi(2)).sqrt();
+            assert!(err < 0.01, "rod tip {tip}");
+        } else {
+            assert!(tip.y < -2.0, "beam tip {tip}");
+        }
+        seen += 1;
+    }
+    assert_eq!(seen, 2);
+}
+

@@ -1,0 +1,102 @@
+//! Large deformation, side by side: two soft 1 m cables (r = 1 cm,
+//! E = 1e6 Pa, ρ = 1000 kg/m³: the peer benchmark's rod) clamped
+//! horizontally and released under full gravity. Front, blue: the linear
+//! Timoshenko beam, which can only stretch its straight line downwards (the
+//! tip drops by the linear formula, 49 m, clipped by the floor). Back,
+//! orange: the geometrically exact rod, which swings down, whips past the
+//! vertical and hangs with its tip 7.4 cm in front of the clamp and 97.5 cm
+//! below it, as the elastica says.
+//!
+//! `cargo run --release --example soft_cable --features window`
+
+use bevy::prelude::*;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::beam::BeamMaterial;
+
+#[allow(dead_code)]
+fn main() {
+    let mut app = App::new();
+    app.add_plugins((DefaultPlugins, TubePlugin::default()));
+    scene(&mut app);
+    app.run();
+}
+
+/// Everything but the plugins (shared with the headless test and the snapshot).
+pub fn scene(app: &mut App) {
+    app.insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
+        .add_systems(Startup, setup);
+}
+
+/// The soft cable's material, lightly damped (α = 1/s).
+pub fn material() -> BeamMaterial {
+    let mut m = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).expect("valid material");
+    m.mass_damping = 1.0;
+    m
+}
+
+/// The cable's geometry (the model's other parameters come from the material).
+pub fn geometry() -> TubeParams {
+    TubeParams {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        ..TubeParams::paper_benchmark()
+    }
+}
+
+/// Marks the rod of the scene.
+#[derive(Component)]
+pub struct Rod;
+
+fn setup(
+    mut commands: Commands,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
+    let clamp_height = 1.3;
+    commands.spawn((
+        Tube::new(geometry(), 12).with_rod(material()).with_samples(97),
+        TubeMesh { segments: 16 },
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgb(0.9, 0.45, 0.1),
+            perceptual_roughness: 0.45,
+            ..default()
+        })),
+        Transform::from_xyz(-0.5, clamp_height, -0.15),
+        Rod,
+    ));
+    commands.spawn((
+        Tube::new(geometry(), 12)
+            .with_beam(material())
+            .with_samples(97),
+        TubeMesh { segments: 16 },
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgb(0.2, 0.45, 0.9),
+            perceptual_roughness: 0.45,
+            ..default()
+        })),
+        Transform::from_xyz(-0.5, clamp_height, 0.15),
+    ));
+    // The post both hang from, and the floor.
+    commands.spawn((
+        Mesh3d(meshes.add(Cuboid::new(0.06, clamp_height + 0.05, 0.5))),
+        MeshMaterial3d(materials.add(Color::srgb(0.5, 0.5, 0.55))),
+        Transform::from_xyz(-0.53, 0.5 * (clamp_height + 0.05), 0.0),
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(Plane3d::default().mesh().size(4.0, 4.0))),
+        MeshMaterial3d(materials.add(Color::srgb(0.25, 0.27, 0.3))),
+    ));
+    commands.spawn((
+        DirectionalLight {
+            illuminance: 8000.0,
+            shadow_maps_enabled: true,
+            ..default()
+        },
+        Transform::from_xyz(2.0, 4.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    commands.spawn((
+        Camera3d::default(),
+        Transform::from_xyz(1.2, 1.0, 2.2).looking_at(Vec3::new(-0.3, 0.7, 0.0), Vec3::Y),
+    ));
+}
