@@ -1,10 +1,10 @@
 //! Large deformation, side by side: two soft 1 m cables (r = 1 cm,
 //! E = 1e6 Pa, ρ = 1000 kg/m³: the peer benchmark's rod) clamped
-//! horizontally and released under full gravity. Front, blue: the linear
+//! horizontally and released under full gravity. Left, blue: the linear
 //! Timoshenko beam, which can only stretch its straight line downwards (the
-//! tip drops by the linear formula, 49 m, clipped by the floor). Back,
+//! tip drops by the linear formula, 49 m, through the floor). Right,
 //! orange: the geometrically exact rod, which swings down, whips past the
-//! vertical and hangs with its tip 7.4 cm in front of the clamp and 97.5 cm
+//! vertical and hangs with its tip 7.4 cm beyond the clamp and 97.5 cm
 //! below it, as the elastica says.
 //!
 //! `cargo run --release --example soft_cable --features window`
@@ -55,14 +55,16 @@ fn setup(
 ) {
     let clamp_height = 1.3;
     commands.spawn((
-        Tube::new(geometry(), 12).with_rod(material()).with_samples(97),
+        Tube::new(geometry(), 12)
+            .with_rod(material())
+            .with_samples(97),
         TubeMesh { segments: 16 },
         MeshMaterial3d(materials.add(StandardMaterial {
             base_color: Color::srgb(0.9, 0.45, 0.1),
             perceptual_roughness: 0.45,
             ..default()
         })),
-        Transform::from_xyz(-0.5, clamp_height, -0.15),
+        Transform::from_xyz(0.1, clamp_height, 0.0),
         Rod,
     ));
     commands.spawn((
@@ -75,14 +77,18 @@ fn setup(
             perceptual_roughness: 0.45,
             ..default()
         })),
-        Transform::from_xyz(-0.5, clamp_height, 0.15),
+        Transform::from_xyz(-1.1, clamp_height, 0.0),
     ));
-    // The post both hang from, and the floor.
-    commands.spawn((
-        Mesh3d(meshes.add(Cuboid::new(0.06, clamp_height + 0.05, 0.5))),
-        MeshMaterial3d(materials.add(Color::srgb(0.5, 0.5, 0.55))),
-        Transform::from_xyz(-0.53, 0.5 * (clamp_height + 0.05), 0.0),
-    ));
+    // The posts they hang from, and the floor.
+    let post = meshes.add(Cuboid::new(0.06, clamp_height + 0.05, 0.06));
+    let grey = materials.add(Color::srgb(0.5, 0.5, 0.55));
+    for x in [-1.1, 0.1] {
+        commands.spawn((
+            Mesh3d(post.clone()),
+            MeshMaterial3d(grey.clone()),
+            Transform::from_xyz(x - 0.03, 0.5 * (clamp_height + 0.05), -0.04),
+        ));
+    }
     commands.spawn((
         Mesh3d(meshes.add(Plane3d::default().mesh().size(4.0, 4.0))),
         MeshMaterial3d(materials.add(Color::srgb(0.25, 0.27, 0.3))),
@@ -97,6 +103,6 @@ fn setup(
     ));
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(1.2, 1.0, 2.2).looking_at(Vec3::new(-0.3, 0.7, 0.0), Vec3::Y),
+        Transform::from_xyz(-0.3, 0.9, 2.6).looking_at(Vec3::new(-0.3, 0.75, 0.0), Vec3::Y),
     ));
 }

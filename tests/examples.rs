@@ -149,4 +149,3 @@ fn soft_cable_hangs_on_the_elastica_where_the_beam_cannot() {
     }
     assert_eq!(seen, 2);
 }
-
