@@ -17,7 +17,10 @@
 //! steps on. Large rotations of the held node are exact with the rod model
 //! ([`crate::TubeModelKind::Rod`]); the paper's model and the linear beams
 //! take the prescribed rotation as their rotation field's value, right for
-//! small rotations only (a floating frame for them is still to come).
+//! small rotations only: for an instrument that turns them far, make the
+//! tube a child of the instrument with a [`crate::TubeFloatingFrame`]
+//! instead (its own support is then the clamp, and the frame's inertia is a
+//! load).
 
 use bevy::prelude::*;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};

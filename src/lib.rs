@@ -104,6 +104,7 @@ mod body;
 #[cfg(feature = "debug")]
 pub mod debug;
 pub mod diagnostics;
+pub mod floating;
 pub mod geometry;
 mod loads;
 mod messages;
@@ -119,6 +120,7 @@ pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
 pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeReactions};
 pub use body::{BodyModel, TubeBody};
 pub use diagnostics::TubeDiagnosticsPlugin;
+pub use floating::TubeFloatingFrame;
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
@@ -135,8 +137,8 @@ pub mod prelude {
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
         Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin, TubeDiverged,
-        TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubeNode, TubePlugin, TubeReaction,
-        TubeReactions, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
+        TubeFloatingFrame, TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubeNode, TubePlugin,
+        TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};

@@ -89,7 +89,10 @@ impl Plugin for TubePlugin {
             )
             .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
             .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback))
-            .add_plugins(crate::attach::TubeAttachmentPlugin);
+            .add_plugins((
+                crate::attach::TubeAttachmentPlugin,
+                crate::floating::TubeFloatingFramePlugin,
+            ));
         // Meshes when the app has them (DefaultPlugins, or MeshPlugin added
         // before this one); an app with assets but no meshes (e.g. tube
         // files only) gets none.
