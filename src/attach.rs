@@ -11,6 +11,11 @@
 //! target: the support's reaction turned around, in world space, the torque
 //! about the attachment point. A haptic loop reads it after every fixed step.
 //!
+//! Start a tube where its attachments hold it (its rest pose there): a held
+//! node prescribed far from where it is jumps in one step, which the rod
+//! cannot follow (its step fails and the tube is reset) and the linear
+//! models follow with a jolt.
+//!
 //! Ordering: the targets' `GlobalTransform`s are read as propagated at the end
 //! of the previous frame (Bevy propagates transforms in `PostUpdate`), so a
 //! target moved in `Update` drives the tube from the next frame's fixed

@@ -1,0 +1,144 @@
+//! An instrument drags a tube: a handle you move with the keys (arrows:
+//! move in the horizontal plane, W/S: up and down, A/D: turn about the
+//! vertical) carries a soft catheter-like rod welded to its tip, and its
+//! handle shows the force the tube pulls with (the arrow, 10 cm per newton).
+//!
+//! `cargo run --release --example instrument --features window,debug`
+//!
+//! The rod is held through a `TubeAttachments` weld (exact at any rotation);
+//! `TubeReactions` is what a haptic device would render. (The free end's
+//! dynamic ball of issue 7 waits for two-way coupling.)
+
+use bevy::prelude::*;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::beam::BeamMaterial;
+
+#[allow(dead_code)]
+fn main() {
+    let mut app = App::new();
+    app.add_plugins((DefaultPlugins, TubePlugin::default()));
+    scene(&mut app);
+    app.add_systems(Update, drive_with_keys);
+    #[cfg(feature = "debug")]
+    app.add_systems(Update, draw_pull);
+    app.run();
+}
+
+/// Everything but the plugins and input (shared with the headless test).
+pub fn scene(app: &mut App) {
+    app.insert_resource(ClearColor(Color::srgb(0.08, 0.09, 0.11)))
+        .add_systems(Startup, setup);
+}
+
+/// The handle the keys move.
+#[derive(Component)]
+pub struct Handle;
+
+/// The dragged tube.
+#[derive(Component)]
+pub struct Dragged;
+
+/// The rest frame of a tube along +x: section axes y, z, tangent x.
+fn along_x() -> Transform {
+    Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)))
+}
+
+fn setup(
+    mut commands: Commands,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
+    let handle = commands
+        .spawn((
+            Handle,
+            Mesh3d(meshes.add(Cuboid::new(0.3, 0.05, 0.05))),
+            MeshMaterial3d(materials.add(Color::srgb(0.75, 0.75, 0.8))),
+            Transform::from_xyz(-0.6, 1.0, 0.0),
+        ))
+        .id();
+    let mut material = BeamMaterial::from_poisson(5e6, 0.45, 1100.0).expect("valid material");
+    material.mass_damping = 2.0;
+    let geometry = TubeParams {
+        length: 1.2,
+        inner_radius: 0.003,
+        outer_radius: 0.006,
+        ..TubeParams::paper_benchmark()
+    };
+    commands.spawn((
+        Dragged,
+        Tube::new(geometry, 12).with_rod(material).with_samples(97),
+        TubeMesh { segments: 12 },
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgb(0.9, 0.8, 0.3),
+            perceptual_roughness: 0.4,
+            ..default()
+        })),
+        // At the handle's right end, along +x; the tube starts where the
+        // weld holds it (its entity at the handle's tip).
+        TubeAttachments(vec![TubeAttachment::weld(
+            handle,
+            TubeNode::First,
+            along_x().with_translation(Vec3::new(0.15, 0.0, 0.0)),
+        )]),
+        Transform::from_xyz(-0.45, 1.0, 0.0),
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(Plane3d::default().mesh().size(4.0, 4.0))),
+        MeshMaterial3d(materials.add(Color::srgb(0.25, 0.27, 0.3))),
+    ));
+    commands.spawn((
+        DirectionalLight {
+            illuminance: 8000.0,
+            shadow_maps_enabled: true,
+            ..default()
+        },
+        Transform::from_xyz(2.0, 4.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    commands.spawn((
+        Camera3d::default(),
+        Transform::from_xyz(0.0, 1.2, 2.8).looking_at(Vec3::new(0.0, 0.6, 0.0), Vec3::Y),
+    ));
+}
+
+#[allow(dead_code)]
+fn drive_with_keys(
+    keys: Res<ButtonInput<KeyCode>>,
+    time: Res<Time>,
+    mut handle: Query<&mut Transform, With<Handle>>,
+) {
+    let Ok(mut t) = handle.single_mut() else {
+        return;
+    };
+    let dt = time.delta_secs();
+    let mut v = Vec3::ZERO;
+    for (key, dir) in [
+        (KeyCode::ArrowLeft, -Vec3::X),
+        (KeyCode::ArrowRight, Vec3::X),
+        (KeyCode::ArrowUp, -Vec3::Z),
+        (KeyCode::ArrowDown, Vec3::Z),
+        (KeyCode::KeyW, Vec3::Y),
+        (KeyCode::KeyS, -Vec3::Y),
+    ] {
+        if keys.pressed(key) {
+            v += dir;
+        }
+    }
+    t.translation += v * 0.6 * dt;
+    let turn = keys.pressed(KeyCode::KeyA) as i32 - keys.pressed(KeyCode::KeyD) as i32;
+    t.rotate_y(turn as f32 * 1.5 * dt);
+}
+
+#[cfg(feature = "debug")]
+fn draw_pull(
+    mut gizmos: Gizmos,
+    tubes: Query<&TubeReactions, With<Dragged>>,
+    handle: Query<&GlobalTransform, With<Handle>>,
+) {
+    let (Ok(r), Ok(h)) = (tubes.single(), handle.single()) else {
+        return;
+    };
+    if let Some(pull) = r.0.first() {
+        let at = h.transform_point(Vec3::new(0.15, 0.0, 0.0));
+        gizmos.arrow(at, at + pull.force * 0.1, Color::srgb(0.9, 0.2, 0.2));
+    }
+}
