@@ -370,6 +370,63 @@ impl BeamTube {
         &self.section
     }
 
+    /// Lump a rigid body into node `node`: its mass `mass` \[kg\] on the
+    /// node's displacement, its moments of inertia `transverse`, `axial`
+    /// \[kg·m²\] on its rotation (Euler-Bernoulli: no rotational DOF carries
+    /// the transverse one, which must then be 0). Adds to what is there (a
+    /// negative value takes it off again, down to none); refactors once.
+    /// Gravity on the body is the caller's point force. This is how a body
+    /// hanging from a tube stays stable at any mass ratio: it is part of the
+    /// implicit system rather than a force lagging a step behind.
+    pub fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        self.config.check_node(node)?;
+        for (field, v) in [("mass", mass), ("transverse", transverse), ("axial", axial)] {
+            check_finite(field, &[v])?;
+        }
+        if self.eb && transverse != 0.0 {
+            return Err(TubeError::InvalidParameter {
+                field: "transverse",
+                value: transverse,
+                reason: "an Euler-Bernoulli beam has no rotational DOF for it: must be 0",
+            });
+        }
+        let (pair_u, pair_phi) = if self.eb {
+            (3 * node, None)
+        } else {
+            (6 * node, Some(6 * node + 3))
+        };
+        let after = [
+            self.pairs.mass.get(pair_u, pair_u) + mass,
+            pair_phi.map_or(0.0, |r| self.pairs.mass.get(r, r) + transverse),
+            self.torsion.mass.get(3 * node, 3 * node) + axial,
+        ];
+        if after.iter().any(|&m| m < 0.0) {
+            return Err(TubeError::InvalidParameter {
+                field: "mass",
+                value: mass,
+                reason: "would leave the node with a negative mass or inertia",
+            });
+        }
+        let newmark = self.beam.newmark;
+        self.pairs.mass.add(pair_u, pair_u, mass);
+        if let Some(r) = pair_phi {
+            self.pairs.mass.add(r, r, transverse);
+        }
+        self.axial.mass.add(3 * node, 3 * node, mass);
+        self.torsion.mass.add(3 * node, 3 * node, axial);
+        self.pairs.refactor(newmark, "G_bending")?;
+        self.axial.refactor(newmark, "F_axial")?;
+        self.torsion.refactor(newmark, "G_torsion")?;
+        self.epoch += 1;
+        Ok(())
+    }
+
     /// Static equilibrium under the current loads, at rest.
     pub fn solve_static(&mut self) -> Result<()> {
         if self.beam.supports.is_empty() {

@@ -526,3 +526,129 @@ fn euler_bernoulli_frequencies_are_the_classic_beta_l() {
         );
     }
 }
+
+/// The first root of `β tan β = r` in `(0, π/2)` (Newton from a safe start).
+fn end_mass_beta(r: f64) -> f64 {
+    let mut b = if r < 1.0 {
+        r.sqrt()
+    } else {
+        std::f64::consts::FRAC_PI_2 * r / (1.0 + r)
+    };
+    for _ in 0..100 {
+        let f = b * b.tan() - r;
+        let df = b.tan() + b / b.cos().powi(2);
+        let next = (b - f / df).clamp(1e-12, std::f64::consts::FRAC_PI_2 - 1e-12);
+        if (next - b).abs() < 1e-15 {
+            break;
+        }
+        b = next;
+    }
+    b
+}
+
+#[test]
+fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
+    // Axial motion of a Fixed beam is a string (c = √(E/ρ)); a rigid body of
+    // mass m_b at its free end makes the first mode sin(β s/L) with
+    // β tan β = m_tube/m_body, ω = β c/L. Released from that shape, the tip
+    // crosses zero at (k + ½) π/ω: the measured ω matches within Newmark's
+    // period error (ω dt)²/12 (3.3e-5 here) plus the spatial error, and the
+    // trapezoidal rule's own frequency to 1e-6, for body-to-tube mass
+    // ratios 1e-3, 1 and 1e3; undamped, the energy never grows over 10⁴ steps.
+    use crate::DofVector;
+    let c = (1e6_f64 / 1000.0).sqrt();
+    for ratio in [1e-3, 1.0, 1e3] {
+        let mut cfg = crate::testing::peer_cantilever(8, RestShape::along_x());
+        let r = &cfg;
+        let tube_mass = 1000.0 * std::f64::consts::PI * r.outer_radius * r.outer_radius * r.length;
+        let beta = end_mass_beta(1.0 / ratio);
+        let omega = beta * c / r.length;
+        let dt = (0.02 / omega).min(1e-3);
+        cfg.newmark = Newmark::average_acceleration(dt);
+        let mut beam = BeamTube::new(cfg).unwrap();
+        beam.add_node_inertia(8, ratio * tube_mass, 0.0, 0.0)
+            .unwrap();
+        // Axial displacement 1e-4 sin(β s/L) (rows: value, h d/ds, h² d²/ds²).
+        let (h, amp) = (1.0 / 8.0, 1e-4);
+        let mut x = DofVector::zeros(8);
+        for j in 0..=8 {
+            let s = j as f64 * h;
+            let k = beta; // L = 1 m
+            x.position[3 * j] = [amp * (k * s).sin(), 0.0, 0.0];
+            x.position[3 * j + 1] = [amp * k * (k * s).cos() * h, 0.0, 0.0];
+            x.position[3 * j + 2] = [-amp * k * k * (k * s).sin() * h * h, 0.0, 0.0];
+        }
+        beam.set_state(&x, &DofVector::zeros(8)).unwrap();
+        let e0 = beam.total_energy();
+        let (mut prev, mut t_prev) = (beam.node_dofs(Field::Position, 8).unwrap().value.x, 0.0);
+        let mut crossings = Vec::new();
+        let mut steps = 0;
+        while crossings.len() < 4 && steps < 200_000 {
+            beam.step().unwrap();
+            steps += 1;
+            let now = beam.node_dofs(Field::Position, 8).unwrap().value.x;
+            let t = beam.time();
+            if prev.signum() != now.signum() && now != 0.0 {
+                crossings.push(t_prev + (t - t_prev) * prev / (prev - now));
+            }
+            if steps <= 10_000 {
+                assert!(
+                    beam.total_energy() <= e0 * (1.0 + 1e-9),
+                    "ratio {ratio}: energy grew"
+                );
+            }
+            (prev, t_prev) = (now, t);
+        }
+        let half_periods: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
+        let measured =
+            std::f64::consts::PI / (half_periods.iter().sum::<f64>() / half_periods.len() as f64);
+        let tolerance = (omega * dt).powi(2) / 12.0 + 1e-6;
+        assert!(
+            ((measured - omega) / omega).abs() < tolerance,
+            "ratio {ratio}: ω {measured} vs {omega} (β {beta})"
+        );
+        // Sharper: the trapezoidal rule's own frequency for ω, (2/dt) atan(ω dt/2),
+        // leaves only the spatial and zero-crossing errors.
+        let discrete = 2.0 / dt * (omega * dt / 2.0).atan();
+        eprintln!(
+            "body/tube {ratio}: β {beta:.6}, ω {omega:.6} rad/s, measured {:+.1e} from ω, {:+.1e} from the trapezoidal ω",
+            (measured - omega) / omega,
+            (measured - discrete) / discrete
+        );
+        assert!(
+            ((measured - discrete) / discrete).abs() < 1e-6,
+            "ratio {ratio}"
+        );
+    }
+}
+
+#[test]
+fn bad_node_inertia_is_a_typed_error() {
+    let mut beam = BeamTube::new(crate::testing::peer_cantilever(4, RestShape::along_x())).unwrap();
+    assert!(matches!(
+        beam.add_node_inertia(5, 1.0, 0.0, 0.0),
+        Err(TubeError::NodeOutOfRange { .. })
+    ));
+    assert!(matches!(
+        beam.add_node_inertia(4, f64::NAN, 0.0, 0.0),
+        Err(TubeError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        beam.add_node_inertia(4, -1.0, 0.0, 0.0),
+        Err(TubeError::InvalidParameter { .. })
+    ));
+    let epoch = beam.factorisation_epoch();
+    beam.add_node_inertia(4, 0.5, 1e-4, 1e-4).unwrap();
+    assert_eq!(beam.factorisation_epoch(), epoch + 1);
+    let mut cfg = crate::testing::peer_cantilever(4, RestShape::along_x());
+    cfg.theory = BeamTheory::EulerBernoulli;
+    let mut eb = BeamTube::new(cfg).unwrap();
+    assert!(matches!(
+        eb.add_node_inertia(4, 1.0, 1e-4, 0.0),
+        Err(TubeError::InvalidParameter {
+            field: "transverse",
+            ..
+        })
+    ));
+    eb.add_node_inertia(4, 1.0, 0.0, 1e-4).unwrap();
+}
