@@ -118,5 +118,65 @@ fn models(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, kernels, setup, models);
+/// The haptic loop of issue 7: a 128-element tube at dt = 1 ms whose node 0
+/// is held by an instrument that moves every step, then the force and
+/// torque it exerts on the instrument — the whole coupling step, per model.
+fn coupling(c: &mut Criterion) {
+    use tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
+    use tube_spline::{Field, Newmark, NodeDofs, RestShape, Support};
+    let mut g = c.benchmark_group("step/coupling");
+    g.warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    let n = 128;
+    let mut paper = release(n, true);
+    paper.newmark = Newmark::average_acceleration(1e-3);
+    let beam = BeamConfig {
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap(),
+        elements: n,
+        rest: RestShape::along_x(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(1e-3),
+        theory: BeamTheory::Timoshenko,
+    };
+    let mut tubes: Vec<(&str, Box<dyn TubeModel>)> = vec![
+        ("paper", Box::new(paper.build().unwrap())),
+        ("timoshenko", Box::new(BeamTube::new(beam).unwrap())),
+    ];
+    for (name, tube) in &mut tubes {
+        let mut k = 0u64;
+        g.bench_function(BenchmarkId::new(*name, n), |b| {
+            b.iter(|| {
+                k += 1;
+                let t = k as f64 * 1e-3;
+                let value = Vector3::new(0.0, 1e-3 * t.sin(), 0.0);
+                tube.prescribe(
+                    0,
+                    Field::Position,
+                    NodeDofs {
+                        value,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                tube.prescribe(
+                    0,
+                    Field::Rotation,
+                    NodeDofs {
+                        value: Vector3::new(0.0, 0.0, 1e-3 * t.cos()),
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                tube.step().unwrap();
+                tube.node_load_on_support(0).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step, kernels, setup, models, coupling);
 criterion_main!(benches);

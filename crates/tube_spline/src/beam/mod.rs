@@ -863,6 +863,18 @@ impl TubeModel for BeamTube {
         }
     }
 
+    /// The held rows of [`TubeModel::residual`] only, allocation-free.
+    fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        self.config.check_node(node)?;
+        let row = 3 * node;
+        let (ur, pr) = self.pair_rows(node, 0);
+        let u = self.pairs.residual_row(ur);
+        let p = pr.map_or([0.0; 2], |i| self.pairs.residual_row(i));
+        let x = self.frame * Vector3::new(u[0], u[1], self.axial.residual_row(row)[0]);
+        let t = self.frame * Vector3::new(-p[1], p[0], self.torsion.residual_row(row)[0]);
+        Ok((x, t))
+    }
+
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
         let (mut p, mut a, mut t) = self.split(v);
         let (mut op, mut oa, mut ot) = (p.clone(), a.clone(), t.clone());

@@ -339,6 +339,21 @@ impl<const W: usize> LaneSystem<W> {
         self.held.iter().any(|h| h.1.iter().any(|&t| t != 0.0))
     }
 
+    /// Row `i` of [`LaneSystem::residual`], allocation-free.
+    pub fn residual_row(&self, i: usize) -> [f64; W] {
+        let n = self.x.len();
+        let kd = self.mass.half_bandwidth();
+        let mut r = self.load[i];
+        for j in i.saturating_sub(kd)..(i + kd + 1).min(n) {
+            let (m, k) = (self.mass.get(i, j), self.stiffness.get(i, j));
+            for l in 0..W {
+                r[l] -= m * (self.a[j][l] + self.alpha * self.v[j][l])
+                    + k * (self.x[j][l] + self.beta * self.v[j][l]);
+            }
+        }
+        r
+    }
+
     /// `S - M A - C V - K X`.
     pub fn residual(&self) -> Vec<[f64; W]> {
         let n = self.x.len();

@@ -652,3 +652,31 @@ fn bad_node_inertia_is_a_typed_error() {
     ));
     eb.add_node_inertia(4, 1.0, 0.0, 1e-4).unwrap();
 }
+
+#[test]
+fn the_support_load_is_the_held_rows_of_the_residual() {
+    // The allocation-free per-row version against the full residual.
+    for theory in [BeamTheory::Timoshenko, BeamTheory::EulerBernoulli] {
+        let mut cfg = crate::testing::peer_cantilever(6, RestShape::along_x());
+        cfg.theory = theory;
+        let mut beam = BeamTube::new(cfg).unwrap();
+        beam.add_point_force(1.0, Vector3::new(1e-3, -2e-3, 3e-3))
+            .unwrap();
+        beam.add_point_torque(0.5, Vector3::new(1e-4, 2e-4, -1e-4))
+            .unwrap();
+        for _ in 0..20 {
+            beam.step().unwrap();
+        }
+        let mut r = crate::DofVector::zeros(6);
+        beam.residual(&mut r);
+        let (f, t) = beam.node_load_on_support(0).unwrap();
+        assert!(
+            (f - Vector3::from(r.position[0])).norm() <= 1e-12 * (1.0 + f.norm()),
+            "{theory:?}"
+        );
+        assert!(
+            (t - Vector3::from(r.rotation[0])).norm() <= 1e-12 * (1.0 + t.norm()),
+            "{theory:?}"
+        );
+    }
+}
