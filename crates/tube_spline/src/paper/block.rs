@@ -245,6 +245,10 @@ pub(crate) struct Block<const W: usize> {
     /// Uniform load density per lane (multiplies the shared `∫φ` vector).
     pub density: [f64; W],
     pub held: Vec<Held<W>>,
+    /// The unit mass `h M̂` with the held rows as identity, factored: the
+    /// consistent acceleration of any lane is `(1/c_mass) M⁻¹ r` without a
+    /// refactorisation (reactions after increment-form steps).
+    pub unit_mass_factor: BandedLdlt,
     pub corrections: Vec<Correction<W>>,
     /// Node `j` has a held row within nodes `j-1..=j+1`.
     pub touched: Vec<bool>,
@@ -295,6 +299,7 @@ impl<const W: usize> Block<W> {
                     accel: [0.0; W],
                 })
                 .collect(),
+            unit_mass_factor: BandedLdlt::factor(&SymBand::zeros(0, 5), name)?,
             corrections: Vec::new(),
             touched: vec![false; nelt + 1],
             coef,
@@ -308,6 +313,7 @@ impl<const W: usize> Block<W> {
             forward_error: 0.0,
         };
         b.refactor(nelt, coef, k)?;
+        b.unit_mass_factor = BandedLdlt::factor(&b.held_band(nelt, 1.0, 0.0), "M")?;
         Ok(b)
     }
 
@@ -445,9 +451,19 @@ impl<const W: usize> Block<W> {
         if self.accel_valid {
             return Ok(std::borrow::Cow::Borrowed(&self.a));
         }
-        let mut b = self.clone();
-        b.recompute_acceleration(nelt, dens)?;
-        Ok(std::borrow::Cow::Owned(b.a))
+        let _ = nelt;
+        let mut r = self.dynamic_residual(dens, None);
+        for h in &self.held {
+            r[h.row] = [0.0; W];
+        }
+        self.unit_mass_factor.solve_lanes(&mut r);
+        let inv = self.coef.map(|c| 1.0 / c.mass);
+        for row in r.iter_mut() {
+            for l in 0..W {
+                row[l] *= inv[l];
+            }
+        }
+        Ok(std::borrow::Cow::Owned(r))
     }
 
     pub fn is_held(&self, row: usize) -> bool {
