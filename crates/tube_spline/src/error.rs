@@ -140,3 +140,19 @@ pub(crate) fn check_positive(field: &'static str, value: f64) -> Result<()> {
     }
     Ok(())
 }
+
+/// A lumped body's `(mass, transverse, axial)` inertias: finite, and what
+/// the node holds now plus them (`after`) never negative.
+pub(crate) fn check_node_inertia(values: [f64; 3], after: [f64; 3]) -> Result<()> {
+    for (field, v) in ["mass", "transverse", "axial"].into_iter().zip(values) {
+        check_finite(field, &[v])?;
+    }
+    if after.iter().any(|&m| m < 0.0) {
+        return Err(TubeError::InvalidParameter {
+            field: "mass",
+            value: values[0],
+            reason: "would leave the node with a negative mass or inertia",
+        });
+    }
+    Ok(())
+}

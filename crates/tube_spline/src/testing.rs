@@ -54,3 +54,25 @@ pub fn peer_cantilever(elements: usize, rest: crate::RestShape) -> crate::beam::
         theory: crate::beam::BeamTheory::Timoshenko,
     }
 }
+
+/// The first root of `β tan β = r` in `(0, π/2)`: the first axial mode of a
+/// Fixed-free string with an end mass, `r = m_string / m_body` (Newton from
+/// a start on the right side of the root).
+pub fn end_mass_beta(r: f64) -> f64 {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let mut b = if r < 1.0 {
+        r.sqrt()
+    } else {
+        half_pi * r / (1.0 + r)
+    };
+    for _ in 0..100 {
+        let f = b * b.tan() - r;
+        let df = b.tan() + b / b.cos().powi(2);
+        let next = (b - f / df).clamp(1e-12, half_pi - 1e-12);
+        if (next - b).abs() < 1e-15 {
+            break;
+        }
+        b = next;
+    }
+    b
+}

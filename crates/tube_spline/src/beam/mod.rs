@@ -386,9 +386,6 @@ impl BeamTube {
         axial: f64,
     ) -> Result<()> {
         self.config.check_node(node)?;
-        for (field, v) in [("mass", mass), ("transverse", transverse), ("axial", axial)] {
-            check_finite(field, &[v])?;
-        }
         if self.eb && transverse != 0.0 {
             return Err(TubeError::InvalidParameter {
                 field: "transverse",
@@ -406,13 +403,7 @@ impl BeamTube {
             pair_phi.map_or(0.0, |r| self.pairs.mass.get(r, r) + transverse),
             self.torsion.mass.get(3 * node, 3 * node) + axial,
         ];
-        if after.iter().any(|&m| m < 0.0) {
-            return Err(TubeError::InvalidParameter {
-                field: "mass",
-                value: mass,
-                reason: "would leave the node with a negative mass or inertia",
-            });
-        }
+        crate::error::check_node_inertia([mass, transverse, axial], after)?;
         let newmark = self.beam.newmark;
         self.pairs.mass.add(pair_u, pair_u, mass);
         if let Some(r) = pair_phi {

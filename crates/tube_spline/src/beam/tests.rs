@@ -527,25 +527,6 @@ fn euler_bernoulli_frequencies_are_the_classic_beta_l() {
     }
 }
 
-/// The first root of `β tan β = r` in `(0, π/2)` (Newton from a safe start).
-fn end_mass_beta(r: f64) -> f64 {
-    let mut b = if r < 1.0 {
-        r.sqrt()
-    } else {
-        std::f64::consts::FRAC_PI_2 * r / (1.0 + r)
-    };
-    for _ in 0..100 {
-        let f = b * b.tan() - r;
-        let df = b.tan() + b / b.cos().powi(2);
-        let next = (b - f / df).clamp(1e-12, std::f64::consts::FRAC_PI_2 - 1e-12);
-        if (next - b).abs() < 1e-15 {
-            break;
-        }
-        b = next;
-    }
-    b
-}
-
 #[test]
 fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
     // Axial motion of a Fixed beam is a string (c = √(E/ρ)); a rigid body of
@@ -561,7 +542,7 @@ fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
         let mut cfg = crate::testing::peer_cantilever(8, RestShape::along_x());
         let r = &cfg;
         let tube_mass = 1000.0 * std::f64::consts::PI * r.outer_radius * r.outer_radius * r.length;
-        let beta = end_mass_beta(1.0 / ratio);
+        let beta = crate::testing::end_mass_beta(1.0 / ratio);
         let omega = beta * c / r.length;
         let dt = (0.02 / omega).min(1e-3);
         cfg.newmark = Newmark::average_acceleration(dt);

@@ -284,6 +284,8 @@ pub struct RodTube {
     unit_mass: SymBand,
     /// `ρA`, `ρI` \[kg/m, kg·m\].
     inertias: [f64; 2],
+    /// Lumped bodies: `(flat row, mass or inertia)` added on the diagonal.
+    lumped: Vec<(usize, f64)>,
     /// The tangent last assembled (held rows included).
     tangent: SymBand,
     /// `tangent` with held rows made identity: what `factor` factors.
@@ -509,6 +511,7 @@ impl RodTube {
             mass,
             unit_mass,
             inertias: [r.rho_a, r.rho_i],
+            lumped: Vec::new(),
             load: vec![[0.0; 3]; rows],
             load_prev: vec![[0.0; 3]; rows],
             load_changed: false,
@@ -695,6 +698,47 @@ impl RodTube {
                 }
             }
         }
+        for &(i, m) in &self.lumped {
+            out[i] += m * v[i];
+        }
+    }
+
+    /// Lump a rigid body into node `node`: mass `mass` \[kg\] on the node's
+    /// position, `transverse` \[kg·m²\] on its director (the body's moment of
+    /// inertia about axes across the tube), `axial` \[kg·m²\] on its twist.
+    /// Adds to what is there; the next step refactors. Gravity on the body is
+    /// the caller's point force. See `BeamTube::add_node_inertia`.
+    pub fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        self.config.check_node(node)?;
+        let rows = |k: usize| (0..3).map(move |c| 3 * k + c);
+        let (pa, pd) = (axis_row(node, 0), director_row(node, 0));
+        let after = [
+            self.mass.get(3 * pa, 3 * pa) + mass,
+            self.mass.get(3 * pd, 3 * pd) + transverse,
+            self.twist.mass.get(3 * node, 3 * node) + axial,
+        ];
+        crate::error::check_node_inertia([mass, transverse, axial], after)?;
+        for (k, m) in [(pa, mass), (pd, transverse)] {
+            if m != 0.0 {
+                for i in rows(k) {
+                    self.mass.add(i, i, m);
+                    self.lumped.push((i, m));
+                }
+            }
+        }
+        if axial != 0.0 {
+            self.twist.mass.add(3 * node, 3 * node, axial);
+            self.twist.refactor(self.beam.newmark, "G_twist")?;
+        }
+        self.factor_valid = false;
+        self.epoch += 1;
+        Ok(())
     }
 
     /// Row `i` of the twist system's residual `S - M A - C V - K X` \[N·m\],

@@ -413,3 +413,59 @@ fn the_released_trajectory_converges_in_nelt_and_dt() {
     );
     assert!(by_n[2] < 1e-3, "{by_n:?}");
 }
+
+#[test]
+fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
+    // As `beam::tests::a_body_lumped_at_the_free_end_sets_the_first_axial_frequency`:
+    // the rod's axial motion is exactly linear (`|p'| - 1` is the strain), a
+    // body of mass m_b at the free end gives β tan β = m_tube/m_body, and the
+    // energy-consistent step (χ = 0) is the trapezoidal rule on it: its own
+    // frequency (2/dt) atan(ω dt/2) to 1e-6, at body/tube ratios 1e-3, 1, 1e3.
+    let c = (1e6_f64 / 1000.0).sqrt();
+    for ratio in [1e-3, 1.0, 1e3] {
+        let beta = crate::testing::end_mass_beta(1.0 / ratio);
+        let omega = beta * c;
+        let dt = (0.02 / omega).min(1e-3);
+        let mut beam = soft(8);
+        beam.newmark = Newmark::average_acceleration(dt);
+        let options = RodOptions {
+            dissipation: 0.0,
+            ..RodOptions::default()
+        };
+        let mut rod = RodTube::with_options(beam, options).unwrap();
+        let tube_mass = rod.beam().material.density * rod.section().area;
+        rod.add_node_inertia(8, ratio * tube_mass, 0.0, 0.0)
+            .unwrap();
+        let (h, amp) = (1.0 / 8.0, 1e-4);
+        let mut x = crate::DofVector::zeros(8);
+        for j in 0..=8 {
+            let s = j as f64 * h;
+            x.position[3 * j] = [amp * (beta * s).sin(), 0.0, 0.0];
+            x.position[3 * j + 1] = [amp * beta * (beta * s).cos() * h, 0.0, 0.0];
+            x.position[3 * j + 2] = [-amp * beta * beta * (beta * s).sin() * h * h, 0.0, 0.0];
+        }
+        rod.set_state(&x, &crate::DofVector::zeros(8)).unwrap();
+        let tip = |rod: &RodTube| rod.node_dofs(Field::Position, 8).unwrap().value.x;
+        let (mut prev, mut t_prev) = (tip(&rod), 0.0);
+        let mut crossings = Vec::new();
+        while crossings.len() < 4 && rod.steps() < 100_000 {
+            rod.step().unwrap();
+            let (now, t) = (tip(&rod), rod.time());
+            if prev.signum() != now.signum() && now != 0.0 {
+                crossings.push(t_prev + (t - t_prev) * prev / (prev - now));
+            }
+            (prev, t_prev) = (now, t);
+        }
+        let half: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
+        let measured = std::f64::consts::PI / (half.iter().sum::<f64>() / half.len() as f64);
+        let discrete = 2.0 / dt * (omega * dt / 2.0).atan();
+        eprintln!(
+            "rod body/tube {ratio}: ω {omega:.6}, measured {:+.1e} from the trapezoidal ω",
+            (measured - discrete) / discrete
+        );
+        assert!(
+            ((measured - discrete) / discrete).abs() < 1e-6,
+            "ratio {ratio}: {measured} vs {discrete}"
+        );
+    }
+}
