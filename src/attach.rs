@@ -11,6 +11,29 @@
 //! target: the support's reaction turned around, in world space, the torque
 //! about the attachment point. A haptic loop reads it after every fixed step.
 //!
+//! ```
+//! use bevy::prelude::*;
+//! use bevy_tube::prelude::*;
+//!
+//! fn setup(mut commands: Commands) {
+//!     let handle = commands.spawn(Transform::from_xyz(0.0, 1.0, 0.0)).id();
+//!     // The tube's rest frame at node 0: section axes y, z; tangent +x.
+//!     let along_x = Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)));
+//!     commands.spawn((
+//!         Tube::new(TubeParams::paper_benchmark(), 16),
+//!         TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, along_x)]),
+//!         Transform::from_xyz(0.0, 1.0, 0.0), // where the weld holds it
+//!     ));
+//! }
+//!
+//! fn haptics(tubes: Query<&TubeReactions>) {
+//!     for r in &tubes {
+//!         let _pull: Vec3 = r.0[0].force; // [N], world space
+//!     }
+//! }
+//! # App::new().add_systems(Startup, setup).add_systems(Update, haptics);
+//! ```
+//!
 //! Start a tube where its attachments hold it (its rest pose there): a held
 //! node prescribed far from where it is jumps in one step, which the rod
 //! cannot follow (its step fails and the tube is reset) and the linear

@@ -58,6 +58,41 @@
 //! Supports: holding position fixes `p` at the node (`PaperClamp`: also
 //! `p'`, `p''`); holding rotation fixes the director there (the clamp's
 //! third axis) and the twist `φ`.
+//!
+//! ## Example
+//!
+//! The soft cantilever (1 m, r = 1 cm, E = 1e6 Pa) clamped horizontally
+//! hangs under its own weight as the elastica says:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory};
+//! use tube_spline::exact::elastica::Elastica;
+//! use tube_spline::{Newmark, RestShape, RodTube, Support, TubeModel};
+//!
+//! let mut rod = RodTube::new(BeamConfig {
+//!     length: 1.0,                                   // [m]
+//!     inner_radius: 0.0,
+//!     outer_radius: 0.01,                            // [m]
+//!     material: BeamMaterial::from_poisson(1e6, 0.5, 1000.0)?, // E [Pa], ν, ρ [kg/m³]
+//!     elements: 8,
+//!     rest: RestShape::along_x(),
+//!     supports: vec![Support::fixed(0)],             // clamped at s = 0
+//!     newmark: Newmark::average_acceleration(1e-3),  // dt [s]
+//!     theory: BeamTheory::Timoshenko,                // (the rod is always shear-flexible)
+//! })?;
+//! rod.set_gravity(Vector3::new(0.0, 0.0, -9.81))?;
+//! rod.solve_static()?;
+//! let tip = rod.position_at(1.0)?;
+//!
+//! let r = rod.rigidities();
+//! let weight = 1000.0 * rod.section().area * 9.81; // ρ A g [N/m]
+//! let exact = Elastica { length: 1.0, ei: r.ei, ea: Some(r.ea), kga: Some(r.kga),
+//!     load: weight, tip_force: [0.0, 0.0], tip_moment: 0.0 }.solve(2000, 40)?;
+//! assert!((tip.x - exact.position[0]).abs() < 1e-3 * exact.position[0].abs());
+//! assert!((tip.z - exact.position[1]).abs() < 1e-3 * exact.position[1].abs());
+//! # Ok::<(), tube_spline::TubeError>(())
+//! ```
 
 mod energy;
 mod frames;
