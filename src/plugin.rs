@@ -317,11 +317,14 @@ fn step_bodies(
             samples
                 .current
                 .resize(body.scratch.len(), TubeFrame::default());
+            // Decomposing the affine for its rotation costs a square root and
+            // branches: once per tube, not per sample.
+            let rotation = global.rotation();
             for (out, f) in samples.current.iter_mut().zip(&body.scratch) {
                 *out = TubeFrame {
                     s: f.s as f32,
                     position: global.transform_point(to_vec3(f.position)),
-                    rotation: global.rotation() * to_quat(f.frame),
+                    rotation: rotation * to_quat(f.frame),
                 };
             }
             if samples.previous.len() != samples.current.len() {
