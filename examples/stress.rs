@@ -4,7 +4,11 @@
 //! `cargo run --release --example stress -- --headless --tubes 100 --elements 128 --hz 1000 --seconds 5`
 //!
 //! (the fixed-step rate it achieves, the time per tube-step inside the ECS,
-//! the ECS overhead over the bare core step, on 1 and 2 threads). Bevy's
+//! the ECS overhead over the bare core step, on 1 and 2 threads, and the
+//! step with every tube asleep). `--per-update 16` runs 16 fixed steps per
+//! app update (a 60 Hz frame of 1 kHz physics; default 1: the whole app
+//! schedule per fixed step); `--single-executor` runs the fixed schedules on
+//! Bevy's single-threaded executor. Bevy's
 //! task pools are global to a process, so each thread count runs in a child
 //! process of this one (`--ecs-threads K`). Windowed (`--features window`,
 //! without `--headless`) it renders the tubes.
@@ -24,6 +28,15 @@ struct Args {
     seconds: f64,
     /// Child mode: measure the ECS only, on this many threads.
     ecs_threads: Option<usize>,
+    /// Child mode: the tubes unloaded, weightless and allowed to sleep.
+    asleep: bool,
+    /// Fixed steps per app update (a frame): 1 (default) runs the whole app
+    /// schedule per fixed step; 16 is a 60 Hz frame of 1 kHz physics.
+    per_update: u32,
+    /// Run the fixed schedules on the single-threaded executor (the tubes
+    /// still step in parallel inside theirs): it saves the multi-threaded
+    /// executor's per-system dispatch, which dominates when little is awake.
+    single_executor: bool,
 }
 
 fn args() -> Args {
@@ -34,6 +47,9 @@ fn args() -> Args {
         hz: 1000.0,
         seconds: 5.0,
         ecs_threads: None,
+        asleep: false,
+        per_update: 1,
+        single_executor: false,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -41,17 +57,24 @@ fn args() -> Args {
         let next = |i: usize| v.get(i + 1).and_then(|x| x.parse::<f64>().ok());
         match v[i].as_str() {
             "--headless" => a.headless = true,
+            "--asleep" => a.asleep = true,
+            "--single-executor" => a.single_executor = true,
             "--tubes" => a.tubes = next(i).map_or(a.tubes, |x| x as usize),
             "--elements" => a.elements = next(i).map_or(a.elements, |x| x as usize),
             "--hz" => a.hz = next(i).unwrap_or(a.hz),
             "--seconds" => a.seconds = next(i).unwrap_or(a.seconds),
             "--ecs-threads" => a.ecs_threads = next(i).map(|x| x as usize),
+            "--per-update" => a.per_update = next(i).map_or(1, |x| (x as u32).max(1)),
             other => {
                 eprintln!("unknown argument {other:?}");
                 std::process::exit(2);
             }
         }
-        i += if v[i] == "--headless" { 1 } else { 2 };
+        let flag = matches!(
+            v[i].as_str(),
+            "--headless" | "--asleep" | "--single-executor"
+        );
+        i += if flag { 1 } else { 2 };
     }
     a
 }
@@ -118,16 +141,55 @@ fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
         TubePlugin::default(),
     ))
     .insert_resource(Time::<Fixed>::from_hz(a.hz))
-    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1));
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(a.per_update));
+    if a.single_executor {
+        use bevy::app::{
+            FixedFirst, FixedLast, FixedMain, FixedPostUpdate, FixedPreUpdate, RunFixedMainLoop,
+        };
+        use bevy::ecs::schedule::ScheduleLabel;
+        let labels: [bevy::ecs::intern::Interned<dyn bevy::ecs::schedule::ScheduleLabel>; 7] = [
+            RunFixedMainLoop.intern(),
+            FixedMain.intern(),
+            FixedFirst.intern(),
+            FixedPreUpdate.intern(),
+            FixedUpdate.intern(),
+            FixedPostUpdate.intern(),
+            FixedLast.intern(),
+        ];
+        for label in labels {
+            app.edit_schedule(label, |s| {
+                s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
+            });
+        }
+    }
     spawn(&mut app, a);
+    if a.asleep {
+        // Weightless, unloaded and allowed to sleep: they fall asleep after
+        // `time_to_sleep` and should then cost nothing.
+        app.insert_resource(TubeGravity(Vec3::ZERO));
+        let world = app.world_mut();
+        let mut q = world.query::<(&mut TubeSleep, &mut TubeLoads)>();
+        for (mut sleep, mut loads) in q.iter_mut(world) {
+            sleep.enabled = true;
+            *loads = TubeLoads::default();
+        }
+        for _ in 0..(2.0 * a.hz / a.per_update as f64) as usize + 1 {
+            app.update();
+        }
+        let world = app.world_mut();
+        let mut q = world.query::<&TubeSleep>();
+        let asleep = q.iter(world).filter(|s| s.sleeping).count();
+        assert_eq!(asleep, a.tubes, "every tube fell asleep");
+    }
     for _ in 0..20 {
         app.update();
     }
+    let updates = steps.div_ceil(a.per_update as usize);
     let t0 = Instant::now();
-    for _ in 0..steps {
+    for _ in 0..updates {
         app.update();
     }
-    t0.elapsed().as_secs_f64() / steps as f64
+    t0.elapsed().as_secs_f64() / (updates * a.per_update as usize) as f64
 }
 
 /// Seconds per tube-step of `a.tubes` bare core tubes (no ECS), same tube,
@@ -188,13 +250,24 @@ fn main() {
     };
     let one = child(1);
     let two = child(2);
+    let asleep = {
+        let out = std::process::Command::new(std::env::current_exe().expect("this program"))
+            .args(std::env::args().skip(1))
+            .args(["--ecs-threads", "1", "--asleep"])
+            .output()
+            .expect("the child measurement runs");
+        String::from_utf8_lossy(&out.stdout)
+            .trim()
+            .parse::<f64>()
+            .expect("the child prints seconds per step")
+    };
     let per_tube = |t: f64| t / a.tubes as f64;
     println!(
         "{{\"tubes\":{},\"elements\":{},\"hz\":{},\"steps\":{},\"core_tube_step_us\":{:.3},\
 \"ecs_step_us_1_thread\":{:.1},\"ecs_step_us_2_threads\":{:.1},\
 \"ecs_tube_step_us_1_thread\":{:.3},\"ecs_tube_step_us_2_threads\":{:.3},\
 \"ecs_overhead_1_thread\":{:.3},\"achieved_hz_1_thread\":{:.0},\"achieved_hz_2_threads\":{:.0},\
-\"real_time_2_threads\":{}}}",
+\"real_time_2_threads\":{},\"asleep_step_us_1_thread\":{:.1}}}",
         a.tubes,
         a.elements,
         a.hz,
@@ -207,7 +280,8 @@ fn main() {
         per_tube(one) / core - 1.0,
         1.0 / one,
         1.0 / two,
-        1.0 / two >= a.hz
+        1.0 / two >= a.hz,
+        asleep * 1e6
     );
 }
 
