@@ -92,6 +92,38 @@
 //! elements, see section 7 of `docs/benchmarks.md`), straight rest shapes
 //! only, 2 elements or more.
 //!
+//! **Haptic rates, many tubes?** Run several fixed steps per frame (Bevy does
+//! when `Time<Fixed>` is faster than the frame rate) and put the fixed
+//! schedules on the single-threaded executor: the multi-threaded one costs
+//! ~180 µs of dispatch per fixed step here whatever runs, while the tubes
+//! still step in parallel inside [`TubeSet::Step`]. Measured with
+//! `examples/stress.rs` (README): the ECS then adds 11 % to the core step, and
+//! a sleeping tube 0.15 µs.
+//!
+//! ```no_run
+//! use bevy::app::{FixedFirst, FixedLast, FixedMain, FixedPostUpdate, FixedPreUpdate, RunFixedMainLoop};
+//! use bevy::ecs::schedule::{ScheduleLabel, SingleThreadedExecutor};
+//! use bevy::prelude::*;
+//!
+//! let mut app = App::new();
+//! app.add_plugins((MinimalPlugins, bevy_tube::TubePlugin::default()))
+//!     .insert_resource(Time::<Fixed>::from_hz(1000.0));
+//! for label in [
+//!     RunFixedMainLoop.intern(),
+//!     FixedMain.intern(),
+//!     FixedFirst.intern(),
+//!     FixedPreUpdate.intern(),
+//!     FixedUpdate.intern(),
+//!     FixedPostUpdate.intern(),
+//!     FixedLast.intern(),
+//! ] {
+//!     app.edit_schedule(label, |s| {
+//!         s.set_executor(SingleThreadedExecutor::new());
+//!     });
+//! }
+//! app.run();
+//! ```
+//!
 //! **Bad input?** Nothing panics on it: every check is in `docs/checks.md`;
 //! a rejected tube or load writes [`TubeRejected`] and logs, a diverged tube
 //! (non-finite state, or energy appearing from nowhere) resets to rest and
