@@ -108,7 +108,7 @@ impl TubeAttachment {
 
 /// The nodes a tube holds at other entities' poses.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
-#[require(TubeReactions)]
+#[require(TubeReactions, Unwrapped)]
 pub struct TubeAttachments(pub Vec<TubeAttachment>);
 
 /// What the tube does to one attachment's target after the last fixed step
@@ -142,9 +142,10 @@ impl Plugin for TubeAttachmentPlugin {
     }
 }
 
-/// The previous prescribed rotation vectors, to keep them continuous past π.
+/// The previous prescribed rotation vectors, to keep them continuous past π
+/// (kept beside the attachments, updated in place).
 #[derive(Component, Default)]
-struct Unwrapped(Vec<Vector3<f64>>);
+pub(crate) struct Unwrapped(Vec<Vector3<f64>>);
 
 fn node_index(node: TubeNode, elements: usize) -> usize {
     match node {
@@ -182,23 +183,19 @@ fn unwrap_near(r: Rotation3<f64>, previous: Vector3<f64>) -> Vector3<f64> {
 
 #[allow(clippy::type_complexity)]
 fn drive_attachments(
-    mut commands: Commands,
     mut tubes: Query<(
         Entity,
         &TubeAttachments,
         &mut TubeBody,
         &GlobalTransform,
         &mut TubeSleep,
-        Option<&mut Unwrapped>,
+        &mut Unwrapped,
     )>,
     targets: Query<&GlobalTransform>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     for (entity, attachments, mut body, tube_global, mut sleep, unwrapped) in &mut tubes {
-        let mut previous = match unwrapped {
-            Some(u) => std::mem::take(&mut u.into_inner().0),
-            None => Vec::new(),
-        };
+        let previous = &mut unwrapped.into_inner().0;
         previous.resize(attachments.0.len(), Vector3::zeros());
         let to_local = tube_global.affine().inverse();
         let mut failed = None;
@@ -268,7 +265,6 @@ fn drive_attachments(
                 sleep.still_for = 0.0;
             }
         }
-        commands.entity(entity).insert(Unwrapped(previous));
         if let Some(error) = failed {
             tracing::error!(?entity, %error, "bevy_tube: attachment rejected");
             rejected.write(TubeRejected { entity, error });

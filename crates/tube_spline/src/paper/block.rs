@@ -443,15 +443,10 @@ impl<const W: usize> Block<W> {
 
     /// The acceleration: the stored one, or (after increment-form steps) the
     /// consistent one computed now. Not for the step.
-    pub fn acceleration(
-        &self,
-        nelt: usize,
-        dens: &[f64],
-    ) -> Result<std::borrow::Cow<'_, [[f64; W]]>> {
+    pub fn acceleration(&self, dens: &[f64]) -> Result<std::borrow::Cow<'_, [[f64; W]]>> {
         if self.accel_valid {
             return Ok(std::borrow::Cow::Borrowed(&self.a));
         }
-        let _ = nelt;
         let mut r = self.dynamic_residual(dens, None);
         for h in &self.held {
             r[h.row] = [0.0; W];

@@ -538,11 +538,10 @@ impl PaperTube {
         ];
         lanes_to_global(&self.frame, &self.pos.x, &self.rot.x, &mut out[0]);
         lanes_to_global(&self.frame, &self.pos.v, &self.rot.v, &mut out[1]);
-        let nelt = self.config.elements;
         // Both blocks are SPD by construction, so the mass solve cannot fail here.
         if let (Ok(pa), Ok(ra)) = (
-            self.pos.acceleration(nelt, &self.dens),
-            self.rot.acceleration(nelt, &self.dens),
+            self.pos.acceleration(&self.dens),
+            self.rot.acceleration(&self.dens),
         ) {
             lanes_to_global(&self.frame, &pa, &ra, &mut out[2]);
         }
@@ -553,10 +552,9 @@ impl PaperTube {
     /// Acceleration DOFs of `field` at `node`.
     pub fn node_acceleration(&self, field: Field, node: usize) -> Result<NodeDofs> {
         self.check_node(node)?;
-        let nelt = self.config.elements;
         let (pa, ra) = (
-            self.pos.acceleration(nelt, &self.dens)?,
-            self.rot.acceleration(nelt, &self.dens)?,
+            self.pos.acceleration(&self.dens)?,
+            self.rot.acceleration(&self.dens)?,
         );
         let row = |k: usize| {
             let r = 3 * node + k;
@@ -817,10 +815,9 @@ impl TubeModel for PaperTube {
         if !self.has_layout(out) {
             *out = DofVector::zeros(self.config.elements);
         }
-        let nelt = self.config.elements;
         let (pa, ra) = match (
-            self.pos.acceleration(nelt, &self.dens),
-            self.rot.acceleration(nelt, &self.dens),
+            self.pos.acceleration(&self.dens),
+            self.rot.acceleration(&self.dens),
         ) {
             (Ok(pa), Ok(ra)) => (pa, ra),
             _ => return,
