@@ -1,22 +1,30 @@
 //! An instrument drags a tube: a handle you move with the keys (arrows:
 //! move in the horizontal plane, W/S: up and down, A/D: turn about the
-//! vertical) carries a soft catheter-like rod welded to its tip, and its
-//! handle shows the force the tube pulls with (the arrow, 10 cm per newton).
+//! vertical) carries a soft catheter-like rod welded to its tip, a rapier
+//! ball weighs down its free end and bounces off the floor, and the handle
+//! shows the force the tube pulls with (the arrow, 10 cm per newton).
 //!
-//! `cargo run --release --example instrument --features window,debug`
+//! `cargo run --release --example instrument --features window,debug,rapier`
 //!
-//! The rod is held through a `TubeAttachments` weld (exact at any rotation);
-//! `TubeReactions` is what a haptic device would render. (The free end's
-//! dynamic ball of issue 7 waits for two-way coupling.)
+//! The handle is a kinematic rapier body: it drives the rod's first node
+//! through a `TubeAttachments` weld (exact at any rotation with the rod).
+//! The ball is a dynamic rapier body: the rod's last node carries it (its
+//! mass in the rod's implicit step; the floor's contact reaches the rod).
+//! `TubeReactions` is what a haptic device would render.
 
 use bevy::prelude::*;
+use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
 use bevy_tube::tube_spline::beam::BeamMaterial;
 
 #[allow(dead_code)]
 fn main() {
     let mut app = App::new();
-    app.add_plugins((DefaultPlugins, TubePlugin::default()));
+    app.add_plugins((
+        DefaultPlugins,
+        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
+        TubePlugin::default(),
+    ));
     scene(&mut app);
     app.add_systems(Update, drive_with_keys);
     #[cfg(feature = "debug")]
@@ -38,6 +46,16 @@ pub struct Handle;
 #[derive(Component)]
 pub struct Dragged;
 
+/// The ball on the tube's free end.
+#[derive(Component)]
+pub struct Weight;
+
+/// The ball's mass [kg] and radius [m].
+pub const BALL: (f32, f32) = (0.05, 0.03);
+
+/// Where the handle starts [m].
+pub const START: Vec3 = Vec3::new(-0.6, 1.5, 0.0);
+
 /// The rest frame of a tube along +x: section axes y, z, tangent x.
 fn along_x() -> Transform {
     Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)))
@@ -51,9 +69,10 @@ fn setup(
     let handle = commands
         .spawn((
             Handle,
+            RigidBody::KinematicPositionBased,
             Mesh3d(meshes.add(Cuboid::new(0.3, 0.05, 0.05))),
             MeshMaterial3d(materials.add(Color::srgb(0.75, 0.75, 0.8))),
-            Transform::from_xyz(-0.6, 1.0, 0.0),
+            Transform::from_translation(START),
         ))
         .id();
     let mut material = BeamMaterial::from_poisson(5e6, 0.45, 1100.0).expect("valid material");
@@ -64,6 +83,20 @@ fn setup(
         outer_radius: 0.006,
         ..TubeParams::paper_benchmark()
     };
+    // The ball, centred on the tube's free end (rest: along +x from the tip).
+    let end = START + Vec3::new(0.15 + geometry.length as f32, 0.0, 0.0);
+    let ball = commands
+        .spawn((
+            Weight,
+            RigidBody::Dynamic,
+            Collider::ball(BALL.1),
+            ColliderMassProperties::Mass(BALL.0),
+            Restitution::coefficient(0.6),
+            Mesh3d(meshes.add(Sphere::new(BALL.1))),
+            MeshMaterial3d(materials.add(Color::srgb(0.8, 0.3, 0.25))),
+            Transform::from_translation(end),
+        ))
+        .id();
     commands.spawn((
         Dragged,
         Tube::new(geometry, 12).with_rod(material).with_samples(97),
@@ -75,12 +108,20 @@ fn setup(
         })),
         // At the handle's right end, along +x; the tube starts where the
         // weld holds it (its entity at the handle's tip).
-        TubeAttachments(vec![TubeAttachment::weld(
-            handle,
-            TubeNode::First,
-            along_x().with_translation(Vec3::new(0.15, 0.0, 0.0)),
-        )]),
-        Transform::from_xyz(-0.45, 1.0, 0.0),
+        TubeAttachments(vec![
+            TubeAttachment::weld(
+                handle,
+                TubeNode::First,
+                along_x().with_translation(Vec3::new(0.15, 0.0, 0.0)),
+            ),
+            TubeAttachment::weld(ball, TubeNode::Last, along_x()),
+        ]),
+        Transform::from_translation(START + Vec3::new(0.15, 0.0, 0.0)),
+    ));
+    commands.spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(2.0, 0.05, 2.0),
+        Transform::from_xyz(0.0, -0.05, 0.0),
     ));
     commands.spawn((
         Mesh3d(meshes.add(Plane3d::default().mesh().size(4.0, 4.0))),
@@ -96,7 +137,7 @@ fn setup(
     ));
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(0.0, 1.2, 2.8).looking_at(Vec3::new(0.0, 0.6, 0.0), Vec3::Y),
+        Transform::from_xyz(0.0, 1.4, 3.2).looking_at(Vec3::new(0.0, 0.8, 0.0), Vec3::Y),
     ));
 }
 

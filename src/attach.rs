@@ -39,10 +39,12 @@
 //! cannot follow (its step fails and the tube is reset) and the linear
 //! models follow with a jolt.
 //!
-//! Ordering: the targets' `GlobalTransform`s are read as propagated at the end
-//! of the previous frame (Bevy propagates transforms in `PostUpdate`), so a
-//! target moved in `Update` drives the tube from the next frame's fixed
-//! steps on. Large rotations of the held node are exact with the rod model
+//! Ordering: a target's pose is its parent's `GlobalTransform` times its own
+//! `Transform`, read in `Prepare` (so a target moved earlier in the same
+//! fixed schedule, or by rapier's step, counts at once; one moved in
+//! `Update` drives the tube from the next frame's fixed steps on). With the
+//! `rapier` feature, a dynamic rapier body as target is carried by the node
+//! instead of driving it (see `bevy_tube::rapier`). Large rotations of the held node are exact with the rod model
 //! ([`crate::TubeModelKind::Rod`]); the paper's model and the linear beams
 //! take the prescribed rotation as their rotation field's value, right for
 //! small rotations only: for an instrument that turns them far, make the
@@ -108,7 +110,7 @@ impl TubeAttachment {
 
 /// The nodes a tube holds at other entities' poses.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
-#[require(TubeReactions, Unwrapped)]
+#[require(TubeReactions, AttachmentState)]
 pub struct TubeAttachments(pub Vec<TubeAttachment>);
 
 /// What the tube does to one attachment's target after the last fixed step
@@ -142,12 +144,51 @@ impl Plugin for TubeAttachmentPlugin {
     }
 }
 
-/// The previous prescribed rotation vectors, to keep them continuous past π
-/// (kept beside the attachments, updated in place).
+/// Per attachment, kept beside the attachments and updated in place.
 #[derive(Component, Default)]
-pub(crate) struct Unwrapped(Vec<Vector3<f64>>);
+pub(crate) struct AttachmentState(pub(crate) Vec<AttachmentSlot>);
 
-fn node_index(node: TubeNode, elements: usize) -> usize {
+#[derive(Default)]
+pub(crate) struct AttachmentSlot {
+    /// The previous prescribed rotation vector, to keep it continuous past π.
+    unwrapped: Vector3<f64>,
+    /// The target is a dynamic rigid body the tube carries (feature
+    /// `rapier`): not prescribed here.
+    #[cfg(feature = "rapier")]
+    pub(crate) carried: Option<crate::rapier::Carried>,
+}
+
+impl AttachmentSlot {
+    fn is_carried(&self) -> bool {
+        #[cfg(feature = "rapier")]
+        return self.carried.is_some();
+        #[cfg(not(feature = "rapier"))]
+        false
+    }
+}
+
+/// A target's pose now: its parent's `GlobalTransform` times its
+/// `Transform` (a rapier body's `Transform` is written after rapier's step,
+/// its `GlobalTransform` only at the next propagation).
+pub(crate) fn current_pose(targets: &Query<TargetPose>, e: Entity) -> Option<GlobalTransform> {
+    let (transform, global, parent) = targets.get(e).ok()?;
+    let Some(transform) = transform else {
+        return Some(*global);
+    };
+    Some(match parent.and_then(|p| targets.get(p.parent()).ok()) {
+        Some((_, parent_global, _)) => parent_global.mul_transform(*transform),
+        None => GlobalTransform::from(*transform),
+    })
+}
+
+/// What [`current_pose`] reads.
+pub(crate) type TargetPose = (
+    Option<&'static Transform>,
+    &'static GlobalTransform,
+    Option<&'static ChildOf>,
+);
+
+pub(crate) fn node_index(node: TubeNode, elements: usize) -> usize {
     match node {
         TubeNode::First => 0,
         TubeNode::Last => elements,
@@ -182,25 +223,29 @@ fn unwrap_near(r: Rotation3<f64>, previous: Vector3<f64>) -> Vector3<f64> {
 }
 
 #[allow(clippy::type_complexity)]
-fn drive_attachments(
+pub(crate) fn drive_attachments(
     mut tubes: Query<(
         Entity,
         &TubeAttachments,
         &mut TubeBody,
         &GlobalTransform,
         &mut TubeSleep,
-        &mut Unwrapped,
+        &mut AttachmentState,
     )>,
-    targets: Query<&GlobalTransform>,
+    targets: Query<TargetPose>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, attachments, mut body, tube_global, mut sleep, unwrapped) in &mut tubes {
-        let previous = &mut unwrapped.into_inner().0;
-        previous.resize(attachments.0.len(), Vector3::zeros());
+    for (entity, attachments, mut body, tube_global, mut sleep, state) in &mut tubes {
+        let slots = &mut state.into_inner().0;
+        slots.resize_with(attachments.0.len(), AttachmentSlot::default);
         let to_local = tube_global.affine().inverse();
         let mut failed = None;
-        for (a, prev) in attachments.0.iter().zip(previous.iter_mut()) {
-            let Ok(target) = targets.get(a.target) else {
+        for (a, slot) in attachments.0.iter().zip(slots.iter_mut()) {
+            if slot.is_carried() {
+                continue;
+            }
+            let prev = &mut slot.unwrapped;
+            let Some(target) = current_pose(&targets, a.target) else {
                 failed = Some(TubeError::InvalidParameter {
                     field: "attachment.target",
                     value: a.target.to_bits() as f64,
@@ -272,7 +317,7 @@ fn drive_attachments(
     }
 }
 
-fn read_reactions(
+pub(crate) fn read_reactions(
     mut tubes: Query<(
         &TubeAttachments,
         &TubeBody,

@@ -55,6 +55,7 @@
 //! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline (implies `asset`) | ~12 min |
 //! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
+//! | `rapier` | | the `rapier` module: rapier bodies as attachment targets, both ways (kinematic ones drive nodes, dynamic ones are carried by them) | + ~50 s (bevy_rapier3d) |
 //!
 //! ## FAQ
 //!
@@ -141,6 +142,8 @@ pub mod geometry;
 mod loads;
 mod messages;
 mod plugin;
+#[cfg(feature = "rapier")]
+pub mod rapier;
 #[cfg(feature = "render")]
 pub mod render;
 mod samples;
@@ -156,6 +159,8 @@ pub use floating::TubeFloatingFrame;
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
+#[cfg(feature = "rapier")]
+pub use rapier::TubeRapierPlugin;
 #[cfg(feature = "render")]
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};

@@ -2,8 +2,10 @@
 
 use bevy::prelude::*;
 
-/// A tube's state became non-finite during a step; it has been reset
-/// (a [`TubeReset`] follows).
+/// A tube's step failed: its state became non-finite, its energy grew past
+/// the guard's bound, or its nonlinear solve (the rod's Newton iterations,
+/// after halving the step) did not converge. It has been reset (a
+/// [`TubeReset`] follows).
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TubeDiverged {
     pub entity: Entity,

@@ -93,6 +93,8 @@ impl Plugin for TubePlugin {
                 crate::attach::TubeAttachmentPlugin,
                 crate::floating::TubeFloatingFramePlugin,
             ));
+        #[cfg(feature = "rapier")]
+        app.add_plugins(crate::rapier::TubeRapierPlugin);
         // Meshes when the app has them (DefaultPlugins, or MeshPlugin added
         // before this one); an app with assets but no meshes (e.g. tube
         // files only) gets none.
@@ -121,7 +123,7 @@ fn config(tube: &Tube, dt: f64) -> TubeConfig {
 
 /// Build a body for every new or changed `Tube` (one factorisation each).
 #[allow(clippy::type_complexity)]
-fn build_bodies(
+pub(crate) fn build_bodies(
     mut commands: Commands,
     mut tubes: Query<
         (
@@ -301,12 +303,19 @@ fn step_bodies(
             }
             let body = &mut *body;
             for _ in 0..body.substeps {
-                let checked = body.step_checked();
-                if let Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) =
-                    checked
-                {
-                    body.diverged = Some(step);
-                    return;
+                match body.step_checked() {
+                    Ok(()) => {}
+                    Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) => {
+                        body.diverged = Some(step);
+                        return;
+                    }
+                    // A nonlinear solve that failed (the rod's Newton, after
+                    // its own retries) left the state as it was: a tube that
+                    // stopped moving. Reset it like a diverged one.
+                    Err(_) => {
+                        body.diverged = Some(body.model().steps() + 1);
+                        return;
+                    }
                 }
             }
             let mut scratch = std::mem::take(&mut body.scratch);
@@ -347,7 +356,7 @@ fn step_bodies(
 }
 
 /// Reset diverged or reset-requested tubes and say so.
-fn write_back(
+pub(crate) fn write_back(
     mut bodies: Query<(Entity, &mut TubeBody, &mut TubeSleep)>,
     mut diverged: MessageWriter<TubeDiverged>,
     mut reset: MessageWriter<TubeReset>,

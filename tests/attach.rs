@@ -234,3 +234,46 @@ fn the_papers_tube_follows_a_translated_instrument_rigidly() {
         assert!((d - want).norm() < 1e-5, "node {j}: {d:?}");
     }
 }
+
+#[test]
+fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
+    // A regression: the rod's Newton failure (after its step halving) left
+    // the tube's state as it was, every step, silently: a frozen tube. The
+    // handle here jumps 2 m and turns half a turn in one fixed step, which
+    // no step of a soft rod reaches: the tube is reset to rest and
+    // `TubeDiverged` says so.
+    let mut app = app();
+    let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    let handle = app.world_mut().spawn(Transform::default()).id();
+    let tube = app
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 8).with_rod(material),
+            TubeAttachments(vec![TubeAttachment::weld(
+                handle,
+                TubeNode::First,
+                along_x(),
+            )]),
+        ))
+        .id();
+    for _ in 0..5 {
+        app.update();
+    }
+    let steps_before = app.world().get::<TubeBody>(tube).unwrap().model().steps();
+    assert!(steps_before > 0);
+    *app.world_mut().get_mut::<Transform>(handle).unwrap() =
+        Transform::from_xyz(0.0, 2.0, 0.0).with_rotation(Quat::from_rotation_y(3.0));
+    app.update();
+    let diverged: Vec<TubeDiverged> = app
+        .world_mut()
+        .resource_mut::<Messages<TubeDiverged>>()
+        .drain()
+        .collect();
+    assert_eq!(diverged.len(), 1, "{diverged:?}");
+    assert_eq!(diverged[0].entity, tube);
+    // Reset: back to rest, step count restarted.
+    let body = app.world().get::<TubeBody>(tube).unwrap();
+    assert_eq!(body.model().steps(), 0);
+    let e = body.model().energies();
+    assert!(e.total() < 1e-12, "{e:?}");
+}

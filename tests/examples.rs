@@ -8,6 +8,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
 use bevy_tube::render::TubeMeshState;
 
+#[cfg(feature = "rapier")]
 #[path = "../examples/instrument.rs"]
 mod instrument;
 #[path = "../examples/paper_release.rs"]
@@ -152,38 +153,58 @@ fn soft_cable_hangs_on_the_elastica_where_the_beam_cannot() {
     assert_eq!(seen, 2);
 }
 
+#[cfg(feature = "rapier")]
 #[test]
-fn instrument_drags_its_tube_and_feels_its_weight() {
-    // The handle moved 0.4 m sideways and turned 90° over 2 s, then held:
-    // the rod's first section stays at the handle's tip, and once it hangs
-    // still the handle is pulled down by the rod's weight.
+fn instrument_drags_its_tube_and_feels_its_weight_and_the_balls() {
+    // The kinematic handle moved 0.4 m sideways and turned 90° over 2 s,
+    // then held: the rod's first section stays at the handle's tip, the ball
+    // stays on the rod's last section, and once they hang still the handle
+    // is pulled down by the rod's weight plus the ball's (rapier's gravity
+    // on the ball reaches the handle through the rod).
     let mut app = headless();
+    app.add_plugins(
+        bevy_rapier3d::prelude::RapierPhysicsPlugin::<bevy_rapier3d::prelude::NoUserData>::default(
+        )
+        .in_fixed_schedule(),
+    );
     instrument::scene(&mut app);
-    for k in 0..(6 * 64) {
+    for k in 0..(8 * 64) {
         let f = (k as f32 / 128.0).min(1.0);
         let world = app.world_mut();
         let mut q = world.query_filtered::<&mut Transform, With<instrument::Handle>>();
         if let Ok(mut t) = q.single_mut(world) {
-            t.translation = Vec3::new(-0.6 + 0.4 * f, 1.0, 0.0);
+            t.translation = instrument::START + Vec3::new(0.4 * f, 0.0, 0.0);
             t.rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2 * f);
         }
         app.update();
     }
     let world = app.world_mut();
+    let ball = world
+        .query_filtered::<&Transform, With<instrument::Weight>>()
+        .single(world)
+        .unwrap()
+        .translation;
     let mut q =
         world.query_filtered::<(&TubeSamples, &TubeReactions, &Tube), With<instrument::Dragged>>();
     let (samples, reactions, tube) = q.single(world).unwrap();
-    let tip = Vec3::new(-0.2, 1.0, 0.0)
+    let tip = instrument::START
+        + Vec3::new(0.4, 0.0, 0.0)
         + Quat::from_rotation_y(std::f32::consts::FRAC_PI_2) * Vec3::new(0.15, 0.0, 0.0);
     assert!(
         (samples.current[0].position - tip).length() < 1e-4,
         "{:?} vs {tip}",
         samples.current[0].position
     );
-    let weight = tube.params.length as f32
+    let end = samples.current.last().unwrap().position;
+    assert!(
+        (ball - end).length() < 1e-4,
+        "ball {ball} vs the rod's end {end}"
+    );
+    let weight = (tube.params.length as f32
         * std::f32::consts::PI
         * (0.006f32.powi(2) - 0.003f32.powi(2))
         * 1100.0
+        + instrument::BALL.0)
         * 9.81;
     let pull = reactions.0[0].force;
     assert!(

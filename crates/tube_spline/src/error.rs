@@ -95,6 +95,12 @@ pub enum TubeError {
         model: &'static str,
         use_instead: &'static str,
     },
+    /// This model does not offer the operation; `use_instead` names one that does.
+    #[error("{what} is not offered by this model: use {use_instead}")]
+    Unsupported {
+        what: &'static str,
+        use_instead: &'static str,
+    },
     /// The energy guard saw `T + U - Sᵀ X` rise above what the inputs allow
     /// (see [`crate::guard`]).
     #[error("energy grew at step {step}: T + U - S·X = {energy:e} J above the bound {bound:e} J")]

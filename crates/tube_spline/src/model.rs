@@ -358,6 +358,30 @@ pub trait TubeModel: Send + Sync {
         ))
     }
 
+    /// Lump a rigid body into `node`: its mass \[kg\] on the node's
+    /// position, its moments of inertia \[kg·m²\] about axes across the tube
+    /// (`transverse`) and along it (`axial`) on the node's rotation. Adds to
+    /// what is there (a negative value takes it off again, down to none) and
+    /// refactors once; gravity on the body is the caller's point force. A
+    /// body hanging from a tube this way is part of the implicit system, so
+    /// it is stable at any mass ratio (a force lagging a step behind is not).
+    /// Models without a rotational DOF for the transverse inertia (the
+    /// Euler-Bernoulli beam) take `transverse = 0` only. The default (models
+    /// that cannot lump) is [`TubeError::Unsupported`].
+    fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        let _ = (node, mass, transverse, axial);
+        Err(TubeError::Unsupported {
+            what: "lumped node inertia",
+            use_instead: "a straight beam (Timoshenko, Euler-Bernoulli) or the rod",
+        })
+    }
+
     /// Kinetic plus elastic energy \[J\] (`energies().total()`, allocation-free).
     fn total_energy(&self) -> f64;
 

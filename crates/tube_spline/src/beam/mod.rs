@@ -616,6 +616,16 @@ impl Slot {
 }
 
 impl TubeModel for BeamTube {
+    fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        BeamTube::add_node_inertia(self, node, mass, transverse, axial)
+    }
+
     fn solve_static(&mut self) -> Result<()> {
         BeamTube::solve_static(self)
     }

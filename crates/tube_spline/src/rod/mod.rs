@@ -831,6 +831,16 @@ fn strain_of(x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        RodTube::add_node_inertia(self, node, mass, transverse, axial)
+    }
+
     fn config(&self) -> &TubeConfig {
         &self.config
     }
