@@ -66,26 +66,55 @@ fn ball(app: &mut App, mass: f32, at: Vec3) -> Entity {
 fn a_dynamic_body_carried_by_the_free_end_sets_the_first_axial_frequency() {
     // A Fixed Timoshenko beam along x (axially a string, c = √(E/ρ)) carries a
     // rapier ball, centre on the free end, mass ratio r = m_body/m_tube: the
-    // first mode is sin(β s/L), β tan β = 1/r, ω = β c/L. Released from it
+    // first mode is sin(β s/L), β tan β = 1/r, ω = β c/L; the same for the
+    // paper's model, whose axis is a string under tension k̂. Released from it
     // (no gravity), the ball's own rapier Transform crosses the rest point
     // at (k + ½) π/ω. One dt (1 ms) for r = 1e-3, 1, 1e3. Tolerances: the
-    // trapezoidal rule's period error (ω dt)²/12 against ω (2e-4 at the
+    // trapezoidal rule's period error (ω dt)²/12 against ω (1e-3 at the
     // stiffest); the lumped point mass is the exact end body (coupling
     // error 0 in the model), and reading the ball's f32 pose (a 1e-3 m swing
     // about x = 1 m, 6e-8 m resolution) costs 1e-4 of a half period at
     // most, so against the trapezoidal rule's own frequency
     // (2/dt) atan(ω dt/2): 2e-4. Undamped, no energy growth over 10⁴ steps.
     let dt = 1e-3;
-    let c = (1e6_f64 / 1000.0).sqrt();
-    for ratio in [1e3_f64, 1e-3, 1.0] {
+    let area = std::f64::consts::PI * 0.01 * 0.01;
+    let paper = cantilever();
+    // (name, the tube, its density [kg/m³], its wave speed c [m/s])
+    let models = [
+        (
+            "Timoshenko beam",
+            Tube::new(cantilever(), 8)
+                .with_beam(BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap()),
+            1000.0,
+            (1e6_f64 / 1000.0).sqrt(),
+        ),
+        (
+            "paper",
+            // The paper's string: its axis under tension k̂, fixed (not clamped) at 0.
+            Tube::new(
+                TubeParams {
+                    damping: 0.0,
+                    ..paper
+                },
+                8,
+            )
+            .with_supports(vec![Support::fixed(0)]),
+            paper.density,
+            (paper.stiffness / (paper.density * area)).sqrt(),
+        ),
+    ];
+    for ((name, model, density, c), ratio) in models
+        .iter()
+        .flat_map(|m| [1e-3_f64, 1.0, 1e3].map(|r| (m, r)))
+    {
+        let (density, c) = (*density, *c);
         let mut app = app(dt, Vec3::ZERO);
-        let tube_mass = 1000.0 * std::f64::consts::PI * 0.01 * 0.01;
+        let tube_mass = density * area;
         let body = ball(&mut app, (ratio * tube_mass) as f32, Vec3::X);
-        let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
         let tube = app
             .world_mut()
             .spawn((
-                Tube::new(cantilever(), 8).with_beam(material),
+                model.clone(),
                 TubeAttachments(vec![TubeAttachment::weld(body, TubeNode::Last, along_x())]),
                 TubeSleep {
                     enabled: false,
@@ -144,17 +173,17 @@ fn a_dynamic_body_carried_by_the_free_end_sets_the_first_axial_frequency() {
         let measured = std::f64::consts::PI / (half.iter().sum::<f64>() / half.len() as f64);
         let discrete = 2.0 / dt * (omega * dt / 2.0).atan();
         eprintln!(
-            "ball/tube {ratio}: ω {omega:.5} rad/s, measured {:+.1e} from ω, {:+.1e} from the trapezoidal ω",
+            "{name}, ball/tube {ratio}: ω {omega:.5} rad/s, measured {:+.1e} from ω, {:+.1e} from the trapezoidal ω",
             (measured - omega) / omega,
             (measured - discrete) / discrete
         );
         assert!(
             ((measured - omega) / omega).abs() < (omega * dt).powi(2) / 12.0 + 2e-4,
-            "ratio {ratio}: ω {measured} vs {omega}"
+            "{name}, ratio {ratio}: ω {measured} vs {omega}"
         );
         assert!(
             ((measured - discrete) / discrete).abs() < 2e-4,
-            "ratio {ratio}: ω {measured} vs the trapezoidal {discrete}"
+            "{name}, ratio {ratio}: ω {measured} vs the trapezoidal {discrete}"
         );
     }
 }

@@ -366,8 +366,8 @@ pub trait TubeModel: Send + Sync {
     /// body hanging from a tube this way is part of the implicit system, so
     /// it is stable at any mass ratio (a force lagging a step behind is not).
     /// Models without a rotational DOF for the transverse inertia (the
-    /// Euler-Bernoulli beam) take `transverse = 0` only. The default (models
-    /// that cannot lump) is [`TubeError::Unsupported`].
+    /// Euler-Bernoulli beam) take `transverse = 0` only. Every model here
+    /// lumps; the default, for models that cannot, is [`TubeError::Unsupported`].
     fn add_node_inertia(
         &mut self,
         node: usize,
@@ -378,7 +378,7 @@ pub trait TubeModel: Send + Sync {
         let _ = (node, mass, transverse, axial);
         Err(TubeError::Unsupported {
             what: "lumped node inertia",
-            use_instead: "a straight beam (Timoshenko, Euler-Bernoulli) or the rod",
+            use_instead: "PaperTube, BeamTube, CurvedTube or RodTube",
         })
     }
 

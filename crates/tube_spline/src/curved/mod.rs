@@ -254,6 +254,46 @@ impl CurvedTube {
     }
 
     /// Static equilibrium under the current loads, at rest.
+    /// Lump a rigid body into node `node`: its mass `mass` \[kg\] on the
+    /// node's position, its moments of inertia about axes across the rest
+    /// tangent (`transverse`) and along it (`axial`) \[kg·m²\] on its
+    /// rotation (the tensor `transverse (I - t tᵀ) + axial t tᵀ` with the
+    /// rest tangent `t` at the node). Adds to what is there; refactors once.
+    /// Like the tube's own mass, the body takes the mass-proportional
+    /// damping. Gravity on the body is the caller's point force.
+    pub fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        self.config.check_node(node)?;
+        let m = &self.system.mass;
+        let diagonal = |c: usize| m.get(row(node, 0, c), row(node, 0, c));
+        let after = [
+            diagonal(0) + mass,
+            diagonal(3) + transverse,
+            diagonal(5) + axial,
+        ];
+        crate::error::check_node_inertia([mass, transverse, axial], after)?;
+        let s = (node as f64 * self.h).min(self.config.params.length);
+        let t = self.config.rest.tangent(s);
+        let tensor = Matrix3::identity() * transverse + t * t.transpose() * (axial - transverse);
+        for i in 0..3 {
+            self.system.mass.add(row(node, 0, i), row(node, 0, i), mass);
+            for j in 0..3 {
+                let (a, b) = (row(node, 0, 3 + i), row(node, 0, 3 + j));
+                if a <= b {
+                    self.system.mass.add(a, b, tensor[(i, j)]);
+                }
+            }
+        }
+        self.system.refactor(self.config.newmark, "F_curved")?;
+        self.epoch += 1;
+        Ok(())
+    }
+
     pub fn solve_static(&mut self) -> Result<()> {
         if self.config.supports.is_empty() {
             return Err(TubeError::Unconstrained {
@@ -366,6 +406,16 @@ impl CurvedTube {
 }
 
 impl TubeModel for CurvedTube {
+    fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        CurvedTube::add_node_inertia(self, node, mass, transverse, axial)
+    }
+
     fn solve_static(&mut self) -> Result<()> {
         CurvedTube::solve_static(self)
     }

@@ -322,3 +322,36 @@ fn curved_shapes_are_refused_where_unsupported() {
     };
     assert!(CurvedTube::beam(beam_config(4, bad, 1.0, 0.01)).is_err());
 }
+
+#[test]
+fn a_lumped_body_moves_the_straight_curved_tube_like_the_straight_beam() {
+    // The same body (mass, and different moments across and along the
+    // tangent, so the tensor's orientation matters) lumped into node 6 of
+    // both models on a straight rest shape: from the same kicked state they
+    // step alike (the curved tube's tensor `transverse (I - ttᵀ) + axial ttᵀ`
+    // is the beam's per-axis inertia).
+    let cfg = beam_config(6, RestShape::along_x(), 1.0, 0.01);
+    let mut a = CurvedTube::beam(cfg.clone()).unwrap();
+    let mut b = BeamTube::new(cfg).unwrap();
+    let mut v = crate::DofVector::zeros(6);
+    v.position[18] = [1e-3, -2e-3, 3e-3];
+    v.rotation[18] = [4e-3, 5e-3, -6e-3];
+    v.position[9] = [0.0, 1e-3, 0.0];
+    let x = crate::DofVector::zeros(6);
+    for t in [&mut a as &mut dyn TubeModel, &mut b] {
+        t.add_node_inertia(6, 0.02, 3e-6, 7e-6).unwrap();
+        t.set_state(&x, &v).unwrap();
+    }
+    for _ in 0..300 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    for field in [Field::Position, Field::Rotation] {
+        let (d, size) = max_diff(&a, &b, field);
+        assert!(d < 1e-8 * size, "{field}: {d:e} of {size:e}");
+    }
+    assert!(matches!(
+        a.add_node_inertia(7, 1.0, 0.0, 0.0),
+        Err(TubeError::NodeOutOfRange { .. })
+    ));
+}

@@ -245,6 +245,9 @@ pub(crate) struct Block<const W: usize> {
     /// Uniform load density per lane (multiplies the shared `∫φ` vector).
     pub density: [f64; W],
     pub held: Vec<Held<W>>,
+    /// Rigid bodies lumped into rows: `(row, mass per lane)` \[kg or kg·m²\],
+    /// added to `M` (not to the damping).
+    pub lumped: Vec<(usize, [f64; W])>,
     /// The unit mass `h M̂` with the held rows as identity, factored: the
     /// consistent acceleration of any lane is `(1/c_mass) M⁻¹ r` without a
     /// refactorisation (reactions after increment-form steps).
@@ -299,6 +302,7 @@ impl<const W: usize> Block<W> {
                     accel: [0.0; W],
                 })
                 .collect(),
+            lumped: Vec::new(),
             unit_mass_factor: BandedLdlt::factor(&SymBand::zeros(0, 5), name)?,
             corrections: Vec::new(),
             touched: vec![false; nelt + 1],
@@ -335,6 +339,10 @@ impl<const W: usize> Block<W> {
         self.corrections.clear();
         self.touched.iter_mut().for_each(|t| *t = false);
         let unit = self.unit;
+        // The increment form's right-hand side has the lumped masses' `dt m V`.
+        for &(row, _) in &self.lumped {
+            self.touched[row / 3] = true;
+        }
         for (h, held) in self.held.iter().enumerate() {
             let g = held.row;
             let node = g / 3;
@@ -365,11 +373,14 @@ impl<const W: usize> Block<W> {
     /// Factor `fm M_unit + fk S_unit` (held rows identity) of every lane,
     /// once per distinct lane.
     fn lane_factor(&mut self, nelt: usize, scales: [(f64, f64); W]) -> Result<LaneFactor<W>> {
-        if scales.iter().all(|s| *s == scales[0]) {
+        let same = |a: usize, b: usize| {
+            scales[a] == scales[b] && self.lumped.iter().all(|(_, m)| m[a] == m[b])
+        };
+        if (0..W).all(|l| same(l, 0)) {
             let (fm, fk) = scales[0];
-            return Ok(LaneFactor::Shared(self.checked_factor(nelt, fm, fk)?));
+            return Ok(LaneFactor::Shared(self.checked_factor(nelt, fm, fk, 0)?));
         }
-        if W == 4 && (0..W).all(|l| scales[l] == scales[l % 2]) {
+        if W == 4 && (0..W).all(|l| same(l, l % 2)) {
             let (l5, dinv) = self.interleaved::<2>(nelt, &scales[..2])?;
             return Ok(LaneFactor::Paired { l5, dinv });
         }
@@ -388,7 +399,7 @@ impl<const W: usize> Block<W> {
         let mut l5 = vec![[0.0; P]; 5 * n];
         let mut dinv = vec![[0.0; P]; n];
         for (p, &(fm, fk)) in scales.iter().enumerate().take(P) {
-            let f = self.checked_factor(nelt, fm, fk)?;
+            let f = self.checked_factor(nelt, fm, fk, p)?;
             for (dst, src) in l5.iter_mut().zip(f.sub_diagonals()) {
                 dst[p] = *src;
             }
@@ -399,10 +410,11 @@ impl<const W: usize> Block<W> {
         Ok((l5, dinv))
     }
 
-    /// Factor the step matrix `fm M_unit + fk S_unit` (held rows identity)
-    /// and check that it still solves: a test solve must keep six digits.
-    fn checked_factor(&mut self, nelt: usize, fm: f64, fk: f64) -> Result<BandedLdlt> {
-        let band = self.held_band(nelt, fm, fk);
+    /// Factor lane `lane`'s step matrix `fm M_unit + fk S_unit + M_lumped`
+    /// (held rows identity) and check that it still solves: a test solve
+    /// must keep six digits.
+    fn checked_factor(&mut self, nelt: usize, fm: f64, fk: f64, lane: usize) -> Result<BandedLdlt> {
+        let band = self.lane_band(nelt, fm, fk, Some(lane));
         let f = BandedLdlt::factor(&band, self.name)?;
         let forward_error = f.forward_error(&band);
         if forward_error > MAX_FORWARD_ERROR {
@@ -423,9 +435,19 @@ impl<const W: usize> Block<W> {
 
     /// `fm M_unit + fk S_unit` with held rows replaced by identity.
     pub fn held_band(&self, nelt: usize, fm: f64, fk: f64) -> SymBand {
+        self.lane_band(nelt, fm, fk, None)
+    }
+
+    /// The same plus lane `lane`'s lumped masses, if given.
+    fn lane_band(&self, nelt: usize, fm: f64, fk: f64, lane: Option<usize>) -> SymBand {
         let mut f = SymBand::zeros(3 * (nelt + 1), 5);
         self.unit.mass.add_to(nelt, fm, &mut f);
         self.unit.stiffness.add_to(nelt, fk, &mut f);
+        if let Some(l) = lane {
+            for &(row, m) in &self.lumped {
+                f.add(row, row, m[l]);
+            }
+        }
         for h in &self.held {
             f.hold(h.row);
         }
@@ -450,6 +472,12 @@ impl<const W: usize> Block<W> {
         let mut r = self.dynamic_residual(dens, None);
         for h in &self.held {
             r[h.row] = [0.0; W];
+        }
+        if !self.lumped.is_empty() {
+            // `M` is no longer a multiple of the unit mass: factor it per lane.
+            let scales = self.coef.map(|c| (c.mass, 0.0));
+            self.solve_per_lane(scales, &mut r, "M", true)?;
+            return Ok(std::borrow::Cow::Owned(r));
         }
         self.unit_mass_factor.solve_lanes(&mut r);
         let inv = self.coef.map(|c| 1.0 / c.mass);
@@ -480,15 +508,17 @@ impl<const W: usize> Block<W> {
     /// set-up and initial-state solves, not the step.
     fn solve_per_lane(
         &self,
-        nelt: usize,
         scales: [(f64, f64); W],
         b: &mut [[f64; W]],
         name: &'static str,
+        lumped: bool,
     ) -> Result<()> {
+        let nelt = b.len() / 3 - 1;
         let mut col = vec![0.0; b.len()];
         for l in 0..W {
             let (fm, fk) = scales[l];
-            let f = BandedLdlt::factor(&self.held_band(nelt, fm, fk), name)?;
+            let band = self.lane_band(nelt, fm, fk, lumped.then_some(l));
+            let f = BandedLdlt::factor(&band, name)?;
             for (c, r) in col.iter_mut().zip(b.iter()) {
                 *c = r[l];
             }
@@ -520,20 +550,20 @@ impl<const W: usize> Block<W> {
             rhs[h.row] = h.target;
         }
         let scales = self.coef.map(|c| (0.0, c.stiffness));
-        self.solve_per_lane(nelt, scales, &mut rhs, "K")?;
+        self.solve_per_lane(scales, &mut rhs, "K", false)?;
         self.x = rhs;
         self.v.iter_mut().for_each(|r| *r = [0.0; W]);
         Ok(())
     }
 
     /// Make `A` consistent: `M A = S - C V - K X` on free rows, `A = 0` on held rows.
-    pub fn recompute_acceleration(&mut self, nelt: usize, dens: &[f64]) -> Result<()> {
+    pub fn recompute_acceleration(&mut self, dens: &[f64]) -> Result<()> {
         let mut r = self.dynamic_residual(dens, None);
         for h in &self.held {
             r[h.row] = [0.0; W];
         }
         let scales = self.coef.map(|c| (c.mass, 0.0));
-        self.solve_per_lane(nelt, scales, &mut r, "M")?;
+        self.solve_per_lane(scales, &mut r, "M", true)?;
         self.a = r;
         self.accel_valid = true;
         // The state is now consistent with the current load: it is the load
@@ -567,6 +597,11 @@ impl<const W: usize> Block<W> {
         if let Some(a) = inertia {
             self.unit.mass.apply(a, &mut tmp);
             add_scaled(&mut r, &tmp, self.coef.map(|c| -c.mass));
+            for &(row, m) in &self.lumped {
+                for l in 0..W {
+                    r[row][l] -= m[l] * a[row][l];
+                }
+            }
         }
         r
     }
@@ -576,7 +611,8 @@ impl<const W: usize> Block<W> {
         let n = self.x.len();
         let mut tmp = vec![[0.0; W]; n];
         self.unit.mass.apply(&self.v, &mut tmp);
-        let kin = 0.5 * weighted_dot(&self.v, &tmp, self.coef.map(|c| c.mass));
+        let kin =
+            0.5 * weighted_dot(&self.v, &tmp, self.coef.map(|c| c.mass)) + self.lumped_kinetic();
         self.unit.stiffness.apply(&self.x, &mut tmp);
         let ela = 0.5 * weighted_dot(&self.x, &tmp, self.coef.map(|c| c.stiffness));
         (kin, ela)
@@ -589,6 +625,19 @@ impl<const W: usize> Block<W> {
                 .unit
                 .stiffness
                 .quadratic(&self.x, self.coef.map(|c| c.stiffness)))
+            + self.lumped_kinetic()
+    }
+
+    /// `½ Σ m v²` of the lumped bodies \[J\].
+    fn lumped_kinetic(&self) -> f64 {
+        self.lumped
+            .iter()
+            .map(|&(row, m)| {
+                (0..W)
+                    .map(|l| 0.5 * m[l] * self.v[row][l].powi(2))
+                    .sum::<f64>()
+            })
+            .sum()
     }
 
     /// `Sᵀ X` of this block (point loads and the uniform density) \[J\].
@@ -616,6 +665,11 @@ impl<const W: usize> Block<W> {
         add_scaled(out, &tmp, scales.map(|s| s.0));
         self.unit.stiffness.apply(v, &mut tmp);
         add_scaled(out, &tmp, scales.map(|s| s.1));
+        for &(row, m) in &self.lumped {
+            for l in 0..W {
+                out[row][l] += m[l] * v[row][l];
+            }
+        }
     }
 
     pub fn heap_bytes(&self) -> usize {
@@ -627,6 +681,7 @@ impl<const W: usize> Block<W> {
             + self.load_prev.capacity())
             * row
             + self.held.capacity() * std::mem::size_of::<Held<W>>()
+            + self.lumped.capacity() * std::mem::size_of::<(usize, [f64; W])>()
             + self.corrections.capacity() * std::mem::size_of::<Correction<W>>()
             + self.touched.capacity()
             + self.factor.heap_bytes()

@@ -165,6 +165,8 @@ struct Parts<'a, const W: usize> {
     density: [f64; W],
     held: &'a mut [Held<W>],
     corrections: &'a [Correction<W>],
+    /// Lumped bodies `(row, mass per lane)`: `dt m V` in the increment form.
+    lumped: &'a [(usize, [f64; W])],
     touched: &'a [bool],
     unit: &'a Unit,
     scale_v: [f64; W],
@@ -185,6 +187,7 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
         load_changed,
         held,
         corrections,
+        lumped,
         touched,
         unit,
         scale_v,
@@ -217,6 +220,7 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
         density,
         held,
         corrections,
+        lumped,
         touched,
         unit,
         scale_v,
@@ -280,6 +284,7 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
         density,
         held,
         corrections,
+        lumped,
         touched,
         unit,
         scale_v,
@@ -356,6 +361,15 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
                     let acc = held[c.held].accel;
                     for l in 0..W {
                         a[c.row][l] -= c.coef[l] * acc[l];
+                    }
+                }
+            }
+            if !PREDICT {
+                for &(row, m) in lumped.iter() {
+                    if rows.contains(&row) {
+                        for l in 0..W {
+                            a[row][l] += k.dt * m[l] * v[row][l];
+                        }
                     }
                 }
             }

@@ -185,8 +185,17 @@ impl PaperTube {
             )
         };
         let (pk, rk) = (keep(&mut self.pos), keep(&mut self.rot));
+        let lumped = (
+            std::mem::take(&mut self.pos.lumped),
+            std::mem::take(&mut self.rot.lumped),
+        );
         self.pos = Block::new("F", nelt, &hp, cp, &unit, &consts)?;
         self.rot = Block::new("G", nelt, &hr, cr, &unit, &consts)?;
+        if !lumped.0.is_empty() || !lumped.1.is_empty() {
+            (self.pos.lumped, self.rot.lumped) = lumped;
+            self.pos.refactor(nelt, cp, &consts)?;
+            self.rot.refactor(nelt, cr, &consts)?;
+        }
         (
             self.pos.x,
             self.pos.v,
@@ -213,6 +222,43 @@ impl PaperTube {
         self.rot.refactor(nelt, cr, &self.consts)?;
         self.epoch += 1;
         Ok(())
+    }
+
+    /// Lump a rigid body into node `node`: its mass `mass` \[kg\] on the
+    /// node's position (all three directions), its moments of inertia
+    /// `transverse`, `axial` \[kg·m²\] about axes across and along the rest
+    /// tangent on its rotation. Adds to what is there (a negative value
+    /// takes it off again, down to none); refactors once. Gravity on the body
+    /// is the caller's point force. The position block keeps one
+    /// factorisation for its three lanes (the mass is the same in each) and
+    /// the rotation block its two (the transverse and the axial lanes).
+    pub fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        self.config.check_node(node)?;
+        let row = 3 * node;
+        let at = |b: &Block<4>| {
+            b.lumped
+                .iter()
+                .find(|(r, _)| *r == row)
+                .map_or([0.0; 4], |(_, m)| *m)
+        };
+        let (p, r) = (at(&self.pos), at(&self.rot));
+        let after = [p[0] + mass, r[0] + transverse, r[1] + axial];
+        crate::error::check_node_inertia([mass, transverse, axial], after)?;
+        let set = |b: &mut Block<4>, m: [f64; 4]| {
+            b.lumped.retain(|(r, _)| *r != row);
+            if m.iter().any(|&x| x != 0.0) {
+                b.lumped.push((row, m));
+            }
+        };
+        set(&mut self.pos, [after[0]; 4]);
+        set(&mut self.rot, [after[1], after[2], after[1], after[2]]);
+        self.refactor()
     }
 
     /// Element length `h` \[m\].
@@ -337,9 +383,8 @@ impl PaperTube {
     /// Make the acceleration consistent with the current state and loads:
     /// `μ̂ Ã A = S - m̂ Ã V - K X` (free rows; held rows get `A = 0`).
     pub fn recompute_acceleration(&mut self) -> Result<()> {
-        let nelt = self.config.elements;
-        self.pos.recompute_acceleration(nelt, &self.dens)?;
-        self.rot.recompute_acceleration(nelt, &self.dens)?;
+        self.pos.recompute_acceleration(&self.dens)?;
+        self.rot.recompute_acceleration(&self.dens)?;
         self.recompute_active();
         Ok(())
     }
@@ -629,6 +674,16 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 }
 
 impl TubeModel for PaperTube {
+    fn add_node_inertia(
+        &mut self,
+        node: usize,
+        mass: f64,
+        transverse: f64,
+        axial: f64,
+    ) -> Result<()> {
+        PaperTube::add_node_inertia(self, node, mass, transverse, axial)
+    }
+
     fn solve_static(&mut self) -> Result<()> {
         PaperTube::solve_static(self)
     }

@@ -810,3 +810,131 @@ fn fast_sampling_matches_the_generic_geometry() {
         assert!((a.frame.matrix() - b.frame.matrix()).abs().max() < 1e-14);
     }
 }
+
+#[test]
+fn a_body_lumped_at_the_free_end_sets_the_first_string_frequencies() {
+    // The paper's position field is a string under tension k̂ (c² = k̂/ρA),
+    // its rotation field one under ℓ̂ (c² = ℓ̂/ρI across the tube). A rigid
+    // body at the free end (mass m, moment of inertia I_b across the tube)
+    // makes the first modes sin(β s/L) with β tan β = ρAL/m and ρIL/I_b, and
+    // ω = β c/L. Released from those shapes together (no damping), the tip
+    // crosses zero at (k + ½)π/ω: within Newmark's period error (ω dt)²/12,
+    // and within 1e-6 of the trapezoidal rule's own (2/dt) atan(ω dt/2).
+    // Both step forms (β = ½ exactly runs the increment form, β2 = ½ + 1e-12
+    // the acceleration form), body/tube ratios 1e-3, 1 and 1e3 at one dt; the
+    // energy never grows over 10⁴ steps.
+    use crate::DofVector;
+    let p = undamped();
+    let (l, nelt) = (p.length, 16);
+    let string = |stiffness: f64, inertia: f64| (stiffness / inertia).sqrt();
+    let c_pos = string(p.stiffness, p.density * p.area());
+    let c_rot = string(p.twist_stiffness, p.density * p.second_moment());
+    let dt = 1e-2;
+    for beta2 in [0.5, 0.5 + 1e-12] {
+        for ratio in [1e-3, 1.0, 1e3] {
+            let mut cfg = TubeConfig::paper_benchmark(nelt);
+            cfg.params = p;
+            cfg.newmark = Newmark {
+                dt,
+                beta1: 0.5,
+                beta2,
+            };
+            let mut tube = PaperTube::new(cfg).unwrap();
+            let (m_tube, i_tube) = (p.density * p.area() * l, p.density * p.second_moment() * l);
+            tube.add_node_inertia(nelt, ratio * m_tube, ratio * i_tube, 0.0)
+                .unwrap();
+            let beta = crate::testing::end_mass_beta(1.0 / ratio);
+            let (h, amp) = (l / nelt as f64, 1e-3);
+            let k = beta / l;
+            let mode = |s: f64| {
+                [
+                    amp * (k * s).sin(),
+                    amp * k * (k * s).cos() * h,
+                    -amp * k * k * (k * s).sin() * h * h,
+                ]
+            };
+            let mut x = DofVector::zeros(nelt);
+            for j in 0..=nelt {
+                let m = mode(j as f64 * h);
+                for r in 0..3 {
+                    // Position along y, rotation about the rest frame's y (across).
+                    x.position[3 * j + r] = [0.0, m[r], 0.0];
+                    x.rotation[3 * j + r] = [0.0, m[r], 0.0];
+                }
+            }
+            tube.set_state(&x, &DofVector::zeros(nelt)).unwrap();
+            let e0 = tube.total_energy();
+            for (field, c) in [(Field::Position, c_pos), (Field::Rotation, c_rot)] {
+                let omega = beta * c / l;
+                let mut run = tube.clone();
+                let tip = |t: &PaperTube| t.node_dofs(field, nelt).unwrap().value.y;
+                let (mut prev, mut t_prev) = (tip(&run), 0.0);
+                let mut crossings = Vec::new();
+                let mut steps = 0;
+                while crossings.len() < 4 && steps < 200_000 {
+                    run.step().unwrap();
+                    steps += 1;
+                    let (now, t) = (tip(&run), run.time());
+                    if prev.signum() != now.signum() && now != 0.0 {
+                        crossings.push(t_prev + (t - t_prev) * prev / (prev - now));
+                    }
+                    if steps <= 10_000 {
+                        assert!(
+                            run.total_energy() <= e0 * (1.0 + 1e-9),
+                            "{field:?} ratio {ratio}: energy grew"
+                        );
+                    }
+                    (prev, t_prev) = (now, t);
+                }
+                let half: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
+                let measured =
+                    std::f64::consts::PI / (half.iter().sum::<f64>() / half.len() as f64);
+                let discrete = 2.0 / dt * (omega * dt / 2.0).atan();
+                eprintln!(
+                    "β2 {beta2}, {field:?}, body/tube {ratio}: ω {omega:.5} rad/s, measured {:+.1e} from ω, {:+.1e} from the trapezoidal ω",
+                    (measured - omega) / omega,
+                    (measured - discrete) / discrete
+                );
+                assert!(((measured - omega) / omega).abs() < (omega * dt).powi(2) / 12.0 + 1e-6);
+                assert!(
+                    ((measured - discrete) / discrete).abs() < 1e-6,
+                    "{field:?} ratio {ratio}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn lumped_inertia_is_rejected_when_bad_and_survives_new_supports() {
+    let mut tube = benchmark(4);
+    assert!(matches!(
+        tube.add_node_inertia(5, 1.0, 0.0, 0.0),
+        Err(TubeError::NodeOutOfRange { .. })
+    ));
+    assert!(tube.add_node_inertia(4, f64::NAN, 0.0, 0.0).is_err());
+    assert!(tube.add_node_inertia(4, -1.0, 0.0, 0.0).is_err());
+    tube.add_node_inertia(4, 2.0, 0.0, 0.0).unwrap();
+    let with = tube.total_energy();
+    assert_eq!(with, 0.0);
+    // Kinetic energy counts the body: give node 4 a velocity and compare.
+    let mut v = crate::DofVector::zeros(4);
+    v.position[12] = [1.0, 0.0, 0.0];
+    let x = crate::DofVector::zeros(4);
+    tube.set_state(&x, &v).unwrap();
+    let e_with = tube.energies().kinetic_position;
+    tube.set_supports(vec![Support::paper_clamp(0)]).unwrap();
+    tube.set_state(&x, &v).unwrap();
+    assert_eq!(
+        tube.energies().kinetic_position,
+        e_with,
+        "the body survives set_supports"
+    );
+    tube.add_node_inertia(4, -2.0, 0.0, 0.0).unwrap();
+    tube.set_state(&x, &v).unwrap();
+    let e_without = tube.energies().kinetic_position;
+    assert!(
+        (e_with - e_without - 0.5 * 2.0).abs() < 1e-12,
+        "{e_with} {e_without}"
+    );
+}
