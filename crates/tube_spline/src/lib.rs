@@ -77,6 +77,7 @@ pub mod exact;
 pub mod file;
 pub mod geometry;
 pub mod guard;
+pub mod insertion;
 pub mod model;
 pub mod paper;
 mod params;

@@ -358,6 +358,12 @@ pub trait TubeModel: Send + Sync {
         ))
     }
 
+    /// Replace the supports, keeping the state: a node held before keeps its
+    /// targets, a newly held one holds where it is (its targets are its
+    /// current DOFs; prescribe to move it). Refactors once. This is how an
+    /// entry point feeds a catheter (`crate::insertion`).
+    fn set_supports(&mut self, supports: Vec<Support>) -> Result<()>;
+
     /// Lump a rigid body into `node`: its mass \[kg\] on the node's
     /// position, its moments of inertia \[kg·m²\] about axes across the tube
     /// (`transverse`) and along it (`axial`) on the node's rotation. Adds to

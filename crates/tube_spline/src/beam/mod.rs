@@ -360,6 +360,23 @@ impl BeamTube {
         })
     }
 
+    /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
+    pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        let cfg = TubeConfig {
+            supports: supports.clone(),
+            ..self.config.clone()
+        };
+        cfg.validate()?;
+        let (hp, ha, ht) = held_rows(&supports, self.eb);
+        self.pairs.set_held(&hp, "G_bending")?;
+        self.axial.set_held(&ha, "F_axial")?;
+        self.torsion.set_held(&ht, "G_torsion")?;
+        self.config = cfg;
+        self.beam.supports = supports;
+        self.epoch += 1;
+        Ok(())
+    }
+
     /// The beam's own configuration.
     pub fn beam(&self) -> &BeamConfig {
         &self.beam
@@ -616,6 +633,10 @@ impl Slot {
 }
 
 impl TubeModel for BeamTube {
+    fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        BeamTube::set_supports(self, supports)
+    }
+
     fn add_node_inertia(
         &mut self,
         node: usize,

@@ -111,6 +111,20 @@ impl<const W: usize> LaneSystem<W> {
         Ok(())
     }
 
+    /// Hold `rows` instead: a row held before keeps its target, a newly held
+    /// one holds where it is; refactors once.
+    pub fn set_held(&mut self, rows: &[usize], name: &'static str) -> Result<()> {
+        let held = rows
+            .iter()
+            .map(|&r| {
+                let kept = self.held.iter().find(|(g, _)| *g == r).map(|(_, t)| *t);
+                (r, kept.unwrap_or(self.x[r]))
+            })
+            .collect();
+        self.held = held;
+        self.refactor(self.newmark, name)
+    }
+
     pub fn before_load_change(&mut self) {
         if !self.load_changed {
             self.load_prev.copy_from_slice(&self.load);

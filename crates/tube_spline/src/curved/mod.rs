@@ -254,6 +254,19 @@ impl CurvedTube {
     }
 
     /// Static equilibrium under the current loads, at rest.
+    /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
+    pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        let cfg = TubeConfig {
+            supports: supports.clone(),
+            ..self.config.clone()
+        };
+        cfg.validate()?;
+        self.system.set_held(&held_rows(&supports), "F_curved")?;
+        self.config = cfg;
+        self.epoch += 1;
+        Ok(())
+    }
+
     /// Lump a rigid body into node `node`: its mass `mass` \[kg\] on the
     /// node's position, its moments of inertia about axes across the rest
     /// tangent (`transverse`) and along it (`axial`) \[kg·m²\] on its
@@ -406,6 +419,10 @@ impl CurvedTube {
 }
 
 impl TubeModel for CurvedTube {
+    fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        CurvedTube::set_supports(self, supports)
+    }
+
     fn add_node_inertia(
         &mut self,
         node: usize,

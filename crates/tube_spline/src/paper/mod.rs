@@ -160,7 +160,8 @@ impl PaperTube {
         Ok(())
     }
 
-    /// Replace the supports. Prescribed targets restart at zero. Refactors once.
+    /// Replace the supports, keeping the state: a row held before keeps its
+    /// target, a newly held one holds where it is. Refactors once.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         let cfg = TubeConfig {
             supports,
@@ -184,6 +185,8 @@ impl PaperTube {
                 b.density,
             )
         };
+        let targets = |b: &Block<4>| b.held.iter().map(|h| (h.row, h.target)).collect::<Vec<_>>();
+        let (pt, rt) = (targets(&self.pos), targets(&self.rot));
         let (pk, rk) = (keep(&mut self.pos), keep(&mut self.rot));
         let lumped = (
             std::mem::take(&mut self.pos.lumped),
@@ -210,6 +213,14 @@ impl PaperTube {
             self.rot.load,
             self.rot.density,
         ) = rk;
+        for (b, old) in [(&mut self.pos, pt), (&mut self.rot, rt)] {
+            for h in b.held.iter_mut() {
+                h.target = old
+                    .iter()
+                    .find(|(r, _)| *r == h.row)
+                    .map_or(b.x[h.row], |(_, t)| *t);
+            }
+        }
         self.epoch += 1;
         self.recompute_active();
         Ok(())
@@ -674,6 +685,10 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 }
 
 impl TubeModel for PaperTube {
+    fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        PaperTube::set_supports(self, supports)
+    }
+
     fn add_node_inertia(
         &mut self,
         node: usize,

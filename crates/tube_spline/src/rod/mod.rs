@@ -57,7 +57,8 @@
 //!
 //! Supports: holding position fixes `p` at the node (`PaperClamp`: also
 //! `p'`, `p''`); holding rotation fixes the director there (the clamp's
-//! third axis) and the twist `φ`.
+//! third axis) and the twist `φ` (`PaperClamp`: also `n'`, `n''`, `φ'`,
+//! `φ''`: every DOF of the node, as in the paper's clamp).
 //!
 //! ## Example
 //!
@@ -101,6 +102,7 @@ pub(crate) mod step;
 mod tests;
 
 use crate::Field;
+use crate::Support;
 use crate::banded::{BandedLdlt, SymBand};
 use crate::beam::system::LaneSystem;
 use crate::beam::{BeamConfig, Section};
@@ -239,6 +241,9 @@ struct RodSupport {
     target: [Vector3<f64>; 3],
     /// The clamp frame; its third column is the director held.
     frame: Rotation3<f64>,
+    /// `PaperClamp` holding rotation: the targets of the director's scaled
+    /// derivative rows (`h n'`, `h² n''`).
+    director: [Vector3<f64>; 2],
 }
 
 /// Section rigidities of a rod, to give them directly (a cable with
@@ -499,6 +504,7 @@ impl RodTube {
                 holds: s.holds,
                 target: [origin + t * (s.node as f64 * h), t * h, Vector3::zeros()],
                 frame: rest_frame,
+                director: [Vector3::zeros(); 2],
             })
             .collect();
         let nq = nelt * QUADRATURE_POINTS;
@@ -738,6 +744,60 @@ impl RodTube {
         }
     }
 
+    /// Replace the supports, keeping the state (see `TubeModel::set_supports`):
+    /// a newly held node holds its current axis rows and section frame.
+    pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        let cfg = TubeConfig {
+            supports: supports.clone(),
+            ..self.config.clone()
+        };
+        cfg.validate()?;
+        let mut held = Vec::with_capacity(supports.len());
+        for s in &supports {
+            let kept = self
+                .supports
+                .iter()
+                .find(|o| o.node == s.node && o.kind == s.kind && o.holds == s.holds);
+            let support = match kept {
+                Some(o) => *o,
+                None => {
+                    let j = s.node;
+                    let row = |k: usize| Vector3::from(self.x[axis_row(j, k)]);
+                    let sj = (j as f64 * self.h).min(self.beam.length);
+                    RodSupport {
+                        node: j,
+                        kind: s.kind,
+                        holds: s.holds,
+                        target: [row(0), row(1), row(2)],
+                        frame: TubeModel::frame_at(self, sj)?,
+                        director: [
+                            Vector3::from(self.x[director_row(j, 1)]),
+                            Vector3::from(self.x[director_row(j, 2)]),
+                        ],
+                    }
+                }
+            };
+            held.push(support);
+        }
+        let mut twist_held = Vec::new();
+        for s in &supports {
+            if s.holds.holds(Field::Rotation) {
+                let orders = match s.kind {
+                    SupportKind::Fixed => 1,
+                    SupportKind::PaperClamp => 3,
+                };
+                twist_held.extend((0..orders).map(|k| 3 * s.node + k));
+            }
+        }
+        self.twist.set_held(&twist_held, "G_twist")?;
+        self.supports = held;
+        self.config = cfg;
+        self.beam.supports = supports;
+        self.factor_valid = false;
+        self.epoch += 1;
+        Ok(())
+    }
+
     /// Lump a rigid body into node `node`: mass `mass` \[kg\] on the node's
     /// position, `transverse` \[kg·m²\] on its director (the body's moment of
     /// inertia about axes across the tube), `axial` \[kg·m²\] on its twist.
@@ -831,6 +891,10 @@ fn strain_of(x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        RodTube::set_supports(self, supports)
+    }
+
     fn add_node_inertia(
         &mut self,
         node: usize,
@@ -935,6 +999,11 @@ impl TubeModel for RodTube {
             }
             Field::Rotation => {
                 sup.frame = crate::geometry::rodrigues(dofs.value) * rest_frame;
+                // The director turns with the section: n' = Θ' × n, and
+                // n'' = Θ'' × n + Θ' × n' (held by a `PaperClamp` only).
+                let n = sup.frame * Vector3::z();
+                let n1 = dofs.d1.cross(&n);
+                sup.director = [n1 * h, (dofs.d2.cross(&n) + dofs.d1.cross(&n1)) * (h * h)];
             }
         }
         Ok(())
@@ -956,10 +1025,15 @@ impl TubeModel for RodTube {
             Field::Rotation => {
                 let s = (node as f64 * h).min(self.beam.length);
                 let sample = self.field_at(Field::Rotation, s)?;
+                // Θ'' across the director from n'' = Θ'' × n + Θ' × n' (the
+                // inverse of `prescribe`'s map).
+                let row = |k: usize| Vector3::from(self.x[director_row(node, k)]);
+                let n = row(0).normalize();
+                let (n1, n2) = (row(1) / h, row(2) / (h * h));
                 Ok(NodeDofs {
                     value: sample.value,
                     d1: sample.d1,
-                    d2: Vector3::zeros(),
+                    d2: n.cross(&(n2 - sample.d1.cross(&n1))),
                 })
             }
         }
@@ -1162,7 +1236,9 @@ impl TubeModel for RodTube {
     fn is_driven(&self) -> bool {
         let moved = self.supports.iter().any(|s| {
             let r = self.rest_rows(s.node);
-            s.target[..] != r[..3] || s.frame != self.rest_frame
+            s.target[..] != r[..3]
+                || s.frame != self.rest_frame
+                || s.director != [Vector3::zeros(); 2]
         });
         moved
             || !self.torques.is_empty()

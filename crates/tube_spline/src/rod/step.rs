@@ -42,7 +42,9 @@ impl RodTube {
                 }
             }
             if s.holds.holds(Field::Rotation) {
-                (0..3).for_each(|c| held(flat(director_row(j, 0), c)));
+                for k in 0..held_orders(s.kind) {
+                    (0..3).for_each(|c| held(flat(director_row(j, k), c)));
+                }
             }
         }
     }
@@ -60,6 +62,10 @@ impl RodTube {
             }
             if s.holds.holds(Field::Rotation) {
                 self.x[director_row(j, 0)] = (s.frame * Vector3::z()).into();
+                if held_orders(s.kind) == 3 {
+                    self.x[director_row(j, 1)] = s.director[0].into();
+                    self.x[director_row(j, 2)] = s.director[1].into();
+                }
             }
         }
     }
