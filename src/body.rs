@@ -153,12 +153,25 @@ impl TubeBody {
 
     /// Axis position at arc length `s` \[m\], local frame; `None` outside `[0, L]`.
     pub fn local_position_at(&self, s: f32) -> Option<Vec3> {
-        self.model().position_at(s as f64).ok().map(to_vec3)
+        self.model()
+            .position_at(self.arc_length(s))
+            .ok()
+            .map(to_vec3)
     }
 
     /// Section orientation at `s`, local frame.
     pub fn local_frame_at(&self, s: f32) -> Option<Quat> {
-        self.model().frame_at(s as f64).ok().map(to_quat)
+        self.model().frame_at(self.arc_length(s)).ok().map(to_quat)
+    }
+
+    /// `s` in f64: `L` written as an f32 (which may round above `L`) is `L`.
+    fn arc_length(&self, s: f32) -> f64 {
+        let l = self.model().config().params.length;
+        if s as f64 > l && s == l as f32 {
+            l
+        } else {
+            s as f64
+        }
     }
 
     /// Axis position at `s` in world space.

@@ -139,6 +139,7 @@ pub mod debug;
 pub mod diagnostics;
 pub mod floating;
 pub mod geometry;
+pub mod insertion;
 mod loads;
 mod messages;
 mod plugin;
@@ -156,6 +157,7 @@ pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeRe
 pub use body::{BodyModel, TubeBody};
 pub use diagnostics::TubeDiagnosticsPlugin;
 pub use floating::TubeFloatingFrame;
+pub use insertion::{InsertionState, TubeInsertion};
 pub use loads::{TubeGravity, TubeLoads};
 pub use messages::{TubeDiverged, TubeRejected, TubeReset};
 pub use plugin::{TubePlugin, TubeSet, TubeSettings};
@@ -173,9 +175,10 @@ pub mod prelude {
     #[cfg(feature = "debug")]
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
-        Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin, TubeDiverged,
-        TubeFloatingFrame, TubeFrame, TubeGravity, TubeLoads, TubeModelKind, TubeNode, TubePlugin,
-        TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeSamples, TubeSet, TubeSleep,
+        InsertionState, Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin,
+        TubeDiverged, TubeFloatingFrame, TubeFrame, TubeGravity, TubeInsertion, TubeLoads,
+        TubeModelKind, TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset,
+        TubeSamples, TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};

@@ -92,6 +92,7 @@ impl Plugin for TubePlugin {
             .add_plugins((
                 crate::attach::TubeAttachmentPlugin,
                 crate::floating::TubeFloatingFramePlugin,
+                crate::insertion::TubeInsertionPlugin,
             ));
         #[cfg(feature = "rapier")]
         app.add_plugins(crate::rapier::TubeRapierPlugin);

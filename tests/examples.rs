@@ -8,6 +8,8 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
 use bevy_tube::render::TubeMeshState;
 
+#[path = "../examples/catheter.rs"]
+mod catheter;
 #[cfg(feature = "rapier")]
 #[path = "../examples/instrument.rs"]
 mod instrument;
@@ -210,5 +212,61 @@ fn instrument_drags_its_tube_and_feels_its_weight_and_the_balls() {
     assert!(
         (pull.y + weight).abs() < 0.05 * weight,
         "pull {pull}, weight {weight}"
+    );
+}
+
+#[test]
+fn catheter_feeds_in_droops_and_pulls_back() {
+    // Fed from 0.15 m to 1.2 m past the sheath at its 0.3 m/s limit, held,
+    // then pulled back to 0.4 m: the feed follows, the rod never fails a
+    // step, the catheter droops once far in, and what is behind the sheath
+    // stays on its line.
+    let mut app = headless();
+    catheter::scene(&mut app);
+    app.update(); // Startup spawns it
+    let run = |app: &mut App, target: f32, steps: usize| {
+        let world = app.world_mut();
+        let mut q = world.query::<&mut TubeInsertion>();
+        q.single_mut(world).unwrap().target = target;
+        for _ in 0..steps {
+            app.update();
+            // (Messages live two frames: count them every frame.)
+            let world = app.world_mut();
+            let diverged = world
+                .resource_mut::<Messages<TubeDiverged>>()
+                .drain()
+                .count();
+            let rejected = world
+                .resource_mut::<Messages<TubeRejected>>()
+                .drain()
+                .count();
+            assert_eq!(
+                (diverged, rejected),
+                (0, 0),
+                "the feed to {target} m failed"
+            );
+        }
+    };
+    run(&mut app, 1.2, 6 * 64);
+    let world = app.world_mut();
+    let mut q = world.query::<(&InsertionState, &TubeBody, &GlobalTransform)>();
+    let (state, body, global) = q.single(world).unwrap();
+    assert!((state.inserted().unwrap() - 1.2).abs() < 1e-6);
+    let tip = body.position_at(1.6, global).unwrap();
+    assert!(
+        tip.y < catheter::ENTRY.y - 0.3,
+        "fed in, the tip hangs: {tip}"
+    );
+    run(&mut app, 0.4, 4 * 64);
+    let world = app.world_mut();
+    let mut q = world.query::<(&InsertionState, &TubeBody, &GlobalTransform)>();
+    let (state, body, global) = q.single(world).unwrap();
+    let inserted = state.inserted().unwrap() as f32;
+    assert!((inserted - 0.4).abs() < 1e-6);
+    let base = body.position_at(0.0, global).unwrap();
+    let want = catheter::ENTRY - Vec3::new(1.6 - inserted, 0.0, 0.0);
+    assert!(
+        (base - want).length() < 1e-5,
+        "the far end {base} vs {want}"
     );
 }

@@ -293,3 +293,44 @@ fn every_model_keeps_its_state_through_new_supports_and_holds_new_nodes_where_th
         assert!((freed - held).norm() > 1e-9, "node 4 should move again");
     }
 }
+
+#[test]
+fn a_soft_catheter_fed_fast_at_64_hz_never_fails_a_step() {
+    // A regression: the rod's Newton failed every step once the held part
+    // moved 4.7 mm a step (0.3 m/s at 64 Hz) with two free elements past
+    // the entry, and halving the step did not help, because each half
+    // step jumped the held rows all the way. Now a halved step moves them
+    // part of the way. A 1.6 m catheter (3 mm across, E = 3e7 Pa) fed from
+    // 0.15 m to 1.2 m and pulled back to 0.4 m at 0.3 m/s, under gravity:
+    // every step succeeds, and the feed ends where it was sent.
+    let mut material = BeamMaterial::from_poisson(3e7, 0.45, 1100.0).unwrap();
+    material.mass_damping = 1.5;
+    let dt = 1.0 / 64.0;
+    let mut rod = crate::RodTube::new(BeamConfig {
+        length: 1.6,
+        inner_radius: 0.001,
+        outer_radius: 0.0015,
+        material,
+        elements: 24,
+        rest: RestShape::along_x(),
+        supports: vec![Support::fixed(0)],
+        newmark: Newmark::average_acceleration(dt),
+        theory: BeamTheory::Timoshenko,
+    })
+    .unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    let mut insertion = Insertion::new(&mut rod, 0.15, 0.0).unwrap();
+    let mut lowest = 0.0_f64;
+    for (target, steps) in [(1.2, 4 * 64), (0.4, 3 * 64)] {
+        for k in 0..steps {
+            let now = insertion.inserted();
+            let next = now + (target - now).clamp(-0.3 * dt, 0.3 * dt);
+            insertion.set(&mut rod, next, 0.0).unwrap();
+            rod.step()
+                .unwrap_or_else(|e| panic!("feeding to {target} m, step {k}: {e}"));
+            lowest = lowest.min(rod.position_at(1.6).unwrap().z);
+        }
+        assert!((insertion.inserted() - target).abs() < 1e-12);
+    }
+    assert!(lowest < -0.3, "fed in, the catheter droops: {lowest}");
+}

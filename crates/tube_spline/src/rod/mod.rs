@@ -296,6 +296,10 @@ pub struct RodTube {
     /// (total, \[m\] and dimensionless), and their rates.
     x: Vec<[f64; 3]>,
     v: Vec<[f64; 3]>,
+    /// Flat indices of the held rows (scratch for the step).
+    held_scratch: Vec<usize>,
+    /// The prescribed supports while a halved step interpolates them.
+    support_scratch: Vec<RodSupport>,
     /// `x` at the start of the (sub-)step being solved.
     x_start: Vec<[f64; 3]>,
     /// `x`, `v` before the step (restored if it fails).
@@ -528,6 +532,8 @@ impl RodTube {
             quad,
             x: vec![[0.0; 3]; rows],
             v: vec![[0.0; 3]; rows],
+            held_scratch: Vec::with_capacity(3 * rows),
+            support_scratch: Vec::new(),
             x_start: vec![[0.0; 3]; rows],
             x_saved: vec![[0.0; 3]; rows],
             v_saved: vec![[0.0; 3]; rows],
@@ -1025,15 +1031,19 @@ impl TubeModel for RodTube {
             Field::Rotation => {
                 let s = (node as f64 * h).min(self.beam.length);
                 let sample = self.field_at(Field::Rotation, s)?;
-                // Θ'' across the director from n'' = Θ'' × n + Θ' × n' (the
-                // inverse of `prescribe`'s map).
+                // The derivatives as `prescribe` takes them (its inverse):
+                // across the director, the director's turning rate `n × n'`
+                // (the curvature, not the rotation vector's derivative, which
+                // differs at large rotation) and `n × (n'' - Θ' × n')`;
+                // along it, the twist rate.
                 let row = |k: usize| Vector3::from(self.x[director_row(node, k)]);
                 let n = row(0).normalize();
                 let (n1, n2) = (row(1) / h, row(2) / (h * h));
+                let d1 = n.cross(&n1) + n * sample.d1.dot(&n);
                 Ok(NodeDofs {
                     value: sample.value,
-                    d1: sample.d1,
-                    d2: n.cross(&(n2 - sample.d1.cross(&n1))),
+                    d1,
+                    d2: n.cross(&(n2 - d1.cross(&n1))),
                 })
             }
         }

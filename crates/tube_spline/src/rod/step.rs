@@ -1,7 +1,7 @@
 //! The rod's Newton iterations: residual, tangent, constraints, the
 //! dynamic step and the static solve (see the module docs of [`super`]).
 
-use super::{QUADRATURE_POINTS, RodSolver, RodTube, axis_row, director_row, strain_of};
+use super::{QUADRATURE_POINTS, RodSolver, RodSupport, RodTube, axis_row, director_row, strain_of};
 use crate::Field;
 use crate::error::{Result, TubeError};
 use crate::params::SupportKind;
@@ -448,15 +448,64 @@ impl RodTube {
         Ok(())
     }
 
-    /// `dt` of midpoint steps, halved on failure down to `dt / 16`.
+    /// `dt` of midpoint steps, halved on failure down to `dt / 16`. A
+    /// halved step moves the held rows part of the way: their targets go
+    /// from where they are to where they are prescribed linearly over the
+    /// step (a target jumped to in the first half would strain the rod as
+    /// much as in one step).
     fn advance(&mut self, dt: f64, depth: u32) -> Result<()> {
-        match self.midpoint(dt) {
-            Ok(()) => Ok(()),
-            Err(e) if depth >= 4 => Err(e),
-            Err(_) => {
-                self.advance(0.5 * dt, depth + 1)?;
-                self.advance(0.5 * dt, depth + 1)
+        let Err(e) = self.midpoint(dt) else {
+            return Ok(());
+        };
+        if depth >= 4 {
+            return Err(e);
+        }
+        let end = std::mem::take(&mut self.support_scratch);
+        let mut end = end;
+        end.clear();
+        end.extend_from_slice(&self.supports);
+        let start: Vec<RodSupport> = self.supports.iter().map(|s| self.support_now(s)).collect();
+        let r = (|| {
+            self.interpolate_supports(&start, &end, 0.5);
+            self.advance(0.5 * dt, depth + 1)?;
+            self.supports.copy_from_slice(&end);
+            self.advance(0.5 * dt, depth + 1)
+        })();
+        self.supports.copy_from_slice(&end);
+        self.support_scratch = end;
+        r
+    }
+
+    /// A support holding node `s.node` where it is now.
+    fn support_now(&self, s: &RodSupport) -> RodSupport {
+        let j = s.node;
+        let row = |r: usize| Vector3::from(self.x[r]);
+        let n = row(director_row(j, 0)).normalize();
+        let turn = Rotation3::rotation_between(&(s.frame * Vector3::z()), &n)
+            .unwrap_or_else(Rotation3::identity);
+        RodSupport {
+            target: [
+                row(axis_row(j, 0)),
+                row(axis_row(j, 1)),
+                row(axis_row(j, 2)),
+            ],
+            frame: turn * s.frame,
+            director: [row(director_row(j, 1)), row(director_row(j, 2))],
+            ..*s
+        }
+    }
+
+    /// Supports `f` of the way from `start` to `end`.
+    fn interpolate_supports(&mut self, start: &[RodSupport], end: &[RodSupport], f: f64) {
+        let lerp = |a: Vector3<f64>, b: Vector3<f64>| a + (b - a) * f;
+        for ((s, a), b) in self.supports.iter_mut().zip(start).zip(end) {
+            for k in 0..3 {
+                s.target[k] = lerp(a.target[k], b.target[k]);
             }
+            for k in 0..2 {
+                s.director[k] = lerp(a.director[k], b.director[k]);
+            }
+            s.frame = a.frame.slerp(&b.frame, f);
         }
     }
 
@@ -495,6 +544,17 @@ impl RodTube {
                 self.v[i][c] = 2.0 * mean - self.v[i][c];
             }
         }
+        // A held row moves as prescribed: its velocity is the step's mean.
+        // (The midpoint rule's `2 mean - v` would ring between 0 and twice
+        // the speed of a target that starts moving, and the consistent mass
+        // hands that to the free neighbours.)
+        let mut held = std::mem::take(&mut self.held_scratch);
+        held.clear();
+        self.for_held(|i| held.push(i));
+        for &i in &held {
+            self.v[i / 3][i % 3] = self.v_mid[i / 3][i % 3];
+        }
+        self.held_scratch = held;
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
         Ok(())
