@@ -174,6 +174,43 @@ fn coupling(c: &mut Criterion) {
                 tube.node_load_on_support(0).unwrap()
             })
         });
+        // Two-way: the free end also carries a rigid body (lumped into node
+        // Nelt, twice the tube's mass) whose contacts come in as a force that
+        // changes every step, and whose pose and velocity go out — what the
+        // `rapier` feature does per carried body.
+        let mass = 2.0 * tube.config().params.mass_per_length() * tube.config().params.length;
+        tube.add_node_inertia(n, mass, 0.0, 0.0).unwrap();
+        let length = tube.config().params.length;
+        let g_density = Vector3::new(0.0, -9.81, 0.0) * tube.config().params.mass_per_length();
+        g.bench_function(BenchmarkId::new(format!("{name}+body"), n), |b| {
+            b.iter(|| {
+                k += 1;
+                let t = k as f64 * 1e-3;
+                tube.prescribe(
+                    0,
+                    Field::Position,
+                    NodeDofs {
+                        value: Vector3::new(0.0, 1e-3 * t.sin(), 0.0),
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                tube.clear_loads();
+                tube.set_force_density(g_density).unwrap();
+                tube.add_point_force(
+                    length,
+                    Vector3::new(0.0, -9.81 * mass * (1.0 + 0.1 * t.cos()), 0.0),
+                )
+                .unwrap();
+                tube.step().unwrap();
+                (
+                    tube.node_load_on_support(0).unwrap(),
+                    tube.node_velocity(Field::Position, n).unwrap(),
+                    tube.position_at(length).unwrap(),
+                    tube.frame_at(length).unwrap(),
+                )
+            })
+        });
     }
     g.finish();
 }

@@ -248,6 +248,9 @@ pub(crate) struct Block<const W: usize> {
     /// Rigid bodies lumped into rows: `(row, mass per lane)` \[kg or kg·m²\],
     /// added to `M` (not to the damping).
     pub lumped: Vec<(usize, [f64; W])>,
+    /// With lumped bodies, `M` per lane (held rows identity), factored at
+    /// the refactorisation: the consistent acceleration without one.
+    lumped_mass: Vec<BandedLdlt>,
     /// The unit mass `h M̂` with the held rows as identity, factored: the
     /// consistent acceleration of any lane is `(1/c_mass) M⁻¹ r` without a
     /// refactorisation (reactions after increment-form steps).
@@ -303,6 +306,7 @@ impl<const W: usize> Block<W> {
                 })
                 .collect(),
             lumped: Vec::new(),
+            lumped_mass: Vec::new(),
             unit_mass_factor: BandedLdlt::factor(&SymBand::zeros(0, 5), name)?,
             corrections: Vec::new(),
             touched: vec![false; nelt + 1],
@@ -336,6 +340,13 @@ impl<const W: usize> Block<W> {
         let scales = self.tangent_scales(k);
         self.forward_error = 0.0;
         self.factor = self.lane_factor(nelt, scales)?;
+        self.lumped_mass.clear();
+        if !self.lumped.is_empty() {
+            for l in 0..W {
+                let band = self.lane_band(nelt, self.coef[l].mass, 0.0, Some(l));
+                self.lumped_mass.push(BandedLdlt::factor(&band, "M")?);
+            }
+        }
         self.corrections.clear();
         self.touched.iter_mut().for_each(|t| *t = false);
         let unit = self.unit;
@@ -473,10 +484,18 @@ impl<const W: usize> Block<W> {
         for h in &self.held {
             r[h.row] = [0.0; W];
         }
-        if !self.lumped.is_empty() {
-            // `M` is no longer a multiple of the unit mass: factor it per lane.
-            let scales = self.coef.map(|c| (c.mass, 0.0));
-            self.solve_per_lane(scales, &mut r, "M", true)?;
+        if !self.lumped_mass.is_empty() {
+            // `M` is no longer a multiple of the unit mass: its lanes' own factors.
+            let mut col = vec![0.0; r.len()];
+            for (l, f) in self.lumped_mass.iter().enumerate() {
+                for (c, row) in col.iter_mut().zip(r.iter()) {
+                    *c = row[l];
+                }
+                f.solve_in_place(&mut col);
+                for (row, c) in r.iter_mut().zip(&col) {
+                    row[l] = *c;
+                }
+            }
             return Ok(std::borrow::Cow::Owned(r));
         }
         self.unit_mass_factor.solve_lanes(&mut r);
@@ -682,6 +701,7 @@ impl<const W: usize> Block<W> {
             * row
             + self.held.capacity() * std::mem::size_of::<Held<W>>()
             + self.lumped.capacity() * std::mem::size_of::<(usize, [f64; W])>()
+            + self.lumped_mass.iter().map(BandedLdlt::heap_bytes).sum::<usize>()
             + self.corrections.capacity() * std::mem::size_of::<Correction<W>>()
             + self.touched.capacity()
             + self.factor.heap_bytes()
