@@ -701,7 +701,11 @@ impl<const W: usize> Block<W> {
             * row
             + self.held.capacity() * std::mem::size_of::<Held<W>>()
             + self.lumped.capacity() * std::mem::size_of::<(usize, [f64; W])>()
-            + self.lumped_mass.iter().map(BandedLdlt::heap_bytes).sum::<usize>()
+            + self
+                .lumped_mass
+                .iter()
+                .map(BandedLdlt::heap_bytes)
+                .sum::<usize>()
             + self.corrections.capacity() * std::mem::size_of::<Correction<W>>()
             + self.touched.capacity()
             + self.factor.heap_bytes()
