@@ -22,7 +22,9 @@ use crate::{Tube, TubeLoads, TubeModelKind};
 /// A loaded `.tube.ron` file.
 #[derive(Asset, TypePath, Clone, Debug)]
 pub struct TubeAsset {
+    /// The tube the file describes.
     pub tube: Tube,
+    /// Its loads (world space, as `TubeLoads` takes them).
     pub loads: TubeLoads,
     /// The parsed file (for its `initial` and `output` sections).
     pub file: TubeFile,
@@ -35,10 +37,13 @@ pub struct TubeSource(pub Handle<TubeAsset>);
 /// Why a `.tube.ron` file did not load.
 #[derive(Debug, Error)]
 pub enum TubeAssetError {
+    /// Reading the file failed.
     #[error("could not read the file: {0}")]
     Io(#[from] std::io::Error),
+    /// The file is not UTF-8 text.
     #[error("not UTF-8: {0}")]
     Utf8(#[from] std::str::Utf8Error),
+    /// The file's contents are invalid (the line, column and field say where).
     #[error(transparent)]
     File(#[from] FileError),
 }

@@ -77,6 +77,7 @@ pub enum TubeNode {
 pub struct TubeAttachment {
     /// The entity whose pose holds the node.
     pub target: Entity,
+    /// The held node.
     pub node: TubeNode,
     /// The node's pose in the target's frame (translation \[m\]): the node's
     /// section frame (its third axis the tube's tangent) is
@@ -117,6 +118,7 @@ pub struct TubeAttachments(pub Vec<TubeAttachment>);
 /// (world space).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TubeReaction {
+    /// The attachment's target (`None` before the first step).
     pub target: Option<Entity>,
     /// Force on the target \[N\].
     pub force: Vec3,

@@ -8,7 +8,9 @@ use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, RodTube, 
 
 /// The model behind a body (one of the core's [`TubeModel`]s).
 pub enum BodyModel {
+    /// The paper's model ([`TubeModelKind::Paper`](crate::TubeModelKind::Paper)).
     Paper(Box<PaperTube>),
+    /// A straight linear beam (Timoshenko or Euler-Bernoulli).
     Timoshenko(Box<BeamTube>),
     /// Any model on a curved rest shape.
     Curved(Box<CurvedTube>),

@@ -9,8 +9,11 @@ use crate::body::{to_quat, to_vec3};
 /// What [`TubeDebugPlugin`] draws; a resource, change it at run time.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct TubeDebug {
+    /// Spheres (1.5 b) at the nodes.
     pub nodes: bool,
+    /// The section frames' axes at the nodes (x red, y green, z blue).
     pub frames: bool,
+    /// The rest shape, as lines between the nodes' rest positions.
     pub rest_shape: bool,
     /// Length of the frame axes \[m\] (0: a tenth of the element length).
     pub axis_length: f32,
@@ -45,24 +48,25 @@ fn draw_tubes(
     for (body, global) in &tubes {
         let model = body.model();
         let cfg = model.config();
-        let h = cfg.element_length() as f32;
+        let h = cfg.element_length();
         let axis = if settings.axis_length > 0.0 {
             settings.axis_length
         } else {
-            0.1 * h.max(1e-3) * 3.0
+            0.3 * (h as f32).max(1e-3)
         };
         let radius = cfg.params.outer_radius as f32;
         let mut prev_rest: Option<Vec3> = None;
         for j in 0..=cfg.elements {
-            let s = (j as f32 * h).min(cfg.params.length as f32);
+            // (In f64: `j h` in f32 may round past `L`.)
+            let s = (j as f64 * h).min(cfg.params.length);
             if settings.rest_shape {
-                let p = global.transform_point(to_vec3(cfg.rest.position(s as f64)));
+                let p = global.transform_point(to_vec3(cfg.rest.position(s)));
                 if let Some(q) = prev_rest {
                     gizmos.line(q, p, Color::srgb(0.5, 0.5, 0.5));
                 }
                 prev_rest = Some(p);
             }
-            let (Ok(p), Ok(f)) = (model.position_at(s as f64), model.frame_at(s as f64)) else {
+            let (Ok(p), Ok(f)) = (model.position_at(s), model.frame_at(s)) else {
                 continue;
             };
             let p = global.transform_point(to_vec3(p));

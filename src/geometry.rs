@@ -17,9 +17,13 @@ use crate::TubeFrame;
 /// and rewritten in place.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TubeSurface {
+    /// Vertex positions \[m\], in the frame the samples were given in.
     pub positions: Vec<[f32; 3]>,
+    /// Unit vertex normals.
     pub normals: Vec<[f32; 3]>,
+    /// `(u, v)`: `u` around the section, `v` along the tube, both in `[0, 1]`.
     pub uvs: Vec<[f32; 2]>,
+    /// Triangle list, counter-clockwise seen from outside.
     pub indices: Vec<u32>,
     rings: usize,
     segments: usize,

@@ -130,6 +130,9 @@
 //! (non-finite state, or energy appearing from nowhere) resets to rest and
 //! writes [`TubeDiverged`].
 
+// Every public item says what it is, with its units.
+#![warn(missing_docs)]
+
 #[cfg(feature = "asset")]
 pub mod asset;
 pub mod attach;

@@ -8,6 +8,7 @@ use bevy::prelude::*;
 /// [`TubeReset`] follows).
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TubeDiverged {
+    /// The tube.
     pub entity: Entity,
     /// The step (since the last reset) at which it happened.
     pub step: u64,
@@ -17,6 +18,7 @@ pub struct TubeDiverged {
 /// call to [`TubeBody::request_reset`](crate::TubeBody::request_reset)).
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TubeReset {
+    /// The tube.
     pub entity: Entity,
 }
 
@@ -25,6 +27,8 @@ pub struct TubeReset {
 /// keeps its previous body (or gets none) and its loads are cleared.
 #[derive(Message, Clone, Debug, PartialEq)]
 pub struct TubeRejected {
+    /// The tube.
     pub entity: Entity,
+    /// What was wrong, naming the field.
     pub error: tube_spline::TubeError,
 }

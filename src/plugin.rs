@@ -62,6 +62,7 @@ impl TubePlugin {
 /// The plugin's settings, as a resource.
 #[derive(Resource, Clone, Copy, Debug)]
 pub struct TubeSettings {
+    /// Model steps per fixed step (`dt = timestep / substeps`).
     pub substeps: u32,
     /// The schedule the tubes step in.
     pub schedule: Interned<dyn ScheduleLabel>,

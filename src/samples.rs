@@ -9,7 +9,9 @@ use bevy::prelude::*;
 pub struct TubeFrame {
     /// Arc length of the rest shape \[m\].
     pub s: f32,
+    /// The axis point \[m\], world space.
     pub position: Vec3,
+    /// The section's orientation (local z along the axis), world space.
     pub rotation: Quat,
 }
 
@@ -29,7 +31,9 @@ impl Default for TubeFrame {
 /// for motion that is smooth at any frame rate.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
 pub struct TubeSamples {
+    /// After the last fixed step.
     pub current: Vec<TubeFrame>,
+    /// After the one before.
     pub previous: Vec<TubeFrame>,
 }
 

@@ -9,8 +9,11 @@ use bevy::prelude::*;
 /// entity turns, or `sleeping` is set to false.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct TubeSleep {
+    /// Largest nodal speed still counted as still \[m/s\] (default 1e-4).
     pub linear_threshold: f32,
+    /// Largest angular speed still counted as still \[rad/s\] (default 1e-3).
     pub angular_threshold: f32,
+    /// Simulated time below both before it sleeps \[s\] (default 0.5).
     pub time_to_sleep: f32,
     /// Whether the tube is asleep now (write `false` to wake it).
     pub sleeping: bool,

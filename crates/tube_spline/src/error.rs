@@ -22,6 +22,9 @@ impl std::fmt::Display for Field {
 
 /// Everything that can go wrong in `tube_spline`. Nothing in the library panics
 /// on user input; it returns one of these instead.
+// The variants' fields are the values their messages name (units in the
+// messages: m, s, J), so they carry no docs of their own.
+#[allow(missing_docs)]
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum TubeError {
     /// A parameter is outside its valid range (`field` names it, `value` is what was given).

@@ -64,6 +64,8 @@
 //! SI throughout: lengths \[m\], `k̂` \[N\], `ℓ̂` [N·m²], `μ̂` \[kg/m³\], `m̂`
 //! [N·s/m⁴], forces \[N\], torques \[N·m\], time \[s\]. All numbers are `f64`.
 
+// Every public item says what it is, with its units.
+#![warn(missing_docs)]
 // Numerical kernels index several arrays with one row index, as the formulas do.
 #![allow(clippy::needless_range_loop)]
 

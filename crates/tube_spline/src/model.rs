@@ -135,8 +135,11 @@ impl TubeConfig {
 /// coordinates: `value` [m or rad], `d1 = d/ds` [1 or rad/m], `d2 = d²/ds²` [1/m or rad/m²].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NodeDofs {
+    /// The value \[m or rad\].
     pub value: Vector3<f64>,
+    /// `d/ds` \[1 or rad/m\].
     pub d1: Vector3<f64>,
+    /// `d²/ds²` \[1/m or rad/m²\].
     pub d2: Vector3<f64>,
 }
 

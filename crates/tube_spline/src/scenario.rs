@@ -18,9 +18,13 @@ pub enum ReleaseBc {
 /// The release scenario's inputs (defaults: the paper's benchmark).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Release {
+    /// Number of elements `Nelt`.
     pub elements: usize,
+    /// Supports: pinned or clamped.
     pub bc: ReleaseBc,
+    /// The tube.
     pub params: TubeParams,
+    /// Time step and Newmark parameters.
     pub newmark: Newmark,
     /// Tip force \[N\] of the initial static state.
     pub tip_force: Vector3<f64>,
@@ -89,12 +93,17 @@ pub struct ModeError {
 /// transverse y component of one field of the benchmark tube along +x.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModeRun {
+    /// The tube.
     pub params: TubeParams,
+    /// The field whose mode runs.
     pub field: crate::Field,
     /// Mode number `n ≥ 1`.
     pub mode: usize,
+    /// Number of elements `Nelt`.
     pub elements: usize,
+    /// Time step \[s\].
     pub dt: f64,
+    /// Steps to run.
     pub steps: usize,
 }
 
@@ -156,7 +165,9 @@ impl ModeRun {
 /// torque a tenth of it elsewhere, gravity up to ±0.5 m/s².
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Soak {
+    /// Number of elements `Nelt`.
     pub elements: usize,
+    /// Seed of the load sequence.
     pub seed: u64,
 }
 

@@ -29,10 +29,15 @@ use system::LaneSystem;
 /// (mass-proportional, the paper's kind) and `β` \[s\] (stiffness-proportional).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BeamMaterial {
+    /// Young's modulus `E` \[Pa\].
     pub youngs_modulus: f64,
+    /// Shear modulus `G` \[Pa\].
     pub shear_modulus: f64,
+    /// Density `ρ` \[kg/m³\].
     pub density: f64,
+    /// Mass-proportional damping `α` \[1/s\] (it also resists rigid motion).
     pub mass_damping: f64,
+    /// Stiffness-proportional damping `β` \[s\] (leaves rigid motion alone).
     pub stiffness_damping: f64,
 }
 
@@ -132,15 +137,20 @@ pub struct BeamConfig {
     pub length: f64,
     /// Radii `a < b` \[m\].
     pub inner_radius: f64,
+    /// (see `inner_radius`)
     pub outer_radius: f64,
+    /// The material.
     pub material: BeamMaterial,
+    /// Number of elements `Nelt`.
     pub elements: usize,
     /// Straight rest shapes only in this version.
     pub rest: RestShape,
     /// `Fixed`: the clamp (Timoshenko: values of `X` and `Θ`;
     /// Euler-Bernoulli: value and slope of the axis, and the twist).
     pub supports: Vec<Support>,
+    /// Time step and Newmark parameters.
     pub newmark: Newmark,
+    /// Timoshenko (shear-flexible) or Euler-Bernoulli.
     pub theory: BeamTheory,
 }
 

@@ -307,6 +307,7 @@ impl CurvedTube {
         Ok(())
     }
 
+    /// Static equilibrium `K X = S` under the current loads and supports.
     pub fn solve_static(&mut self) -> Result<()> {
         if self.config.supports.is_empty() {
             return Err(TubeError::Unconstrained {

@@ -126,8 +126,11 @@ pub fn newmark_time_factor(omega: f64, gamma: f64, newmark: &Newmark, steps: usi
 /// is `Σ c_n sin(κ_n s)` with `c_n = 2 f (-1)^{n+1} / (k L κ_n²)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReleaseSeries {
+    /// Length `L` \[m\].
     pub length: f64,
+    /// Wave speed `c` \[m/s\].
     pub wave_speed: f64,
+    /// `γ = m̂/μ̂` \[1/s\] (the damping term `γ T'`).
     pub gamma: f64,
     /// Tip load over stiffness, `f / k` (slope of the initial shape).
     pub slope: f64,

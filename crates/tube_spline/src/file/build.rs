@@ -16,7 +16,9 @@ use nalgebra::{Rotation3, Vector3};
 
 /// A model built from a file, initial state and run loads applied.
 pub struct BuiltTube {
+    /// The factored model, at its initial state with the file's loads.
     pub model: Box<dyn TubeModel>,
+    /// The parsed file.
     pub file: TubeFile,
 }
 

@@ -73,16 +73,24 @@ pub type V3 = (f64, f64, f64);
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TubeFile {
+    /// The energy and its parameters.
     pub model: ModelSpec,
+    /// `Nelt`.
     pub elements: usize,
+    /// The rest shape \[m\].
     pub rest: RestSpec,
     #[serde(default)]
+    /// The supports (default none).
     pub supports: Vec<SupportSpec>,
     #[serde(default)]
+    /// Loads during the run (default none).
     pub loads: LoadSpec,
     #[serde(default)]
+    /// The initial state (default at rest).
     pub initial: InitialSpec,
+    /// Time step and Newmark parameters.
     pub integrator: IntegratorSpec,
+    /// How long to run and what to write.
     pub output: OutputSpec,
 }
 
@@ -90,82 +98,123 @@ pub struct TubeFile {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BeamSpec {
+    /// Length `L` \[m\].
     pub length: f64,
+    /// Inner radius `a` \[m\].
     pub inner_radius: f64,
+    /// Outer radius `b` \[m\].
     pub outer_radius: f64,
+    /// Young's modulus `E` \[Pa\].
     pub youngs_modulus: f64,
+    /// Poisson's ratio `ν`.
     pub poisson: f64,
+    /// Density `ρ` \[kg/m³\].
     pub density: f64,
     #[serde(default)]
+    /// Mass-proportional damping `α` \[1/s\] (default 0).
     pub mass_damping: f64,
     #[serde(default)]
+    /// Stiffness-proportional damping `β` \[s\] (default 0).
     pub stiffness_damping: f64,
 }
 
+/// Which energy (see the module docs).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 pub enum ModelSpec {
     /// The paper's parameters (SI, see [`crate::TubeParams`]).
     Paper(crate::TubeParams),
+    /// The linear Timoshenko beam.
     Timoshenko(BeamSpec),
+    /// The linear shear-rigid beam (straight rest only).
     EulerBernoulli(BeamSpec),
     /// Large deformation: the geometrically exact rod ([`crate::RodTube`],
     /// straight rest shapes, 2 elements or more, no stiffness damping).
     Rod(BeamSpec),
 }
 
+/// The rest shape, in the tube's frame \[m\].
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum RestSpec {
+    /// A straight line.
     Straight {
+        /// Where `s = 0` is \[m\].
         origin: V3,
+        /// The direction at `s = 0`.
         tangent: V3,
         #[serde(default)]
+        /// The rest frame's x axis at `s = 0` (default: any normal).
         normal: Option<V3>,
     },
+    /// A circular arc of `radius` \[m\].
     Arc {
+        /// Where `s = 0` is \[m\].
         origin: V3,
+        /// The direction at `s = 0`.
         tangent: V3,
         #[serde(default)]
+        /// The rest frame's x axis at `s = 0` (default: any normal).
         normal: Option<V3>,
+        /// Radius \[m\].
         radius: f64,
     },
+    /// A helix of `radius` and `pitch` (rise per turn) \[m\].
     Helix {
+        /// Where `s = 0` is \[m\].
         origin: V3,
+        /// The direction at `s = 0`.
         tangent: V3,
         #[serde(default)]
+        /// The rest frame's x axis at `s = 0` (default: any normal).
         normal: Option<V3>,
+        /// Radius \[m\].
         radius: f64,
+        /// Rise per turn \[m\].
         pitch: f64,
     },
+    /// A curve fitted through `points` \[m\] (it fixes the length).
     Points {
+        /// The points, in order \[m\].
         points: Vec<V3>,
         #[serde(default)]
+        /// The rest frame's x axis at `s = 0` (default: any normal).
         normal: Option<V3>,
     },
 }
 
+/// What a support holds of a field.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
 pub enum KindSpec {
     #[default]
+    /// Holds the values.
     Fixed,
+    /// Holds the values and both derivatives.
     PaperClamp,
 }
 
+/// Which fields a support holds.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
 pub enum HoldsSpec {
     #[default]
+    /// Position and rotation.
     Both,
+    /// Position only.
     Position,
+    /// Rotation only.
     Rotation,
 }
 
+/// A support at a node.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SupportSpec {
+    /// The node, `0..=Nelt`.
     pub node: usize,
     #[serde(default)]
+    /// What it holds of each field.
     pub kind: KindSpec,
     #[serde(default)]
+    /// Which fields.
     pub holds: HoldsSpec,
 }
 
@@ -173,10 +222,13 @@ pub struct SupportSpec {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PointSpec {
+    /// Arc length \[m\].
     pub s: f64,
+    /// The load \[N or N·m\], global.
     pub value: V3,
 }
 
+/// Loads: gravity, point loads, densities (global).
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LoadSpec {
@@ -197,11 +249,15 @@ pub struct LoadSpec {
     pub torque_density: Option<V3>,
 }
 
+/// The state at `t = 0`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 pub enum InitialSpec {
     #[default]
+    /// At rest in the rest shape.
     Rest,
+    /// The static state under these loads, released at `t = 0`.
     Static(LoadSpec),
+    /// A given state.
     Given(GivenSpec),
 }
 
@@ -213,21 +269,29 @@ pub type NodeSpec = (V3, V3, V3);
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GivenSpec {
+    /// Displacement per node.
     pub position: Vec<NodeSpec>,
+    /// Rotation per node.
     pub rotation: Vec<NodeSpec>,
     #[serde(default)]
+    /// Velocity per node (default zero).
     pub velocity: Option<Vec<NodeSpec>>,
     #[serde(default)]
+    /// Angular velocity per node (default zero).
     pub angular_velocity: Option<Vec<NodeSpec>>,
 }
 
+/// Newmark time stepping.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorSpec {
+    /// Time step \[s\].
     pub dt: f64,
     #[serde(default = "half")]
+    /// Newmark `β1` (default ½).
     pub beta1: f64,
     #[serde(default = "half")]
+    /// Newmark `β2` (default ½).
     pub beta2: f64,
 }
 
@@ -239,13 +303,17 @@ fn one() -> u64 {
     1
 }
 
+/// Run length and CSV output.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
+    /// Steps to run.
     pub steps: u64,
     #[serde(default = "one")]
+    /// Write a CSV row every this many steps (default 1).
     pub every: u64,
     #[serde(default)]
+    /// CSV columns, from `CSV_QUANTITIES`.
     pub csv: Vec<String>,
 }
 
@@ -254,23 +322,37 @@ pub struct OutputSpec {
 pub enum FileError {
     /// The file could not be read.
     #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
     /// Not valid RON, or not this schema (unknown or missing field, wrong type).
     #[error("{path}:{line}:{column}: {message}")]
     Syntax {
+        /// The file.
         path: String,
+        /// Line, from 1.
         line: usize,
+        /// Column, from 1.
         column: usize,
+        /// What is wrong.
         message: String,
     },
     /// A value out of its range. `line`/`column` point at the field's key
     /// (0 when the field is implicit, e.g. a default).
     #[error("{path}:{line}:{column}: field `{field}`: {message}")]
     Invalid {
+        /// The file.
         path: String,
+        /// Line, from 1.
         line: usize,
+        /// Column, from 1.
         column: usize,
+        /// The field.
         field: String,
+        /// What is wrong.
         message: String,
     },
 }

@@ -127,7 +127,10 @@ pub enum RodSolver {
     /// converges: refactor when a step needs more than `refactor_after`
     /// iterations or an increment fails to halve. Most steps of a smooth
     /// motion then cost gradient evaluations and solves only.
-    Lazy { refactor_after: usize },
+    Lazy {
+        /// Iterations of one step after which it refactors.
+        refactor_after: usize,
+    },
     /// One linearised solve per step with a fresh tangent, no iteration
     /// (Rosenbrock-like): cheapest, energy no longer exactly conserved.
     Linearised,
@@ -142,6 +145,7 @@ impl Default for RodSolver {
 /// Newton settings of a [`RodTube`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RodOptions {
+    /// How each step's Newton iterations factor the tangent.
     pub solver: RodSolver,
     /// Converged when the largest increment is below `tolerance × L`
     /// (dimensionless; default 1e-10).
@@ -251,9 +255,13 @@ struct RodSupport {
 /// `EI`, `GJ` [N·m²].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RodRigidities {
+    /// Axial `EA` \[N\].
     pub ea: f64,
+    /// Shear `κGA` \[N\].
     pub kga: f64,
+    /// Bending `EI` \[N·m²\].
     pub ei: f64,
+    /// Torsion `GJ` \[N·m²\].
     pub gj: f64,
 }
 
