@@ -72,6 +72,7 @@
 pub mod banded;
 pub mod basis;
 pub mod beam;
+pub mod contact;
 pub mod curved;
 pub mod element;
 mod error;

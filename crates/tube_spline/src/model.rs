@@ -361,6 +361,16 @@ pub trait TubeModel: Send + Sync {
         ))
     }
 
+    /// Add `dx` to the displacement and `dv` to the velocity (scaled DOF
+    /// rows, global; see [`DofVector`]) after a step, keeping time, loads
+    /// and supports: how a contact projection (`crate::contact`) moves the
+    /// tube out of an obstacle. Held rows are left as they are. The linear
+    /// models take both fields; the rod takes the axis rows (its directors
+    /// follow in the next step). With a Newmark form that keeps the
+    /// acceleration as state (β ≠ ½), the acceleration is made consistent
+    /// again (a mass solve).
+    fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()>;
+
     /// Replace the supports, keeping the state: a node held before keeps its
     /// targets, a newly held one holds where it is (its targets are its
     /// current DOFs; prescribe to move it). Refactors once. This is how an

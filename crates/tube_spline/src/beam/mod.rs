@@ -643,6 +643,21 @@ impl Slot {
 }
 
 impl TubeModel for BeamTube {
+    fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
+        let n = self.beam.elements;
+        dx.check(n, "correction")?;
+        dv.check(n, "correction")?;
+        let ((px, ax, tx), (pv, av, tv)) = (self.split(dx), self.split(dv));
+        self.pairs.add_free(&px, &pv);
+        self.axial.add_free(&ax, &av);
+        self.torsion.add_free(&tx, &tv);
+        if self.pairs.trapezoidal() {
+            Ok(())
+        } else {
+            BeamTube::recompute_acceleration(self)
+        }
+    }
+
     fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         BeamTube::set_supports(self, supports)
     }

@@ -75,7 +75,20 @@ impl<const W: usize> LaneSystem<W> {
         Ok(s)
     }
 
-    fn trapezoidal(&self) -> bool {
+    /// `x += dx`, `v += dv` on the free rows (a contact correction).
+    pub fn add_free(&mut self, dx: &[[f64; W]], dv: &[[f64; W]]) {
+        for i in 0..self.x.len() {
+            if self.held.iter().any(|(g, _)| *g == i) {
+                continue;
+            }
+            for l in 0..W {
+                self.x[i][l] += dx[i][l];
+                self.v[i][l] += dv[i][l];
+            }
+        }
+    }
+
+    pub fn trapezoidal(&self) -> bool {
         self.newmark.beta1 == 0.5 && self.newmark.beta2 == 0.5
     }
 

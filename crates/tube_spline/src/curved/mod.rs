@@ -420,6 +420,19 @@ impl CurvedTube {
 }
 
 impl TubeModel for CurvedTube {
+    fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
+        let n = self.config.elements;
+        dx.check(n, "correction")?;
+        dv.check(n, "correction")?;
+        let (x, v) = (self.to_lanes(dx), self.to_lanes(dv));
+        self.system.add_free(&x, &v);
+        if self.system.trapezoidal() {
+            Ok(())
+        } else {
+            CurvedTube::recompute_acceleration(self)
+        }
+    }
+
     fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         CurvedTube::set_supports(self, supports)
     }

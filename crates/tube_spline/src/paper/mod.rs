@@ -685,6 +685,37 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 }
 
 impl TubeModel for PaperTube {
+    fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
+        let n = self.config.elements;
+        dx.check(n, "correction")?;
+        dv.check(n, "correction")?;
+        for (slot, d) in [(Slot::X, dx), (Slot::V, dv)] {
+            for field in [Field::Position, Field::Rotation] {
+                for (row, r) in d.field(field).iter().enumerate() {
+                    let r = Vector3::from(*r);
+                    let held = match field {
+                        Field::Position => self.pos.is_held(row),
+                        Field::Rotation => self.rot.is_held(row),
+                    };
+                    if r == Vector3::zeros() || held {
+                        continue;
+                    }
+                    let now = self.read_row(field, slot, row);
+                    self.write_row(field, slot, row, now + r);
+                }
+            }
+        }
+        if self.consts.trapezoidal {
+            // The increment form steps from X and V alone.
+            self.pos.accel_valid = false;
+            self.rot.accel_valid = false;
+            self.recompute_active();
+            Ok(())
+        } else {
+            PaperTube::recompute_acceleration(self)
+        }
+    }
+
     fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         PaperTube::set_supports(self, supports)
     }

@@ -905,6 +905,33 @@ fn strain_of(x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
+        let n = self.beam.elements;
+        dx.check(n, "correction")?;
+        dv.check(n, "correction")?;
+        // Held rows keep their values: note them (flat indices, no allocation).
+        let mut held = std::mem::take(&mut self.held_scratch);
+        held.clear();
+        self.for_held(|i| held.push(i));
+        for j in 0..=n {
+            for k in 0..3 {
+                let r = axis_row(j, k);
+                let (ddx, ddv) = (dx.position[3 * j + k], dv.position[3 * j + k]);
+                for c in 0..3 {
+                    if held.contains(&(3 * r + c)) {
+                        continue;
+                    }
+                    self.x[r][c] += ddx[c];
+                    self.v[r][c] += ddv[c];
+                    self.v_mid[r][c] += ddv[c];
+                }
+            }
+        }
+        self.held_scratch = held;
+        self.refresh_strain();
+        Ok(())
+    }
+
     fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         RodTube::set_supports(self, supports)
     }

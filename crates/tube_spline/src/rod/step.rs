@@ -32,7 +32,7 @@ fn held_orders(kind: SupportKind) -> usize {
 
 impl RodTube {
     /// Visit the held scalar rows (flat indices).
-    fn for_held(&self, mut held: impl FnMut(usize)) {
+    pub(super) fn for_held(&self, mut held: impl FnMut(usize)) {
         for s in &self.supports {
             let j = s.node;
             if s.holds.holds(Field::Position) {
