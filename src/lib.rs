@@ -55,6 +55,7 @@
 //! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline (implies `asset`) | ~12 min |
 //! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
+//! | `collision` | | the `collision` module: cross-sections against rapier colliders (implies `rapier`) | nothing beyond `rapier` |
 //! | `rapier` | | the `rapier` module: rapier bodies as attachment targets, both ways (kinematic ones drive nodes, dynamic ones are carried by them) | + ~50 s (bevy_rapier3d) |
 //!
 //! ## FAQ
@@ -137,6 +138,8 @@
 pub mod asset;
 pub mod attach;
 mod body;
+#[cfg(feature = "collision")]
+pub mod collision;
 #[cfg(feature = "debug")]
 pub mod debug;
 pub mod diagnostics;
@@ -158,6 +161,8 @@ mod tube;
 pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
 pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeReactions};
 pub use body::{BodyModel, TubeBody};
+#[cfg(feature = "collision")]
+pub use collision::{TubeCollision, TubeCollisionPlugin, TubeContactPoint, TubeContacts};
 pub use diagnostics::TubeDiagnosticsPlugin;
 pub use floating::TubeFloatingFrame;
 pub use insertion::{InsertionState, TubeInsertion};

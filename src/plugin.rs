@@ -97,6 +97,8 @@ impl Plugin for TubePlugin {
             ));
         #[cfg(feature = "rapier")]
         app.add_plugins(crate::rapier::TubeRapierPlugin);
+        #[cfg(feature = "collision")]
+        app.add_plugins(crate::collision::TubeCollisionPlugin);
         // Meshes when the app has them (DefaultPlugins, or MeshPlugin added
         // before this one); an app with assets but no meshes (e.g. tube
         // files only) gets none.
@@ -287,7 +289,7 @@ pub(crate) fn apply_loads(
 
 /// Step every awake tube, sample it and decide whether it sleeps: in
 /// parallel over tubes on the compute task pool.
-fn step_bodies(
+pub(crate) fn step_bodies(
     mut bodies: Query<(
         &mut TubeBody,
         &GlobalTransform,

@@ -20,6 +20,11 @@ use crate::error::TubeError;
 /// Relative slack of the check: 10⁶ undamped steps drift by ~1e-9.
 pub const ENERGY_TOLERANCE: f64 = 1e-7;
 
+/// Absolute slack \[J\]: a tube at rest far from its rest shape (moved
+/// rigidly, or pushed out of a contact) stores `~1e-15 J` of round-off in
+/// `½ xᵀ K x` that a relative test on so small an `H` would call growth.
+pub const ENERGY_FLOOR: f64 = 1e-12;
+
 /// See the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnergyGuard {
@@ -82,7 +87,7 @@ impl EnergyGuard {
 /// `H = e - w` against the reference `r` (the guard's test, exposed for tests).
 pub fn check(r: f64, e: f64, w: f64, step: u64) -> Result<(), TubeError> {
     let h = e - w;
-    let tol = ENERGY_TOLERANCE * (r.abs() + e.abs() + w.abs()) + f64::MIN_POSITIVE;
+    let tol = ENERGY_TOLERANCE * (r.abs() + e.abs() + w.abs()) + ENERGY_FLOOR;
     if h.is_finite() && h <= r + tol {
         Ok(())
     } else {

@@ -115,7 +115,8 @@ struct Row {
 /// Resolves contacts after each step; keeps its scratch between calls.
 #[derive(Clone, Debug)]
 pub struct ContactSolver {
-    /// Projected Gauss-Seidel sweeps per pass (default 50).
+    /// Projected Gauss-Seidel sweeps per pass (default 100; many contacts
+    /// on few elements are redundant and converge slowly).
     pub iterations: usize,
     rows: Vec<Row>,
     jac: Vec<DofVector>,
@@ -132,7 +133,7 @@ pub struct ContactSolver {
 impl Default for ContactSolver {
     fn default() -> Self {
         Self {
-            iterations: 50,
+            iterations: 100,
             rows: Vec::new(),
             jac: Vec::new(),
             cols: Vec::new(),
@@ -251,13 +252,22 @@ impl ContactSolver {
             model.solve_tangent(&mut self.cols[r]);
         }
         self.held = held;
+        // W = J A⁻¹ Jᵀ: row `a` of J has the 6 position rows of one element.
         self.w.clear();
         self.w.resize(m * m, 0.0);
         for a in 0..m {
+            let (e, _) = cfg.locate(contacts[self.rows[a].contact].s)?;
+            let rows = 3 * e..3 * e + 6;
             for b in 0..m {
-                self.w[a * m + b] = dot(&self.jac[a], &self.cols[b]);
+                let col = &self.cols[b].position[rows.clone()];
+                self.w[a * m + b] = self.jac[a].position[rows.clone()]
+                    .iter()
+                    .zip(col)
+                    .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+                    .sum();
             }
         }
+
         // Position pass: overlap out, slip cancelled within the cone.
         self.target.clear();
         for row in &self.rows {
@@ -321,6 +331,11 @@ impl ContactSolver {
         let m = self.rows.len();
         self.lambda.clear();
         self.lambda.resize(m, 0.0);
+        // Many sections on few elements make W's normal block nearly
+        // singular, where Gauss-Seidel crawls and overshoots: start from the
+        // normal rows' active-set solution (least-norm through a slightly
+        // regularised Cholesky, the rows that pull dropped until none does).
+        self.solve_normals();
         for _ in 0..self.iterations {
             for r in 0..m {
                 let wrr = self.w[r * m + r];
@@ -349,6 +364,51 @@ impl ContactSolver {
             });
         }
         Ok(())
+    }
+
+    /// The normal rows' equalities `W_AA λ_A = target_A` on the active set
+    /// `A` (rows whose target is above what zero multipliers give), by
+    /// Cholesky with `1e-9 × mean diagonal` added; rows with a negative
+    /// multiplier leave the set (at most `m` rounds).
+    fn solve_normals(&mut self) {
+        let m = self.rows.len();
+        let mut active: Vec<usize> = (0..m)
+            .filter(|&r| {
+                self.rows[r].is_normal && self.target[r] > 0.0 && self.target[r].is_finite()
+            })
+            .filter(|&r| self.w[r * m + r] > 0.0)
+            .collect();
+        for _ in 0..m {
+            let k = active.len();
+            if k == 0 {
+                return;
+            }
+            let mean = active.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
+            let mut a = vec![0.0; k * k];
+            for (i, &r) in active.iter().enumerate() {
+                for (j, &c) in active.iter().enumerate() {
+                    a[i * k + j] = self.w[r * m + c];
+                }
+                a[i * k + i] += 1e-9 * mean;
+            }
+            let mut x: Vec<f64> = active.iter().map(|&r| self.target[r]).collect();
+            if !cholesky_solve(&mut a, &mut x, k) {
+                return; // leave it to Gauss-Seidel
+            }
+            if x.iter().all(|&v| v >= 0.0) {
+                for (&r, v) in active.iter().zip(x) {
+                    self.lambda[r] = v;
+                }
+                return;
+            }
+            let keep: Vec<usize> = active
+                .iter()
+                .zip(&x)
+                .filter(|(_, v)| **v >= 0.0)
+                .map(|(r, _)| *r)
+                .collect();
+            active = keep;
+        }
     }
 
     /// `Σ λ_r A⁻¹ J_rᵀ`, into a reused vector.
@@ -380,13 +440,42 @@ impl ContactSolver {
     }
 }
 
-fn dot(a: &DofVector, b: &DofVector) -> f64 {
-    a.position
-        .iter()
-        .zip(&b.position)
-        .chain(a.rotation.iter().zip(&b.rotation))
-        .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
-        .sum()
+/// Solve `a x = b` in place (`a` symmetric positive definite, `k × k`,
+/// row-major, overwritten by its Cholesky factor); `false` if not SPD.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
+    for j in 0..k {
+        let mut d = a[j * k + j];
+        for p in 0..j {
+            d -= a[j * k + p] * a[j * k + p];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * k + j] = d;
+        for i in j + 1..k {
+            let mut v = a[i * k + j];
+            for p in 0..j {
+                v -= a[i * k + p] * a[j * k + p];
+            }
+            a[i * k + j] = v / d;
+        }
+    }
+    for i in 0..k {
+        let mut v = b[i];
+        for p in 0..i {
+            v -= a[i * k + p] * b[p];
+        }
+        b[i] = v / a[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut v = b[i];
+        for p in i + 1..k {
+            v -= a[p * k + i] * b[p];
+        }
+        b[i] = v / a[i * k + i];
+    }
+    true
 }
 
 /// `J v`: the row's velocity from the model's nodal velocities (scaled rows:
