@@ -2,8 +2,9 @@
 //! colliders, resolved through the tube's factorisation.
 #![cfg(feature = "collision")]
 
+mod common;
+
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
 use bevy_tube::tube_spline::DofVector;
@@ -11,26 +12,7 @@ use bevy_tube::tube_spline::beam::BeamMaterial;
 use bevy_tube::{TubeCollision, TubeContacts};
 
 fn app(dt: f64, g: Vec3) -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        TransformPlugin,
-        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
-        TubePlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-    .insert_resource(Time::<Fixed>::from_seconds(dt))
-    .insert_resource(TubeGravity(g));
-    app.add_systems(
-        Startup,
-        move |mut config: Query<&mut RapierConfiguration>| {
-            for mut c in &mut config {
-                c.gravity = g;
-            }
-        },
-    );
-    app.update();
-    app
+    common::rapier_app(dt, g)
 }
 
 /// A free (unsupported) Timoshenko tube of `length` [m], radii `a < b` [m],

@@ -3,37 +3,17 @@
 //! reaching the tube.
 #![cfg(feature = "rapier")]
 
+mod common;
+
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
 use bevy_tube::tube_spline::beam::BeamMaterial;
 use bevy_tube::tube_spline::testing::end_mass_beta;
 use bevy_tube::tube_spline::{DofVector, Field};
 
-/// Tube, rapier and the fixed clock at `dt`; rapier's gravity `g` (the
-/// tube's own gravity is `TubeGravity`, set to the same).
 fn app(dt: f64, g: Vec3) -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        TransformPlugin,
-        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
-        TubePlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-    .insert_resource(Time::<Fixed>::from_seconds(dt))
-    .insert_resource(TubeGravity(g));
-    app.add_systems(
-        Startup,
-        move |mut config: Query<&mut RapierConfiguration>| {
-            for mut c in &mut config {
-                c.gravity = g;
-            }
-        },
-    );
-    app.update(); // PreStartup spawns rapier's context
-    app
+    common::rapier_app(dt, g)
 }
 
 /// The rest frame of a tube along +x: section axes y, z; tangent x.

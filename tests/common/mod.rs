@@ -1,0 +1,33 @@
+//! Shared set-up of the rapier tests.
+#![allow(dead_code)]
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::*;
+use bevy_tube::prelude::*;
+
+/// Tube, rapier (in the fixed schedule) and the fixed clock at `dt` [s];
+/// rapier's gravity and the tubes' both `g` [m/s²]. Updated once, so
+/// rapier's context exists.
+pub fn rapier_app(dt: f64, g: Vec3) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
+        TubePlugin::default(),
+    ))
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+    .insert_resource(Time::<Fixed>::from_seconds(dt))
+    .insert_resource(TubeGravity(g));
+    app.add_systems(
+        Startup,
+        move |mut config: Query<&mut RapierConfiguration>| {
+            for mut c in &mut config {
+                c.gravity = g;
+            }
+        },
+    );
+    app.update();
+    app
+}
