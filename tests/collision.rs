@@ -195,3 +195,196 @@ fn a_tube_far_from_every_collider_finds_no_contacts() {
         assert!(c.points.is_empty() && c.active == 0);
     }
 }
+
+#[test]
+fn a_tube_on_a_rapier_slope_sticks_above_tan_theta_and_slides_below() {
+    // A rapier cuboid tilted by θ = 0.3 rad (tan θ = 0.309), the tube lying
+    // on it along the fall line; the tube's friction and the collider's
+    // rapier `Friction` both μ (averaged: μ). μ = 0.4: it stays (1e-5 m over
+    // 0.5 s); μ = 0.2: it slides as a block, ½ g (sin θ - μ cos θ) t², to 3 %.
+    let theta = 0.3_f32;
+    for (mu, slides) in [(0.4_f32, false), (0.2, true)] {
+        let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
+        let tilt = Quat::from_rotation_z(-theta);
+        let b = 0.01_f32;
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(2.0, 0.1, 0.5),
+            Friction::coefficient(mu),
+            Transform::from_translation(tilt * Vec3::new(0.0, -0.1, 0.0)).with_rotation(tilt),
+        ));
+        let tube = app
+            .world_mut()
+            .spawn((
+                free_tube(0.5, 0.0, b as f64, 1e9),
+                TubeCollision {
+                    sections: 17,
+                    friction: mu,
+                    ..default()
+                },
+                Transform::from_translation(tilt * Vec3::new(-0.25, b, 0.0)).with_rotation(tilt),
+            ))
+            .id();
+        for _ in 0..3 {
+            app.update();
+        }
+        let start = sections(&app, tube, 17)[8];
+        let steps = 500;
+        for _ in 0..steps {
+            app.update();
+        }
+        let end = sections(&app, tube, 17)[8];
+        let along = (end - start).dot(tilt * Vec3::X);
+        let t = steps as f32 * 1e-3;
+        let expected = 0.5 * 9.81 * (theta.sin() - mu * theta.cos()) * t * t;
+        eprintln!(
+            "μ {mu}: moved {along:e} m down the slope (Coulomb: {})",
+            if slides { expected } else { 0.0 }
+        );
+        if slides {
+            assert!(
+                (along - expected).abs() < 0.03 * expected,
+                "{along} vs {expected}"
+            );
+        } else {
+            assert!(along.abs() < 1e-5, "stuck: {along:e}");
+        }
+    }
+}
+
+/// The centreline of a bent vessel in the x-y plane: 0.2 m along +x from
+/// the origin, a quarter circle of radius 0.25 m turning to +y, then 0.6 m
+/// along +y; `(point, tangent)` at arc length `u` [m].
+fn vessel_axis(u: f32) -> (Vec3, Vec3) {
+    let (l1, r) = (0.2_f32, 0.25_f32);
+    let arc = r * std::f32::consts::FRAC_PI_2;
+    if u <= l1 {
+        (Vec3::new(u, 0.0, 0.0), Vec3::X)
+    } else if u <= l1 + arc {
+        let a = (u - l1) / r;
+        (
+            Vec3::new(l1 + r * a.sin(), r * (1.0 - a.cos()), 0.0),
+            Vec3::new(a.cos(), a.sin(), 0.0),
+        )
+    } else {
+        let d = u - l1 - arc;
+        (Vec3::new(l1 + r, r + d, 0.0), Vec3::Y)
+    }
+}
+
+/// Distance of `p` from the vessel's centreline (by sampling it every 1 mm).
+fn off_axis(p: Vec3) -> f32 {
+    (0..=1200)
+        .map(|k| (p - vessel_axis(k as f32 * 1e-3).0).length())
+        .fold(f32::MAX, f32::min)
+}
+
+#[test]
+fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
+    // A vessel of inner radius 6 mm, a rapier trimesh built in code (rings
+    // every 5 mm, 24 sides), bent through 90°; a soft rod catheter
+    // (b = 1 mm, a = 0.7 mm) fed 0.8 m into it through its inlet at
+    // 0.2 m/s, at 1 kHz. The catheter follows the bend by its contacts with
+    // the wall: no section ever lies further from the centreline than the
+    // wall allows (6 mm − b) plus a tenth of b, and its tip ends up in the
+    // last straight. (At 240 Hz this soft rod, buckling against the wall,
+    // fails a Newton step: the rod needs the smaller step here.)
+    let hz = 1000.0;
+    let mut app = app(1.0 / hz, Vec3::ZERO);
+    let (radius, sides, length) = (0.006_f32, 24, 1.15_f32);
+    let rings = (length / 0.005) as usize;
+    let mut vertices = Vec::new();
+    for i in 0..=rings {
+        let (c, t) = vessel_axis(i as f32 * 0.005);
+        let n1 = Vec3::Z;
+        let n2 = t.cross(n1);
+        for k in 0..sides {
+            let a = k as f32 / sides as f32 * std::f32::consts::TAU;
+            vertices.push(c + radius * (a.cos() * n1 + a.sin() * n2));
+        }
+    }
+    let mut indices = Vec::new();
+    for i in 0..rings as u32 {
+        for k in 0..sides as u32 {
+            let (a, b) = (
+                i * sides as u32 + k,
+                i * sides as u32 + (k + 1) % sides as u32,
+            );
+            let (c, d) = (a + sides as u32, b + sides as u32);
+            indices.push([a, b, d]);
+            indices.push([a, d, c]);
+        }
+    }
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::trimesh(vertices, indices).unwrap(),
+        Friction::coefficient(0.05),
+        Transform::default(),
+    ));
+    let mut material = BeamMaterial::from_poisson(5e7, 0.4, 1100.0).unwrap();
+    material.mass_damping = 5.0;
+    let catheter = Tube::new(
+        TubeParams {
+            length: 1.0,
+            inner_radius: 0.0007,
+            outer_radius: 0.001,
+            ..TubeParams::paper_benchmark()
+        },
+        20,
+    )
+    .with_rod(material);
+    let tube = app
+        .world_mut()
+        .spawn((
+            catheter,
+            TubeInsertion {
+                speed: 0.2,
+                ..TubeInsertion::new(0.05)
+            },
+            // A section every 1 mm (= b): nothing slips between them.
+            TubeCollision {
+                sections: 1001,
+                friction: 0.05,
+                ..default()
+            },
+            Transform::from_xyz(0.0, 0.0, 0.0),
+        ))
+        .id();
+    app.update();
+    app.world_mut()
+        .get_mut::<TubeInsertion>(tube)
+        .unwrap()
+        .target = 0.8;
+    let mut worst = 0.0_f32;
+    for k in 0..(5 * hz as usize) {
+        app.update();
+        let diverged = app
+            .world_mut()
+            .resource_mut::<Messages<TubeDiverged>>()
+            .drain()
+            .count();
+        assert_eq!(diverged, 0, "the catheter failed a step at {k}");
+        let inside = app
+            .world()
+            .get::<InsertionState>(tube)
+            .unwrap()
+            .inserted()
+            .unwrap() as f32;
+        for (i, p) in sections(&app, tube, 101).iter().enumerate() {
+            let s = i as f32 / 100.0;
+            if s > 1.0 - inside + 0.01 {
+                worst = worst.max(off_axis(*p));
+            }
+        }
+    }
+    let tip = sections(&app, tube, 101)[100];
+    eprintln!(
+        "furthest from the axis {worst:e} m (wall allows {:e}); tip at {tip}",
+        radius - 0.001
+    );
+    assert!(
+        worst < radius - 0.001 + 0.0001,
+        "out of the vessel: {worst:e}"
+    );
+    assert!(tip.y > 0.3, "the tip followed the bend: {tip}");
+}

@@ -913,6 +913,7 @@ impl TubeModel for RodTube {
         let mut held = std::mem::take(&mut self.held_scratch);
         held.clear();
         self.for_held(|i| held.push(i));
+        let h = self.h;
         for j in 0..=n {
             for k in 0..3 {
                 let r = axis_row(j, k);
@@ -924,6 +925,21 @@ impl TubeModel for RodTube {
                     self.x[r][c] += ddx[c];
                     self.v[r][c] += ddv[c];
                     self.v_mid[r][c] += ddv[c];
+                }
+            }
+            // The director turns with the axis (`n ≈ p'`, `n' ≈ p''`), so
+            // the correction strains no shear: scaled rows `h^k n^(k)` take
+            // `h^(k+1) p^(k+1) / h`.
+            for k in 0..2 {
+                let r = director_row(j, k);
+                let (ddx, ddv) = (dx.position[3 * j + k + 1], dv.position[3 * j + k + 1]);
+                for c in 0..3 {
+                    if held.contains(&(3 * r + c)) {
+                        continue;
+                    }
+                    self.x[r][c] += ddx[c] / h;
+                    self.v[r][c] += ddv[c] / h;
+                    self.v_mid[r][c] += ddv[c] / h;
                 }
             }
         }
