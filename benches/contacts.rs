@@ -1,0 +1,87 @@
+//! The cost of contacts per fixed step, through the ECS: a tube resting on
+//! a rapier box (its sections in contact), alone in the world and among
+//! 10 000 colliders far from it, against the same tube with no collision at
+//! all. Rapier's own step is in every run (the box, the distant colliders).
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::*;
+use bevy_tube::TubeCollision;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::beam::BeamMaterial;
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use std::time::Duration;
+
+fn scene(distant: usize, collide: bool) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
+        TubePlugin::default(),
+    ))
+    .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+    .insert_resource(Time::<Fixed>::from_seconds(1e-3));
+    app.update();
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(1.0, 0.1, 1.0),
+        Transform::from_xyz(0.5, -0.1, 0.0),
+    ));
+    // A 100 × 100 grid of small fixed boxes 50 m away.
+    let side = (distant as f32).sqrt().ceil() as usize;
+    for k in 0..distant {
+        let (i, j) = ((k % side) as f32, (k / side) as f32);
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(0.1, 0.1, 0.1),
+            Transform::from_xyz(50.0 + i, 0.0, j),
+        ));
+    }
+    let mut material = BeamMaterial::from_poisson(1e9, 0.3, 1000.0).unwrap();
+    material.stiffness_damping = 1e-4;
+    let tube = Tube::new(
+        TubeParams {
+            length: 1.0,
+            inner_radius: 0.0,
+            outer_radius: 0.01,
+            ..TubeParams::paper_benchmark()
+        },
+        16,
+    )
+    .with_beam(material)
+    .with_supports(Vec::new());
+    let mut e = app
+        .world_mut()
+        .spawn((tube, Transform::from_xyz(0.0, 0.01, 0.0)));
+    if collide {
+        e.insert(TubeCollision {
+            sections: 33,
+            ..default()
+        });
+    }
+    // Settle onto the box.
+    for _ in 0..300 {
+        app.update();
+    }
+    app
+}
+
+fn contacts(c: &mut Criterion) {
+    let mut g = c.benchmark_group("contacts/fixed_step");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for (name, distant, collide) in [
+        ("no_collision", 0, false),
+        ("resting", 0, true),
+        ("no_collision_10000_distant", 10_000, false),
+        ("resting_10000_distant", 10_000, true),
+    ] {
+        let mut app = scene(distant, collide);
+        g.bench_function(BenchmarkId::new(name, distant), |b| b.iter(|| app.update()));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, contacts);
+criterion_main!(benches);
