@@ -2,7 +2,8 @@
 //!
 //! Add [`TubeDiagnosticsPlugin`] next to [`TubePlugin`](crate::TubePlugin);
 //! the measurements then show in `LogDiagnosticsPlugin` and any overlay that
-//! reads the `DiagnosticsStore`. Contacts join the list when collision lands.
+//! reads the `DiagnosticsStore`. With the `collision` feature,
+//! [`TUBE_CONTACTS`] counts the contacts that pushed.
 
 use bevy::diagnostic::{Diagnostic, DiagnosticPath, Diagnostics, RegisterDiagnostic};
 use bevy::platform::time::Instant;
@@ -16,6 +17,9 @@ pub const TUBE_STEP_TIME: DiagnosticPath = DiagnosticPath::const_new("tube/step_
 pub const TUBES_AWAKE: DiagnosticPath = DiagnosticPath::const_new("tube/awake");
 /// Tubes asleep (costing nothing) in the last fixed step.
 pub const TUBES_SLEEPING: DiagnosticPath = DiagnosticPath::const_new("tube/sleeping");
+/// Active contacts (sections pushed out of a collider) in the last fixed
+/// step, all tubes (feature `collision`).
+pub const TUBE_CONTACTS: DiagnosticPath = DiagnosticPath::const_new("tube/contacts");
 
 /// Registers and measures the tube diagnostics (see the module docs).
 pub struct TubeDiagnosticsPlugin;
@@ -31,6 +35,8 @@ impl Plugin for TubeDiagnosticsPlugin {
             .get_resource::<TubeSettings>()
             .map(|s| s.schedule)
             .expect("add TubePlugin before TubeDiagnosticsPlugin");
+        #[cfg(feature = "collision")]
+        app.register_diagnostic(Diagnostic::new(TUBE_CONTACTS));
         app.register_diagnostic(Diagnostic::new(TUBE_STEP_TIME).with_suffix(" ms"))
             .register_diagnostic(Diagnostic::new(TUBES_AWAKE))
             .register_diagnostic(Diagnostic::new(TUBES_SLEEPING))
@@ -49,9 +55,15 @@ fn start_clock(mut clock: ResMut<StepClock>) {
     clock.0 = Some(Instant::now());
 }
 
+#[cfg(feature = "collision")]
+type Contacts<'w, 's> = Query<'w, 's, &'static crate::TubeContacts>;
+#[cfg(not(feature = "collision"))]
+type Contacts<'w, 's> = Query<'w, 's, ()>;
+
 fn measure(
     mut clock: ResMut<StepClock>,
     tubes: Query<&TubeSleep, With<TubeBody>>,
+    contacts: Contacts,
     mut diagnostics: Diagnostics,
 ) {
     if let Some(t0) = clock.0.take() {
@@ -61,4 +73,10 @@ fn measure(
     let total = tubes.iter().count();
     diagnostics.add_measurement(&TUBES_AWAKE, || (total - sleeping) as f64);
     diagnostics.add_measurement(&TUBES_SLEEPING, || sleeping as f64);
+    #[cfg(feature = "collision")]
+    diagnostics.add_measurement(&TUBE_CONTACTS, || {
+        contacts.iter().map(|c| c.active).sum::<usize>() as f64
+    });
+    #[cfg(not(feature = "collision"))]
+    let _ = contacts;
 }

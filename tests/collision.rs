@@ -51,6 +51,7 @@ fn a_tube_dropped_on_a_rapier_box_comes_to_rest_on_it() {
     // (top at y = 0): after 2 s every section is out of the box to 1 % of b,
     // it rests on it, and no section moves by more than 1e-6 m a step.
     let mut app = app(1.0 / 64.0, Vec3::new(0.0, -9.81, 0.0));
+    app.add_plugins(bevy_tube::TubeDiagnosticsPlugin);
     app.world_mut().spawn((
         RigidBody::Fixed,
         Collider::cuboid(1.0, 0.1, 1.0),
@@ -92,6 +93,14 @@ fn a_tube_dropped_on_a_rapier_box_comes_to_rest_on_it() {
     assert!(lowest < (b * 1.01) as f32 + 1e-4, "resting on it: {lowest}");
     assert!(jitter < 1e-6, "{jitter:e}");
     assert!(!contacts.points.is_empty());
+    // The diagnostic counts the contacts that push.
+    let store = app.world().resource::<bevy::diagnostic::DiagnosticsStore>();
+    let counted = store
+        .get(&bevy_tube::diagnostics::TUBE_CONTACTS)
+        .and_then(|d| d.value())
+        .unwrap_or(0.0);
+    assert_eq!(counted as usize, contacts.active);
+    assert!(counted >= 2.0, "{counted}");
 }
 
 #[test]

@@ -337,6 +337,10 @@ impl ContactSolver {
         // regularised Cholesky, the rows that pull dropped until none does).
         self.solve_normals();
         for _ in 0..self.iterations {
+            // Stop once a sweep changes no multiplier by more than 1e-10 of
+            // the largest (Gauss-Seidel from the normals' solution mostly
+            // settles the friction rows in a few sweeps).
+            let mut change = 0.0_f64;
             for r in 0..m {
                 let wrr = self.w[r * m + r];
                 if wrr.is_nan() || wrr <= 0.0 {
@@ -355,7 +359,12 @@ impl ContactSolver {
                     let bound = contacts[row.contact].friction * self.lambda[row.normal];
                     next = next.clamp(-bound, bound);
                 }
+                change = change.max((next - self.lambda[r]).abs());
                 self.lambda[r] = next;
+            }
+            let largest = self.lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
+            if change <= 1e-10 * largest {
+                break;
             }
         }
         if self.lambda.iter().any(|l| !l.is_finite()) {
