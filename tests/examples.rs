@@ -19,6 +19,9 @@ mod paper_release;
 mod quickstart;
 #[path = "../examples/soft_cable.rs"]
 mod soft_cable;
+#[cfg(feature = "collision")]
+#[path = "../examples/vessel.rs"]
+mod vessel;
 
 fn headless() -> App {
     let mut app = App::new();
@@ -268,5 +271,66 @@ fn catheter_feeds_in_droops_and_pulls_back() {
     assert!(
         (base - want).length() < 1e-5,
         "the far end {base} vs {want}"
+    );
+}
+
+#[cfg(feature = "collision")]
+#[test]
+fn vessel_feeds_the_catheter_into_the_bend_against_the_wall() {
+    // The vessel scene at its 1 kHz: fed 0.35 m, the catheter's tip is in
+    // the bend, pushed by the wall (contacts), and no section is outside
+    // the wall (its inner radius less b, plus a tenth of b).
+    let mut app = headless();
+    app.add_plugins(
+        bevy_rapier3d::prelude::RapierPhysicsPlugin::<bevy_rapier3d::prelude::NoUserData>::default(
+        )
+        .in_fixed_schedule(),
+    )
+    .insert_resource(Time::<Fixed>::from_hz(1000.0))
+    .insert_resource(TubeGravity(Vec3::ZERO));
+    vessel::scene(&mut app);
+    // Feed only once the catheter is built where it starts (its first
+    // placement takes the target as the length past the entry).
+    for _ in 0..10 {
+        app.update();
+        let world = app.world_mut();
+        if world.query::<&TubeBody>().iter(world).next().is_some() {
+            break;
+        }
+    }
+    {
+        let world = app.world_mut();
+        let mut q = world.query::<&mut TubeInsertion>();
+        q.single_mut(world).unwrap().target = 0.35;
+    }
+    let mut touched = 0;
+    for _ in 0..1600 {
+        app.update();
+        let world = app.world_mut();
+        assert_eq!(
+            world
+                .resource_mut::<Messages<TubeDiverged>>()
+                .drain()
+                .count(),
+            0
+        );
+        let mut q = world.query::<&bevy_tube::TubeContacts>();
+        touched += q.single(world).unwrap().active;
+    }
+    let world = app.world_mut();
+    let mut q = world.query::<(&TubeBody, &GlobalTransform)>();
+    let (body, global) = q.single(world).unwrap();
+    let tip = body.position_at(1.0, global).unwrap();
+    let off = (0..=1150)
+        .map(|k| (tip - vessel::vessel_axis(k as f32 * 1e-3).0).length())
+        .fold(f32::MAX, f32::min);
+    assert!(touched > 0, "the wall never pushed");
+    assert!(
+        tip.x > 0.25 && tip.y > 0.01,
+        "the tip is in the bend: {tip}"
+    );
+    assert!(
+        off < vessel::RADIUS - 0.001 + 0.0001,
+        "the tip is out of the vessel: {off}"
     );
 }
