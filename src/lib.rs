@@ -31,9 +31,9 @@
 //!
 //! | set | what happens |
 //! |---|---|
-//! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, wake touched tubes |
-//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool |
-//! | [`TubeSet::Writeback`] | reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`] |
+//! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, feed [`TubeInsertion`]s, drive attachments (and, feature `rapier`, lump carried bodies and take rapier's effect on them), wake touched tubes |
+//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool; then (feature `collision`) resolve contacts with rapier's colliders |
+//! | [`TubeSet::Writeback`] | reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`]; reactions on attachment targets; (feature `rapier`) carried bodies get their node's pose and velocity |
 //!
 //! Order your systems against these sets: set loads before `Prepare`, read
 //! samples after `Writeback`.
@@ -44,7 +44,7 @@
 //! samples are in world space; the tube's rest shape is in the entity's
 //! local frame (its `GlobalTransform` places the tube). The model is linear
 //! about its rest shape: moving the entity moves the tube rigidly, without
-//! inertial forces (the floating frame arrives with rigid-body coupling).
+//! inertial forces (add a [`TubeFloatingFrame`] for them).
 //!
 //! ## Features
 //!
@@ -93,6 +93,13 @@
 //! Newton iterations with a refactored band (hundreds of µs a step at 8
 //! elements, see section 7 of `docs/benchmarks.md`), straight rest shapes
 //! only, 2 elements or more.
+//!
+//! **Rigid bodies, catheters, contacts?** With the `rapier` feature an
+//! attachment may target a rapier body: kinematic or fixed ones drive the
+//! node, dynamic ones are carried by it (their mass inside the tube's step).
+//! [`TubeInsertion`] feeds a tube through an entry point. With `collision`,
+//! `TubeCollision` (the `collision` module) makes its cross-sections touch rapier's
+//! colliders. Each is tested against an independent truth (README).
 //!
 //! **Haptic rates, many tubes?** Run several fixed steps per frame (Bevy does
 //! when `Time<Fixed>` is faster than the frame rate) and put the fixed
