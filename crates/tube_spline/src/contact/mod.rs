@@ -336,6 +336,16 @@ impl ContactSolver {
         // normal rows' active-set solution (least-norm through a slightly
         // regularised Cholesky, the rows that pull dropped until none does).
         self.solve_normals();
+        let frictionless = self
+            .rows
+            .iter()
+            .all(|row| row.is_normal || self.lambda[row.normal] == 0.0);
+        // An exact active-set answer needs no Gauss-Seidel: every pushing
+        // contact sticks (or there is no friction), and the rows left out
+        // are satisfied.
+        if (frictionless || self.try_sticking(contacts)) && self.satisfied(contacts) {
+            return self.check_finite();
+        }
         for _ in 0..self.iterations {
             // Stop once a sweep changes no multiplier by more than 1e-10 of
             // the largest (Gauss-Seidel from the normals' solution mostly
@@ -367,12 +377,46 @@ impl ContactSolver {
                 break;
             }
         }
+        self.check_finite()
+    }
+
+    fn check_finite(&self) -> Result<()> {
         if self.lambda.iter().any(|l| !l.is_finite()) {
             return Err(TubeError::NonFinite {
                 field: "contact multipliers",
             });
         }
         Ok(())
+    }
+
+    /// Every row's condition holds for the current multipliers (to 1e-9 of
+    /// the targets' scale): normals reach their targets, tangents lie in
+    /// their cones and reach their targets unless on the cone's edge.
+    fn satisfied(&self, contacts: &[Contact]) -> bool {
+        let m = self.rows.len();
+        let scale = self
+            .target
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold(0.0_f64, |a, t| a.max(t.abs()))
+            .max(f64::MIN_POSITIVE);
+        let tol = 1e-9 * scale;
+        (0..m).all(|r| {
+            let target = self.target[r];
+            if !target.is_finite() {
+                return true;
+            }
+            let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
+            let row = self.rows[r];
+            if row.is_normal {
+                self.lambda[r] >= 0.0 && reached >= target - tol
+            } else {
+                let bound = contacts[row.contact].friction * self.lambda[row.normal];
+                let inside = self.lambda[r].abs() <= bound * (1.0 + 1e-12);
+                let on_edge = self.lambda[r].abs() >= bound * (1.0 - 1e-9);
+                inside && (on_edge || (reached - target).abs() <= tol)
+            }
+        })
     }
 
     /// The normal rows' equalities `W_AA λ_A = target_A` on the active set
@@ -418,6 +462,53 @@ impl ContactSolver {
                 .collect();
             active = keep;
         }
+    }
+
+    /// With friction: if every pushing contact sticks, the normal and
+    /// tangent rows of those contacts solved together as equalities are the
+    /// answer (static friction, the resting case): take it when its normals
+    /// push and its tangents lie in their cones; otherwise Gauss-Seidel
+    /// starts from the normals' solution.
+    fn try_sticking(&mut self, contacts: &[Contact]) -> bool {
+        let m = self.rows.len();
+        let rows: Vec<usize> = (0..m)
+            .filter(|&r| {
+                let row = self.rows[r];
+                self.lambda[row.normal] > 0.0 && self.target[r].is_finite()
+            })
+            .collect();
+        if rows.iter().all(|&r| self.rows[r].is_normal) {
+            return true; // no friction rows among the pushing contacts
+        }
+        let k = rows.len();
+        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
+        let mut a = vec![0.0; k * k];
+        for (i, &r) in rows.iter().enumerate() {
+            for (j, &c) in rows.iter().enumerate() {
+                a[i * k + j] = self.w[r * m + c];
+            }
+            a[i * k + i] += 1e-9 * mean;
+        }
+        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
+        if !cholesky_solve(&mut a, &mut x, k) {
+            return false;
+        }
+        let value = |r: usize| rows.iter().position(|&q| q == r).map(|i| x[i]);
+        let fits = rows.iter().zip(&x).all(|(&r, &v)| {
+            let row = self.rows[r];
+            if row.is_normal {
+                v >= 0.0
+            } else {
+                let n = value(row.normal).unwrap_or(0.0);
+                v.abs() <= contacts[row.contact].friction * n
+            }
+        });
+        if fits {
+            for (&r, v) in rows.iter().zip(x) {
+                self.lambda[r] = v;
+            }
+        }
+        fits
     }
 
     /// `Σ λ_r A⁻¹ J_rᵀ`, into a reused vector.
