@@ -200,3 +200,70 @@ fn every_model_rests_on_the_ground_through_its_own_factorisation() {
         assert!((z - RADIUS).abs() < 1e-3 * RADIUS, "{name}: resting at {z}");
     }
 }
+
+#[test]
+fn bad_contacts_are_typed_errors_and_change_nothing() {
+    let mut t = free_tube(RADIUS, Vector3::zeros());
+    let mut solver = ContactSolver::default();
+    t.step().unwrap();
+    let before = sections(&t);
+    let good = Contact::new(0.5, Vector3::z(), 1e-3);
+    for (bad, what) in [
+        (Contact { s: 1.5, ..good }, "s past L"),
+        (
+            Contact {
+                s: f64::NAN,
+                ..good
+            },
+            "s NaN",
+        ),
+        (
+            Contact {
+                depth: f64::INFINITY,
+                ..good
+            },
+            "depth infinite",
+        ),
+        (
+            Contact {
+                normal: Vector3::new(0.0, 0.0, 2.0),
+                ..good
+            },
+            "normal not unit",
+        ),
+        (
+            Contact {
+                friction: -0.1,
+                ..good
+            },
+            "friction negative",
+        ),
+        (
+            Contact {
+                motion: Vector3::new(f64::NAN, 0.0, 0.0),
+                ..good
+            },
+            "motion NaN",
+        ),
+    ] {
+        let r = solver.resolve(&mut t, &[good, bad]);
+        assert!(
+            matches!(
+                r,
+                Err(TubeError::InvalidParameter { .. }
+                    | TubeError::NonFinite { .. }
+                    | TubeError::ArcLengthOutOfRange { .. })
+            ),
+            "{what}: {r:?}"
+        );
+        assert_eq!(
+            sections(&t),
+            before,
+            "{what}: a rejected contact moved the tube"
+        );
+    }
+    assert_eq!(
+        solver.resolve(&mut t, &[]).unwrap(),
+        ContactReport::default()
+    );
+}
