@@ -266,8 +266,23 @@ fn world_inertia(props: &ReadMassProperties, body_rotation: Quat) -> Matrix3<f64
     r * principal * r.transpose()
 }
 
-fn inertia_times(i: &Matrix3<f64>, w: Vec3) -> Vec3 {
-    to_vec3(i * to_vector3(w))
+/// The force \[N\] and the torque about the node \[N·m\] that change a
+/// body's velocities by `(Δv, Δω)` (centre of mass, world) over `dt`, its
+/// centre of mass `lever` from the node; no torque for a ball attachment.
+fn load_at_node(
+    props: &ReadMassProperties,
+    rotation: Quat,
+    (dv, dw): (Vec3, Vec3),
+    lever: Vec3,
+    orientation: bool,
+    dt: f32,
+) -> (Vec3, Vec3) {
+    let force = dv * (props.mass / dt);
+    if !orientation {
+        return (force, Vec3::ZERO);
+    }
+    let spin = to_vec3(world_inertia(props, rotation) * to_vector3(dw)) / dt;
+    (force, spin + lever.cross(force))
 }
 
 /// Decide which attachments carry a dynamic body and keep their mass in the
@@ -426,15 +441,15 @@ fn carried_loads(
                 None => (Vec3::ZERO, Vec3::ZERO, (velocity.linear, velocity.angular)),
             };
             carried.seen = seen;
-            let m = props.mass;
-            let force = (seen.0 - lin) * (m / dt);
-            let torque = if a.orientation {
-                let node = pose.mul_transform(a.offset).translation();
-                inertia_times(&world_inertia(props, rotation), seen.1 - ang) / dt
-                    + (com - node).cross(force)
-            } else {
-                Vec3::ZERO
-            };
+            let node = pose.mul_transform(a.offset).translation();
+            let (force, torque) = load_at_node(
+                props,
+                rotation,
+                (seen.0 - lin, seen.1 - ang),
+                com - node,
+                a.orientation,
+                dt,
+            );
             let model = body.model_mut();
             let cfg = model.config();
             let j = node_index(a.node, cfg.elements);
@@ -542,14 +557,14 @@ fn write_carried_bodies(
             velocity.linear = v_com;
             velocity.angular = omega;
             // What the tube did: the change from rapier's velocity to the node's.
-            let m = props.mass;
-            let force = (v_com - carried.seen.0) * (m / dt);
-            let torque = if a.orientation {
-                inertia_times(&world_inertia(props, body_rotation), omega - carried.seen.1) / dt
-                    + (com - p).cross(force)
-            } else {
-                Vec3::ZERO
-            };
+            let (force, torque) = load_at_node(
+                props,
+                body_rotation,
+                (v_com - carried.seen.0, omega - carried.seen.1),
+                com - p,
+                a.orientation,
+                dt,
+            );
             if let Some(out) = reactions.0.get_mut(k) {
                 *out = TubeReaction {
                     target: Some(a.target),

@@ -47,6 +47,16 @@ impl TubeConfig {
         }
     }
 
+    /// This configuration with other supports, checked.
+    pub fn with_supports(&self, supports: Vec<Support>) -> Result<Self> {
+        let cfg = Self {
+            supports,
+            ..self.clone()
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
     /// Check every field.
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;

@@ -372,11 +372,7 @@ impl BeamTube {
 
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = TubeConfig {
-            supports: supports.clone(),
-            ..self.config.clone()
-        };
-        cfg.validate()?;
+        let cfg = self.config.with_supports(supports.clone())?;
         let (hp, ha, ht) = held_rows(&supports, self.eb);
         self.pairs.set_held(&hp, "G_bending")?;
         self.axial.set_held(&ha, "F_axial")?;

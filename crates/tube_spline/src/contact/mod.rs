@@ -432,22 +432,12 @@ impl ContactSolver {
             .filter(|&r| self.w[r * m + r] > 0.0)
             .collect();
         for _ in 0..m {
-            let k = active.len();
-            if k == 0 {
+            if active.is_empty() {
                 return;
             }
-            let mean = active.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
-            let mut a = vec![0.0; k * k];
-            for (i, &r) in active.iter().enumerate() {
-                for (j, &c) in active.iter().enumerate() {
-                    a[i * k + j] = self.w[r * m + c];
-                }
-                a[i * k + i] += 1e-9 * mean;
-            }
-            let mut x: Vec<f64> = active.iter().map(|&r| self.target[r]).collect();
-            if !cholesky_solve(&mut a, &mut x, k) {
+            let Some(x) = self.solve_rows(&active) else {
                 return; // leave it to Gauss-Seidel
-            }
+            };
             if x.iter().all(|&v| v >= 0.0) {
                 for (&r, v) in active.iter().zip(x) {
                     self.lambda[r] = v;
@@ -462,6 +452,23 @@ impl ContactSolver {
                 .collect();
             active = keep;
         }
+    }
+
+    /// `W_RR λ_R = target_R` on the rows `R` as equalities, by Cholesky with
+    /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
+    /// sections share few elements); `None` if not positive definite.
+    fn solve_rows(&self, rows: &[usize]) -> Option<Vec<f64>> {
+        let (m, k) = (self.rows.len(), rows.len());
+        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
+        let mut a = vec![0.0; k * k];
+        for (i, &r) in rows.iter().enumerate() {
+            for (j, &c) in rows.iter().enumerate() {
+                a[i * k + j] = self.w[r * m + c];
+            }
+            a[i * k + i] += 1e-9 * mean;
+        }
+        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
+        cholesky_solve(&mut a, &mut x, k).then_some(x)
     }
 
     /// With friction: if every pushing contact sticks, the normal and
@@ -480,19 +487,9 @@ impl ContactSolver {
         if rows.iter().all(|&r| self.rows[r].is_normal) {
             return true; // no friction rows among the pushing contacts
         }
-        let k = rows.len();
-        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
-        let mut a = vec![0.0; k * k];
-        for (i, &r) in rows.iter().enumerate() {
-            for (j, &c) in rows.iter().enumerate() {
-                a[i * k + j] = self.w[r * m + c];
-            }
-            a[i * k + i] += 1e-9 * mean;
-        }
-        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
-        if !cholesky_solve(&mut a, &mut x, k) {
+        let Some(x) = self.solve_rows(&rows) else {
             return false;
-        }
+        };
         let value = |r: usize| rows.iter().position(|&q| q == r).map(|i| x[i]);
         let fits = rows.iter().zip(&x).all(|(&r, &v)| {
             let row = self.rows[r];

@@ -256,11 +256,7 @@ impl CurvedTube {
     /// Static equilibrium under the current loads, at rest.
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = TubeConfig {
-            supports: supports.clone(),
-            ..self.config.clone()
-        };
-        cfg.validate()?;
+        let cfg = self.config.with_supports(supports.clone())?;
         self.system.set_held(&held_rows(&supports), "F_curved")?;
         self.config = cfg;
         self.epoch += 1;

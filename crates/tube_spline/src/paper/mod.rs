@@ -163,12 +163,7 @@ impl PaperTube {
     /// Replace the supports, keeping the state: a row held before keeps its
     /// target, a newly held one holds where it is. Refactors once.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = TubeConfig {
-            supports,
-            ..self.config.clone()
-        };
-        cfg.validate()?;
-        self.config = cfg;
+        self.config = self.config.with_supports(supports)?;
         let nelt = self.config.elements;
         let consts = self.consts;
         let hp = held_rows(&self.config.supports, Field::Position);

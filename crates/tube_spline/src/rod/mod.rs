@@ -373,6 +373,16 @@ pub struct RodTube {
     epoch: u64,
 }
 
+/// Rows of the twist system the supports hold (`Fixed`: the value;
+/// `PaperClamp`: value and both derivatives).
+fn twist_held_rows(supports: &[Support]) -> Vec<usize> {
+    let mut rows = Vec::new();
+    for s in supports.iter().filter(|s| s.holds.holds(Field::Rotation)) {
+        rows.extend((0..step::held_orders(s.kind)).map(|k| 3 * s.node + k));
+    }
+    rows
+}
+
 impl RodTube {
     /// Build a rod with default Newton settings and the rigidities of the
     /// beam's material and annulus. `beam.theory` is not used (the rod is
@@ -476,16 +486,7 @@ impl RodTube {
                 }
             }
         }
-        let mut twist_held = Vec::new();
-        for s in &beam.supports {
-            if s.holds.holds(Field::Rotation) {
-                let ks: &[usize] = match s.kind {
-                    SupportKind::Fixed => &[0],
-                    SupportKind::PaperClamp => &[0, 1, 2],
-                };
-                twist_held.extend(ks.iter().map(|k| 3 * s.node + k));
-            }
-        }
+        let twist_held = twist_held_rows(&beam.supports);
         let twist = LaneSystem::new(
             mt,
             kt,
@@ -761,11 +762,7 @@ impl RodTube {
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`):
     /// a newly held node holds its current axis rows and section frame.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = TubeConfig {
-            supports: supports.clone(),
-            ..self.config.clone()
-        };
-        cfg.validate()?;
+        let cfg = self.config.with_supports(supports.clone())?;
         let mut held = Vec::with_capacity(supports.len());
         for s in &supports {
             let kept = self
@@ -793,16 +790,7 @@ impl RodTube {
             };
             held.push(support);
         }
-        let mut twist_held = Vec::new();
-        for s in &supports {
-            if s.holds.holds(Field::Rotation) {
-                let orders = match s.kind {
-                    SupportKind::Fixed => 1,
-                    SupportKind::PaperClamp => 3,
-                };
-                twist_held.extend((0..orders).map(|k| 3 * s.node + k));
-            }
-        }
+        let twist_held = twist_held_rows(&supports);
         self.twist.set_held(&twist_held, "G_twist")?;
         self.supports = held;
         self.config = cfg;

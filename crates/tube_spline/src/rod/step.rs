@@ -23,7 +23,7 @@ fn flat(row: usize, c: usize) -> usize {
 }
 
 /// How many axis rows (value, `h p'`, `h² p''`) a support holding position holds.
-fn held_orders(kind: SupportKind) -> usize {
+pub(super) fn held_orders(kind: SupportKind) -> usize {
     match kind {
         SupportKind::PaperClamp => 3,
         SupportKind::Fixed => 1,
