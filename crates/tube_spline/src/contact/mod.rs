@@ -1,32 +1,51 @@
 //! Contacts: keeping the tube's sampled cross-sections out of obstacles,
 //! by projection through the tube's own compliance.
 //!
-//! After a step, each cross-section that ends up overlapping an obstacle is
-//! a [`Contact`]: where along the tube (`s`), the obstacle's outward normal
-//! `n`, how deep the section's ball (radius `b`) went, and how far the
-//! section moved over the step. Collision detection (which sections touch
-//! what) is the caller's; this module answers *how the tube moves out*:
+//! After a step, each cross-section that ends up overlapping something is
+//! a [`Contact`]: where along the tube (`s`), the direction the section must
+//! move (`normal`, out of the other side), how deep its ball (radius `b`)
+//! went, how far it slid over the step, and what is on the other side
+//! ([`Obstacle`]): something that does not feel the tube (a fixed or
+//! kinematic collider, moving at a given velocity), a rigid body that takes
+//! the reaction ([`ContactBody`]: a ball dropped on the tube bounces off it),
+//! or a cross-section of another tube or of the same one ([`ContactTube`]:
+//! tube-tube contact, self-contact, a guidewire inside a catheter's lumen).
+//! Collision detection (which sections touch what) is the caller's; this
+//! module answers *how everything moves out*:
 //!
-//! 1. **Compliance.** A contact row is `J = φ(s) ⊗ n` on the position DOFs
-//!    (`φ` the element's quintic Hermite basis at `s`): the section's
-//!    normal motion. Its column `A⁻¹ Jᵀ` comes from the model's *current*
-//!    factorisation ([`TubeModel::solve_tangent`], the step matrix `A` it
-//!    already has), and `W = J A⁻¹ Jᵀ` couples the contacts (a few entries,
-//!    one solve per contact row): no refactorisation, any model.
-//! 2. **Positions.** Find `λ ≥ 0` with `W λ ≥ depth` and complementarity
-//!    (projected Gauss-Seidel), and move the tube by `Δx = A⁻¹ Jᵀ λ`: the
+//! 1. **Compliance.** A contact row is `J = φ(s) ⊗ n` on the tube's position
+//!    DOFs (`φ` the element's quintic Hermite basis at `s`), minus the same
+//!    for the other side when it is a tube, minus `[n, r × n]` on the
+//!    velocity of a rigid body touched at lever arm `r`. Its compliance is
+//!    `W = J A⁻¹ Jᵀ`: for each tube the columns `A⁻¹ Jᵀ` come from the
+//!    model's *current* factorisation ([`TubeModel::solve_tangent`], the step
+//!    matrix `A` it already has: no refactorisation, any model), for a body
+//!    from its inverse mass and inertia. `A` has units of mass, so a
+//!    multiplier is an impulse (velocity pass, N·s) or an impulse times the
+//!    step (position pass, kg·m), the same for tubes and bodies.
+//! 2. **Positions.** Find `λ ≥ 0` with `W λ ≥ depth` and complementarity,
+//!    and move each tube by `A⁻¹ Jᵀ λ` and each body by `M⁻¹ Jᵀ λ`: the
 //!    smallest correction in the step's own metric that takes every section
 //!    out. With friction `μ`, two tangent rows per contact cancel the
 //!    section's slip over the step while `|λ_t| ≤ μ λ_n` (static friction at
 //!    the position level, so a resting tube does not creep).
-//! 3. **Velocities.** The same `W` takes out the velocity into the obstacle
-//!    (`v_n ≥ 0`, inelastic) and, within the friction cone, the sliding
-//!    velocity.
+//! 3. **Velocities.** The same `W` takes out the relative velocity into the
+//!    contact (or reverses `e` of it above
+//!    [`ContactSolver::restitution_threshold`], with restitution `e`) and,
+//!    within the friction cone, the sliding velocity.
 //!
-//! Both passes are projections, so they remove energy and never add it; a
-//! stiff contact is a hard constraint, not a spring: no explosion at any
-//! stiffness or `dt`. What the caller must guarantee is that the contacts
-//! it finds cover the step's motion (a swept test for fast sections).
+//! The rows are solved as a linear complementarity problem: the normal rows'
+//! active set first (many sections on few elements make `W` nearly
+//! singular, where Gauss-Seidel crawls), then, when every pushing contact
+//! sticks, the exact sticking solution, else projected Gauss-Seidel.
+//! Contacts that share no tube or body are solved apart (islands), so the
+//! cost follows each island's contacts. Both passes are projections along
+//! the momentum-conserving rows `Jᵀ λ` (what one side gains the other loses),
+//! so they remove energy (add none, with `e ≤ 1`) and conserve momentum
+//! between tubes and bodies; a stiff contact is a hard constraint, not a
+//! spring: no explosion at any stiffness or `dt`. What the caller must
+//! guarantee is that the contacts it finds cover the step's motion (a swept
+//! test for fast sections).
 //!
 //! ```
 //! use nalgebra::Vector3;
@@ -52,44 +71,202 @@ use crate::basis;
 use crate::error::{Result, TubeError, check_finite};
 use crate::model::{DofVector, TubeModel};
 use crate::params::SupportKind;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+mod solve;
+
+/// What is on the other side of a [`Contact`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Obstacle {
+    /// Something that does not feel the tube (a fixed or kinematic
+    /// collider), moving at `velocity` \[m/s\] where it touches.
+    Fixed {
+        /// Its velocity at the contact \[m/s\] (common frame).
+        velocity: Vector3<f64>,
+    },
+    /// The rigid body `bodies[index]`, touched at `point` \[m\] (common
+    /// frame): it takes the reaction.
+    Body {
+        /// Index into the bodies passed to [`ContactSolver::resolve_many`].
+        index: usize,
+        /// Where the contact acts on it \[m\] (common frame).
+        point: Vector3<f64>,
+    },
+    /// The cross-section at arc length `s` \[m\] of the tube `tubes[index]`
+    /// (another tube, or the same one for self-contact): it takes the
+    /// reaction.
+    Tube {
+        /// Index into the tubes passed to [`ContactSolver::resolve_many`].
+        index: usize,
+        /// Arc length of its section \[m\].
+        s: f64,
+    },
+}
+
+impl Obstacle {
+    /// A fixed obstacle at rest.
+    pub const FIXED: Self = Self::Fixed {
+        velocity: Vector3::new(0.0, 0.0, 0.0),
+    };
+}
 
 /// One cross-section in contact after a step (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
+    /// Which tube the section belongs to (index into the tubes passed to
+    /// [`ContactSolver::resolve_many`]; 0 for [`ContactSolver::resolve`]).
+    pub tube: usize,
     /// Arc length of the section \[m\].
     pub s: f64,
-    /// The obstacle's outward unit normal at the contact (the model's
-    /// global frame).
+    /// The unit direction the section must move relative to the other side
+    /// (the obstacle's outward normal), in the common frame.
     pub normal: Vector3<f64>,
-    /// How far the section's ball overlaps the obstacle along `normal` \[m\]
-    /// (> 0 overlapping; ≤ 0: touching or near, velocity pass only).
+    /// How far the section's ball overlaps the other side along `normal`
+    /// \[m\] (> 0 overlapping; ≤ 0: touching or near, velocity pass only).
     pub depth: f64,
     /// Coulomb friction coefficient `μ ≥ 0`.
     pub friction: f64,
-    /// The section's displacement over the step \[m\] (its slip, cancelled
-    /// while it sticks).
+    /// The section's displacement over the step relative to the other side
+    /// \[m\] (its slip, cancelled while it sticks).
     pub motion: Vector3<f64>,
+    /// Coefficient of restitution `e ∈ [0, 1]` (0: the approach velocity is
+    /// taken out; `e`: reversed by `e` above the solver's threshold).
+    pub restitution: f64,
+    /// What is on the other side.
+    pub other: Obstacle,
 }
 
 impl Contact {
-    /// A frictionless contact.
+    /// A frictionless, inelastic contact of tube 0 with a fixed obstacle.
     pub fn new(s: f64, normal: Vector3<f64>, depth: f64) -> Self {
         Self {
+            tube: 0,
             s,
             normal,
             depth,
             friction: 0.0,
             motion: Vector3::zeros(),
+            restitution: 0.0,
+            other: Obstacle::FIXED,
         }
     }
 
-    /// With friction `μ` and the section's motion over the step \[m\].
+    /// With friction `μ` and the section's motion over the step relative to
+    /// the other side \[m\].
     pub fn with_friction(mut self, friction: f64, motion: Vector3<f64>) -> Self {
         self.friction = friction;
         self.motion = motion;
         self
     }
+
+    /// Of tube `tube` (index into the tubes of
+    /// [`ContactSolver::resolve_many`]).
+    pub fn on_tube(mut self, tube: usize) -> Self {
+        self.tube = tube;
+        self
+    }
+
+    /// Against `other`.
+    pub fn against(mut self, other: Obstacle) -> Self {
+        self.other = other;
+        self
+    }
+
+    /// With restitution `e`.
+    pub fn with_restitution(mut self, restitution: f64) -> Self {
+        self.restitution = restitution;
+        self
+    }
+}
+
+/// A tube taking part in a contact solve: its model and the rotation from
+/// the model's frame to the common frame the contacts are given in.
+pub struct ContactTube<'a> {
+    /// The model, just stepped.
+    pub model: &'a mut dyn TubeModel,
+    /// Common frame from the model's frame.
+    pub rotation: UnitQuaternion<f64>,
+}
+
+impl<'a> ContactTube<'a> {
+    /// A tube whose frame is the common frame.
+    pub fn new(model: &'a mut dyn TubeModel) -> Self {
+        Self {
+            model,
+            rotation: UnitQuaternion::identity(),
+        }
+    }
+
+    /// With the rotation from the model's frame to the common frame.
+    pub fn with_rotation(mut self, rotation: UnitQuaternion<f64>) -> Self {
+        self.rotation = rotation;
+        self
+    }
+}
+
+/// A rigid body touched by tubes (a dynamic rapier body): its inverse mass
+/// and inertia, its state at the end of the step (after its own solver
+/// moved it), and, after [`ContactSolver::resolve_many`], the correction the
+/// contacts make to it. An inverse mass and inertia of zero make it a
+/// kinematic body (moved, not pushed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactBody {
+    /// `1 / mass` \[1/kg\] (≥ 0).
+    pub inverse_mass: f64,
+    /// Inverse inertia tensor about the centre of mass \[1/(kg·m²)\],
+    /// common frame.
+    pub inverse_inertia: Matrix3<f64>,
+    /// Centre of mass \[m\].
+    pub center: Vector3<f64>,
+    /// Velocity of the centre of mass \[m/s\].
+    pub velocity: Vector3<f64>,
+    /// Angular velocity \[rad/s\].
+    pub angular_velocity: Vector3<f64>,
+    /// Written by the solve: what the contacts do to the body.
+    pub correction: BodyCorrection,
+}
+
+impl ContactBody {
+    /// A body of `mass` \[kg\] and inertia tensor `inertia` \[kg·m²\] (about
+    /// its centre of mass, common frame) at `center` \[m\], moving at
+    /// `velocity` \[m/s\] and `angular_velocity` \[rad/s\]. An inertia that
+    /// does not invert (a point mass) takes no angular correction.
+    pub fn new(
+        mass: f64,
+        inertia: Matrix3<f64>,
+        center: Vector3<f64>,
+        velocity: Vector3<f64>,
+        angular_velocity: Vector3<f64>,
+    ) -> Self {
+        Self {
+            inverse_mass: if mass > 0.0 { 1.0 / mass } else { 0.0 },
+            inverse_inertia: inertia.try_inverse().unwrap_or_else(Matrix3::zeros),
+            center,
+            velocity,
+            angular_velocity,
+            correction: BodyCorrection::default(),
+        }
+    }
+
+    /// The velocity of the body's material point at `point` \[m/s\].
+    pub fn velocity_at(&self, point: Vector3<f64>) -> Vector3<f64> {
+        self.velocity + self.angular_velocity.cross(&(point - self.center))
+    }
+}
+
+/// What a contact solve does to a [`ContactBody`] (common frame).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyCorrection {
+    /// Move the centre of mass by this \[m\].
+    pub translation: Vector3<f64>,
+    /// Turn about the centre of mass by this rotation vector \[rad\].
+    pub rotation: Vector3<f64>,
+    /// Add this to the velocity \[m/s\].
+    pub velocity: Vector3<f64>,
+    /// Add this to the angular velocity \[rad/s\].
+    pub angular_velocity: Vector3<f64>,
+    /// The tubes' impulse on the body over the velocity pass \[N·s\].
+    pub impulse: Vector3<f64>,
 }
 
 /// What a [`ContactSolver::resolve`] did.
@@ -112,38 +289,69 @@ struct Row {
     normal: usize,
 }
 
+/// One side of a row on a tube: its Jacobian `jac[slot]` and column
+/// `cols[slot]`, nonzero on the position rows of `element` only.
+#[derive(Clone, Copy, Debug)]
+struct TubeEnd {
+    tube: usize,
+    element: usize,
+    slot: usize,
+}
+
+/// The side of a row on a rigid body: `[linear; angular]` Jacobian.
+#[derive(Clone, Copy, Debug)]
+struct BodyEnd {
+    body: usize,
+    jac: [Vector3<f64>; 2],
+}
+
 /// Resolves contacts after each step; keeps its scratch between calls.
 #[derive(Clone, Debug)]
 pub struct ContactSolver {
     /// Projected Gauss-Seidel sweeps per pass (default 100; many contacts
     /// on few elements are redundant and converge slowly).
     pub iterations: usize,
+    /// Approach speeds \[m/s\] below which a contact is inelastic whatever
+    /// its restitution (default 0.1 m/s: a body resting on a tube gains
+    /// `g dt` a step and must not bounce on it; raise it to a few `g dt`).
+    pub restitution_threshold: f64,
     rows: Vec<Row>,
+    ends: Vec<[Option<TubeEnd>; 2]>,
+    body_ends: Vec<Option<BodyEnd>>,
     jac: Vec<DofVector>,
     cols: Vec<DofVector>,
     w: Vec<f64>,
     lambda: Vec<f64>,
     target: Vec<f64>,
-    dx: Option<DofVector>,
-    dv: Option<DofVector>,
-    held: Vec<bool>,
+    dx: Vec<DofVector>,
+    dv: Vec<DofVector>,
+    held: Vec<Vec<bool>>,
     active: Vec<bool>,
+    island: Vec<usize>,
+    order: Vec<usize>,
+    applied: Vec<usize>,
 }
 
 impl Default for ContactSolver {
     fn default() -> Self {
         Self {
             iterations: 100,
+            restitution_threshold: 0.1,
             rows: Vec::new(),
+            ends: Vec::new(),
+            body_ends: Vec::new(),
             jac: Vec::new(),
             cols: Vec::new(),
             w: Vec::new(),
             lambda: Vec::new(),
             target: Vec::new(),
-            dx: None,
-            dv: None,
+            dx: Vec::new(),
+            dv: Vec::new(),
             held: Vec::new(),
             active: Vec::new(),
+            island: Vec::new(),
+            order: Vec::new(),
+            applied: Vec::new(),
         }
     }
 }
@@ -159,39 +367,220 @@ fn tangents(n: Vector3<f64>) -> [Vector3<f64>; 2] {
     [t1, n.cross(&t1)]
 }
 
+fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
+    TubeError::InvalidParameter {
+        field,
+        value,
+        reason,
+    }
+}
+
+/// Check one contact against the tubes and bodies it names.
+fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Result<()> {
+    check_finite("contact", &[c.s, c.depth, c.friction, c.restitution])?;
+    check_finite("contact", c.normal.as_slice())?;
+    check_finite("contact", c.motion.as_slice())?;
+    let Some(own) = tubes.get(c.tube) else {
+        return Err(invalid(
+            "contact tube",
+            c.tube as f64,
+            "names a tube that is not in the solve",
+        ));
+    };
+    own.model.config().locate(c.s)?;
+    if (c.normal.norm() - 1.0).abs() > 1e-6 {
+        return Err(invalid("contact", c.normal.norm(), "needs a unit normal"));
+    }
+    if c.friction < 0.0 {
+        return Err(invalid(
+            "contact",
+            c.friction,
+            "needs a friction coefficient >= 0",
+        ));
+    }
+    if !(0.0..=1.0).contains(&c.restitution) {
+        return Err(invalid(
+            "contact",
+            c.restitution,
+            "needs a restitution in [0, 1]",
+        ));
+    }
+    match c.other {
+        Obstacle::Fixed { velocity } => check_finite("contact", velocity.as_slice()),
+        Obstacle::Body { index, point } => {
+            check_finite("contact", point.as_slice())?;
+            if index >= bodies {
+                return Err(invalid(
+                    "contact body",
+                    index as f64,
+                    "names a body that is not in the solve",
+                ));
+            }
+            Ok(())
+        }
+        Obstacle::Tube { index, s } => {
+            let Some(other) = tubes.get(index) else {
+                return Err(invalid(
+                    "contact tube",
+                    index as f64,
+                    "names a tube that is not in the solve",
+                ));
+            };
+            other.model.config().locate(s).map(|_| ())
+        }
+    }
+}
+
+fn check_body(b: &ContactBody) -> Result<()> {
+    check_finite("contact body", &[b.inverse_mass])?;
+    check_finite("contact body", b.inverse_inertia.as_slice())?;
+    check_finite("contact body", b.center.as_slice())?;
+    check_finite("contact body", b.velocity.as_slice())?;
+    check_finite("contact body", b.angular_velocity.as_slice())?;
+    if b.inverse_mass < 0.0 {
+        return Err(invalid(
+            "contact body",
+            b.inverse_mass,
+            "needs an inverse mass >= 0",
+        ));
+    }
+    Ok(())
+}
+
+/// The root of `i` in a union-find forest (path halving).
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Reuse `v` as zeros for a tube of `elements` elements.
+fn zero_for(v: &mut DofVector, elements: usize) {
+    if v.position.len() != 3 * (elements + 1) {
+        *v = DofVector::zeros(elements);
+    } else {
+        v.position.iter_mut().for_each(|r| *r = [0.0; 3]);
+        v.rotation.iter_mut().for_each(|r| *r = [0.0; 3]);
+    }
+}
+
+/// `a · b` over the position rows of one element.
+fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
+    let rows = 3 * element..3 * element + 6;
+    a.position[rows.clone()]
+        .iter()
+        .zip(&b.position[rows])
+        .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+        .sum()
+}
+
 impl ContactSolver {
-    /// Move `model` (just stepped) out of `contacts` and take out the
-    /// velocities into them. An empty list costs nothing.
+    /// Move `model` (just stepped) out of `contacts` (all of tube 0, against
+    /// fixed obstacles, in the model's frame) and take out the velocities
+    /// into them. An empty list costs nothing.
     pub fn resolve(
         &mut self,
         model: &mut dyn TubeModel,
         contacts: &[Contact],
     ) -> Result<ContactReport> {
+        let mut tubes = [ContactTube::new(model)];
+        self.resolve_many(&mut tubes, &mut [], contacts)
+    }
+
+    /// Resolve contacts between several tubes, rigid bodies and fixed
+    /// obstacles (every vector in the common frame; see the module docs).
+    /// Every tube's model has just stepped; each body's correction is
+    /// written (zero when it touches nothing). Contacts that share no tube
+    /// or body are solved apart. Nothing moves when a contact or body is
+    /// invalid (typed error).
+    pub fn resolve_many(
+        &mut self,
+        tubes: &mut [ContactTube<'_>],
+        bodies: &mut [ContactBody],
+        contacts: &[Contact],
+    ) -> Result<ContactReport> {
+        for b in bodies.iter_mut() {
+            check_body(b)?;
+            b.correction = BodyCorrection::default();
+        }
         if contacts.is_empty() {
             return Ok(ContactReport::default());
         }
-        let cfg = model.config();
-        let (n_el, h) = (cfg.elements, cfg.element_length());
         for c in contacts {
-            check_finite("contact", &[c.s, c.depth, c.friction])?;
-            check_finite("contact", c.normal.as_slice())?;
-            check_finite("contact", c.motion.as_slice())?;
-            cfg.locate(c.s)?;
-            if c.friction < 0.0 || (c.normal.norm() - 1.0).abs() > 1e-6 {
-                return Err(TubeError::InvalidParameter {
-                    field: "contact",
-                    value: if c.friction < 0.0 {
-                        c.friction
+            check_contact(c, tubes, bodies.len())?;
+        }
+        // Held position rows take no correction.
+        self.held.resize_with(tubes.len(), Vec::new);
+        for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
+            let cfg = tube.model.config();
+            held.clear();
+            held.resize(3 * (cfg.elements + 1), false);
+            for s in &cfg.supports {
+                if s.holds.holds(Field::Position) {
+                    let orders = if s.kind == SupportKind::PaperClamp {
+                        3
                     } else {
-                        c.normal.norm()
-                    },
-                    reason: "needs a unit normal and a friction coefficient >= 0",
-                });
+                        1
+                    };
+                    for k in 0..orders {
+                        held[3 * s.node + k] = true;
+                    }
+                }
             }
         }
-        // Rows: a normal row per contact, two tangent rows with friction.
+        // Islands: tubes then bodies, joined by the contacts between them.
+        let (nt, nb) = (tubes.len(), bodies.len());
+        let mut parent = std::mem::take(&mut self.island);
+        parent.clear();
+        parent.extend(0..nt + nb);
+        for c in contacts {
+            let other = match c.other {
+                Obstacle::Fixed { .. } => continue,
+                Obstacle::Body { index, .. } => nt + index,
+                Obstacle::Tube { index, .. } => index,
+            };
+            let (a, b) = (root(&mut parent, c.tube), root(&mut parent, other));
+            parent[a] = b;
+        }
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(0..contacts.len());
+        order.sort_by_key(|&i| root(&mut parent, contacts[i].tube));
+        let mut report = ContactReport::default();
+        let mut result = Ok(());
+        let mut start = 0;
+        while start < order.len() && result.is_ok() {
+            let island = root(&mut parent, contacts[order[start]].tube);
+            let mut end = start;
+            while end < order.len() && root(&mut parent, contacts[order[end]].tube) == island {
+                end += 1;
+            }
+            result = self
+                .solve_island(tubes, bodies, contacts, &order[start..end])
+                .map(|r| {
+                    report.active += r.active;
+                    report.residual_depth = report.residual_depth.max(r.residual_depth);
+                });
+            start = end;
+        }
+        self.island = parent;
+        self.order = order;
+        result.map(|()| report)
+    }
+
+    /// Build the island's rows, Jacobians, columns and `W`.
+    fn build_rows(
+        &mut self,
+        tubes: &[ContactTube<'_>],
+        bodies: &[ContactBody],
+        contacts: &[Contact],
+        island: &[usize],
+    ) -> Result<()> {
         self.rows.clear();
-        for (i, c) in contacts.iter().enumerate() {
+        for &i in island {
+            let c = &contacts[i];
             let normal = self.rows.len();
             self.rows.push(Row {
                 contact: i,
@@ -211,63 +600,119 @@ impl ContactSolver {
             }
         }
         let m = self.rows.len();
-        // Held position rows take no correction.
-        let mut held = std::mem::take(&mut self.held);
-        held.clear();
-        held.resize(3 * (n_el + 1), false);
-        for s in &cfg.supports {
-            if s.holds.holds(Field::Position) {
-                let orders = if s.kind == SupportKind::PaperClamp {
-                    3
-                } else {
-                    1
-                };
-                for k in 0..orders {
-                    held[3 * s.node + k] = true;
-                }
-            }
+        self.ends.clear();
+        self.body_ends.clear();
+        while self.jac.len() < 2 * m {
+            self.jac.push(DofVector::zeros(1));
+            self.cols.push(DofVector::zeros(1));
         }
-        while self.jac.len() < m {
-            self.jac.push(DofVector::zeros(n_el));
-            self.cols.push(DofVector::zeros(n_el));
-        }
-        for (r, row) in self.rows.iter().enumerate() {
+        for r in 0..m {
+            let row = self.rows[r];
             let c = &contacts[row.contact];
-            let jac = &mut self.jac[r];
-            if jac.position.len() != 3 * (n_el + 1) {
-                *jac = DofVector::zeros(n_el);
-                self.cols[r] = DofVector::zeros(n_el);
-            }
-            jac.position.iter_mut().for_each(|v| *v = [0.0; 3]);
-            jac.rotation.iter_mut().for_each(|v| *v = [0.0; 3]);
-            let (e, xi) = cfg.locate(c.s)?;
-            for (k, phi) in basis::values(xi).into_iter().enumerate() {
-                let dof = 3 * e + k;
-                if !held[dof] {
-                    let d = row.dir * phi;
-                    jac.position[dof] = [d.x, d.y, d.z];
+            let mut sides = [(c.tube, c.s, 1.0), (usize::MAX, 0.0, 0.0)];
+            let mut body = None;
+            match c.other {
+                Obstacle::Fixed { .. } => {}
+                Obstacle::Tube { index, s } => sides[1] = (index, s, -1.0),
+                Obstacle::Body { index, point } => {
+                    let arm = point - bodies[index].center;
+                    body = Some(BodyEnd {
+                        body: index,
+                        jac: [-row.dir, -arm.cross(&row.dir)],
+                    });
                 }
             }
-            self.cols[r].clone_from(jac);
-            model.solve_tangent(&mut self.cols[r]);
+            self.body_ends.push(body);
+            let mut ends = [None; 2];
+            for (side, (tube, s, sign)) in sides.into_iter().enumerate() {
+                if tube == usize::MAX {
+                    continue;
+                }
+                let slot = 2 * r + side;
+                let model = &*tubes[tube].model;
+                let cfg = model.config();
+                let (element, xi) = cfg.locate(s)?;
+                let dir = tubes[tube].rotation.inverse_transform_vector(&row.dir) * sign;
+                let jac = &mut self.jac[slot];
+                zero_for(jac, cfg.elements);
+                for (k, phi) in basis::values(xi).into_iter().enumerate() {
+                    let dof = 3 * element + k;
+                    if !self.held[tube][dof] {
+                        let d = dir * phi;
+                        jac.position[dof] = [d.x, d.y, d.z];
+                    }
+                }
+                self.cols[slot].clone_from(jac);
+                model.solve_tangent(&mut self.cols[slot]);
+                ends[side] = Some(TubeEnd {
+                    tube,
+                    element,
+                    slot,
+                });
+            }
+            self.ends.push(ends);
         }
-        self.held = held;
-        // W = J A⁻¹ Jᵀ: row `a` of J has the 6 position rows of one element.
+        // W = J A⁻¹ Jᵀ + J_b M⁻¹ J_bᵀ over the shared tubes and bodies.
         self.w.clear();
         self.w.resize(m * m, 0.0);
         for a in 0..m {
-            let (e, _) = cfg.locate(contacts[self.rows[a].contact].s)?;
-            let rows = 3 * e..3 * e + 6;
             for b in 0..m {
-                let col = &self.cols[b].position[rows.clone()];
-                self.w[a * m + b] = self.jac[a].position[rows.clone()]
-                    .iter()
-                    .zip(col)
-                    .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
-                    .sum();
+                let mut w = 0.0;
+                for ea in self.ends[a].iter().flatten() {
+                    for eb in self.ends[b].iter().flatten() {
+                        if ea.tube == eb.tube {
+                            w += dot_element(&self.jac[ea.slot], &self.cols[eb.slot], ea.element);
+                        }
+                    }
+                }
+                if let (Some(ba), Some(bb)) = (self.body_ends[a], self.body_ends[b])
+                    && ba.body == bb.body
+                {
+                    let body = &bodies[ba.body];
+                    w += body.inverse_mass * ba.jac[0].dot(&bb.jac[0])
+                        + ba.jac[1].dot(&(body.inverse_inertia * bb.jac[1]));
+                }
+                self.w[a * m + b] = w;
             }
         }
+        Ok(())
+    }
 
+    /// The relative velocity along row `r` (the section's minus the other
+    /// side's).
+    fn row_velocity(
+        &self,
+        tubes: &[ContactTube<'_>],
+        bodies: &[ContactBody],
+        contacts: &[Contact],
+        r: usize,
+    ) -> Result<f64> {
+        let row = self.rows[r];
+        let mut v = 0.0;
+        for e in self.ends[r].iter().flatten() {
+            let model = &*tubes[e.tube].model;
+            let h = model.config().element_length();
+            v += velocity_along(model, &self.jac[e.slot], e.element, h)?;
+        }
+        if let Some(b) = self.body_ends[r] {
+            let body = &bodies[b.body];
+            v += b.jac[0].dot(&body.velocity) + b.jac[1].dot(&body.angular_velocity);
+        }
+        if let Obstacle::Fixed { velocity } = contacts[row.contact].other {
+            v -= row.dir.dot(&velocity);
+        }
+        Ok(v)
+    }
+
+    fn solve_island(
+        &mut self,
+        tubes: &mut [ContactTube<'_>],
+        bodies: &mut [ContactBody],
+        contacts: &[Contact],
+        island: &[usize],
+    ) -> Result<ContactReport> {
+        self.build_rows(tubes, bodies, contacts, island)?;
+        let m = self.rows.len();
         // Position pass: overlap out, slip cancelled within the cone.
         self.target.clear();
         for row in &self.rows {
@@ -296,16 +741,25 @@ impl ContactSolver {
                         .sum::<f64>()
             })
             .fold(0.0_f64, f64::max);
-        let dx = self.combine(n_el, false);
-        // Velocity pass on the contacts that push or overlap: no approach,
-        // no sliding within the cone.
+        self.combine(tubes, bodies, false);
+        // Velocity pass on the contacts that push or overlap: no approach
+        // (or `e` of it reversed), no sliding within the cone.
         self.target.clear();
-        for (r, row) in self.rows.iter().enumerate() {
+        for r in 0..m {
+            let row = self.rows[r];
             let c = &contacts[row.contact];
             let touching = active[row.contact] || c.depth > 0.0;
-            let v = velocity_along(model, &self.jac[r], h)?;
-            self.target
-                .push(if touching { -v } else { f64::NEG_INFINITY });
+            let v = self.row_velocity(tubes, bodies, contacts, r)?;
+            let bounce = if row.is_normal && v < -self.restitution_threshold {
+                c.restitution
+            } else {
+                0.0
+            };
+            self.target.push(if touching {
+                -(1.0 + bounce) * v
+            } else {
+                f64::NEG_INFINITY
+            });
         }
         self.project(contacts)?;
         for (r, row) in self.rows.iter().enumerate() {
@@ -313,290 +767,99 @@ impl ContactSolver {
                 active[row.contact] = true;
             }
         }
-        let dv = self.combine(n_el, true);
-        let result = model.correct_state(&dx, &dv);
-        self.dx = Some(dx);
-        self.dv = Some(dv);
-        let count = active.iter().filter(|&&a| a).count();
+        self.combine(tubes, bodies, true);
+        let count = island.iter().filter(|&&i| active[i]).count();
         self.active = active;
-        result.map(|()| ContactReport {
+        // Apply: every tube of the island, then its bodies (already written).
+        self.applied.clear();
+        for ends in &self.ends {
+            for e in ends.iter().flatten() {
+                if !self.applied.contains(&e.tube) {
+                    self.applied.push(e.tube);
+                    tubes[e.tube]
+                        .model
+                        .correct_state(&self.dx[e.tube], &self.dv[e.tube])?;
+                }
+            }
+        }
+        Ok(ContactReport {
             active: count,
             residual_depth,
         })
     }
 
-    /// Projected Gauss-Seidel on `W λ = target` (normal rows `λ ≥ 0` and
-    /// `≥` the target; tangent rows within `±μ λ_n`) into `self.lambda`.
-    fn project(&mut self, contacts: &[Contact]) -> Result<()> {
-        let m = self.rows.len();
-        self.lambda.clear();
-        self.lambda.resize(m, 0.0);
-        // Many sections on few elements make W's normal block nearly
-        // singular, where Gauss-Seidel crawls and overshoots: start from the
-        // normal rows' active-set solution (least-norm through a slightly
-        // regularised Cholesky, the rows that pull dropped until none does).
-        self.solve_normals();
-        let frictionless = self
-            .rows
-            .iter()
-            .all(|row| row.is_normal || self.lambda[row.normal] == 0.0);
-        // An exact active-set answer needs no Gauss-Seidel: every pushing
-        // contact sticks (or there is no friction), and the rows left out
-        // are satisfied.
-        if (frictionless || self.try_sticking(contacts)) && self.satisfied(contacts) {
-            return self.check_finite();
-        }
-        for _ in 0..self.iterations {
-            // Stop once a sweep changes no multiplier by more than 1e-10 of
-            // the largest (Gauss-Seidel from the normals' solution mostly
-            // settles the friction rows in a few sweeps).
-            let mut change = 0.0_f64;
-            for r in 0..m {
-                let wrr = self.w[r * m + r];
-                if wrr.is_nan() || wrr <= 0.0 {
-                    continue; // a contact on held DOFs only: nothing to move
-                }
-                let target = self.target[r];
-                if target == f64::NEG_INFINITY {
-                    continue;
-                }
-                let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
-                let mut next = self.lambda[r] + (target - reached) / wrr;
-                let row = self.rows[r];
-                if row.is_normal {
-                    next = next.max(0.0);
-                } else {
-                    let bound = contacts[row.contact].friction * self.lambda[row.normal];
-                    next = next.clamp(-bound, bound);
-                }
-                change = change.max((next - self.lambda[r]).abs());
-                self.lambda[r] = next;
-            }
-            let largest = self.lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
-            if change <= 1e-10 * largest {
-                break;
+    /// `Σ λ_r A⁻¹ J_rᵀ` into each tube's `dx` (or `dv`), `Σ λ_r M⁻¹ J_rᵀ`
+    /// into each body's correction.
+    fn combine(&mut self, tubes: &[ContactTube<'_>], bodies: &mut [ContactBody], velocity: bool) {
+        let out = if velocity { &mut self.dv } else { &mut self.dx };
+        out.resize_with(tubes.len(), || DofVector::zeros(1));
+        for ends in &self.ends {
+            for e in ends.iter().flatten() {
+                zero_for(&mut out[e.tube], tubes[e.tube].model.config().elements);
             }
         }
-        self.check_finite()
-    }
-
-    fn check_finite(&self) -> Result<()> {
-        if self.lambda.iter().any(|l| !l.is_finite()) {
-            return Err(TubeError::NonFinite {
-                field: "contact multipliers",
-            });
-        }
-        Ok(())
-    }
-
-    /// Every row's condition holds for the current multipliers (to 1e-9 of
-    /// the targets' scale): normals reach their targets, tangents lie in
-    /// their cones and reach their targets unless on the cone's edge.
-    fn satisfied(&self, contacts: &[Contact]) -> bool {
-        let m = self.rows.len();
-        let scale = self
-            .target
-            .iter()
-            .filter(|t| t.is_finite())
-            .fold(0.0_f64, |a, t| a.max(t.abs()))
-            .max(f64::MIN_POSITIVE);
-        let tol = 1e-9 * scale;
-        (0..m).all(|r| {
-            let target = self.target[r];
-            if !target.is_finite() {
-                return true;
-            }
-            let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
-            let row = self.rows[r];
-            if row.is_normal {
-                self.lambda[r] >= 0.0 && reached >= target - tol
+        for b in self.body_ends.iter().flatten() {
+            let c = &mut bodies[b.body].correction;
+            if velocity {
+                (c.velocity, c.angular_velocity, c.impulse) = Default::default();
             } else {
-                let bound = contacts[row.contact].friction * self.lambda[row.normal];
-                let inside = self.lambda[r].abs() <= bound * (1.0 + 1e-12);
-                let on_edge = self.lambda[r].abs() >= bound * (1.0 - 1e-9);
-                inside && (on_edge || (reached - target).abs() <= tol)
-            }
-        })
-    }
-
-    /// The normal rows' equalities `W_AA λ_A = target_A` on the active set
-    /// `A` (rows whose target is above what zero multipliers give), by
-    /// Cholesky with `1e-9 × mean diagonal` added; rows with a negative
-    /// multiplier leave the set (at most `m` rounds).
-    fn solve_normals(&mut self) {
-        let m = self.rows.len();
-        let mut active: Vec<usize> = (0..m)
-            .filter(|&r| {
-                self.rows[r].is_normal && self.target[r] > 0.0 && self.target[r].is_finite()
-            })
-            .filter(|&r| self.w[r * m + r] > 0.0)
-            .collect();
-        for _ in 0..m {
-            if active.is_empty() {
-                return;
-            }
-            let Some(x) = self.solve_rows(&active) else {
-                return; // leave it to Gauss-Seidel
-            };
-            if x.iter().all(|&v| v >= 0.0) {
-                for (&r, v) in active.iter().zip(x) {
-                    self.lambda[r] = v;
-                }
-                return;
-            }
-            let keep: Vec<usize> = active
-                .iter()
-                .zip(&x)
-                .filter(|(_, v)| **v >= 0.0)
-                .map(|(r, _)| *r)
-                .collect();
-            active = keep;
-        }
-    }
-
-    /// `W_RR λ_R = target_R` on the rows `R` as equalities, by Cholesky with
-    /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
-    /// sections share few elements); `None` if not positive definite.
-    fn solve_rows(&self, rows: &[usize]) -> Option<Vec<f64>> {
-        let (m, k) = (self.rows.len(), rows.len());
-        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
-        let mut a = vec![0.0; k * k];
-        for (i, &r) in rows.iter().enumerate() {
-            for (j, &c) in rows.iter().enumerate() {
-                a[i * k + j] = self.w[r * m + c];
-            }
-            a[i * k + i] += 1e-9 * mean;
-        }
-        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
-        cholesky_solve(&mut a, &mut x, k).then_some(x)
-    }
-
-    /// With friction: if every pushing contact sticks, the normal and
-    /// tangent rows of those contacts solved together as equalities are the
-    /// answer (static friction, the resting case): take it when its normals
-    /// push and its tangents lie in their cones; otherwise Gauss-Seidel
-    /// starts from the normals' solution.
-    fn try_sticking(&mut self, contacts: &[Contact]) -> bool {
-        let m = self.rows.len();
-        let rows: Vec<usize> = (0..m)
-            .filter(|&r| {
-                let row = self.rows[r];
-                self.lambda[row.normal] > 0.0 && self.target[r].is_finite()
-            })
-            .collect();
-        if rows.iter().all(|&r| self.rows[r].is_normal) {
-            return true; // no friction rows among the pushing contacts
-        }
-        let Some(x) = self.solve_rows(&rows) else {
-            return false;
-        };
-        let value = |r: usize| rows.iter().position(|&q| q == r).map(|i| x[i]);
-        let fits = rows.iter().zip(&x).all(|(&r, &v)| {
-            let row = self.rows[r];
-            if row.is_normal {
-                v >= 0.0
-            } else {
-                let n = value(row.normal).unwrap_or(0.0);
-                v.abs() <= contacts[row.contact].friction * n
-            }
-        });
-        if fits {
-            for (&r, v) in rows.iter().zip(x) {
-                self.lambda[r] = v;
+                (c.translation, c.rotation) = Default::default();
             }
         }
-        fits
-    }
-
-    /// `Σ λ_r A⁻¹ J_rᵀ`, into a reused vector.
-    fn combine(&mut self, n_el: usize, velocity: bool) -> DofVector {
-        let slot = if velocity { &mut self.dv } else { &mut self.dx };
-        let mut out = slot
-            .take()
-            .filter(|d| d.position.len() == 3 * (n_el + 1))
-            .unwrap_or_else(|| DofVector::zeros(n_el));
-        out.position.iter_mut().for_each(|v| *v = [0.0; 3]);
-        out.rotation.iter_mut().for_each(|v| *v = [0.0; 3]);
-        for (r, col) in self.cols.iter().take(self.rows.len()).enumerate() {
+        for (r, ends) in self.ends.iter().enumerate() {
             let l = self.lambda[r];
             if l == 0.0 {
                 continue;
             }
-            for (o, c) in out.position.iter_mut().zip(&col.position) {
-                for k in 0..3 {
-                    o[k] += l * c[k];
+            for e in ends.iter().flatten() {
+                let (o, col) = (&mut out[e.tube], &self.cols[e.slot]);
+                for (o, c) in o.position.iter_mut().zip(&col.position) {
+                    for k in 0..3 {
+                        o[k] += l * c[k];
+                    }
+                }
+                for (o, c) in o.rotation.iter_mut().zip(&col.rotation) {
+                    for k in 0..3 {
+                        o[k] += l * c[k];
+                    }
                 }
             }
-            for (o, c) in out.rotation.iter_mut().zip(&col.rotation) {
-                for k in 0..3 {
-                    o[k] += l * c[k];
+            if let Some(b) = self.body_ends[r] {
+                let body = &mut bodies[b.body];
+                let linear = body.inverse_mass * l * b.jac[0];
+                let angular = body.inverse_inertia * (l * b.jac[1]);
+                let c = &mut body.correction;
+                if velocity {
+                    c.velocity += linear;
+                    c.angular_velocity += angular;
+                    c.impulse += l * b.jac[0];
+                } else {
+                    c.translation += linear;
+                    c.rotation += angular;
                 }
             }
         }
-        out
     }
 }
 
-/// Solve `a x = b` in place (`a` symmetric positive definite, `k × k`,
-/// row-major, overwritten by its Cholesky factor); `false` if not SPD.
-fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
-    for j in 0..k {
-        let mut d = a[j * k + j];
-        for p in 0..j {
-            d -= a[j * k + p] * a[j * k + p];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * k + j] = d;
-        for i in j + 1..k {
-            let mut v = a[i * k + j];
-            for p in 0..j {
-                v -= a[i * k + p] * a[j * k + p];
-            }
-            a[i * k + j] = v / d;
-        }
-    }
-    for i in 0..k {
-        let mut v = b[i];
-        for p in 0..i {
-            v -= a[i * k + p] * b[p];
-        }
-        b[i] = v / a[i * k + i];
-    }
-    for i in (0..k).rev() {
-        let mut v = b[i];
-        for p in i + 1..k {
-            v -= a[p * k + i] * b[p];
-        }
-        b[i] = v / a[i * k + i];
-    }
-    true
-}
-
-/// `J v`: the row's velocity from the model's nodal velocities (scaled rows:
-/// value, `h d/ds`, `h² d²/ds²`).
-fn velocity_along(model: &dyn TubeModel, jac: &DofVector, h: f64) -> Result<f64> {
+/// `J v` over one element's position rows: the row's velocity from the
+/// model's nodal velocities (scaled rows: value, `h d/ds`, `h² d²/ds²`).
+fn velocity_along(model: &dyn TubeModel, jac: &DofVector, element: usize, h: f64) -> Result<f64> {
     let mut v = 0.0;
-    let nodes = jac.position.len() / 3;
-    for node in 0..nodes {
+    for node in element..element + 2 {
         let rows = &jac.position[3 * node..3 * node + 3];
         if rows.iter().all(|r| *r == [0.0; 3]) {
             continue;
         }
         let d = model.node_velocity(Field::Position, node)?;
-        for (k, (r, val)) in rows
-            .iter()
-            .zip([d.value, d.d1 * h, d.d2 * (h * h)])
-            .enumerate()
-        {
-            let _ = k;
+        for (r, val) in rows.iter().zip([d.value, d.d1 * h, d.d2 * (h * h)]) {
             v += r[0] * val.x + r[1] * val.y + r[2] * val.z;
         }
     }
     Ok(v)
 }
 
+#[cfg(test)]
+mod coupled_tests;
 #[cfg(test)]
 mod tests;

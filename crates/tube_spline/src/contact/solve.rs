@@ -1,0 +1,229 @@
+//! Solving the contact rows: an active-set solution of the normal rows,
+//! an exact sticking solve, and projected Gauss-Seidel for the rest.
+
+use super::Contact;
+use super::ContactSolver;
+use crate::error::{Result, TubeError};
+
+impl ContactSolver {
+    /// Projected Gauss-Seidel on `W λ = target` (normal rows `λ ≥ 0` and
+    /// `≥` the target; tangent rows within `±μ λ_n`) into `self.lambda`.
+    pub(super) fn project(&mut self, contacts: &[Contact]) -> Result<()> {
+        let m = self.rows.len();
+        self.lambda.clear();
+        self.lambda.resize(m, 0.0);
+        // Many sections on few elements make W's normal block nearly
+        // singular, where Gauss-Seidel crawls and overshoots: start from the
+        // normal rows' active-set solution (least-norm through a slightly
+        // regularised Cholesky, the rows that pull dropped until none does).
+        self.solve_normals();
+        let frictionless = self
+            .rows
+            .iter()
+            .all(|row| row.is_normal || self.lambda[row.normal] == 0.0);
+        // An exact active-set answer needs no Gauss-Seidel: every pushing
+        // contact sticks (or there is no friction), and the rows left out
+        // are satisfied.
+        if (frictionless || self.try_sticking(contacts)) && self.satisfied(contacts) {
+            return self.check_finite();
+        }
+        for _ in 0..self.iterations {
+            // Stop once a sweep changes no multiplier by more than 1e-10 of
+            // the largest (Gauss-Seidel from the normals' solution mostly
+            // settles the friction rows in a few sweeps).
+            let mut change = 0.0_f64;
+            for r in 0..m {
+                let wrr = self.w[r * m + r];
+                if wrr.is_nan() || wrr <= 0.0 {
+                    continue; // a contact on held DOFs only: nothing to move
+                }
+                let target = self.target[r];
+                if target == f64::NEG_INFINITY {
+                    continue;
+                }
+                let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
+                let mut next = self.lambda[r] + (target - reached) / wrr;
+                let row = self.rows[r];
+                if row.is_normal {
+                    next = next.max(0.0);
+                } else {
+                    let bound = contacts[row.contact].friction * self.lambda[row.normal];
+                    next = next.clamp(-bound, bound);
+                }
+                change = change.max((next - self.lambda[r]).abs());
+                self.lambda[r] = next;
+            }
+            let largest = self.lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
+            if change <= 1e-10 * largest {
+                break;
+            }
+        }
+        self.check_finite()
+    }
+
+    fn check_finite(&self) -> Result<()> {
+        if self.lambda.iter().any(|l| !l.is_finite()) {
+            return Err(TubeError::NonFinite {
+                field: "contact multipliers",
+            });
+        }
+        Ok(())
+    }
+
+    /// Every row's condition holds for the current multipliers (to 1e-9 of
+    /// the targets' scale): normals reach their targets, tangents lie in
+    /// their cones and reach their targets unless on the cone's edge.
+    fn satisfied(&self, contacts: &[Contact]) -> bool {
+        let m = self.rows.len();
+        let scale = self
+            .target
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold(0.0_f64, |a, t| a.max(t.abs()))
+            .max(f64::MIN_POSITIVE);
+        let tol = 1e-9 * scale;
+        (0..m).all(|r| {
+            let target = self.target[r];
+            if !target.is_finite() {
+                return true;
+            }
+            let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
+            let row = self.rows[r];
+            if row.is_normal {
+                self.lambda[r] >= 0.0 && reached >= target - tol
+            } else {
+                let bound = contacts[row.contact].friction * self.lambda[row.normal];
+                let inside = self.lambda[r].abs() <= bound * (1.0 + 1e-12);
+                let on_edge = self.lambda[r].abs() >= bound * (1.0 - 1e-9);
+                inside && (on_edge || (reached - target).abs() <= tol)
+            }
+        })
+    }
+
+    /// The normal rows' equalities `W_AA λ_A = target_A` on the active set
+    /// `A` (rows whose target is above what zero multipliers give), by
+    /// Cholesky with `1e-9 × mean diagonal` added; rows with a negative
+    /// multiplier leave the set (at most `m` rounds).
+    fn solve_normals(&mut self) {
+        let m = self.rows.len();
+        let mut active: Vec<usize> = (0..m)
+            .filter(|&r| {
+                self.rows[r].is_normal && self.target[r] > 0.0 && self.target[r].is_finite()
+            })
+            .filter(|&r| self.w[r * m + r] > 0.0)
+            .collect();
+        for _ in 0..m {
+            if active.is_empty() {
+                return;
+            }
+            let Some(x) = self.solve_rows(&active) else {
+                return; // leave it to Gauss-Seidel
+            };
+            if x.iter().all(|&v| v >= 0.0) {
+                for (&r, v) in active.iter().zip(x) {
+                    self.lambda[r] = v;
+                }
+                return;
+            }
+            let keep: Vec<usize> = active
+                .iter()
+                .zip(&x)
+                .filter(|(_, v)| **v >= 0.0)
+                .map(|(r, _)| *r)
+                .collect();
+            active = keep;
+        }
+    }
+
+    /// `W_RR λ_R = target_R` on the rows `R` as equalities, by Cholesky with
+    /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
+    /// sections share few elements); `None` if not positive definite.
+    fn solve_rows(&self, rows: &[usize]) -> Option<Vec<f64>> {
+        let (m, k) = (self.rows.len(), rows.len());
+        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
+        let mut a = vec![0.0; k * k];
+        for (i, &r) in rows.iter().enumerate() {
+            for (j, &c) in rows.iter().enumerate() {
+                a[i * k + j] = self.w[r * m + c];
+            }
+            a[i * k + i] += 1e-9 * mean;
+        }
+        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
+        cholesky_solve(&mut a, &mut x, k).then_some(x)
+    }
+
+    /// With friction: if every pushing contact sticks, the normal and
+    /// tangent rows of those contacts solved together as equalities are the
+    /// answer (static friction, the resting case): take it when its normals
+    /// push and its tangents lie in their cones; otherwise Gauss-Seidel
+    /// starts from the normals' solution.
+    fn try_sticking(&mut self, contacts: &[Contact]) -> bool {
+        let m = self.rows.len();
+        let rows: Vec<usize> = (0..m)
+            .filter(|&r| {
+                let row = self.rows[r];
+                self.lambda[row.normal] > 0.0 && self.target[r].is_finite()
+            })
+            .collect();
+        if rows.iter().all(|&r| self.rows[r].is_normal) {
+            return true; // no friction rows among the pushing contacts
+        }
+        let Some(x) = self.solve_rows(&rows) else {
+            return false;
+        };
+        let value = |r: usize| rows.iter().position(|&q| q == r).map(|i| x[i]);
+        let fits = rows.iter().zip(&x).all(|(&r, &v)| {
+            let row = self.rows[r];
+            if row.is_normal {
+                v >= 0.0
+            } else {
+                let n = value(row.normal).unwrap_or(0.0);
+                v.abs() <= contacts[row.contact].friction * n
+            }
+        });
+        if fits {
+            for (&r, v) in rows.iter().zip(x) {
+                self.lambda[r] = v;
+            }
+        }
+        fits
+    }
+}
+
+/// Solve `a x = b` in place (`a` symmetric positive definite, `k × k`,
+/// row-major, overwritten by its Cholesky factor); `false` if not SPD.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
+    for j in 0..k {
+        let mut d = a[j * k + j];
+        for p in 0..j {
+            d -= a[j * k + p] * a[j * k + p];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * k + j] = d;
+        for i in j + 1..k {
+            let mut v = a[i * k + j];
+            for p in 0..j {
+                v -= a[i * k + p] * a[j * k + p];
+            }
+            a[i * k + j] = v / d;
+        }
+    }
+    for i in 0..k {
+        let mut v = b[i];
+        for p in 0..i {
+            v -= a[i * k + p] * b[p];
+        }
+        b[i] = v / a[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut v = b[i];
+        for p in i + 1..k {
+            v -= a[p * k + i] * b[p];
+        }
+        b[i] = v / a[i * k + i];
+    }
+    true
+}
