@@ -505,6 +505,7 @@ impl ContactSolver {
             check_body(b)?;
             b.correction = BodyCorrection::default();
         }
+        self.active.clear();
         if contacts.is_empty() {
             return Ok(ContactReport::default());
         }
@@ -530,6 +531,7 @@ impl ContactSolver {
                 }
             }
         }
+        self.active.resize(contacts.len(), false);
         // Islands: tubes then bodies, joined by the contacts between them.
         let (nt, nb) = (tubes.len(), bodies.len());
         let mut parent = std::mem::take(&mut self.island);
@@ -568,6 +570,12 @@ impl ContactSolver {
         self.island = parent;
         self.order = order;
         result.map(|()| report)
+    }
+
+    /// Whether each contact of the last solve pushed (positive normal
+    /// multiplier in either pass), in the order given.
+    pub fn pushed(&self) -> &[bool] {
+        &self.active
     }
 
     /// Build the island's rows, Jacobians, columns and `W`.
@@ -724,8 +732,6 @@ impl ContactSolver {
             });
         }
         let mut active = std::mem::take(&mut self.active);
-        active.clear();
-        active.resize(contacts.len(), false);
         self.project(contacts)?;
         for (r, row) in self.rows.iter().enumerate() {
             if row.is_normal && self.lambda[r] > 0.0 {

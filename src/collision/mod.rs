@@ -1,0 +1,672 @@
+//! Collision (feature `collision`): the tube's cross-sections against the
+//! rapier world and against each other, resolved through the tubes' own
+//! factorisations.
+//!
+//! A [`TubeCollision`] on a tube entity makes it touch rapier colliders and
+//! the other colliding tubes. After each fixed step, in [`TubeSet::Step`],
+//! it:
+//!
+//! 1. samples `sections` cross-sections along each tube (a knob independent
+//!    of `Nelt`), each a ball of the tube's outer radius `b`;
+//! 2. asks rapier's broad phase which colliders each tube's bounding box
+//!    (swept over the step) touches, and which other tubes' boxes overlap
+//!    it: none, and that tube stops there (a scene with no colliders near
+//!    the tube costs one BVH query);
+//! 3. for each section and nearby collider: when the section moved more
+//!    than `b / 2` relative to it over the step, sweeps its ball over the
+//!    motion (parry's shape cast), so a wall it passed through or went deep
+//!    into is met on the side it came from; otherwise (or if the sweep hit
+//!    nothing) takes the overlap at the end of the step (parry's contact
+//!    query: normal and depth). Between tubes: pairs of sections closer
+//!    than the sum of their radii; with `self_collision`, sections of one
+//!    tube further apart along it than `π b`; a tube whose `inside` names
+//!    another stays within that tube's lumen (inner radius `a`: a guidewire
+//!    in a catheter) instead of touching its outside;
+//! 4. hands every contact to one [`tube_spline::contact::ContactSolver`]
+//!    solve: the tubes move out through their step matrices'
+//!    factorisations, a dynamic rapier body through its inverse mass and
+//!    inertia (it takes the reaction: its `Transform` and `Velocity` are
+//!    corrected, and it wakes up), fixed and kinematic bodies do not feel
+//!    the tube; velocities into contacts are taken out (reversed by the
+//!    restitution above 0.1 m/s), with Coulomb friction. Friction and
+//!    restitution are the tube's and the collider's (rapier's `Friction`,
+//!    `Restitution`; 0.5 and 0 without them), averaged;
+//! 5. samples the corrected tubes again ([`TubeSamples`]) and lists the
+//!    contacts in [`TubeContacts`].
+//!
+//! What it guarantees: a section whose swept ball hits a collider during
+//! the step ends the step on the near side of it (to the solver's
+//! residual), whatever the collider's thickness and the section's speed.
+//! Between sections the tube is not tested: choose `sections` so that the
+//! spacing `L / (sections - 1)` is below `b` or the obstacles' features.
+//! Tube-tube contacts are tested at the end of the step only: two tubes
+//! closing faster than about their radii per step can pass each other.
+//! A dynamic body's corrected pose is written to its `Transform` as a
+//! top-level entity's.
+
+mod tubes;
+
+use bevy::prelude::*;
+use bevy_rapier3d::parry::math::Pose;
+use bevy_rapier3d::parry::query::{ShapeCastOptions, cast_shapes, contact};
+use bevy_rapier3d::parry::shape::Ball;
+use bevy_rapier3d::prelude::{
+    Collider, CollisionGroups, Friction, QueryFilter, ReadMassProperties, ReadRapierContext,
+    Restitution, RigidBody, Sleeping, Velocity,
+};
+use nalgebra::{Quaternion, UnitQuaternion};
+use tube_spline::TubeError;
+use tube_spline::contact::{Contact, ContactBody, ContactSolver, ContactTube, Obstacle};
+
+use crate::body::{TubeBody, to_vec3, to_vector3};
+use crate::messages::TubeRejected;
+use crate::{TubeSamples, TubeSet, TubeSettings};
+use tubes::Sections;
+
+/// Make a tube collide with rapier colliders and other colliding tubes
+/// (see the module docs).
+#[derive(Component, Clone, Debug, PartialEq)]
+#[require(TubeContacts)]
+pub struct TubeCollision {
+    /// Cross-sections tested along the tube (≥ 2; default 64).
+    pub sections: usize,
+    /// The tube's Coulomb friction coefficient (≥ 0; default 0.5), averaged
+    /// with the collider's or the other tube's.
+    pub friction: f32,
+    /// The tube's coefficient of restitution (`0..=1`; default 0),
+    /// averaged with the collider's or the other tube's.
+    pub restitution: f32,
+    /// Which colliders and tubes it touches (rapier's groups; default all).
+    /// Two tubes touch when each one's memberships meet the other's filters.
+    pub groups: CollisionGroups,
+    /// Whether the tube touches itself (sections more than `π b` apart
+    /// along it; default off: it costs `sections²/2` distance tests a step).
+    pub self_collision: bool,
+    /// The tube this one runs inside (a guidewire in a catheter): kept
+    /// within that tube's lumen (its inner radius `a`, which must exceed
+    /// this tube's outer radius `b`) where it lies along it, and never
+    /// pushed by that tube's outside.
+    pub inside: Option<Entity>,
+}
+
+impl Default for TubeCollision {
+    fn default() -> Self {
+        Self {
+            sections: 64,
+            friction: 0.5,
+            restitution: 0.0,
+            groups: CollisionGroups::default(),
+            self_collision: false,
+            inside: None,
+        }
+    }
+}
+
+/// One contact of the last fixed step (world space).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TubeContactPoint {
+    /// What was touched: the collider's entity or the other tube's.
+    pub other: Entity,
+    /// Arc length of the section \[m\].
+    pub s: f32,
+    /// The section's centre before the correction \[m\].
+    pub position: Vec3,
+    /// The direction the section was pushed (the collider's outward
+    /// normal).
+    pub normal: Vec3,
+    /// How far the section's ball overlapped \[m\].
+    pub depth: f32,
+}
+
+/// The contacts of the last fixed step.
+#[derive(Component, Debug, Default)]
+pub struct TubeContacts {
+    /// The contacts found on this tube (before the correction).
+    pub points: Vec<TubeContactPoint>,
+    /// Contacts of this tube that pushed.
+    pub active: usize,
+    previous: Vec<Vec3>,
+    lumen_rejected: bool,
+}
+
+/// Resolves [`TubeCollision`] tubes against rapier and each other (added
+/// by `TubePlugin` with the `collision` feature).
+pub struct TubeCollisionPlugin;
+
+impl Plugin for TubeCollisionPlugin {
+    fn build(&self, app: &mut App) {
+        let schedule = app.world().resource::<TubeSettings>().schedule;
+        app.init_resource::<CollisionScratch>()
+            .add_systems(schedule, read_dynamic_bodies.in_set(TubeSet::Prepare))
+            .add_systems(
+                schedule,
+                collide
+                    .in_set(TubeSet::Step)
+                    .after(crate::plugin::step_bodies),
+            );
+    }
+}
+
+/// Dynamic rapier bodies need their mass and velocity read to be pushed.
+fn read_dynamic_bodies(
+    mut commands: Commands,
+    bodies: Query<(Entity, &RigidBody), Or<(Without<ReadMassProperties>, Without<Velocity>)>>,
+) {
+    for (entity, body) in &bodies {
+        if *body == RigidBody::Dynamic {
+            commands
+                .entity(entity)
+                .try_insert_if_new((ReadMassProperties::default(), Velocity::default()));
+        }
+    }
+}
+
+/// Everything the collision step reuses from one fixed step to the next.
+#[derive(Resource, Default)]
+struct CollisionScratch {
+    solver: ContactSolver,
+    tubes: Vec<Sections>,
+    found: Vec<Contact>,
+    /// For each contact: the tube it is on, the point record.
+    points: Vec<(usize, TubeContactPoint)>,
+    between: Vec<tubes::Found>,
+    bodies: Vec<ContactBody>,
+    body_entities: Vec<Entity>,
+}
+
+/// What a collider is, as the contact solve sees it.
+enum Side {
+    /// Does not feel the tube; moves like this body (COM velocity,
+    /// angular velocity, COM) if it moves.
+    Fixed(Option<(Vec3, Vec3, Vec3)>),
+    /// A dynamic body.
+    Dynamic(Entity),
+}
+
+/// Rapier bodies: read to find what a collider is, written when pushed.
+type Bodies<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static RigidBody,
+        &'static GlobalTransform,
+        Option<&'static ReadMassProperties>,
+        Option<&'static mut Velocity>,
+        Option<&'static mut Transform>,
+        Option<&'static mut Sleeping>,
+    ),
+    Without<TubeBody>,
+>;
+
+/// The rigid body a collider belongs to (itself or an ancestor).
+fn side_of(collider: Entity, bodies: &Bodies, parents: &Query<&ChildOf>) -> Side {
+    let mut e = collider;
+    loop {
+        if let Ok((kind, pose, props, velocity, ..)) = bodies.get(e) {
+            let com = pose.transform_point(props.map_or(Vec3::ZERO, |p| p.local_center_of_mass));
+            let moving = velocity.map(|v| (v.linear, v.angular, com));
+            return match kind {
+                RigidBody::Dynamic if props.is_some_and(|p| p.mass > 0.0) && velocity.is_some() => {
+                    Side::Dynamic(e)
+                }
+                RigidBody::Fixed => Side::Fixed(None),
+                _ => Side::Fixed(moving),
+            };
+        }
+        match parents.get(e) {
+            Ok(p) => e = p.parent(),
+            Err(_) => return Side::Fixed(None),
+        }
+    }
+}
+
+fn to_unit_quaternion(q: Quat) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(
+        q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+    ))
+}
+
+/// Two tubes' groups let them touch.
+fn groups_meet(a: CollisionGroups, b: CollisionGroups) -> bool {
+    a.memberships.intersects(b.filters) && b.memberships.intersects(a.filters)
+}
+
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+fn collide(
+    mut tubes: Query<(
+        Entity,
+        &TubeCollision,
+        &mut TubeContacts,
+        &mut TubeBody,
+        &GlobalTransform,
+        &mut TubeSamples,
+        Option<&crate::TubeAttachments>,
+    )>,
+    colliders: Query<(
+        &Collider,
+        &GlobalTransform,
+        Option<&Friction>,
+        Option<&Restitution>,
+    )>,
+    mut rigid: Bodies,
+    parents: Query<&ChildOf>,
+    rapier: ReadRapierContext,
+    time: Res<Time>,
+    mut scratch: ResMut<CollisionScratch>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    let Ok(ctx) = rapier.single() else {
+        return;
+    };
+    let dt = time.delta_secs();
+    let scratch = &mut *scratch;
+    scratch.found.clear();
+    scratch.points.clear();
+    scratch.bodies.clear();
+    scratch.body_entities.clear();
+    // 1. Sections of every colliding tube (slot k: the k-th tube here).
+    let mut count = 0;
+    for (entity, settings, mut contacts, body, global, _, _) in &mut tubes {
+        contacts.points.clear();
+        contacts.active = 0;
+        if scratch.tubes.len() <= count {
+            scratch.tubes.push(Sections::default());
+        }
+        let view = &mut scratch.tubes[count];
+        count += 1;
+        view.entity = None;
+        view.now.clear();
+        if body.diverged.is_some() || settings.sections < 2 {
+            continue;
+        }
+        let cfg = body.model().config();
+        let n = settings.sections;
+        view.spacing = cfg.params.length / (n - 1) as f64;
+        for i in 0..n {
+            let s = (i as f64 * view.spacing).min(cfg.params.length);
+            match body.model().position_at(s) {
+                Ok(p) => view.now.push(global.transform_point(to_vec3(p))),
+                Err(_) => break,
+            }
+        }
+        if view.now.len() != n {
+            continue;
+        }
+        if contacts.previous.len() != n {
+            contacts.previous.clone_from(&view.now);
+        }
+        view.previous.clone_from(&contacts.previous);
+        view.entity = Some(entity);
+        view.outer = cfg.params.outer_radius as f32;
+        view.inner = cfg.params.inner_radius as f32;
+        view.friction = settings.friction;
+        view.restitution = settings.restitution;
+    }
+    scratch.tubes.truncate(count);
+    // 2-3. Contacts with rapier's colliders, then between tubes.
+    for (k, (_, settings, _, _, _, _, attachments)) in tubes.iter().enumerate() {
+        let view = &scratch.tubes[k];
+        if view.entity.is_none() {
+            continue;
+        }
+        let b = view.outer;
+        let (lo, hi) = bounds(view);
+        let aabb = bevy::math::bounding::Aabb3d {
+            min: (lo - Vec3::splat(b)).into(),
+            max: (hi + Vec3::splat(b)).into(),
+        };
+        // Bodies the tube carries or is held by are not obstacles.
+        let own = |e: Entity| attachments.is_some_and(|a| a.0.iter().any(|a| a.target == e));
+        let skip = |e: Entity| !own(e);
+        let filter = QueryFilter::new().groups(settings.groups).predicate(&skip);
+        let near: Vec<Entity> =
+            ctx.with_query_pipeline(filter, |qp| qp.intersect_aabb_conservative(aabb).collect());
+        for &c in &near {
+            let Ok((collider, pose, friction, restitution)) = colliders.get(c) else {
+                continue;
+            };
+            let side = side_of(c, &rigid, &parents);
+            let (_, rot, pos) = pose.to_scale_rotation_translation();
+            let mu = 0.5 * (settings.friction + friction.map_or(0.5, |f| f.coefficient));
+            let e = 0.5 * (settings.restitution + restitution.map_or(0.0, |r| r.coefficient));
+            // The collider's motion over the step (dynamic bodies: rapier's
+            // step just moved them).
+            let (linvel, angvel, com) = match side {
+                Side::Fixed(Some(m)) => m,
+                Side::Dynamic(body) => rigid
+                    .get(body)
+                    .ok()
+                    .and_then(|(_, g, p, v, ..)| {
+                        Some((
+                            v?.linear,
+                            v?.angular,
+                            g.transform_point(p?.local_center_of_mass),
+                        ))
+                    })
+                    .unwrap_or((Vec3::ZERO, Vec3::ZERO, pos)),
+                Side::Fixed(None) => (Vec3::ZERO, Vec3::ZERO, pos),
+            };
+            let at = |p: Vec3| linvel + angvel.cross(p - com);
+            for i in 0..view.now.len() {
+                let Some((normal, depth)) =
+                    section_contact(view, i, collider, pos, rot, at(view.now[i]) * dt)
+                else {
+                    continue;
+                };
+                let p1 = view.now[i];
+                let point = p1 - normal * b;
+                let slip = (p1 - view.previous[i]) - at(point) * dt;
+                let other = match side {
+                    Side::Dynamic(body) => {
+                        let index = match scratch.body_entities.iter().position(|&x| x == body) {
+                            Some(index) => index,
+                            None => {
+                                let Some(cb) = contact_body(&rigid, body) else {
+                                    continue;
+                                };
+                                scratch.body_entities.push(body);
+                                scratch.bodies.push(cb);
+                                scratch.bodies.len() - 1
+                            }
+                        };
+                        Obstacle::Body {
+                            index,
+                            point: to_vector3(point),
+                        }
+                    }
+                    Side::Fixed(_) => Obstacle::Fixed {
+                        velocity: to_vector3(at(point)),
+                    },
+                };
+                scratch.found.push(
+                    Contact::new(view_s(view, i), to_vector3(normal), depth as f64)
+                        .on_tube(k)
+                        .with_friction(mu.max(0.0) as f64, to_vector3(slip))
+                        .with_restitution(e.clamp(0.0, 1.0) as f64)
+                        .against(other),
+                );
+                scratch.points.push((
+                    k,
+                    TubeContactPoint {
+                        other: c,
+                        s: view_s(view, i) as f32,
+                        position: p1,
+                        normal,
+                        depth,
+                    },
+                ));
+            }
+        }
+    }
+    tube_pairs(&tubes, scratch, &mut rejected);
+    if scratch.found.is_empty() {
+        for (k, (_, _, mut contacts, ..)) in tubes.iter_mut().enumerate() {
+            if scratch.tubes[k].entity.is_some() {
+                std::mem::swap(&mut contacts.previous, &mut scratch.tubes[k].now);
+            }
+        }
+        return;
+    }
+    // 4. One solve over every tube, body and obstacle (islands apart).
+    let mut involved = vec![false; scratch.tubes.len()];
+    for c in &scratch.found {
+        involved[c.tube] = true;
+        if let Obstacle::Tube { index, .. } = c.other {
+            involved[index] = true;
+        }
+    }
+    let mut rows: Vec<_> = tubes.iter_mut().collect();
+    let mut slots: Vec<usize> = Vec::new();
+    let mut models: Vec<ContactTube> = Vec::new();
+    // Contacts index tubes by slot; the solve takes only the involved ones.
+    let mut remap = vec![usize::MAX; rows.len()];
+    for (k, row) in rows.iter_mut().enumerate() {
+        if involved[k] {
+            remap[k] = models.len();
+            slots.push(k);
+            row.3.guard.inputs_changed();
+            let rotation = to_unit_quaternion(row.4.rotation());
+            models.push(ContactTube::new(row.3.model_mut()).with_rotation(rotation));
+        }
+    }
+    for c in &mut scratch.found {
+        c.tube = remap[c.tube];
+        if let Obstacle::Tube { index, .. } = &mut c.other {
+            *index = remap[*index];
+        }
+    }
+    let result = scratch
+        .solver
+        .resolve_many(&mut models, &mut scratch.bodies, &scratch.found);
+    drop(models);
+    if let Err(error) = result {
+        for &k in &slots {
+            let entity = rows[k].0;
+            tracing::error!(?entity, %error, "bevy_tube: contacts rejected");
+            rejected.write(TubeRejected {
+                entity,
+                error: error.clone(),
+            });
+        }
+    }
+    // The bodies pushed: pose about the centre of mass, velocity, awake.
+    for (body, entity) in scratch.bodies.iter().zip(&scratch.body_entities) {
+        let Ok((_, pose, Some(props), Some(mut velocity), Some(mut transform), sleeping)) =
+            rigid.get_mut(*entity)
+        else {
+            continue;
+        };
+        let com = pose.transform_point(props.local_center_of_mass);
+        let c = body.correction;
+        let (dx, dtheta) = (to_vec3(c.translation), to_vec3(c.rotation));
+        let (dv, dw) = (to_vec3(c.velocity), to_vec3(c.angular_velocity));
+        if !(dx.is_finite() && dtheta.is_finite() && dv.is_finite() && dw.is_finite()) {
+            continue;
+        }
+        let turn = Quat::from_scaled_axis(dtheta);
+        transform.translation = com + dx - turn * (com - transform.translation);
+        transform.rotation = (turn * transform.rotation).normalize();
+        velocity.linear += dv;
+        velocity.angular += dw;
+        if let Some(mut s) = sleeping {
+            s.sleeping = false;
+        }
+    }
+    // 5. Contacts listed per tube; corrected tubes sampled again.
+    for &(k, point) in &scratch.points {
+        rows[k].2.points.push(point);
+    }
+    for (&(k, _), &pushed) in scratch.points.iter().zip(scratch.solver.pushed()) {
+        rows[k].2.active += usize::from(pushed);
+    }
+    for (k, row) in rows.iter_mut().enumerate() {
+        let view = &mut scratch.tubes[k];
+        if view.entity.is_none() {
+            continue;
+        }
+        if involved[k] {
+            let (body, global, samples) = (&mut *row.3, row.4, &mut *row.5);
+            for (i, p) in view.now.iter_mut().enumerate() {
+                let s = (i as f64 * view.spacing).min(body.model().config().params.length);
+                if let Ok(q) = body.model().position_at(s) {
+                    *p = global.transform_point(to_vec3(q));
+                }
+            }
+            let mut sample = std::mem::take(&mut body.scratch);
+            body.model().sample_into(&mut sample);
+            for (out, f) in samples.current.iter_mut().zip(&sample) {
+                out.position = global.transform_point(to_vec3(f.position));
+                out.rotation = global.rotation() * crate::body::to_quat(f.frame);
+            }
+            body.scratch = sample;
+        }
+        std::mem::swap(&mut row.2.previous, &mut view.now);
+    }
+}
+
+/// Arc length of section `i` \[m\].
+fn view_s(view: &Sections, i: usize) -> f64 {
+    (i as f64 * view.spacing).min(view.spacing * (view.now.len() - 1) as f64)
+}
+
+/// The box around a tube's sections now and a step ago \[m\].
+fn bounds(view: &Sections) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in view.now.iter().chain(&view.previous) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    (lo, hi)
+}
+
+/// Section `i`'s contact with a collider at `pos`, `rot` (end of the step)
+/// that moved by `moved` over the step: `(normal, depth)`.
+fn section_contact(
+    view: &Sections,
+    i: usize,
+    collider: &Collider,
+    pos: Vec3,
+    rot: Quat,
+    moved: Vec3,
+) -> Option<(Vec3, f32)> {
+    let b = view.outer;
+    let ball = Ball::new(b);
+    let (p0, p1) = (view.previous[i], view.now[i]);
+    // Fast relative to the collider: sweep the ball over its motion first,
+    // so what it passed (or went deep into) is met on the side it came from.
+    if (p1 - p0 - moved).length() > 0.5 * b {
+        let start = Pose::from_translation(p0);
+        let cstart = Pose::from_parts(pos - moved, rot);
+        let options = ShapeCastOptions {
+            max_time_of_impact: 1.0,
+            stop_at_penetration: true,
+            compute_impact_geometry_on_penetration: true,
+            ..ShapeCastOptions::default()
+        };
+        if let Ok(Some(hit)) = cast_shapes(
+            &start,
+            p1 - p0,
+            &ball,
+            &cstart,
+            moved,
+            collider.raw.as_ref(),
+            options,
+        ) {
+            // The collider's surface point and outward normal at impact,
+            // carried to the end of the step with the collider.
+            let w = cstart.transform_point(hit.witness2) + moved;
+            let normal = rot * hit.normal2;
+            let depth = b - (p1 - w).dot(normal);
+            if depth > 0.0 {
+                return Some((normal, depth));
+            }
+        }
+    }
+    // Overlap at the end of the step.
+    let end = Pose::from_translation(p1);
+    match contact(
+        &end,
+        &ball,
+        &Pose::from_parts(pos, rot),
+        collider.raw.as_ref(),
+        0.0,
+    ) {
+        Ok(Some(k)) if k.dist < 0.0 => Some((-k.normal1, -k.dist)),
+        _ => None,
+    }
+}
+
+/// A dynamic rapier body as the contact solve sees it (world frame).
+fn contact_body(rigid: &Bodies, body: Entity) -> Option<ContactBody> {
+    let (_, pose, props, velocity, ..) = rigid.get(body).ok()?;
+    let (props, velocity) = (props?, velocity?);
+    let (_, rotation, _) = pose.to_scale_rotation_translation();
+    let inertia = crate::rapier::world_inertia(props, rotation);
+    let com = pose.transform_point(props.local_center_of_mass);
+    Some(ContactBody::new(
+        props.mass as f64,
+        inertia,
+        to_vector3(com),
+        to_vector3(velocity.linear),
+        to_vector3(velocity.angular),
+    ))
+}
+
+/// Contacts between tubes (outer walls, self-contact, lumens) into the
+/// scratch's contacts and points.
+#[allow(clippy::type_complexity)]
+fn tube_pairs(
+    tubes: &Query<(
+        Entity,
+        &TubeCollision,
+        &mut TubeContacts,
+        &mut TubeBody,
+        &GlobalTransform,
+        &mut TubeSamples,
+        Option<&crate::TubeAttachments>,
+    )>,
+    scratch: &mut CollisionScratch,
+    rejected: &mut MessageWriter<TubeRejected>,
+) {
+    let settings: Vec<(&TubeCollision, bool)> = tubes
+        .iter()
+        .map(|(_, s, c, ..)| (s, c.lumen_rejected))
+        .collect();
+    let views = &scratch.tubes;
+    scratch.between.clear();
+    let boxes: Vec<(Vec3, Vec3)> = views.iter().map(bounds).collect();
+    for a in 0..views.len() {
+        let Some(ea) = views[a].entity else { continue };
+        let sa = settings[a].0;
+        if sa.self_collision {
+            tubes::within(a, &views[a], &mut scratch.between);
+        }
+        for b in 0..views.len() {
+            let Some(eb) = views[b].entity else { continue };
+            if a == b {
+                continue;
+            }
+            let sb = settings[b].0;
+            if sa.inside == Some(eb) {
+                if views[a].outer >= views[b].inner {
+                    if !settings[a].1 {
+                        rejected.write(TubeRejected {
+                            entity: ea,
+                            error: TubeError::InvalidParameter {
+                                field: "TubeCollision::inside",
+                                value: views[a].outer as f64,
+                                reason: "the inner tube's outer radius must be below the outer tube's inner radius",
+                            },
+                        });
+                    }
+                    continue;
+                }
+                tubes::inside(a, &views[a], b, &views[b], &mut scratch.between);
+                continue;
+            }
+            if b < a || sb.inside == Some(ea) || !groups_meet(sa.groups, sb.groups) {
+                continue;
+            }
+            let reach = Vec3::splat(views[a].outer + views[b].outer);
+            let ((la, ha), (lb, hb)) = (boxes[a], boxes[b]);
+            if (la - reach).cmple(hb).all() && (lb - reach).cmple(ha).all() {
+                tubes::between(a, &views[a], b, &views[b], &mut scratch.between);
+            }
+        }
+    }
+    for f in scratch.between.drain(..) {
+        let tube = f.contact.tube;
+        let other = views[f.other].entity.unwrap_or(Entity::PLACEHOLDER);
+        scratch.found.push(f.contact);
+        scratch.points.push((
+            tube,
+            TubeContactPoint {
+                other,
+                s: f.contact.s as f32,
+                position: f.position,
+                normal: f.normal,
+                depth: f.depth,
+            },
+        ));
+    }
+}
