@@ -260,7 +260,7 @@ fn mat(q: Quat) -> Matrix3<f64> {
 }
 
 /// The body's world inertia tensor about its centre of mass.
-pub(crate) fn world_inertia(props: &ReadMassProperties, body_rotation: Quat) -> Matrix3<f64> {
+fn world_inertia(props: &ReadMassProperties, body_rotation: Quat) -> Matrix3<f64> {
     let principal = Matrix3::from_diagonal(&to_vector3(props.principal_inertia));
     let r = mat(body_rotation * props.principal_inertia_local_frame);
     r * principal * r.transpose()

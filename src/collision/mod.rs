@@ -49,10 +49,9 @@ mod tubes;
 use bevy::prelude::*;
 use bevy_rapier3d::parry::math::Pose;
 use bevy_rapier3d::parry::query::{ShapeCastOptions, cast_shapes, contact};
-use bevy_rapier3d::parry::shape::Ball;
+use bevy_rapier3d::parry::shape::{Ball, Shape};
 use bevy_rapier3d::prelude::{
-    Collider, CollisionGroups, Friction, QueryFilter, ReadMassProperties, ReadRapierContext,
-    Restitution, RigidBody, Sleeping, Velocity,
+    CollisionGroups, QueryFilter, ReadRapierContext, RigidBody, Sleeping, Velocity,
 };
 use nalgebra::{Quaternion, UnitQuaternion};
 use tube_spline::TubeError;
@@ -136,30 +135,17 @@ pub struct TubeCollisionPlugin;
 impl Plugin for TubeCollisionPlugin {
     fn build(&self, app: &mut App) {
         let schedule = app.world().resource::<TubeSettings>().schedule;
-        app.init_resource::<CollisionScratch>()
-            .add_systems(schedule, read_dynamic_bodies.in_set(TubeSet::Prepare))
-            .add_systems(
-                schedule,
-                collide
-                    .in_set(TubeSet::Step)
-                    .after(crate::plugin::step_bodies),
-            );
+        app.init_resource::<CollisionScratch>().add_systems(
+            schedule,
+            collide
+                .in_set(TubeSet::Step)
+                .after(crate::plugin::step_bodies),
+        );
     }
 }
 
-/// Dynamic rapier bodies need their mass and velocity read to be pushed.
-fn read_dynamic_bodies(
-    mut commands: Commands,
-    bodies: Query<(Entity, &RigidBody), Or<(Without<ReadMassProperties>, Without<Velocity>)>>,
-) {
-    for (entity, body) in &bodies {
-        if *body == RigidBody::Dynamic {
-            commands
-                .entity(entity)
-                .try_insert_if_new((ReadMassProperties::default(), Velocity::default()));
-        }
-    }
-}
+/// A contact's record on its tube (slot) and, between tubes, on the other.
+type ContactRecord = ((usize, TubeContactPoint), Option<(usize, TubeContactPoint)>);
 
 /// Everything the collision step reuses from one fixed step to the next.
 #[derive(Resource, Default)]
@@ -168,57 +154,26 @@ struct CollisionScratch {
     tubes: Vec<Sections>,
     found: Vec<Contact>,
     /// For each contact: the tube it is on, the point record.
-    points: Vec<(usize, TubeContactPoint)>,
+    /// For each contact: the tube it is on and its record, and the same
+    /// for the other tube of a tube-tube contact.
+    points: Vec<ContactRecord>,
     between: Vec<tubes::Found>,
     bodies: Vec<ContactBody>,
     body_entities: Vec<Entity>,
 }
 
-/// What a collider is, as the contact solve sees it.
-enum Side {
-    /// Does not feel the tube; moves like this body (COM velocity,
-    /// angular velocity, COM) if it moves.
-    Fixed(Option<(Vec3, Vec3, Vec3)>),
-    /// A dynamic body.
-    Dynamic(Entity),
-}
-
-/// Rapier bodies: read to find what a collider is, written when pushed.
+/// Rapier bodies: found from their colliders, written when pushed.
 type Bodies<'w, 's> = Query<
     'w,
     's,
     (
         &'static RigidBody,
-        &'static GlobalTransform,
-        Option<&'static ReadMassProperties>,
         Option<&'static mut Velocity>,
         Option<&'static mut Transform>,
         Option<&'static mut Sleeping>,
     ),
     Without<TubeBody>,
 >;
-
-/// The rigid body a collider belongs to (itself or an ancestor).
-fn side_of(collider: Entity, bodies: &Bodies, parents: &Query<&ChildOf>) -> Side {
-    let mut e = collider;
-    loop {
-        if let Ok((kind, pose, props, velocity, ..)) = bodies.get(e) {
-            let com = pose.transform_point(props.map_or(Vec3::ZERO, |p| p.local_center_of_mass));
-            let moving = velocity.map(|v| (v.linear, v.angular, com));
-            return match kind {
-                RigidBody::Dynamic if props.is_some_and(|p| p.mass > 0.0) && velocity.is_some() => {
-                    Side::Dynamic(e)
-                }
-                RigidBody::Fixed => Side::Fixed(None),
-                _ => Side::Fixed(moving),
-            };
-        }
-        match parents.get(e) {
-            Ok(p) => e = p.parent(),
-            Err(_) => return Side::Fixed(None),
-        }
-    }
-}
 
 fn to_unit_quaternion(q: Quat) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(
@@ -242,14 +197,8 @@ fn collide(
         &mut TubeSamples,
         Option<&crate::TubeAttachments>,
     )>,
-    colliders: Query<(
-        &Collider,
-        &GlobalTransform,
-        Option<&Friction>,
-        Option<&Restitution>,
-    )>,
     mut rigid: Bodies,
-    parents: Query<&ChildOf>,
+    mut commands: Commands,
     rapier: ReadRapierContext,
     time: Res<Time>,
     mut scratch: ResMut<CollisionScratch>,
@@ -303,6 +252,15 @@ fn collide(
         view.restitution = settings.restitution;
     }
     scratch.tubes.truncate(count);
+    // Rapier's BVH holds the moving colliders' boxes from before its step
+    // moved them: widen the query by the fastest awake body's step.
+    let lag = ctx
+        .simulation
+        .islands
+        .active_bodies()
+        .filter_map(|h| ctx.rigidbody_set.bodies.get(h))
+        .map(|rb| rb.linvel().length() * dt)
+        .fold(0.0_f32, f32::max);
     // 2-3. Contacts with rapier's colliders, then between tubes.
     for (k, (_, settings, _, _, _, _, attachments)) in tubes.iter().enumerate() {
         let view = &scratch.tubes[k];
@@ -312,8 +270,8 @@ fn collide(
         let b = view.outer;
         let (lo, hi) = bounds(view);
         let aabb = bevy::math::bounding::Aabb3d {
-            min: (lo - Vec3::splat(b)).into(),
-            max: (hi + Vec3::splat(b)).into(),
+            min: (lo - Vec3::splat(b + lag)).into(),
+            max: (hi + Vec3::splat(b + lag)).into(),
         };
         // Bodies the tube carries or is held by are not obstacles.
         let own = |e: Entity| attachments.is_some_and(|a| a.0.iter().any(|a| a.target == e));
@@ -322,50 +280,47 @@ fn collide(
         let near: Vec<Entity> =
             ctx.with_query_pipeline(filter, |qp| qp.intersect_aabb_conservative(aabb).collect());
         for &c in &near {
-            let Ok((collider, pose, friction, restitution)) = colliders.get(c) else {
+            // Rapier's own state: the pose its step just computed (the
+            // entity's `GlobalTransform` is a step behind for moving bodies),
+            // the shape, friction and restitution; dynamic bodies take the
+            // reaction, every moving body's motion over the step counts.
+            let Some(co) = ctx
+                .colliders
+                .entity2collider()
+                .get(&c)
+                .and_then(|h| ctx.colliders.colliders.get(*h))
+            else {
                 continue;
             };
-            let side = side_of(c, &rigid, &parents);
-            let (_, rot, pos) = pose.to_scale_rotation_translation();
-            let mu = 0.5 * (settings.friction + friction.map_or(0.5, |f| f.coefficient));
-            let e = 0.5 * (settings.restitution + restitution.map_or(0.0, |r| r.coefficient));
-            // The collider's motion over the step (dynamic bodies: rapier's
-            // step just moved them).
-            let (linvel, angvel, com) = match side {
-                Side::Fixed(Some(m)) => m,
-                Side::Dynamic(body) => rigid
-                    .get(body)
-                    .ok()
-                    .and_then(|(_, g, p, v, ..)| {
-                        Some((
-                            v?.linear,
-                            v?.angular,
-                            g.transform_point(p?.local_center_of_mass),
-                        ))
-                    })
-                    .unwrap_or((Vec3::ZERO, Vec3::ZERO, pos)),
-                Side::Fixed(None) => (Vec3::ZERO, Vec3::ZERO, pos),
-            };
+            let (pos, rot) = (co.position().translation, co.position().rotation);
+            let body = ctx.colliders.collider_parent(ctx.rigidbody_set, c);
+            let state = body.and_then(|e| {
+                let handle = ctx.rigidbody_set.entity2body().get(&e)?;
+                ctx.rigidbody_set.bodies.get(*handle)
+            });
+            let dynamic = body.filter(|_| state.is_some_and(|rb| rb.is_dynamic()));
+            let mu = 0.5 * (settings.friction + co.friction());
+            let e = 0.5 * (settings.restitution + co.restitution());
+            let (linvel, angvel, com) = state.map_or((Vec3::ZERO, Vec3::ZERO, pos), |rb| {
+                (rb.linvel(), rb.angvel(), rb.center_of_mass())
+            });
             let at = |p: Vec3| linvel + angvel.cross(p - com);
             for i in 0..view.now.len() {
                 let Some((normal, depth)) =
-                    section_contact(view, i, collider, pos, rot, at(view.now[i]) * dt)
+                    section_contact(view, i, co.shape(), pos, rot, at(view.now[i]) * dt)
                 else {
                     continue;
                 };
                 let p1 = view.now[i];
                 let point = p1 - normal * b;
                 let slip = (p1 - view.previous[i]) - at(point) * dt;
-                let other = match side {
-                    Side::Dynamic(body) => {
+                let other = match (dynamic, state) {
+                    (Some(body), Some(rb)) => {
                         let index = match scratch.body_entities.iter().position(|&x| x == body) {
                             Some(index) => index,
                             None => {
-                                let Some(cb) = contact_body(&rigid, body) else {
-                                    continue;
-                                };
                                 scratch.body_entities.push(body);
-                                scratch.bodies.push(cb);
+                                scratch.bodies.push(contact_body(rb));
                                 scratch.bodies.len() - 1
                             }
                         };
@@ -374,7 +329,7 @@ fn collide(
                             point: to_vector3(point),
                         }
                     }
-                    Side::Fixed(_) => Obstacle::Fixed {
+                    _ => Obstacle::Fixed {
                         velocity: to_vector3(at(point)),
                     },
                 };
@@ -386,14 +341,17 @@ fn collide(
                         .against(other),
                 );
                 scratch.points.push((
-                    k,
-                    TubeContactPoint {
-                        other: c,
-                        s: view_s(view, i) as f32,
-                        position: p1,
-                        normal,
-                        depth,
-                    },
+                    (
+                        k,
+                        TubeContactPoint {
+                            other: c,
+                            s: view_s(view, i) as f32,
+                            position: p1,
+                            normal,
+                            depth,
+                        },
+                    ),
+                    None,
                 ));
             }
         }
@@ -450,34 +408,47 @@ fn collide(
         }
     }
     // The bodies pushed: pose about the centre of mass, velocity, awake.
-    for (body, entity) in scratch.bodies.iter().zip(&scratch.body_entities) {
-        let Ok((_, pose, Some(props), Some(mut velocity), Some(mut transform), sleeping)) =
-            rigid.get_mut(*entity)
-        else {
+    for (body, &entity) in scratch.bodies.iter().zip(&scratch.body_entities) {
+        let Ok((_, velocity, transform, sleeping)) = rigid.get_mut(entity) else {
             continue;
         };
-        let com = pose.transform_point(props.local_center_of_mass);
         let c = body.correction;
         let (dx, dtheta) = (to_vec3(c.translation), to_vec3(c.rotation));
         let (dv, dw) = (to_vec3(c.velocity), to_vec3(c.angular_velocity));
         if !(dx.is_finite() && dtheta.is_finite() && dv.is_finite() && dw.is_finite()) {
             continue;
         }
-        let turn = Quat::from_scaled_axis(dtheta);
-        transform.translation = com + dx - turn * (com - transform.translation);
-        transform.rotation = (turn * transform.rotation).normalize();
-        velocity.linear += dv;
-        velocity.angular += dw;
+        let com = to_vec3(body.center);
+        if let Some(mut transform) = transform {
+            let turn = Quat::from_scaled_axis(dtheta);
+            transform.translation = com + dx - turn * (com - transform.translation);
+            transform.rotation = (turn * transform.rotation).normalize();
+        }
+        let (linear, angular) = (
+            to_vec3(body.velocity) + dv,
+            to_vec3(body.angular_velocity) + dw,
+        );
+        match velocity {
+            Some(mut v) => *v = Velocity { linear, angular },
+            None => {
+                commands
+                    .entity(entity)
+                    .try_insert(Velocity { linear, angular });
+            }
+        }
         if let Some(mut s) = sleeping {
             s.sleeping = false;
         }
     }
     // 5. Contacts listed per tube; corrected tubes sampled again.
-    for &(k, point) in &scratch.points {
-        rows[k].2.points.push(point);
-    }
-    for (&(k, _), &pushed) in scratch.points.iter().zip(scratch.solver.pushed()) {
-        rows[k].2.active += usize::from(pushed);
+    // (Near pairs between tubes that did not push are not listed.)
+    for (&(own, mirror), &pushed) in scratch.points.iter().zip(scratch.solver.pushed()) {
+        for (k, point) in std::iter::once(own).chain(mirror) {
+            if pushed || point.depth > 0.0 {
+                rows[k].2.points.push(point);
+            }
+            rows[k].2.active += usize::from(pushed);
+        }
     }
     for (k, row) in rows.iter_mut().enumerate() {
         let view = &mut scratch.tubes[k];
@@ -524,7 +495,7 @@ fn bounds(view: &Sections) -> (Vec3, Vec3) {
 fn section_contact(
     view: &Sections,
     i: usize,
-    collider: &Collider,
+    shape: &dyn Shape,
     pos: Vec3,
     rot: Quat,
     moved: Vec3,
@@ -543,15 +514,7 @@ fn section_contact(
             compute_impact_geometry_on_penetration: true,
             ..ShapeCastOptions::default()
         };
-        if let Ok(Some(hit)) = cast_shapes(
-            &start,
-            p1 - p0,
-            &ball,
-            &cstart,
-            moved,
-            collider.raw.as_ref(),
-            options,
-        ) {
+        if let Ok(Some(hit)) = cast_shapes(&start, p1 - p0, &ball, &cstart, moved, shape, options) {
             // The collider's surface point and outward normal at impact,
             // carried to the end of the step with the collider.
             let w = cstart.transform_point(hit.witness2) + moved;
@@ -564,32 +527,31 @@ fn section_contact(
     }
     // Overlap at the end of the step.
     let end = Pose::from_translation(p1);
-    match contact(
-        &end,
-        &ball,
-        &Pose::from_parts(pos, rot),
-        collider.raw.as_ref(),
-        0.0,
-    ) {
+    match contact(&end, &ball, &Pose::from_parts(pos, rot), shape, 0.0) {
         Ok(Some(k)) if k.dist < 0.0 => Some((-k.normal1, -k.dist)),
         _ => None,
     }
 }
 
-/// A dynamic rapier body as the contact solve sees it (world frame).
-fn contact_body(rigid: &Bodies, body: Entity) -> Option<ContactBody> {
-    let (_, pose, props, velocity, ..) = rigid.get(body).ok()?;
-    let (props, velocity) = (props?, velocity?);
-    let (_, rotation, _) = pose.to_scale_rotation_translation();
-    let inertia = crate::rapier::world_inertia(props, rotation);
-    let com = pose.transform_point(props.local_center_of_mass);
-    Some(ContactBody::new(
-        props.mass as f64,
-        inertia,
-        to_vector3(com),
-        to_vector3(velocity.linear),
-        to_vector3(velocity.angular),
-    ))
+/// A dynamic rapier body as the contact solve sees it (world frame):
+/// rapier's own mass properties (locked axes included in its effective
+/// inverse mass and inertia) and velocities.
+fn contact_body(rb: &bevy_rapier3d::rapier::dynamics::RigidBody) -> ContactBody {
+    let mp = rb.mass_properties();
+    let i = mp.effective_world_inv_inertia;
+    let inverse_inertia = nalgebra::Matrix3::new(
+        i.m11, i.m12, i.m13, i.m12, i.m22, i.m23, i.m13, i.m23, i.m33,
+    )
+    .cast::<f64>();
+    let inverse_mass = mp.effective_inv_mass.max_element() as f64;
+    ContactBody {
+        inverse_mass,
+        inverse_inertia,
+        center: to_vector3(mp.world_com),
+        velocity: to_vector3(rb.linvel()),
+        angular_velocity: to_vector3(rb.angvel()),
+        correction: Default::default(),
+    }
 }
 
 /// Contacts between tubes (outer walls, self-contact, lumens) into the
@@ -647,26 +609,37 @@ fn tube_pairs(
             if b < a || sb.inside == Some(ea) || !groups_meet(sa.groups, sb.groups) {
                 continue;
             }
-            let reach = Vec3::splat(views[a].outer + views[b].outer);
+            let reach = Vec3::splat(2.0 * (views[a].outer + views[b].outer));
             let ((la, ha), (lb, hb)) = (boxes[a], boxes[b]);
             if (la - reach).cmple(hb).all() && (lb - reach).cmple(ha).all() {
                 tubes::between(a, &views[a], b, &views[b], &mut scratch.between);
             }
         }
     }
+    let entity = |k: usize| views[k].entity.unwrap_or(Entity::PLACEHOLDER);
     for f in scratch.between.drain(..) {
         let tube = f.contact.tube;
-        let other = views[f.other].entity.unwrap_or(Entity::PLACEHOLDER);
+        let own = TubeContactPoint {
+            other: entity(f.other),
+            s: f.contact.s as f32,
+            position: f.position,
+            normal: f.normal,
+            depth: f.depth,
+        };
+        let mirror = match f.contact.other {
+            Obstacle::Tube { s, .. } if f.other != tube => Some((
+                f.other,
+                TubeContactPoint {
+                    other: entity(tube),
+                    s: s as f32,
+                    position: f.other_position,
+                    normal: -f.normal,
+                    depth: f.depth,
+                },
+            )),
+            _ => None,
+        };
         scratch.found.push(f.contact);
-        scratch.points.push((
-            tube,
-            TubeContactPoint {
-                other,
-                s: f.contact.s as f32,
-                position: f.position,
-                normal: f.normal,
-                depth: f.depth,
-            },
-        ));
+        scratch.points.push(((tube, own), mirror));
     }
 }

@@ -47,14 +47,18 @@ pub(super) struct Found {
     pub normal: Vec3,
     pub depth: f32,
     pub other: usize,
+    /// The other section's centre \[m\].
+    pub other_position: Vec3,
 }
 
+#[allow(clippy::too_many_arguments)] // one contact's fields, named at each call
 fn found(
     a: usize,
     sa: &Sections,
     i: usize,
     other: usize,
     s: f64,
+    q: Vec3,
     normal: Vec3,
     depth: f32,
     slip: Vec3,
@@ -71,11 +75,18 @@ fn found(
         normal,
         depth,
         other,
+        other_position: q,
     }
 }
 
+/// How near (beyond touching, as a fraction of the touching distance) a
+/// pair of sections is handed to the solve: other contacts' corrections in
+/// the same solve (a tube lifted off the ground under another) may close
+/// the gap, and the solve keeps it from closing past zero.
+const NEAR: f32 = 0.5;
+
 /// Outer wall against outer wall: each pair of sections closer than the
-/// sum of their radii (tubes `a` and `b`, `a != b`).
+/// sum of their radii, and near pairs (tubes `a` and `b`, `a != b`).
 pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut Vec<Found>) {
     let reach = sa.outer + sb.outer;
     let mu = 0.5 * (sa.friction + sb.friction);
@@ -84,7 +95,7 @@ pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mu
         for (j, q) in sb.now.iter().enumerate() {
             let d = *p - *q;
             let dist = d.length();
-            if dist < reach && dist > 0.0 {
+            if dist < reach * (1.0 + NEAR) && dist > 0.0 {
                 let slip = sa.motion(i) - sb.motion(j);
                 out.push(found(
                     a,
@@ -92,6 +103,7 @@ pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mu
                     i,
                     b,
                     sb.s(j),
+                    *q,
                     d / dist,
                     reach - dist,
                     slip,
@@ -114,7 +126,7 @@ pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
         for j in i + apart..sa.now.len() {
             let d = sa.now[i] - sa.now[j];
             let dist = d.length();
-            if dist < reach && dist > 0.0 {
+            if dist < reach * (1.0 + NEAR) && dist > 0.0 {
                 let slip = sa.motion(i) - sa.motion(j);
                 out.push(found(
                     a,
@@ -122,6 +134,7 @@ pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
                     i,
                     a,
                     sa.s(j),
+                    sa.now[j],
                     d / dist,
                     reach - dist,
                     slip,
@@ -135,7 +148,8 @@ pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
 
 /// Coaxial: the sections of tube `a` that lie along tube `b` (their
 /// nearest point on `b`'s sampled axis is not one of its ends) stay within
-/// `b`'s lumen, `|p − q| ≤ a_b − b_a`. Needs `b_a < a_b`.
+/// `b`'s lumen, `|p − q| ≤ a_b − b_a` (handed to the solve from
+/// `NEAR b_a` inside that). Needs `b_a < a_b`.
 pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut Vec<Found>) {
     let room = sb.inner - sa.outer;
     let mu = 0.5 * (sa.friction + sb.friction);
@@ -164,11 +178,23 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
         let q = sb.now[at].lerp(sb.now[at + 1], t_at);
         let d = *p - q;
         let dist = d.length();
-        if dist > room && dist > 0.0 {
+        if dist > room - NEAR * sa.outer && dist > 0.0 {
             let q_motion = sb.motion(at).lerp(sb.motion(at + 1), t_at);
             let s = ((at as f64 + t_at as f64) * sb.spacing).min(sb.spacing * (n - 1) as f64);
             let slip = sa.motion(i) - q_motion;
-            out.push(found(a, sa, i, b, s, -d / dist, dist - room, slip, mu, e));
+            out.push(found(
+                a,
+                sa,
+                i,
+                b,
+                s,
+                q,
+                -d / dist,
+                dist - room,
+                slip,
+                mu,
+                e,
+            ));
         }
     }
 }

@@ -100,38 +100,63 @@ impl ContactSolver {
         })
     }
 
-    /// The normal rows' equalities `W_AA λ_A = target_A` on the active set
-    /// `A` (rows whose target is above what zero multipliers give), by
-    /// Cholesky with `1e-9 × mean diagonal` added; rows with a negative
-    /// multiplier leave the set (at most `m` rounds).
+    /// The normal rows' active set `A`: equalities `W_AA λ_A = target_A`
+    /// by Cholesky with `1e-9 × mean diagonal` added, starting from the
+    /// rows whose target is above what zero multipliers give; rows with a
+    /// negative multiplier leave the set, rows the solution leaves violated
+    /// (near contacts that other contacts' corrections push in) join it,
+    /// until neither happens (at most `2m` rounds; what is left over is
+    /// Gauss-Seidel's).
     fn solve_normals(&mut self) {
         let m = self.rows.len();
+        let usable = |s: &Self, r: usize| {
+            s.rows[r].is_normal && s.target[r].is_finite() && s.w[r * m + r] > 0.0
+        };
+        let scale = self
+            .target
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold(0.0_f64, |a, t| a.max(t.abs()));
+        let tol = 1e-9 * scale;
         let mut active: Vec<usize> = (0..m)
-            .filter(|&r| {
-                self.rows[r].is_normal && self.target[r] > 0.0 && self.target[r].is_finite()
-            })
-            .filter(|&r| self.w[r * m + r] > 0.0)
+            .filter(|&r| usable(self, r) && self.target[r] > 0.0)
             .collect();
-        for _ in 0..m {
-            if active.is_empty() {
-                return;
+        for _ in 0..2 * m {
+            for r in 0..m {
+                if self.rows[r].is_normal {
+                    self.lambda[r] = 0.0;
+                }
             }
-            let Some(x) = self.solve_rows(&active) else {
-                return; // leave it to Gauss-Seidel
-            };
-            if x.iter().all(|&v| v >= 0.0) {
+            if !active.is_empty() {
+                let Some(x) = self.solve_rows(&active) else {
+                    return; // leave it to Gauss-Seidel
+                };
+                if x.iter().any(|&v| v < 0.0) {
+                    let keep: Vec<usize> = active
+                        .iter()
+                        .zip(&x)
+                        .filter(|(_, v)| **v >= 0.0)
+                        .map(|(r, _)| *r)
+                        .collect();
+                    active = keep;
+                    continue;
+                }
                 for (&r, v) in active.iter().zip(x) {
                     self.lambda[r] = v;
                 }
+            }
+            let before = active.len();
+            for r in 0..m {
+                if usable(self, r) && !active.contains(&r) {
+                    let reached: f64 = (0..m).map(|b| self.w[r * m + b] * self.lambda[b]).sum();
+                    if reached < self.target[r] - tol {
+                        active.push(r);
+                    }
+                }
+            }
+            if active.len() == before {
                 return;
             }
-            let keep: Vec<usize> = active
-                .iter()
-                .zip(&x)
-                .filter(|(_, v)| **v >= 0.0)
-                .map(|(r, _)| *r)
-                .collect();
-            active = keep;
         }
     }
 
