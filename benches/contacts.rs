@@ -1,7 +1,13 @@
 //! The cost of contacts per fixed step, through the ECS: a tube resting on
 //! a rapier box (its sections in contact), alone in the world and among
 //! 10 000 colliders far from it, against the same tube with no collision at
-//! all. Rapier's own step is in every run (the box, the distant colliders).
+//! all. `contacts/fixed_step` includes rapier's own step (the box, the
+//! distant colliders: rapier's broad phase over 10 000 colliders is
+//! rapier's cost); `contacts/tube_work` pauses rapier's pipeline once the
+//! scene has settled (nothing in it moves but the tube, and rapier's BVH
+//! stays as its last step left it), so what is timed is the tube's step,
+//! its contacts and Bevy's schedule: what the tube adds, and whether
+//! distant colliders change it.
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -68,19 +74,27 @@ fn scene(distant: usize, collide: bool) -> App {
 }
 
 fn contacts(c: &mut Criterion) {
-    let mut g = c.benchmark_group("contacts/fixed_step");
-    g.warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2));
-    for (name, distant, collide) in [
-        ("no_collision", 0, false),
-        ("resting", 0, true),
-        ("no_collision_10000_distant", 10_000, false),
-        ("resting_10000_distant", 10_000, true),
-    ] {
-        let mut app = scene(distant, collide);
-        g.bench_function(BenchmarkId::new(name, distant), |b| b.iter(|| app.update()));
+    for (group, pause_rapier) in [("contacts/fixed_step", false), ("contacts/tube_work", true)] {
+        let mut g = c.benchmark_group(group);
+        g.warm_up_time(Duration::from_millis(500))
+            .measurement_time(Duration::from_secs(3));
+        for (name, distant, collide) in [
+            ("no_collision", 0, false),
+            ("resting", 0, true),
+            ("no_collision_10000_distant", 10_000, false),
+            ("resting_10000_distant", 10_000, true),
+        ] {
+            let mut app = scene(distant, collide);
+            if pause_rapier {
+                let mut q = app.world_mut().query::<&mut RapierConfiguration>();
+                for mut config in q.iter_mut(app.world_mut()) {
+                    config.physics_pipeline_active = false;
+                }
+            }
+            g.bench_function(BenchmarkId::new(name, distant), |b| b.iter(|| app.update()));
+        }
+        g.finish();
     }
-    g.finish();
 }
 
 criterion_group!(benches, contacts);

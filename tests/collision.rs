@@ -209,8 +209,10 @@ fn a_tube_far_from_every_collider_finds_no_contacts() {
 fn a_tube_on_a_rapier_slope_sticks_above_tan_theta_and_slides_below() {
     // A rapier cuboid tilted by θ = 0.3 rad (tan θ = 0.309), the tube lying
     // on it along the fall line; the tube's friction and the collider's
-    // rapier `Friction` both μ (averaged: μ). μ = 0.4: it stays (1e-5 m over
-    // 0.5 s); μ = 0.2: it slides as a block, ½ g (sin θ - μ cos θ) t², to 3 %.
+    // rapier `Friction` both μ (averaged: μ). μ = 0.4: it stays (below 1e-6 m
+    // over 0.5 s: the slips it cancels are taken in f64, 1e-8 m a step being
+    // below f32's resolution here); μ = 0.2: it slides as a block,
+    // ½ g (sin θ - μ cos θ) t², to 3 %.
     let theta = 0.3_f32;
     for (mu, slides) in [(0.4_f32, false), (0.2, true)] {
         let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
@@ -256,7 +258,7 @@ fn a_tube_on_a_rapier_slope_sticks_above_tan_theta_and_slides_below() {
                 "{along} vs {expected}"
             );
         } else {
-            assert!(along.abs() < 1e-5, "stuck: {along:e}");
+            assert!(along.abs() < 1e-6, "stuck: {along:e}");
         }
     }
 }

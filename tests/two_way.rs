@@ -343,3 +343,56 @@ fn a_guidewire_in_a_clamped_catheter_stays_in_its_lumen_and_loads_it_with_its_we
     assert!(worst < a - bg + 0.01 * bg, "out of the lumen: {worst:e}");
     assert!(active > 0);
 }
+
+#[test]
+fn a_guidewire_too_thick_for_the_lumen_it_names_is_rejected_once() {
+    // b_g = 0.8 mm against a lumen of a = 0.7 mm: a typed TubeRejected the
+    // first step, not every step, and no contact between the two.
+    let mut app = common::rapier_app(1e-3, Vec3::ZERO);
+    let params = |a: f64, b: f64| TubeParams {
+        length: 0.5,
+        inner_radius: a,
+        outer_radius: b,
+        ..TubeParams::paper_benchmark()
+    };
+    let catheter = app
+        .world_mut()
+        .spawn((
+            Tube::new(params(0.0007, 0.001), 8),
+            TubeCollision::default(),
+            Transform::default(),
+        ))
+        .id();
+    let wire = app
+        .world_mut()
+        .spawn((
+            Tube::new(params(0.0, 0.0008), 8).with_supports(Vec::new()),
+            TubeCollision {
+                inside: Some(catheter),
+                ..default()
+            },
+            Transform::from_xyz(0.01, 0.0, 0.0),
+        ))
+        .id();
+    let mut told = Vec::new();
+    for _ in 0..10 {
+        app.update();
+        told.extend(
+            app.world_mut()
+                .resource_mut::<Messages<TubeRejected>>()
+                .drain()
+                .map(|m| (m.entity, m.error.to_string())),
+        );
+    }
+    eprintln!("{told:?}");
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert_eq!(told[0].0, wire);
+    assert!(told[0].1.contains("inside"), "{}", told[0].1);
+    assert!(
+        app.world()
+            .get::<TubeContacts>(wire)
+            .unwrap()
+            .points
+            .is_empty()
+    );
+}

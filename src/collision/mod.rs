@@ -125,6 +125,7 @@ pub struct TubeContacts {
     /// Contacts of this tube that pushed.
     pub active: usize,
     previous: Vec<Vec3>,
+    previous_local: Vec<nalgebra::Vector3<f64>>,
     lumen_rejected: bool,
 }
 
@@ -160,6 +161,8 @@ struct CollisionScratch {
     between: Vec<tubes::Found>,
     bodies: Vec<ContactBody>,
     body_entities: Vec<Entity>,
+    /// Tubes told this step that they do not fit the lumen they name.
+    lumen_rejected: Vec<Entity>,
 }
 
 /// Rapier bodies: found from their colliders, written when pushed.
@@ -218,6 +221,9 @@ fn collide(
     for (entity, settings, mut contacts, body, global, _, _) in &mut tubes {
         contacts.points.clear();
         contacts.active = 0;
+        if scratch.lumen_rejected.contains(&entity) {
+            contacts.lumen_rejected = true;
+        }
         if scratch.tubes.len() <= count {
             scratch.tubes.push(Sections::default());
         }
@@ -225,6 +231,7 @@ fn collide(
         count += 1;
         view.entity = None;
         view.now.clear();
+        view.local.clear();
         if body.diverged.is_some() || settings.sections < 2 {
             continue;
         }
@@ -234,17 +241,23 @@ fn collide(
         for i in 0..n {
             let s = (i as f64 * view.spacing).min(cfg.params.length);
             match body.model().position_at(s) {
-                Ok(p) => view.now.push(global.transform_point(to_vec3(p))),
+                Ok(p) => {
+                    view.local.push(p);
+                    view.now.push(global.transform_point(to_vec3(p)));
+                }
                 Err(_) => break,
             }
         }
         if view.now.len() != n {
             continue;
         }
-        if contacts.previous.len() != n {
+        if contacts.previous.len() != n || contacts.previous_local.len() != n {
             contacts.previous.clone_from(&view.now);
+            contacts.previous_local.clone_from(&view.local);
         }
         view.previous.clone_from(&contacts.previous);
+        view.local_previous.clone_from(&contacts.previous_local);
+        view.rotation = to_unit_quaternion(global.rotation());
         view.entity = Some(entity);
         view.outer = cfg.params.outer_radius as f32;
         view.inner = cfg.params.inner_radius as f32;
@@ -252,6 +265,7 @@ fn collide(
         view.restitution = settings.restitution;
     }
     scratch.tubes.truncate(count);
+    scratch.lumen_rejected.clear();
     // Rapier's BVH holds the moving colliders' boxes from before its step
     // moved them: widen the query by the fastest awake body's step.
     let lag = ctx
@@ -313,7 +327,7 @@ fn collide(
                 };
                 let p1 = view.now[i];
                 let point = p1 - normal * b;
-                let slip = (p1 - view.previous[i]) - at(point) * dt;
+                let slip = view.motion(i) - to_vector3(at(point) * dt);
                 let other = match (dynamic, state) {
                     (Some(body), Some(rb)) => {
                         let index = match scratch.body_entities.iter().position(|&x| x == body) {
@@ -336,7 +350,7 @@ fn collide(
                 scratch.found.push(
                     Contact::new(view_s(view, i), to_vector3(normal), depth as f64)
                         .on_tube(k)
-                        .with_friction(mu.max(0.0) as f64, to_vector3(slip))
+                        .with_friction(mu.max(0.0) as f64, slip)
                         .with_restitution(e.clamp(0.0, 1.0) as f64)
                         .against(other),
                 );
@@ -361,6 +375,7 @@ fn collide(
         for (k, (_, _, mut contacts, ..)) in tubes.iter_mut().enumerate() {
             if scratch.tubes[k].entity.is_some() {
                 std::mem::swap(&mut contacts.previous, &mut scratch.tubes[k].now);
+                std::mem::swap(&mut contacts.previous_local, &mut scratch.tubes[k].local);
             }
         }
         return;
@@ -457,10 +472,11 @@ fn collide(
         }
         if involved[k] {
             let (body, global, samples) = (&mut *row.3, row.4, &mut *row.5);
-            for (i, p) in view.now.iter_mut().enumerate() {
+            for (i, (p, l)) in view.now.iter_mut().zip(&mut view.local).enumerate() {
                 let s = (i as f64 * view.spacing).min(body.model().config().params.length);
                 if let Ok(q) = body.model().position_at(s) {
                     *p = global.transform_point(to_vec3(q));
+                    *l = q;
                 }
             }
             let mut sample = std::mem::take(&mut body.scratch);
@@ -472,6 +488,7 @@ fn collide(
             body.scratch = sample;
         }
         std::mem::swap(&mut row.2.previous, &mut view.now);
+        std::mem::swap(&mut row.2.previous_local, &mut view.local);
     }
 }
 
@@ -570,10 +587,18 @@ fn tube_pairs(
     scratch: &mut CollisionScratch,
     rejected: &mut MessageWriter<TubeRejected>,
 ) {
+    let pairs = tubes.iter().any(|(_, s, ..)| s.self_collision)
+        || scratch.tubes.iter().filter(|v| v.entity.is_some()).count() > 1;
+    if !pairs {
+        return;
+    }
     let settings: Vec<(&TubeCollision, bool)> = tubes
         .iter()
         .map(|(_, s, c, ..)| (s, c.lumen_rejected))
         .collect();
+    for view in scratch.tubes.iter_mut().filter(|v| v.entity.is_some()) {
+        view.index();
+    }
     let views = &scratch.tubes;
     scratch.between.clear();
     let boxes: Vec<(Vec3, Vec3)> = views.iter().map(bounds).collect();
@@ -592,6 +617,7 @@ fn tube_pairs(
             if sa.inside == Some(eb) {
                 if views[a].outer >= views[b].inner {
                     if !settings[a].1 {
+                        scratch.lumen_rejected.push(ea);
                         rejected.write(TubeRejected {
                             entity: ea,
                             error: TubeError::InvalidParameter {

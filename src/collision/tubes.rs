@@ -6,6 +6,8 @@
 use bevy::prelude::*;
 use tube_spline::contact::{Contact, Obstacle};
 
+use nalgebra::{UnitQuaternion, Vector3};
+
 use crate::body::to_vector3;
 
 /// One tube's sections this step, as the detection sees them.
@@ -17,6 +19,14 @@ pub(super) struct Sections {
     pub now: Vec<Vec3>,
     /// The same sections one step ago \[m\].
     pub previous: Vec<Vec3>,
+    /// The sections now and a step ago in the tube's own frame, in f64
+    /// \[m\]: slips of 1e-8 m a step are below f32's resolution a metre
+    /// out, and a sticking contact must cancel them.
+    pub local: Vec<Vector3<f64>>,
+    /// See `local`.
+    pub local_previous: Vec<Vector3<f64>>,
+    /// World from the tube's frame.
+    pub rotation: UnitQuaternion<f64>,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].
@@ -27,15 +37,56 @@ pub(super) struct Sections {
     pub friction: f32,
     /// Restitution of the tube.
     pub restitution: f32,
+    /// Sections sorted along `axis` (see [`Sections::index`]) and their
+    /// coordinates along it.
+    order: Vec<usize>,
+    keys: Vec<f32>,
+    axis: usize,
 }
 
 impl Sections {
+    /// Sort the sections along the longest side of their box, so
+    /// [`Sections::near`] finds the ones near a point in `O(log n + k)`.
+    pub fn index(&mut self) {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in &self.now {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let size = hi - lo;
+        self.axis = if size.x >= size.y && size.x >= size.z {
+            0
+        } else if size.y >= size.z {
+            1
+        } else {
+            2
+        };
+        let axis = self.axis;
+        self.order.clear();
+        self.order.extend(0..self.now.len());
+        let now = &self.now;
+        self.order
+            .sort_by(|&a, &b| now[a][axis].total_cmp(&now[b][axis]).then(a.cmp(&b)));
+        self.keys.clear();
+        self.keys.extend(self.order.iter().map(|&i| now[i][axis]));
+    }
+
+    /// The sections whose coordinate along the indexed axis is within `r`
+    /// of `p`'s (a superset of those within `r` of `p`).
+    fn near(&self, p: Vec3, r: f32) -> impl Iterator<Item = usize> + '_ {
+        let k = p[self.axis];
+        let lo = self.keys.partition_point(|&x| x < k - r);
+        let hi = self.keys.partition_point(|&x| x <= k + r);
+        self.order[lo..hi].iter().copied()
+    }
+
     fn s(&self, i: usize) -> f64 {
         i as f64 * self.spacing
     }
 
-    fn motion(&self, i: usize) -> Vec3 {
-        self.now[i] - self.previous[i]
+    /// Section `i`'s displacement over the step (world, f64) \[m\].
+    pub fn motion(&self, i: usize) -> Vector3<f64> {
+        self.rotation * (self.local[i] - self.local_previous[i])
     }
 }
 
@@ -61,14 +112,14 @@ fn found(
     q: Vec3,
     normal: Vec3,
     depth: f32,
-    slip: Vec3,
+    slip: Vector3<f64>,
     mu: f32,
     e: f32,
 ) -> Found {
     Found {
         contact: Contact::new(sa.s(i), to_vector3(normal), depth as f64)
             .on_tube(a)
-            .with_friction(mu.max(0.0) as f64, to_vector3(slip))
+            .with_friction(mu.max(0.0) as f64, slip)
             .with_restitution(e.clamp(0.0, 1.0) as f64)
             .against(Obstacle::Tube { index: other, s }),
         position: sa.now[i],
@@ -86,13 +137,15 @@ fn found(
 const NEAR: f32 = 0.5;
 
 /// Outer wall against outer wall: each pair of sections closer than the
-/// sum of their radii, and near pairs (tubes `a` and `b`, `a != b`).
+/// sum of their radii, and near pairs (tubes `a` and `b`, `a != b`; `b`
+/// indexed).
 pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut Vec<Found>) {
     let reach = sa.outer + sb.outer;
     let mu = 0.5 * (sa.friction + sb.friction);
     let e = 0.5 * (sa.restitution + sb.restitution);
     for (i, p) in sa.now.iter().enumerate() {
-        for (j, q) in sb.now.iter().enumerate() {
+        for j in sb.near(*p, reach * (1.0 + NEAR)) {
+            let q = &sb.now[j];
             let d = *p - *q;
             let dist = d.length();
             if dist < reach * (1.0 + NEAR) && dist > 0.0 {
@@ -117,13 +170,17 @@ pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mu
 
 /// Self-contact: sections of one tube further apart along it than `π b`
 /// (closer ones touch through the tube's own bend, not as a contact: a
-/// half turn of radius `b` is the tightest a tube of radius `b` can make).
+/// half turn of radius `b` is the tightest a tube of radius `b` can make;
+/// `a` indexed).
 pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
     let reach = 2.0 * sa.outer;
     let apart = (std::f64::consts::PI * sa.outer as f64 / sa.spacing).ceil() as usize + 1;
     let e = sa.restitution;
     for i in 0..sa.now.len() {
-        for j in i + apart..sa.now.len() {
+        for j in sa.near(sa.now[i], reach * (1.0 + NEAR)) {
+            if j < i + apart {
+                continue;
+            }
             let d = sa.now[i] - sa.now[j];
             let dist = d.length();
             if dist < reach * (1.0 + NEAR) && dist > 0.0 {
@@ -149,7 +206,9 @@ pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
 /// Coaxial: the sections of tube `a` that lie along tube `b` (their
 /// nearest point on `b`'s sampled axis is not one of its ends) stay within
 /// `b`'s lumen, `|p − q| ≤ a_b − b_a` (handed to the solve from
-/// `NEAR b_a` inside that). Needs `b_a < a_b`.
+/// `NEAR b_a` inside that). Needs `b_a < a_b` and `b` indexed; sections
+/// further than `a_b` plus the spacing from every section of `b` are not
+/// in its lumen.
 pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut Vec<Found>) {
     let room = sb.inner - sa.outer;
     let mu = 0.5 * (sa.friction + sb.friction);
@@ -158,18 +217,28 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
     if room <= 0.0 || n < 2 {
         return;
     }
+    // A section in b's lumen is within `a + spacing` of one of b's sections.
+    let reach = sb.inner + sb.spacing as f32;
     for (i, p) in sa.now.iter().enumerate() {
         // Nearest point on the polyline of b's sections.
-        let (mut best, mut at, mut t_at) = (f32::MAX, 0, 0.0_f32);
-        for k in 0..n - 1 {
-            let (q0, q1) = (sb.now[k], sb.now[k + 1]);
-            let seg = q1 - q0;
-            let t =
-                ((*p - q0).dot(seg) / seg.length_squared().max(f32::MIN_POSITIVE)).clamp(0.0, 1.0);
-            let d = (*p - (q0 + t * seg)).length_squared();
-            if d < best {
-                (best, at, t_at) = (d, k, t);
+        let (mut best, mut at, mut t_at) = (f32::MAX, usize::MAX, 0.0_f32);
+        for j in sb.near(*p, reach) {
+            if (*p - sb.now[j]).length() > reach {
+                continue;
             }
+            for k in [j.saturating_sub(1), j.min(n - 2)] {
+                let (q0, q1) = (sb.now[k], sb.now[k + 1]);
+                let seg = q1 - q0;
+                let t = ((*p - q0).dot(seg) / seg.length_squared().max(f32::MIN_POSITIVE))
+                    .clamp(0.0, 1.0);
+                let d = (*p - (q0 + t * seg)).length_squared();
+                if d < best {
+                    (best, at, t_at) = (d, k, t);
+                }
+            }
+        }
+        if at == usize::MAX {
+            continue; // nowhere near b's axis: not in its lumen
         }
         let beyond = (at == 0 && t_at <= 0.0) || (at == n - 2 && t_at >= 1.0);
         if beyond {
@@ -179,7 +248,7 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
         let d = *p - q;
         let dist = d.length();
         if dist > room - NEAR * sa.outer && dist > 0.0 {
-            let q_motion = sb.motion(at).lerp(sb.motion(at + 1), t_at);
+            let q_motion = sb.motion(at).lerp(&sb.motion(at + 1), t_at as f64);
             let s = ((at as f64 + t_at as f64) * sb.spacing).min(sb.spacing * (n - 1) as f64);
             let slip = sa.motion(i) - q_motion;
             out.push(found(
@@ -207,16 +276,22 @@ mod tests {
         let now: Vec<Vec3> = (0..n)
             .map(|i| from + dir * (i as f32 * length / (n - 1) as f32))
             .collect();
-        Sections {
+        let local: Vec<Vector3<f64>> = now.iter().map(|p| to_vector3(*p)).collect();
+        let mut s = Sections {
             entity: None,
             previous: now.clone(),
             now,
+            local_previous: local.clone(),
+            local,
             spacing: length as f64 / (n - 1) as f64,
             outer,
             inner,
             friction: 0.4,
             restitution: 0.0,
-        }
+            ..Sections::default()
+        };
+        s.index();
+        s
     }
 
     #[test]
@@ -246,6 +321,7 @@ mod tests {
                 *p = Vec3::new((100 - i) as f32 * 0.01, 0.015, 0.0);
             }
         }
+        folded.index();
         within(0, &folded, &mut out);
         assert!(!out.is_empty());
         assert!(
@@ -269,7 +345,8 @@ mod tests {
         assert_eq!(out.len(), in_lumen);
         for f in &out {
             assert!((f.depth - 0.0001).abs() < 1e-7, "{}", f.depth);
-            assert!((f.normal - Vec3::NEG_Y).length() < 1e-5);
+            // f32 positions 1 m out resolve a 0.5 mm offset to ~1e-4.
+            assert!((f.normal - Vec3::NEG_Y).length() < 1e-3);
         }
     }
 }
