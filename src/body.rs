@@ -48,7 +48,12 @@ pub struct TubeBody {
     pub(crate) guard: EnergyGuard,
     /// Scratch for the samples (sized once per build).
     pub(crate) scratch: Vec<FrameSample>,
+    /// Unique per build (a rebuilt tube's model restarts its factorisation
+    /// epochs): what caches of its factorisation are keyed by.
+    pub(crate) id: u64,
 }
+
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl TubeBody {
     pub(crate) fn new(model: BodyModel, dt: f64, substeps: u32, samples: usize) -> Self {
@@ -61,6 +66,7 @@ impl TubeBody {
             reset_requested: false,
             guard: EnergyGuard::default(),
             scratch: vec![FrameSample::default(); samples],
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 

@@ -399,7 +399,12 @@ fn collide(
             slots.push(k);
             row.3.guard.inputs_changed();
             let rotation = to_unit_quaternion(row.4.rotation());
-            models.push(ContactTube::new(row.3.model_mut()).with_rotation(rotation));
+            let key = row.3.id;
+            models.push(
+                ContactTube::new(row.3.model_mut())
+                    .with_rotation(rotation)
+                    .with_key(key),
+            );
         }
     }
     for c in &mut scratch.found {

@@ -72,6 +72,7 @@ use crate::error::{Result, TubeError, check_finite};
 use crate::model::{DofVector, TubeModel};
 use crate::params::SupportKind;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use std::collections::HashMap;
 
 mod solve;
 
@@ -186,15 +187,31 @@ pub struct ContactTube<'a> {
     pub model: &'a mut dyn TubeModel,
     /// Common frame from the model's frame.
     pub rotation: UnitQuaternion<f64>,
+    /// A stable identity across calls (an entity's bits, say): the solver
+    /// keeps each tube's compliance columns `A⁻¹ (φ(s) ⊗ e_d)` per section
+    /// `s` while the model's factorisation stays the same
+    /// ([`TubeModel::factorisation_epoch`]), so a resting tube's contacts
+    /// cost no solves after the first steps. Give every model instance its
+    /// own key (default 0; a model rebuilt in place restarts its epochs, so
+    /// it needs a new key).
+    pub key: u64,
 }
 
 impl<'a> ContactTube<'a> {
-    /// A tube whose frame is the common frame.
+    /// A tube whose frame is the common frame, key 0.
     pub fn new(model: &'a mut dyn TubeModel) -> Self {
         Self {
             model,
             rotation: UnitQuaternion::identity(),
+            key: 0,
         }
+    }
+
+    /// With a stable identity for the column cache (see
+    /// [`ContactTube::key`]).
+    pub fn with_key(mut self, key: u64) -> Self {
+        self.key = key;
+        self
     }
 
     /// With the rotation from the model's frame to the common frame.
@@ -305,6 +322,24 @@ struct BodyEnd {
     jac: [Vector3<f64>; 2],
 }
 
+/// One tube's cached compliance columns (see [`ContactTube::key`]).
+#[derive(Clone, Debug, Default)]
+struct ColumnCache {
+    key: u64,
+    epoch: u64,
+    elements: usize,
+    /// The epoch was the same at the last call: columns are worth keeping.
+    stable: bool,
+    /// Last call that used this tube.
+    used: u64,
+    /// Per section (`s` bits): the call that last used it and
+    /// `A⁻¹ (φ(s) ⊗ e_d)` for `d = x, y, z` (model frame).
+    columns: HashMap<u64, (u64, [DofVector; 3])>,
+}
+
+/// Calls an unused section's columns (or an unused tube's cache) survive.
+const CACHE_CALLS: u64 = 8;
+
 /// Resolves contacts after each step; keeps its scratch between calls.
 #[derive(Clone, Debug)]
 pub struct ContactSolver {
@@ -330,6 +365,25 @@ pub struct ContactSolver {
     island: Vec<usize>,
     order: Vec<usize>,
     applied: Vec<usize>,
+    caches: Vec<ColumnCache>,
+    /// For each tube of the current call, its cache's index.
+    cache_of: Vec<usize>,
+    call: u64,
+    /// Bumped whenever `w` is rebuilt (the factor below belongs to one).
+    w_version: u64,
+    factors: [RowFactor; 2],
+    factor_uses: u64,
+}
+
+/// The last Cholesky factor of a set of `W`'s rows.
+#[derive(Clone, Debug, Default)]
+struct RowFactor {
+    version: u64,
+    rows: Vec<usize>,
+    l: Vec<f64>,
+    ok: bool,
+    /// When it was last used (the older of the two is replaced).
+    used: u64,
 }
 
 impl Default for ContactSolver {
@@ -352,6 +406,12 @@ impl Default for ContactSolver {
             island: Vec::new(),
             order: Vec::new(),
             applied: Vec::new(),
+            caches: Vec::new(),
+            cache_of: Vec::new(),
+            call: 0,
+            w_version: 0,
+            factors: Default::default(),
+            factor_uses: 0,
         }
     }
 }
@@ -479,7 +539,9 @@ fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
 impl ContactSolver {
     /// Move `model` (just stepped) out of `contacts` (all of tube 0, against
     /// fixed obstacles, in the model's frame) and take out the velocities
-    /// into them. An empty list costs nothing.
+    /// into them. An empty list costs nothing. The solver keeps the model's
+    /// compliance columns between calls (key 0, see [`ContactTube::key`]):
+    /// use one solver per model.
     pub fn resolve(
         &mut self,
         model: &mut dyn TubeModel,
@@ -532,6 +594,7 @@ impl ContactSolver {
             }
         }
         self.active.resize(contacts.len(), false);
+        self.update_caches(tubes);
         // Islands: tubes then bodies, joined by the contacts between them.
         let (nt, nb) = (tubes.len(), bodies.len());
         let mut parent = std::mem::take(&mut self.island);
@@ -570,6 +633,56 @@ impl ContactSolver {
         self.island = parent;
         self.order = order;
         result.map(|()| report)
+    }
+
+    /// Find each tube's column cache by key; drop columns whose
+    /// factorisation changed and caches or sections unused for a while.
+    fn update_caches(&mut self, tubes: &[ContactTube<'_>]) {
+        self.call += 1;
+        let call = self.call;
+        self.caches.retain(|c| c.used + CACHE_CALLS >= call);
+        self.cache_of.clear();
+        for tube in tubes {
+            let (epoch, elements) = (
+                tube.model.factorisation_epoch(),
+                tube.model.config().elements,
+            );
+            let (index, new) = match self.caches.iter().position(|c| c.key == tube.key) {
+                Some(i) => (i, false),
+                None => {
+                    self.caches.push(ColumnCache {
+                        key: tube.key,
+                        epoch,
+                        elements,
+                        ..ColumnCache::default()
+                    });
+                    (self.caches.len() - 1, true)
+                }
+            };
+            let cache = &mut self.caches[index];
+            if cache.used == call {
+                // Two tubes of this call share a key: neither is cached.
+                cache.stable = false;
+                cache.columns.clear();
+                self.cache_of.push(usize::MAX);
+                continue;
+            }
+            if !new && cache.epoch == epoch && cache.elements == elements && cache.used + 1 >= call
+            {
+                cache.stable = true;
+                cache
+                    .columns
+                    .retain(|_, (used, _)| *used + CACHE_CALLS >= call);
+            } else {
+                // A new factorisation (or a first look): per-row solves
+                // this call, columns kept from the next one on.
+                cache.stable = false;
+                cache.columns.clear();
+                (cache.epoch, cache.elements) = (epoch, elements);
+            }
+            cache.used = call;
+            self.cache_of.push(index);
+        }
     }
 
     /// Whether each contact of the last solve pushed (positive normal
@@ -650,8 +763,49 @@ impl ContactSolver {
                         jac.position[dof] = [d.x, d.y, d.z];
                     }
                 }
-                self.cols[slot].clone_from(jac);
-                model.solve_tangent(&mut self.cols[slot]);
+                let cached = self.cache_of[tube];
+                if cached != usize::MAX && self.caches[cached].stable {
+                    let cache = &mut self.caches[cached];
+                    // Σ_d dir_d A⁻¹ (φ(s) ⊗ e_d) from the cached columns.
+                    let call = self.call;
+                    let held = &self.held[tube];
+                    let (used, cols) = cache.columns.entry(s.to_bits()).or_insert_with(|| {
+                        let unit = |d: usize| {
+                            let mut v = DofVector::zeros(cfg.elements);
+                            for (k, phi) in basis::values(xi).into_iter().enumerate() {
+                                let dof = 3 * element + k;
+                                if !held[dof] {
+                                    v.position[dof][d] = phi;
+                                }
+                            }
+                            model.solve_tangent(&mut v);
+                            v
+                        };
+                        (call, [unit(0), unit(1), unit(2)])
+                    });
+                    *used = call;
+                    let out = &mut self.cols[slot];
+                    zero_for(out, cfg.elements);
+                    for (d, col) in cols.iter().enumerate() {
+                        let w = dir[d];
+                        if w == 0.0 {
+                            continue;
+                        }
+                        for (o, c) in out.position.iter_mut().zip(&col.position) {
+                            for k in 0..3 {
+                                o[k] += w * c[k];
+                            }
+                        }
+                        for (o, c) in out.rotation.iter_mut().zip(&col.rotation) {
+                            for k in 0..3 {
+                                o[k] += w * c[k];
+                            }
+                        }
+                    }
+                } else {
+                    self.cols[slot].clone_from(jac);
+                    model.solve_tangent(&mut self.cols[slot]);
+                }
                 ends[side] = Some(TubeEnd {
                     tube,
                     element,
@@ -661,10 +815,13 @@ impl ContactSolver {
             self.ends.push(ends);
         }
         // W = J A⁻¹ Jᵀ + J_b M⁻¹ J_bᵀ over the shared tubes and bodies.
+        self.w_version += 1;
         self.w.clear();
         self.w.resize(m * m, 0.0);
+        // (Symmetric: each pair once. The cached columns make J A⁻¹ Jᵀ
+        // symmetric only to round-off; mirroring keeps W exactly so.)
         for a in 0..m {
-            for b in 0..m {
+            for b in a..m {
                 let mut w = 0.0;
                 for ea in self.ends[a].iter().flatten() {
                     for eb in self.ends[b].iter().flatten() {
@@ -681,6 +838,7 @@ impl ContactSolver {
                         + ba.jac[1].dot(&(body.inverse_inertia * bb.jac[1]));
                 }
                 self.w[a * m + b] = w;
+                self.w[b * m + a] = w;
             }
         }
         Ok(())

@@ -163,18 +163,46 @@ impl ContactSolver {
     /// `W_RR λ_R = target_R` on the rows `R` as equalities, by Cholesky with
     /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
     /// sections share few elements); `None` if not positive definite.
-    fn solve_rows(&self, rows: &[usize]) -> Option<Vec<f64>> {
+    fn solve_rows(&mut self, rows: &[usize]) -> Option<Vec<f64>> {
         let (m, k) = (self.rows.len(), rows.len());
-        let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
-        let mut a = vec![0.0; k * k];
-        for (i, &r) in rows.iter().enumerate() {
-            for (j, &c) in rows.iter().enumerate() {
-                a[i * k + j] = self.w[r * m + c];
+        // The velocity pass mostly solves on the row sets the position pass
+        // just factored (same W, same normal set, same sticking set): keep
+        // the last two factors.
+        let version = self.w_version;
+        let slot = match self
+            .factors
+            .iter()
+            .position(|f| f.version == version && f.rows == rows)
+        {
+            Some(slot) => slot,
+            None => {
+                let slot = usize::from(self.factors[0].used > self.factors[1].used);
+                let f = &mut self.factors[slot];
+                let mean = rows.iter().map(|&r| self.w[r * m + r]).sum::<f64>() / k as f64;
+                f.l.clear();
+                f.l.resize(k * k, 0.0);
+                for (i, &r) in rows.iter().enumerate() {
+                    for (j, &c) in rows.iter().enumerate() {
+                        f.l[i * k + j] = self.w[r * m + c];
+                    }
+                    f.l[i * k + i] += 1e-9 * mean;
+                }
+                f.version = version;
+                f.rows.clear();
+                f.rows.extend_from_slice(rows);
+                f.ok = cholesky(&mut f.l, k);
+                slot
             }
-            a[i * k + i] += 1e-9 * mean;
+        };
+        self.factor_uses += 1;
+        let f = &mut self.factors[slot];
+        f.used = self.factor_uses;
+        if !f.ok {
+            return None;
         }
         let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
-        cholesky_solve(&mut a, &mut x, k).then_some(x)
+        cholesky_substitute(&f.l, &mut x, k);
+        Some(x)
     }
 
     /// With friction: if every pushing contact sticks, the normal and
@@ -215,40 +243,43 @@ impl ContactSolver {
     }
 }
 
-/// Solve `a x = b` in place (`a` symmetric positive definite, `k × k`,
-/// row-major, overwritten by its Cholesky factor); `false` if not SPD.
-fn cholesky_solve(a: &mut [f64], b: &mut [f64], k: usize) -> bool {
+/// Factor `a` (symmetric positive definite, `k × k`, row-major) in place
+/// into its lower Cholesky factor; `false` if not SPD. Row slices keep the
+/// inner products contiguous (vectorised).
+fn cholesky(a: &mut [f64], k: usize) -> bool {
     for j in 0..k {
-        let mut d = a[j * k + j];
-        for p in 0..j {
-            d -= a[j * k + p] * a[j * k + p];
-        }
+        let (head, rest) = a.split_at_mut(j * k + k);
+        let row_j = &mut head[j * k..];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
-        a[j * k + j] = d;
+        row_j[j] = d;
+        let row_j = &head[j * k..j * k + j];
         for i in j + 1..k {
-            let mut v = a[i * k + j];
-            for p in 0..j {
-                v -= a[i * k + p] * a[j * k + p];
-            }
-            a[i * k + j] = v / d;
+            let row_i = &mut rest[(i - j - 1) * k..(i - j) * k];
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / d;
         }
     }
+    true
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solve `L Lᵀ x = b` in place with the factor from [`cholesky`].
+fn cholesky_substitute(l: &[f64], b: &mut [f64], k: usize) {
     for i in 0..k {
-        let mut v = b[i];
-        for p in 0..i {
-            v -= a[i * k + p] * b[p];
-        }
-        b[i] = v / a[i * k + i];
+        let v = b[i] - dot(&l[i * k..i * k + i], &b[..i]);
+        b[i] = v / l[i * k + i];
     }
     for i in (0..k).rev() {
         let mut v = b[i];
         for p in i + 1..k {
-            v -= a[p * k + i] * b[p];
+            v -= l[p * k + i] * b[p];
         }
-        b[i] = v / a[i * k + i];
+        b[i] = v / l[i * k + i];
     }
-    true
 }

@@ -267,3 +267,52 @@ fn bad_contacts_are_typed_errors_and_change_nothing() {
         ContactReport::default()
     );
 }
+
+#[test]
+fn cached_compliance_columns_give_the_per_row_solves_answer() {
+    // Two identical tubes dropped on a tilted plane (normal off every axis,
+    // so the rows mix the cached x, y, z columns): one through a solver
+    // kept across steps (its columns cached while the factorisation stays),
+    // one through a fresh solver every step (a solve per row). The same
+    // answer to round-off after 300 steps with friction: 1e-14 m (measured
+    // 8e-18; dropping one direction's column from the mix gives 6e-12).
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let n = Vector3::new(0.0, 0.1, 1.0).normalize();
+    let step = |t: &mut BeamTube, solver: &mut ContactSolver| {
+        let before = sections(t);
+        t.step().unwrap();
+        let found: Vec<Contact> = sections(t)
+            .iter()
+            .zip(&before)
+            .enumerate()
+            .filter(|(_, (p, _))| n.dot(p) < RADIUS)
+            .map(|(i, (p, q))| {
+                Contact::new(i as f64 / (SECTIONS - 1) as f64, n, RADIUS - n.dot(p))
+                    .with_friction(0.3, p - q)
+            })
+            .collect();
+        solver.resolve(t, &found).unwrap();
+    };
+    let (mut cached, mut fresh) = (free_tube(RADIUS + 0.005, g), free_tube(RADIUS + 0.005, g));
+    let mut kept = ContactSolver::default();
+    let mut touched = 0;
+    for _ in 0..300 {
+        step(&mut cached, &mut kept);
+        step(&mut fresh, &mut ContactSolver::default());
+        touched += kept.pushed().iter().filter(|&&p| p).count();
+    }
+    let worst = sections(&cached)
+        .iter()
+        .zip(&sections(&fresh))
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    eprintln!("cached against per-row columns: {worst:e} m apart ({touched} contact-steps)");
+    assert!(touched > 100, "it lay on the plane: {touched}");
+    assert!(worst < 1e-14, "{worst:e}");
+    assert!(
+        kept.caches
+            .iter()
+            .any(|c| c.stable && !c.columns.is_empty()),
+        "the cache was used"
+    );
+}
