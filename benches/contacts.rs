@@ -7,7 +7,10 @@
 //! scene has settled (nothing in it moves but the tube, and rapier's BVH
 //! stays as its last step left it), so what is timed is the tube's step,
 //! its contacts and Bevy's schedule: what the tube adds, and whether
-//! distant colliders change it.
+//! distant colliders change it; `contacts/step_phase` times only the
+//! `TubeSet::Step` phase (the tube's step and its contacts, through
+//! `TubeDiagnosticsPlugin`'s clock), rapier running: the contact work
+//! itself, without rapier's or Bevy's own costs.
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -25,6 +28,7 @@ fn scene(distant: usize, collide: bool) -> App {
         TransformPlugin,
         RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
         TubePlugin::default(),
+        bevy_tube::TubeDiagnosticsPlugin,
     ))
     .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
     .insert_resource(Time::<Fixed>::from_seconds(1e-3));
@@ -73,17 +77,20 @@ fn scene(distant: usize, collide: bool) -> App {
     app
 }
 
+/// `(name, distant colliders, the tube collides)`.
+const SCENES: [(&str, usize, bool); 4] = [
+    ("no_collision", 0, false),
+    ("resting", 0, true),
+    ("no_collision_10000_distant", 10_000, false),
+    ("resting_10000_distant", 10_000, true),
+];
+
 fn contacts(c: &mut Criterion) {
     for (group, pause_rapier) in [("contacts/fixed_step", false), ("contacts/tube_work", true)] {
         let mut g = c.benchmark_group(group);
         g.warm_up_time(Duration::from_millis(500))
             .measurement_time(Duration::from_secs(3));
-        for (name, distant, collide) in [
-            ("no_collision", 0, false),
-            ("resting", 0, true),
-            ("no_collision_10000_distant", 10_000, false),
-            ("resting_10000_distant", 10_000, true),
-        ] {
+        for (name, distant, collide) in SCENES {
             let mut app = scene(distant, collide);
             if pause_rapier {
                 let mut q = app.world_mut().query::<&mut RapierConfiguration>();
@@ -97,5 +104,36 @@ fn contacts(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, contacts);
+/// The `TubeSet::Step` phase of one fixed step, as the diagnostics clock
+/// measured it.
+fn step_phase(app: &App) -> Duration {
+    let store = app.world().resource::<bevy::diagnostic::DiagnosticsStore>();
+    let ms = store
+        .get(&bevy_tube::diagnostics::TUBE_STEP_TIME)
+        .and_then(|d| d.measurement())
+        .map_or(0.0, |m| m.value);
+    Duration::from_secs_f64(ms * 1e-3)
+}
+
+fn phase(c: &mut Criterion) {
+    let mut g = c.benchmark_group("contacts/step_phase");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for (name, distant, collide) in SCENES {
+        let mut app = scene(distant, collide);
+        g.bench_function(BenchmarkId::new(name, distant), |b| {
+            b.iter_custom(|iters| {
+                (0..iters)
+                    .map(|_| {
+                        app.update();
+                        step_phase(&app)
+                    })
+                    .sum()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, contacts, phase);
 criterion_main!(benches);

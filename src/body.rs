@@ -50,6 +50,7 @@ pub struct TubeBody {
     pub(crate) scratch: Vec<FrameSample>,
     /// Unique per build (a rebuilt tube's model restarts its factorisation
     /// epochs): what caches of its factorisation are keyed by.
+    #[cfg_attr(not(feature = "collision"), allow(dead_code))]
     pub(crate) id: u64,
 }
 

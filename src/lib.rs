@@ -32,7 +32,7 @@
 //! | set | what happens |
 //! |---|---|
 //! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, feed [`TubeInsertion`]s, drive attachments (and, feature `rapier`, lump carried bodies and take rapier's effect on them), wake touched tubes |
-//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool; then (feature `collision`) resolve contacts with rapier's colliders |
+//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool; then (feature `collision`) resolve every tube's contacts with rapier's colliders, dynamic bodies and the other tubes in one solve |
 //! | [`TubeSet::Writeback`] | reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`]; reactions on attachment targets; (feature `rapier`) carried bodies get their node's pose and velocity |
 //!
 //! Order your systems against these sets: set loads before `Prepare`, read
@@ -55,7 +55,7 @@
 //! | `render` | yes | [`TubeMesh`]: the tube's surface through Bevy's mesh and PBR pipeline (implies `asset`) | ~12 min |
 //! | `debug` | | `TubeDebugPlugin`: gizmos of nodes, frames and the rest shape | + gizmo crates |
 //! | `window` | | winit and X11, for the examples only | + winit |
-//! | `collision` | | the `collision` module: cross-sections against rapier colliders (implies `rapier`) | nothing beyond `rapier` |
+//! | `collision` | | the `collision` module: cross-sections against rapier colliders (dynamic bodies take the reaction), other tubes, a tube's own turns and a catheter's lumen (implies `rapier`) | nothing beyond `rapier` |
 //! | `rapier` | | the `rapier` module: rapier bodies as attachment targets, both ways (kinematic ones drive nodes, dynamic ones are carried by them) | + ~50 s (bevy_rapier3d) |
 //!
 //! ## FAQ
@@ -99,7 +99,9 @@
 //! node, dynamic ones are carried by it (their mass inside the tube's step).
 //! [`TubeInsertion`] feeds a tube through an entry point. With `collision`,
 //! `TubeCollision` (the `collision` module) makes its cross-sections touch rapier's
-//! colliders. Each is tested against an independent truth (README).
+//! colliders (a dynamic body hit by the tube is pushed back), other tubes, its
+//! own turns (`self_collision`) or the lumen of the tube it runs `inside` (a
+//! guidewire in a catheter). Each is tested against an independent truth (README).
 //!
 //! **Haptic rates, many tubes?** Run several fixed steps per frame (Bevy does
 //! when `Time<Fixed>` is faster than the frame rate) and put the fixed

@@ -396,3 +396,68 @@ fn a_guidewire_too_thick_for_the_lumen_it_names_is_rejected_once() {
             .is_empty()
     );
 }
+
+#[test]
+fn a_coil_wound_tighter_than_its_diameter_opens_to_it_with_self_collision() {
+    // A curved tube at rest in a helix (radius 3 cm, pitch 1.5 b: its turns
+    // overlap by b/2), no gravity. With `self_collision` its turns push
+    // apart to touching: after 0.3 s no two sections more than π b apart
+    // along it are closer than 2b (to 1 % of b) and the turns touch (within
+    // 2 % of b). Without it, they stay where they are, overlapping.
+    let b = 0.005_f32;
+    let n = 61;
+    let run = |self_collision: bool| {
+        let mut app = common::rapier_app(1e-3, Vec3::ZERO);
+        let mut material = BeamMaterial::from_poisson(1e7, 0.3, 1100.0).unwrap();
+        material.mass_damping = 20.0;
+        let coil = Tube::new(
+            TubeParams {
+                length: 0.6,
+                inner_radius: 0.0,
+                outer_radius: b as f64,
+                ..TubeParams::paper_benchmark()
+            },
+            24,
+        )
+        .with_beam(material)
+        .with_rest(bevy_tube::tube_spline::RestShape::helix(
+            nalgebra::Vector3::zeros(),
+            nalgebra::Rotation3::identity(),
+            0.03,
+            1.5 * b as f64,
+        ))
+        .with_supports(Vec::new());
+        let tube = app
+            .world_mut()
+            .spawn((
+                coil,
+                TubeCollision {
+                    sections: n,
+                    self_collision,
+                    ..default()
+                },
+                Transform::default(),
+            ))
+            .id();
+        for _ in 0..300 {
+            app.update();
+        }
+        let p = sections(&app, tube, n);
+        let apart = (std::f32::consts::PI * b / (0.6 / (n - 1) as f32)).ceil() as usize + 1;
+        let mut closest = f32::MAX;
+        for i in 0..n {
+            for j in i + apart..n {
+                closest = closest.min((p[i] - p[j]).length());
+            }
+        }
+        closest
+    };
+    let (with, without) = (run(true), run(false));
+    eprintln!(
+        "closest far-apart sections: {with:e} m with self-collision, {without:e} m without (2b = {:e})",
+        2.0 * b
+    );
+    assert!(with > 2.0 * b - 0.01 * b, "{with:e}");
+    assert!(with < 2.0 * b + 0.02 * b, "the turns touch: {with:e}");
+    assert!(without < 1.6 * b, "{without:e}");
+}

@@ -390,3 +390,79 @@ fn a_coil_squeezed_shut_stops_on_its_own_turns() {
     assert!(worst_rise <= 1e-9 * e0, "energy rose by {worst_rise:e}");
     assert!(deepest < 0.01 * B, "{deepest:e}");
 }
+
+#[test]
+fn bad_indices_bodies_and_restitutions_are_typed_errors_and_change_nothing() {
+    let mut t = steel(Vector3::zeros());
+    t.step().unwrap();
+    let before = sections(&t);
+    let body = ContactBody::new(
+        1.0,
+        Matrix3::identity(),
+        Vector3::new(0.5, 0.0, 0.03),
+        Vector3::zeros(),
+        Vector3::zeros(),
+    );
+    let good = Contact::new(0.5, Vector3::z(), 1e-3).against(Obstacle::Body {
+        index: 0,
+        point: Vector3::new(0.5, 0.0, 0.01),
+    });
+    let mut solver = ContactSolver::default();
+    let cases: Vec<(Contact, ContactBody, &str)> = vec![
+        (good.on_tube(1), body, "tube index past the tubes"),
+        (
+            good.against(Obstacle::Body {
+                index: 1,
+                point: Vector3::zeros(),
+            }),
+            body,
+            "body index past the bodies",
+        ),
+        (
+            good.against(Obstacle::Tube { index: 3, s: 0.5 }),
+            body,
+            "other tube past the tubes",
+        ),
+        (
+            good.against(Obstacle::Tube { index: 0, s: 2.0 }),
+            body,
+            "other tube's s past its L",
+        ),
+        (good.with_restitution(1.5), body, "restitution above 1"),
+        (
+            good.against(Obstacle::Fixed {
+                velocity: Vector3::new(f64::NAN, 0.0, 0.0),
+            }),
+            body,
+            "obstacle velocity NaN",
+        ),
+        (
+            good,
+            ContactBody {
+                inverse_mass: -1.0,
+                ..body
+            },
+            "negative inverse mass",
+        ),
+        (
+            good,
+            ContactBody {
+                center: Vector3::new(f64::INFINITY, 0.0, 0.0),
+                ..body
+            },
+            "body centre infinite",
+        ),
+    ];
+    for (contact, bad_body, what) in cases {
+        let mut bodies = [bad_body];
+        let mut tubes = [ContactTube::new(&mut t)];
+        let r = solver.resolve_many(&mut tubes, &mut bodies, &[contact]);
+        assert!(super::tests::rejected(&r), "{what}: {r:?}");
+        assert_eq!(
+            sections(&t),
+            before,
+            "{what}: a rejected contact moved the tube"
+        );
+        assert_eq!(bodies[0].correction, BodyCorrection::default(), "{what}");
+    }
+}

@@ -201,6 +201,16 @@ fn every_model_rests_on_the_ground_through_its_own_factorisation() {
     }
 }
 
+/// A contact solve refused with one of the typed input errors.
+pub(super) fn rejected(r: &Result<ContactReport>) -> bool {
+    matches!(
+        r,
+        Err(TubeError::InvalidParameter { .. }
+            | TubeError::NonFinite { .. }
+            | TubeError::ArcLengthOutOfRange { .. })
+    )
+}
+
 #[test]
 fn bad_contacts_are_typed_errors_and_change_nothing() {
     let mut t = free_tube(RADIUS, Vector3::zeros());
@@ -247,15 +257,7 @@ fn bad_contacts_are_typed_errors_and_change_nothing() {
         ),
     ] {
         let r = solver.resolve(&mut t, &[good, bad]);
-        assert!(
-            matches!(
-                r,
-                Err(TubeError::InvalidParameter { .. }
-                    | TubeError::NonFinite { .. }
-                    | TubeError::ArcLengthOutOfRange { .. })
-            ),
-            "{what}: {r:?}"
-        );
+        assert!(rejected(&r), "{what}: {r:?}");
         assert_eq!(
             sections(&t),
             before,
