@@ -294,7 +294,7 @@ fn off_axis(p: Vec3) -> f32 {
 fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
     // A vessel of inner radius 6 mm, a rapier trimesh built in code (rings
     // every 5 mm, 24 sides), bent through 90°; a soft rod catheter
-    // (b = 1 mm, a = 0.7 mm) fed 0.8 m into it through its inlet at
+    // (b = 1 mm, a = 0.7 mm, 1.2 m long) pushed 1 m into it through its inlet at
     // 0.2 m/s, at 1 kHz. The catheter follows the bend by its contacts with
     // the wall: no section ever lies further from the centreline than the
     // wall allows (6 mm − b) plus a tenth of b, and its tip ends up in the
@@ -334,14 +334,15 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
     ));
     let mut material = BeamMaterial::from_poisson(5e7, 0.4, 1100.0).unwrap();
     material.mass_damping = 5.0;
+    let length = 1.2;
     let catheter = Tube::new(
         TubeParams {
-            length: 1.0,
+            length,
             inner_radius: 0.0007,
             outer_radius: 0.001,
             ..TubeParams::paper_benchmark()
         },
-        20,
+        24,
     )
     .with_rod(material);
     let tube = app
@@ -354,7 +355,7 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
             },
             // A section every 1 mm (= b): nothing slips between them.
             TubeCollision {
-                sections: 1001,
+                sections: 1201,
                 friction: 0.05,
                 ..default()
             },
@@ -365,9 +366,9 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
     app.world_mut()
         .get_mut::<TubeInsertion>(tube)
         .unwrap()
-        .target = 0.8;
+        .target = 1.0;
     let mut worst = 0.0_f32;
-    for k in 0..(5 * hz as usize) {
+    for k in 0..(6 * hz as usize) {
         app.update();
         let diverged = app
             .world_mut()
@@ -381,14 +382,20 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
             .unwrap()
             .inserted()
             .unwrap() as f32;
-        for (i, p) in sections(&app, tube, 101).iter().enumerate() {
-            let s = i as f32 / 100.0;
-            if s > 1.0 - inside + 0.01 {
+        for (i, p) in sections(&app, tube, 121).iter().enumerate() {
+            let s = i as f32 / 120.0 * length as f32;
+            if s > length as f32 - inside + 0.01 {
                 worst = worst.max(off_axis(*p));
             }
         }
     }
-    let tip = sections(&app, tube, 101)[100];
+    let tip = sections(&app, tube, 121)[120];
+    let inserted = app
+        .world()
+        .get::<InsertionState>(tube)
+        .unwrap()
+        .inserted()
+        .unwrap();
     eprintln!(
         "furthest from the axis {worst:e} m (wall allows {:e}); tip at {tip}",
         radius - 0.001
@@ -397,5 +404,111 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
         worst < radius - 0.001 + 0.0001,
         "out of the vessel: {worst:e}"
     );
-    assert!(tip.y > 0.3, "the tip followed the bend: {tip}");
+    assert!((inserted - 1.0).abs() < 1e-6, "pushed 1 m in: {inserted}");
+    assert!(tip.y > 0.4, "the tip followed the bend: {tip}");
+}
+
+#[test]
+fn a_tube_rests_on_every_rapier_shape_kind_and_passes_a_filtered_one() {
+    // At 64 Hz a tube (b = 1 cm) dropped from 1 cm onto a fixed ball, a
+    // capsule across it, a convex hull, a flat heightfield and a cuboid,
+    // each with its top at y = 0 under the tube's middle, comes to rest on
+    // it: after 2 s no section is inside the shape by more than 1 % of b
+    // (parry's distance from the section's centre ≥ 0.99 b) and one touches
+    // it (≤ 1.02 b). A cuboid in a collision group the tube does not filter
+    // for is not touched: the tube falls through it.
+    use bevy_rapier3d::parry::math::Pose;
+    let b = 0.01_f32;
+    let hull: Vec<Vec3> = [-0.6_f32, 0.6]
+        .iter()
+        .flat_map(|&x| [-0.2_f32, 0.0].map(move |y| (x, y)))
+        .flat_map(|(x, y)| [-0.2_f32, 0.2].map(move |z| Vec3::new(x, y, z)))
+        .collect();
+    let shapes: Vec<(&str, Collider, Vec3)> = vec![
+        ("ball", Collider::ball(0.3), Vec3::new(0.5, -0.3, 0.0)),
+        (
+            "capsule",
+            Collider::capsule_z(0.3, 0.1),
+            Vec3::new(0.5, -0.1, 0.0),
+        ),
+        (
+            "convex hull",
+            Collider::convex_hull(&hull).unwrap(),
+            Vec3::new(0.5, 0.0, 0.0),
+        ),
+        (
+            "heightfield",
+            Collider::heightfield(vec![0.0; 9], 3, 3, Vec3::new(2.0, 1.0, 2.0)),
+            Vec3::new(0.5, 0.0, 0.0),
+        ),
+        (
+            "cuboid",
+            Collider::cuboid(1.0, 0.1, 1.0),
+            Vec3::new(0.5, -0.1, 0.0),
+        ),
+    ];
+    for (name, collider, at) in shapes {
+        let mut app = app(1.0 / 64.0, Vec3::new(0.0, -9.81, 0.0));
+        let shape = app
+            .world_mut()
+            .spawn((RigidBody::Fixed, collider, Transform::from_translation(at)))
+            .id();
+        let tube = app
+            .world_mut()
+            .spawn((
+                free_tube(1.0, 0.0, b as f64, 1e9),
+                TubeCollision {
+                    sections: 65,
+                    ..default()
+                },
+                Transform::from_xyz(0.0, b + 0.01, 0.0),
+            ))
+            .id();
+        for _ in 0..128 {
+            app.update();
+        }
+        let collider = app.world().get::<Collider>(shape).unwrap();
+        let pose = Pose::from_parts(at, Quat::IDENTITY);
+        let distances: Vec<f32> = sections(&app, tube, 65)
+            .iter()
+            .map(|p| collider.raw.distance_to_point(&pose, *p, true))
+            .collect();
+        let nearest = distances.iter().copied().fold(f32::MAX, f32::min);
+        eprintln!("{name}: nearest section centre {nearest:e} m from it (b = {b})");
+        assert!(nearest > 0.99 * b, "{name}: into it: {nearest:e}");
+        assert!(nearest < 1.02 * b, "{name}: resting on it: {nearest:e}");
+    }
+    // Filtered out: the cuboid in group 2 only, the tube in group 1 only.
+    let mut app = app(1.0 / 64.0, Vec3::new(0.0, -9.81, 0.0));
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(1.0, 0.1, 1.0),
+        CollisionGroups::new(Group::GROUP_2, Group::GROUP_2),
+        Transform::from_xyz(0.5, -0.1, 0.0),
+    ));
+    let tube = app
+        .world_mut()
+        .spawn((
+            free_tube(1.0, 0.0, b as f64, 1e9),
+            TubeCollision {
+                sections: 65,
+                groups: CollisionGroups::new(Group::GROUP_1, Group::GROUP_1),
+                ..default()
+            },
+            Transform::from_xyz(0.0, b + 0.01, 0.0),
+        ))
+        .id();
+    for _ in 0..64 {
+        app.update();
+        assert!(
+            app.world()
+                .get::<TubeContacts>(tube)
+                .unwrap()
+                .points
+                .is_empty()
+        );
+    }
+    let y = sections(&app, tube, 65)[32].y;
+    eprintln!("filtered: the tube fell to y = {y} m");
+    assert!(y < -1.0, "it fell through: {y}");
 }
