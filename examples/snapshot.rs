@@ -2,7 +2,12 @@
 //! needed (wgpu picks Mesa's lavapipe Vulkan driver from Debian's
 //! `mesa-vulkan-drivers`).
 //!
-//! `cargo run --release --example snapshot -- quickstart docs/quickstart.png [frames]`
+//! `cargo run --release --example snapshot -- quickstart docs/quickstart.png [frames] [width height]`
+//!
+//! It prints one JSON line: the scene, the image size and the wall time of
+//! a frame (one `App::update`: the simulation, the tube's mesh and the
+//! render through lavapipe) over the frames after the first ten, median
+//! and 90th percentile.
 
 use bevy::asset::RenderAssetUsages;
 use bevy::camera::RenderTarget;
@@ -33,6 +38,8 @@ fn main() {
         std::process::exit(2);
     };
     let frames: u32 = args.get(3).and_then(|f| f.parse().ok()).unwrap_or(120);
+    let width: u32 = args.get(4).and_then(|f| f.parse().ok()).unwrap_or(960);
+    let height: u32 = args.get(5).and_then(|f| f.parse().ok()).unwrap_or(540);
     let mut app = App::new();
     let plugins = DefaultPlugins
         .set(WindowPlugin {
@@ -64,16 +71,33 @@ fn main() {
             std::process::exit(2);
         }
     }
-    let mut image = Image::new_target_texture(960, 540, TextureFormat::Rgba8UnormSrgb, None);
+    let mut image = Image::new_target_texture(width, height, TextureFormat::Rgba8UnormSrgb, None);
     image.asset_usage = RenderAssetUsages::RENDER_WORLD;
     let handle = app.world_mut().resource_mut::<Assets<Image>>().add(image);
     app.insert_resource(Target(handle.clone()))
         .add_systems(PostStartup, render_to_target);
     app.finish();
     app.cleanup();
+    let mut times = Vec::with_capacity(frames as usize);
     for _ in 0..frames {
+        let start = std::time::Instant::now();
         app.update();
+        times.push(start.elapsed().as_secs_f64() * 1e3);
     }
+    // The first frames compile pipelines and upload meshes.
+    let mut steady: Vec<f64> = times.iter().skip(10).copied().collect();
+    steady.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        steady
+            .get(((steady.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+    };
+    println!(
+        "{{\"scene\":\"{name}\",\"width\":{width},\"height\":{height},\"frames\":{},\"median_frame_ms\":{:.2},\"p90_frame_ms\":{:.2}}}",
+        steady.len(),
+        at(0.5).unwrap_or(f64::NAN),
+        at(0.9).unwrap_or(f64::NAN)
+    );
     app.world_mut()
         .spawn(Screenshot::image(handle))
         .observe(save_to_disk(out.clone()));

@@ -512,3 +512,51 @@ fn a_tube_rests_on_every_rapier_shape_kind_and_passes_a_filtered_one() {
     eprintln!("filtered: the tube fell to y = {y} m");
     assert!(y < -1.0, "it fell through: {y}");
 }
+
+#[test]
+fn a_tube_across_a_rapier_slope_rolls_down_it() {
+    // Friction's torque at the section's surface through the ECS: a solid
+    // tube (b = 1 cm) lying across a rapier cuboid tilted by θ = 0.2 rad
+    // (μ = 1 on both: it cannot slip) rolls down at a rolling cylinder's
+    // ½ g sin θ / (3/2) t², to 2 % over 0.5 s at 1 kHz.
+    let theta = 0.2_f32;
+    let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
+    let tilt = Quat::from_rotation_x(theta);
+    let b = 0.01_f32;
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(1.0, 0.1, 2.0),
+        Friction::coefficient(1.0),
+        Transform::from_translation(tilt * Vec3::new(0.0, -0.1, 0.0)).with_rotation(tilt),
+    ));
+    let tube = app
+        .world_mut()
+        .spawn((
+            free_tube(0.5, 0.0, b as f64, 1e9),
+            TubeCollision {
+                sections: 17,
+                friction: 1.0,
+                ..default()
+            },
+            Transform::from_translation(tilt * Vec3::new(-0.25, b, 0.0)).with_rotation(tilt),
+        ))
+        .id();
+    for _ in 0..3 {
+        app.update();
+    }
+    let start = sections(&app, tube, 17)[8];
+    let steps = 500;
+    for _ in 0..steps {
+        app.update();
+    }
+    let end = sections(&app, tube, 17)[8];
+    // Downhill: the surface normal tilt · y leans towards +z.
+    let along = (end - start).dot(tilt * Vec3::Z);
+    let t = steps as f32 * 1e-3;
+    let expected = 0.5 * 9.81 * theta.sin() / 1.5 * t * t;
+    eprintln!("rolled {along:e} m down the slope (a rolling cylinder: {expected:e})");
+    assert!(
+        (along - expected).abs() < 0.02 * expected,
+        "{along} vs {expected}"
+    );
+}

@@ -126,6 +126,7 @@ pub struct TubeContacts {
     pub active: usize,
     previous: Vec<Vec3>,
     previous_local: Vec<nalgebra::Vector3<f64>>,
+    previous_turn: Vec<nalgebra::Vector3<f64>>,
     lumen_rejected: bool,
 }
 
@@ -232,11 +233,13 @@ fn collide(
         view.entity = None;
         view.now.clear();
         view.local.clear();
+        view.turn.clear();
         if body.diverged.is_some() || settings.sections < 2 {
             continue;
         }
         let cfg = body.model().config();
         let n = settings.sections;
+        let turns = body.model().corrects_rotation();
         view.spacing = cfg.params.length / (n - 1) as f64;
         for i in 0..n {
             let s = (i as f64 * view.spacing).min(cfg.params.length);
@@ -247,16 +250,25 @@ fn collide(
                 }
                 Err(_) => break,
             }
+            if turns {
+                view.turn
+                    .push(body.model().rotation_at(s).unwrap_or_default());
+            }
         }
         if view.now.len() != n {
             continue;
         }
-        if contacts.previous.len() != n || contacts.previous_local.len() != n {
+        if contacts.previous.len() != n
+            || contacts.previous_local.len() != n
+            || contacts.previous_turn.len() != view.turn.len()
+        {
             contacts.previous.clone_from(&view.now);
             contacts.previous_local.clone_from(&view.local);
+            contacts.previous_turn.clone_from(&view.turn);
         }
         view.previous.clone_from(&contacts.previous);
         view.local_previous.clone_from(&contacts.previous_local);
+        view.turn_previous.clone_from(&contacts.previous_turn);
         view.rotation = to_unit_quaternion(global.rotation());
         view.entity = Some(entity);
         view.outer = cfg.params.outer_radius as f32;
@@ -327,7 +339,8 @@ fn collide(
                 };
                 let p1 = view.now[i];
                 let point = p1 - normal * b;
-                let slip = view.motion(i) - to_vector3(at(point) * dt);
+                let slip =
+                    view.surface_motion(i, to_vector3(-normal * b)) - to_vector3(at(point) * dt);
                 let other = match (dynamic, state) {
                     (Some(body), Some(rb)) => {
                         let index = match scratch.body_entities.iter().position(|&x| x == body) {
@@ -376,6 +389,7 @@ fn collide(
             if scratch.tubes[k].entity.is_some() {
                 std::mem::swap(&mut contacts.previous, &mut scratch.tubes[k].now);
                 std::mem::swap(&mut contacts.previous_local, &mut scratch.tubes[k].local);
+                std::mem::swap(&mut contacts.previous_turn, &mut scratch.tubes[k].turn);
             }
         }
         return;
@@ -483,6 +497,9 @@ fn collide(
                     *p = global.transform_point(to_vec3(q));
                     *l = q;
                 }
+                if let (Some(t), Ok(r)) = (view.turn.get_mut(i), body.model().rotation_at(s)) {
+                    *t = r;
+                }
             }
             let mut sample = std::mem::take(&mut body.scratch);
             body.model().sample_into(&mut sample);
@@ -494,6 +511,7 @@ fn collide(
         }
         std::mem::swap(&mut row.2.previous, &mut view.now);
         std::mem::swap(&mut row.2.previous_local, &mut view.local);
+        std::mem::swap(&mut row.2.previous_turn, &mut view.turn);
     }
 }
 

@@ -27,6 +27,12 @@ pub(super) struct Sections {
     pub local_previous: Vec<Vector3<f64>>,
     /// World from the tube's frame.
     pub rotation: UnitQuaternion<f64>,
+    /// The sections' rotation vectors now and a step ago (tube's frame),
+    /// for models whose contacts turn them (`TubeModel::corrects_rotation`;
+    /// empty otherwise): the contact point's slip includes the turn.
+    pub turn: Vec<Vector3<f64>>,
+    /// See `turn`.
+    pub turn_previous: Vec<Vector3<f64>>,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].
@@ -84,9 +90,25 @@ impl Sections {
         i as f64 * self.spacing
     }
 
+    /// Arc length a fraction `w` along the segment from section `i` \[m\].
+    fn s_at(&self, i: usize, w: f32) -> f64 {
+        ((i as f64 + w as f64) * self.spacing).min(self.spacing * (self.now.len() - 1) as f64)
+    }
+
     /// Section `i`'s displacement over the step (world, f64) \[m\].
     pub fn motion(&self, i: usize) -> Vector3<f64> {
         self.rotation * (self.local[i] - self.local_previous[i])
+    }
+
+    /// The displacement over the step of section `i`'s material point `arm`
+    /// \[m\] (world) from its axis: its motion and, if the model's contacts
+    /// turn it, its turn `ΔΘ × arm`.
+    pub fn surface_motion(&self, i: usize, arm: Vector3<f64>) -> Vector3<f64> {
+        let turn = match (self.turn.get(i), self.turn_previous.get(i)) {
+            (Some(now), Some(before)) => (self.rotation * (now - before)).cross(&arm),
+            _ => Vector3::zeros(),
+        };
+        self.motion(i) + turn
     }
 }
 
@@ -102,14 +124,21 @@ pub(super) struct Found {
     pub other_position: Vec3,
 }
 
+/// The other side of a tube-tube contact.
+struct OtherSection {
+    tube: usize,
+    s: f64,
+    position: Vec3,
+    /// From its axis along the normal to the contact point \[m\].
+    radius: f64,
+}
+
 #[allow(clippy::too_many_arguments)] // one contact's fields, named at each call
 fn found(
     a: usize,
-    sa: &Sections,
-    i: usize,
-    other: usize,
     s: f64,
-    q: Vec3,
+    position: Vec3,
+    other: OtherSection,
     normal: Vec3,
     depth: f32,
     slip: Vector3<f64>,
@@ -117,16 +146,20 @@ fn found(
     e: f32,
 ) -> Found {
     Found {
-        contact: Contact::new(sa.s(i), to_vector3(normal), depth as f64)
+        contact: Contact::new(s, to_vector3(normal), depth as f64)
             .on_tube(a)
             .with_friction(mu.max(0.0) as f64, slip)
             .with_restitution(e.clamp(0.0, 1.0) as f64)
-            .against(Obstacle::Tube { index: other, s }),
-        position: sa.now[i],
+            .against(Obstacle::Tube {
+                index: other.tube,
+                s: other.s,
+                radius: other.radius,
+            }),
+        position,
         normal,
         depth,
-        other,
-        other_position: q,
+        other: other.tube,
+        other_position: other.position,
     }
 }
 
@@ -136,27 +169,89 @@ fn found(
 /// the gap, and the solve keeps it from closing past zero.
 const NEAR: f32 = 0.5;
 
-/// Outer wall against outer wall: each pair of sections closer than the
-/// sum of their radii, and near pairs (tubes `a` and `b`, `a != b`; `b`
-/// indexed).
+/// Outer wall against outer wall, the tubes as chains of capsules between
+/// their sections (a chain of balls is bumpy: a tube lying across another
+/// would settle between two of its balls): each pair of segments whose
+/// closest points are nearer than the sum of the radii, or near that
+/// (tubes `a` and `b`, `a != b`; `b` indexed).
 pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut Vec<Found>) {
+    segment_pairs(a, sa, b, sb, None, out);
+}
+
+/// Self-contact: segments of one tube further apart along it than `π b`
+/// (closer ones touch through the tube's own bend, not as a contact: a
+/// half turn of radius `b` is the tightest a tube of radius `b` can make;
+/// `a` indexed).
+pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
+    let apart = std::f64::consts::PI * sa.outer as f64 + sa.spacing;
+    segment_pairs(a, sa, a, sa, Some(apart), out);
+}
+
+/// The capsule-capsule contacts of [`between`] and [`within`] (`apart`:
+/// the same tube, segments at least that far apart along it \[m\]).
+fn segment_pairs(
+    a: usize,
+    sa: &Sections,
+    b: usize,
+    sb: &Sections,
+    apart: Option<f64>,
+    out: &mut Vec<Found>,
+) {
+    let (na, nb) = (sa.now.len(), sb.now.len());
+    if na < 2 || nb < 2 {
+        return;
+    }
     let reach = sa.outer + sb.outer;
+    let near = reach * (1.0 + NEAR);
+    let pad = near + 0.5 * (sa.spacing + sb.spacing) as f32;
     let mu = 0.5 * (sa.friction + sb.friction);
     let e = 0.5 * (sa.restitution + sb.restitution);
-    for (i, p) in sa.now.iter().enumerate() {
-        for j in sb.near(*p, reach * (1.0 + NEAR)) {
-            let q = &sb.now[j];
-            let d = *p - *q;
-            let dist = d.length();
-            if dist < reach * (1.0 + NEAR) && dist > 0.0 {
-                let slip = sa.motion(i) - sb.motion(j);
+    let mut seen: Vec<usize> = Vec::new();
+    for i in 0..na - 1 {
+        let (p0, p1) = (sa.now[i], sa.now[i + 1]);
+        seen.clear();
+        for j in sb.near(0.5 * (p0 + p1), pad) {
+            for k in [j.saturating_sub(1), j.min(nb - 2)] {
+                if seen.contains(&k) {
+                    continue;
+                }
+                seen.push(k);
+                if let Some(apart) = apart
+                    && (k <= i || (k - i) as f64 * sa.spacing < apart)
+                {
+                    continue;
+                }
+                let (q0, q1) = (sb.now[k], sb.now[k + 1]);
+                let (u, v) = closest_on_segments(p0, p1, q0, q1);
+                // A closest point at a shared section is the next
+                // segment's too: count it there.
+                if (u >= 1.0 && i + 2 < na) || (v >= 1.0 && k + 2 < nb) {
+                    continue;
+                }
+                let (p, q) = (p0.lerp(p1, u), q0.lerp(q1, v));
+                let d = p - q;
+                let dist = d.length();
+                if dist >= near || dist <= 0.0 {
+                    continue;
+                }
+                let n = to_vector3(d / dist);
+                let along = |t: &Sections, i: usize, w: f32, arm: Vector3<f64>| {
+                    t.surface_motion(i, arm)
+                        .lerp(&t.surface_motion(i + 1, arm), w as f64)
+                };
+                let slip =
+                    along(sa, i, u, -n * sa.outer as f64) - along(sb, k, v, n * sb.outer as f64);
+                let other = OtherSection {
+                    tube: b,
+                    s: sb.s_at(k, v),
+                    position: q,
+                    radius: sb.outer as f64,
+                };
                 out.push(found(
                     a,
-                    sa,
-                    i,
-                    b,
-                    sb.s(j),
-                    *q,
+                    sa.s_at(i, u),
+                    p,
+                    other,
                     d / dist,
                     reach - dist,
                     slip,
@@ -168,39 +263,39 @@ pub(super) fn between(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mu
     }
 }
 
-/// Self-contact: sections of one tube further apart along it than `π b`
-/// (closer ones touch through the tube's own bend, not as a contact: a
-/// half turn of radius `b` is the tightest a tube of radius `b` can make;
-/// `a` indexed).
-pub(super) fn within(a: usize, sa: &Sections, out: &mut Vec<Found>) {
-    let reach = 2.0 * sa.outer;
-    let apart = (std::f64::consts::PI * sa.outer as f64 / sa.spacing).ceil() as usize + 1;
-    let e = sa.restitution;
-    for i in 0..sa.now.len() {
-        for j in sa.near(sa.now[i], reach * (1.0 + NEAR)) {
-            if j < i + apart {
-                continue;
-            }
-            let d = sa.now[i] - sa.now[j];
-            let dist = d.length();
-            if dist < reach * (1.0 + NEAR) && dist > 0.0 {
-                let slip = sa.motion(i) - sa.motion(j);
-                out.push(found(
-                    a,
-                    sa,
-                    i,
-                    a,
-                    sa.s(j),
-                    sa.now[j],
-                    d / dist,
-                    reach - dist,
-                    slip,
-                    sa.friction,
-                    e,
-                ));
-            }
-        }
+/// The parameters `(u, v)` in `[0, 1]²` of the closest points of the
+/// segments `p0 p1` and `q0 q1` (Ericson, *Real-Time Collision Detection*,
+/// 5.1.9).
+fn closest_on_segments(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> (f32, f32) {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.length_squared(), d2.length_squared(), d2.dot(r));
+    let tiny = f32::EPSILON;
+    if a <= tiny && e <= tiny {
+        return (0.0, 0.0);
     }
+    if a <= tiny {
+        return (0.0, (f / e).clamp(0.0, 1.0));
+    }
+    let c = d1.dot(r);
+    if e <= tiny {
+        return ((-c / a).clamp(0.0, 1.0), 0.0);
+    }
+    let b = d1.dot(d2);
+    let denom = a * e - b * b;
+    let mut u = if denom > tiny * a * e {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut v = (b * u + f) / e;
+    if v < 0.0 {
+        v = 0.0;
+        u = (-c / a).clamp(0.0, 1.0);
+    } else if v > 1.0 {
+        v = 1.0;
+        u = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (u, v)
 }
 
 /// Coaxial: the sections of tube `a` that lie along tube `b` (their
@@ -248,16 +343,26 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
         let d = *p - q;
         let dist = d.length();
         if dist > room - NEAR * sa.outer && dist > 0.0 {
-            let q_motion = sb.motion(at).lerp(&sb.motion(at + 1), t_at as f64);
+            // The lumen's wall point: a_b from b's axis, away from the
+            // normal (which points to b's axis).
+            let nrm = to_vector3(-d / dist);
+            let wall = -nrm * sb.inner as f64;
+            let q_motion = sb
+                .surface_motion(at, wall)
+                .lerp(&sb.surface_motion(at + 1, wall), t_at as f64);
             let s = ((at as f64 + t_at as f64) * sb.spacing).min(sb.spacing * (n - 1) as f64);
-            let slip = sa.motion(i) - q_motion;
+            let slip = sa.surface_motion(i, -nrm * sa.outer as f64) - q_motion;
+            let other = OtherSection {
+                tube: b,
+                s,
+                position: q,
+                radius: -(sb.inner as f64),
+            };
             out.push(found(
                 a,
-                sa,
-                i,
-                b,
-                s,
-                q,
+                sa.s(i),
+                sa.now[i],
+                other,
                 -d / dist,
                 dist - room,
                 slip,
@@ -277,6 +382,7 @@ mod tests {
             .map(|i| from + dir * (i as f32 * length / (n - 1) as f32))
             .collect();
         let local: Vec<Vector3<f64>> = now.iter().map(|p| to_vector3(*p)).collect();
+        // (No turns: the slips are the axis' motions.)
         let mut s = Sections {
             entity: None,
             previous: now.clone(),
@@ -305,7 +411,31 @@ mod tests {
         assert!((f.depth - 0.005).abs() < 1e-6, "{}", f.depth);
         assert!((f.normal - Vec3::NEG_Z).length() < 1e-6, "a is pushed down");
         assert_eq!(f.contact.s, 0.5);
-        assert_eq!(f.contact.other, Obstacle::Tube { index: 1, s: 0.5 });
+        assert_eq!(
+            f.contact.other,
+            Obstacle::Tube {
+                index: 1,
+                s: 0.5,
+                radius: 0.01_f32 as f64
+            }
+        );
+    }
+
+    #[test]
+    fn tubes_crossing_between_sections_touch_as_capsules_without_bumps() {
+        // b crosses a at x = 0.55, halfway between a's sections 0.1 apart:
+        // the capsules meet there, as deep as at a section.
+        let a = straight(Vec3::ZERO, Vec3::X, 11, 1.0, 0.01, 0.0);
+        let b = straight(Vec3::new(0.55, -0.5, 0.015), Vec3::Y, 11, 1.0, 0.01, 0.0);
+        let mut out = Vec::new();
+        between(0, &a, 1, &b, &mut out);
+        assert_eq!(out.len(), 1);
+        assert!((out[0].depth - 0.005).abs() < 1e-6, "{}", out[0].depth);
+        assert!(
+            (out[0].contact.s - 0.55).abs() < 1e-6,
+            "{}",
+            out[0].contact.s
+        );
     }
 
     #[test]

@@ -381,6 +381,14 @@ pub trait TubeModel: Send + Sync {
     /// again (a mass solve).
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()>;
 
+    /// Whether [`TubeModel::correct_state`] applies the rotation rows
+    /// (the linear models: friction at a contact turns the section, so a
+    /// tube rolls) or leaves them (the rod, whose directors follow its
+    /// axis: its contacts push and rub, never turn it).
+    fn corrects_rotation(&self) -> bool {
+        true
+    }
+
     /// Replace the supports, keeping the state: a node held before keeps its
     /// targets, a newly held one holds where it is (its targets are its
     /// current DOFs; prescribe to move it). Refactors once. This is how an

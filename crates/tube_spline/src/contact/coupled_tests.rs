@@ -253,6 +253,7 @@ fn two_crossing_tubes_collide_conserving_momentum_and_neither_passes() {
                             .against(Obstacle::Tube {
                                 index: 1,
                                 s: s_of(j, SECTIONS, 1.0),
+                                radius: B,
                             }),
                     );
                 }
@@ -359,7 +360,11 @@ fn a_coil_squeezed_shut_stops_on_its_own_turns() {
                     found.push(
                         Contact::new(s(i), d.normalize(), 2.0 * B - d.norm())
                             .with_friction(0.2, slip)
-                            .against(Obstacle::Tube { index: 0, s: s(j) }),
+                            .against(Obstacle::Tube {
+                                index: 0,
+                                s: s(j),
+                                radius: B,
+                            }),
                     );
                 }
             }
@@ -419,12 +424,20 @@ fn bad_indices_bodies_and_restitutions_are_typed_errors_and_change_nothing() {
             "body index past the bodies",
         ),
         (
-            good.against(Obstacle::Tube { index: 3, s: 0.5 }),
+            good.against(Obstacle::Tube {
+                index: 3,
+                s: 0.5,
+                radius: B,
+            }),
             body,
             "other tube past the tubes",
         ),
         (
-            good.against(Obstacle::Tube { index: 0, s: 2.0 }),
+            good.against(Obstacle::Tube {
+                index: 0,
+                s: 2.0,
+                radius: B,
+            }),
             body,
             "other tube's s past its L",
         ),

@@ -16,7 +16,12 @@
 //! 1. **Compliance.** A contact row is `J = φ(s) ⊗ n` on the tube's position
 //!    DOFs (`φ` the element's quintic Hermite basis at `s`), minus the same
 //!    for the other side when it is a tube, minus `[n, r × n]` on the
-//!    velocity of a rigid body touched at lever arm `r`. Its compliance is
+//!    velocity of a rigid body touched at lever arm `r`. A friction row
+//!    (direction `t`) acts at the section's surface, `r = −b n` from its
+//!    axis, so it also has `φ(s) ⊗ (r × t)` on the rotation DOFs (the F and G
+//!    blocks both): friction turns the section, and a tube lying across a
+//!    slope rolls (in the models whose rotation field the correction turns,
+//!    [`TubeModel::corrects_rotation`]; the rod's contacts push and rub). Its compliance is
 //!    `W = J A⁻¹ Jᵀ`: for each tube the columns `A⁻¹ Jᵀ` come from the
 //!    model's *current* factorisation ([`TubeModel::solve_tangent`], the step
 //!    matrix `A` it already has: no refactorisation, any model), for a body
@@ -101,6 +106,11 @@ pub enum Obstacle {
         index: usize,
         /// Arc length of its section \[m\].
         s: f64,
+        /// Where on its cross-section the contact is: `radius` \[m\] from
+        /// its axis along the contact's normal (its outer radius `b` for its
+        /// outer wall, minus its inner radius `a` for its lumen's wall), the
+        /// lever arm of friction's torque on it.
+        radius: f64,
     },
 }
 
@@ -127,8 +137,11 @@ pub struct Contact {
     pub depth: f64,
     /// Coulomb friction coefficient `μ ≥ 0`.
     pub friction: f64,
-    /// The section's displacement over the step relative to the other side
-    /// \[m\] (its slip, cancelled while it sticks).
+    /// The displacement over the step of the section's contact point (on
+    /// its surface, `b` from the axis against `normal`: the axis' motion
+    /// plus the section's turn `ΔΘ × (−b n)` for models whose contacts turn
+    /// it) relative to the other side's \[m\]: the slip, cancelled while
+    /// it sticks.
     pub motion: Vector3<f64>,
     /// Coefficient of restitution `e ∈ [0, 1]` (0: the approach velocity is
     /// taken out; `e`: reversed by `e` above the solver's threshold).
@@ -333,9 +346,14 @@ struct ColumnCache {
     /// Last call that used this tube.
     used: u64,
     /// Per section (`s` bits): the call that last used it and
-    /// `A⁻¹ (φ(s) ⊗ e_d)` for `d = x, y, z` (model frame).
-    columns: HashMap<u64, (u64, [DofVector; 3])>,
+    /// `A⁻¹ (φ(s) ⊗ e_d)` for `d = x, y, z` (model frame) on the position
+    /// field, and on the rotation field once a friction row needed them.
+    columns: HashMap<u64, CachedColumns>,
 }
+
+/// A section's cached columns: last call used, position field's, rotation
+/// field's.
+type CachedColumns = (u64, [DofVector; 3], Option<[DofVector; 3]>);
 
 /// Calls an unused section's columns (or an unused tube's cache) survive.
 const CACHE_CALLS: u64 = 8;
@@ -478,7 +496,8 @@ fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Resul
             }
             Ok(())
         }
-        Obstacle::Tube { index, s } => {
+        Obstacle::Tube { index, s, radius } => {
+            check_finite("contact", &[radius])?;
             let Some(other) = tubes.get(index) else {
                 return Err(invalid(
                     "contact tube",
@@ -526,14 +545,17 @@ fn zero_for(v: &mut DofVector, elements: usize) {
     }
 }
 
-/// `a · b` over the position rows of one element.
+/// `a · b` over the rows (both fields) of one element.
 fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
     let rows = 3 * element..3 * element + 6;
-    a.position[rows.clone()]
-        .iter()
-        .zip(&b.position[rows])
-        .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
-        .sum()
+    let dot = |x: &[[f64; 3]], y: &[[f64; 3]]| -> f64 {
+        x.iter()
+            .zip(y)
+            .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+            .sum()
+    };
+    dot(&a.position[rows.clone()], &b.position[rows.clone()])
+        + dot(&a.rotation[rows.clone()], &b.rotation[rows])
 }
 
 impl ContactSolver {
@@ -574,21 +596,24 @@ impl ContactSolver {
         for c in contacts {
             check_contact(c, tubes, bodies.len())?;
         }
-        // Held position rows take no correction.
+        // Held rows take no correction: position rows, then rotation rows.
         self.held.resize_with(tubes.len(), Vec::new);
         for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
             let cfg = tube.model.config();
+            let rows = 3 * (cfg.elements + 1);
             held.clear();
-            held.resize(3 * (cfg.elements + 1), false);
+            held.resize(2 * rows, false);
             for s in &cfg.supports {
-                if s.holds.holds(Field::Position) {
-                    let orders = if s.kind == SupportKind::PaperClamp {
-                        3
-                    } else {
-                        1
-                    };
-                    for k in 0..orders {
-                        held[3 * s.node + k] = true;
+                let orders = if s.kind == SupportKind::PaperClamp {
+                    3
+                } else {
+                    1
+                };
+                for (f, field) in [Field::Position, Field::Rotation].into_iter().enumerate() {
+                    if s.holds.holds(field) {
+                        for k in 0..orders {
+                            held[f * rows + 3 * s.node + k] = true;
+                        }
                     }
                 }
             }
@@ -672,7 +697,7 @@ impl ContactSolver {
                 cache.stable = true;
                 cache
                     .columns
-                    .retain(|_, (used, _)| *used + CACHE_CALLS >= call);
+                    .retain(|_, (used, ..)| *used + CACHE_CALLS >= call);
             } else {
                 // A new factorisation (or a first look): per-row solves
                 // this call, columns kept from the next one on.
@@ -734,7 +759,7 @@ impl ContactSolver {
             let mut body = None;
             match c.other {
                 Obstacle::Fixed { .. } => {}
-                Obstacle::Tube { index, s } => sides[1] = (index, s, -1.0),
+                Obstacle::Tube { index, s, .. } => sides[1] = (index, s, -1.0),
                 Obstacle::Body { index, point } => {
                     let arm = point - bodies[index].center;
                     body = Some(BodyEnd {
@@ -753,41 +778,72 @@ impl ContactSolver {
                 let model = &*tubes[tube].model;
                 let cfg = model.config();
                 let (element, xi) = cfg.locate(s)?;
-                let dir = tubes[tube].rotation.inverse_transform_vector(&row.dir) * sign;
+                let to_local = |v: Vector3<f64>| tubes[tube].rotation.inverse_transform_vector(&v);
+                let dir = to_local(row.dir) * sign;
+                // A friction row acts at the section's surface, `arm` from
+                // its axis: its torque `arm × f` turns the section (rolling,
+                // twist) in the models whose corrections turn it.
+                let c = &contacts[row.contact];
+                let arm = match (side, c.other) {
+                    (1, Obstacle::Tube { radius, .. }) => c.normal * radius,
+                    _ => -c.normal * model.config().params.outer_radius,
+                };
+                let turn = if row.is_normal || !model.corrects_rotation() {
+                    Vector3::zeros()
+                } else {
+                    to_local(arm.cross(&row.dir)) * sign
+                };
+                let rows = 3 * (cfg.elements + 1);
+                let held = &self.held[tube];
                 let jac = &mut self.jac[slot];
                 zero_for(jac, cfg.elements);
                 for (k, phi) in basis::values(xi).into_iter().enumerate() {
                     let dof = 3 * element + k;
-                    if !self.held[tube][dof] {
-                        let d = dir * phi;
-                        jac.position[dof] = [d.x, d.y, d.z];
+                    if !held[dof] {
+                        jac.position[dof] = (dir * phi).into();
+                    }
+                    if !held[rows + dof] {
+                        jac.rotation[dof] = (turn * phi).into();
                     }
                 }
                 let cached = self.cache_of[tube];
                 if cached != usize::MAX && self.caches[cached].stable {
                     let cache = &mut self.caches[cached];
-                    // Σ_d dir_d A⁻¹ (φ(s) ⊗ e_d) from the cached columns.
+                    // Σ_d w_d A⁻¹ (φ(s) ⊗ e_d) from the cached columns (the
+                    // rotation field's only for friction rows that turn).
                     let call = self.call;
-                    let held = &self.held[tube];
-                    let (used, cols) = cache.columns.entry(s.to_bits()).or_insert_with(|| {
-                        let unit = |d: usize| {
-                            let mut v = DofVector::zeros(cfg.elements);
-                            for (k, phi) in basis::values(xi).into_iter().enumerate() {
-                                let dof = 3 * element + k;
-                                if !held[dof] {
-                                    v.position[dof][d] = phi;
-                                }
+                    let unit = |field: usize, d: usize| {
+                        let mut v = DofVector::zeros(cfg.elements);
+                        for (k, phi) in basis::values(xi).into_iter().enumerate() {
+                            let dof = 3 * element + k;
+                            if !held[field * rows + dof] {
+                                let out = if field == 0 {
+                                    &mut v.position
+                                } else {
+                                    &mut v.rotation
+                                };
+                                out[dof][d] = phi;
                             }
-                            model.solve_tangent(&mut v);
-                            v
-                        };
-                        (call, [unit(0), unit(1), unit(2)])
-                    });
-                    *used = call;
+                        }
+                        model.solve_tangent(&mut v);
+                        v
+                    };
+                    let entry = cache
+                        .columns
+                        .entry(s.to_bits())
+                        .or_insert_with(|| (call, [unit(0, 0), unit(0, 1), unit(0, 2)], None));
+                    entry.0 = call;
+                    if turn != Vector3::zeros() && entry.2.is_none() {
+                        entry.2 = Some([unit(1, 0), unit(1, 1), unit(1, 2)]);
+                    }
                     let out = &mut self.cols[slot];
                     zero_for(out, cfg.elements);
-                    for (d, col) in cols.iter().enumerate() {
-                        let w = dir[d];
+                    let weighted = entry
+                        .1
+                        .iter()
+                        .zip(dir.iter())
+                        .chain(entry.2.iter().flatten().zip(turn.iter()));
+                    for (col, &w) in weighted {
                         if w == 0.0 {
                             continue;
                         }
@@ -1006,24 +1062,31 @@ impl ContactSolver {
     }
 }
 
-/// `J v` over one element's position rows: the row's velocity from the
-/// model's nodal velocities (scaled rows: value, `h d/ds`, `h² d²/ds²`).
+/// `J v` over one element's rows: the row's velocity from the model's
+/// nodal velocities (scaled rows: value, `h d/ds`, `h² d²/ds²`; the
+/// rotation rows' angular velocity, for friction rows that turn).
 fn velocity_along(model: &dyn TubeModel, jac: &DofVector, element: usize, h: f64) -> Result<f64> {
     let mut v = 0.0;
-    for node in element..element + 2 {
-        let rows = &jac.position[3 * node..3 * node + 3];
-        if rows.iter().all(|r| *r == [0.0; 3]) {
-            continue;
-        }
-        let d = model.node_velocity(Field::Position, node)?;
-        for (r, val) in rows.iter().zip([d.value, d.d1 * h, d.d2 * (h * h)]) {
-            v += r[0] * val.x + r[1] * val.y + r[2] * val.z;
+    for (field, rows) in [
+        (Field::Position, &jac.position),
+        (Field::Rotation, &jac.rotation),
+    ] {
+        for node in element..element + 2 {
+            let rows = &rows[3 * node..3 * node + 3];
+            if rows.iter().all(|r| *r == [0.0; 3]) {
+                continue;
+            }
+            let d = model.node_velocity(field, node)?;
+            for (r, val) in rows.iter().zip([d.value, d.d1 * h, d.d2 * (h * h)]) {
+                v += r[0] * val.x + r[1] * val.y + r[2] * val.z;
+            }
         }
     }
     Ok(v)
 }
 
 #[cfg(test)]
-mod coupled_tests;
-#[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod coupled_tests;

@@ -272,18 +272,25 @@ fn bad_contacts_are_typed_errors_and_change_nothing() {
 
 #[test]
 fn cached_compliance_columns_give_the_per_row_solves_answer() {
-    // Two identical tubes dropped on a tilted plane (normal off every axis,
-    // so the rows mix the cached x, y, z columns): one through a solver
-    // kept across steps (its columns cached while the factorisation stays),
-    // one through a fresh solver every step (a solve per row). The same
-    // answer to round-off after 300 steps with friction: 1e-14 m (measured
-    // 8e-18; dropping one direction's column from the mix gives 6e-12).
+    // A tube rolling and settling on a plane whose normal is off every
+    // axis (so the rows mix the cached x, y, z columns of both fields),
+    // through a solver kept across steps (its columns cached while the
+    // factorisation stays). At every step a copy of the tube is resolved
+    // against the same contacts by a fresh solver (a solve per row): the
+    // two corrections agree to round-off, 1e-13 m (measured 7e-15: the
+    // nearly singular W of 33 sections on 8 elements amplifies ε; a column
+    // dropped from the mix is 1e-6 off). Trajectories compared
+    // over many steps would amplify the round-off through the contacts'
+    // discrete choices, so each step is compared from the same state).
     let g = Vector3::new(0.0, 0.0, -9.81);
-    let n = Vector3::new(0.0, 0.1, 1.0).normalize();
-    let step = |t: &mut BeamTube, solver: &mut ContactSolver| {
-        let before = sections(t);
+    let n = Vector3::new(0.1, 0.05, 1.0).normalize();
+    let mut t = free_tube(RADIUS + 0.005, g);
+    let mut kept = ContactSolver::default();
+    let (mut worst, mut compared) = (0.0_f64, 0);
+    for _ in 0..300 {
+        let before = sections(&t);
         t.step().unwrap();
-        let found: Vec<Contact> = sections(t)
+        let found: Vec<Contact> = sections(&t)
             .iter()
             .zip(&before)
             .enumerate()
@@ -293,28 +300,79 @@ fn cached_compliance_columns_give_the_per_row_solves_answer() {
                     .with_friction(0.3, p - q)
             })
             .collect();
-        solver.resolve(t, &found).unwrap();
-    };
-    let (mut cached, mut fresh) = (free_tube(RADIUS + 0.005, g), free_tube(RADIUS + 0.005, g));
-    let mut kept = ContactSolver::default();
-    let mut touched = 0;
-    for _ in 0..300 {
-        step(&mut cached, &mut kept);
-        step(&mut fresh, &mut ContactSolver::default());
-        touched += kept.pushed().iter().filter(|&&p| p).count();
-    }
-    let worst = sections(&cached)
-        .iter()
-        .zip(&sections(&fresh))
-        .map(|(a, b)| (a - b).norm())
-        .fold(0.0, f64::max);
-    eprintln!("cached against per-row columns: {worst:e} m apart ({touched} contact-steps)");
-    assert!(touched > 100, "it lay on the plane: {touched}");
-    assert!(worst < 1e-14, "{worst:e}");
-    assert!(
-        kept.caches
+        let mut copy = t.clone();
+        kept.resolve(&mut t, &found).unwrap();
+        ContactSolver::default().resolve(&mut copy, &found).unwrap();
+        if kept
+            .caches
             .iter()
-            .any(|c| c.stable && !c.columns.is_empty()),
-        "the cache was used"
+            .any(|c| c.stable && !c.columns.is_empty())
+        {
+            compared += 1;
+            for (a, b) in sections(&t).iter().zip(&sections(&copy)) {
+                worst = worst.max((a - b).norm());
+            }
+        }
+        t = copy; // go on from the per-row answer: both paths see the same states
+    }
+    eprintln!("cached against per-row columns: {worst:e} m apart over {compared} steps");
+    assert!(compared > 100, "the cache was used: {compared}");
+    assert!(worst < 1e-13, "{worst:e}");
+}
+
+#[test]
+fn a_tube_lying_across_a_slope_rolls_down_it_as_a_cylinder_does() {
+    // Friction acts at the section's surface, b from the axis: its torque
+    // turns the section. A tube lying across a slope of θ = 0.2 rad with
+    // μ = 1 (rolling needs μ ≥ tan θ / 3 for a solid section) rolls: its axis
+    // goes down the slope by ½ g sin θ / (1 + (a² + b²)/2b²) t² (the rolling
+    // annulus, I = ½ m (a² + b²)), to 1 % (measured 0.2 %), and it turns by
+    // the distance over b about its axis (no slip, to 1e-6). The contacts'
+    // slip is the contact point's: the axis' motion and the section's turn.
+    // The models with rotation fields (paper, beam, curved) roll; a tube
+    // along the slope's fall line slides or sticks instead (the slope test).
+    let theta: f64 = 0.2;
+    let g = 9.81 * Vector3::new(0.0, theta.sin(), -theta.cos());
+    let (a, b) = (0.0, RADIUS);
+    let mut t = free_tube(RADIUS, g);
+    let mut solver = ContactSolver::default();
+    let y0 = t.position_at(0.5).unwrap().y;
+    let steps = 500;
+    let s = |i: usize| i as f64 / (SECTIONS - 1) as f64;
+    let turns = |t: &BeamTube| -> Vec<Vector3<f64>> {
+        (0..SECTIONS)
+            .map(|i| t.rotation_at(s(i)).unwrap())
+            .collect()
+    };
+    for _ in 0..steps {
+        // The slip of the contact point, `b` below the axis: the axis'
+        // motion and the section's turn over the step.
+        let (before, turned_before) = (sections(&t), turns(&t));
+        t.step().unwrap();
+        let (after, turned_after) = (sections(&t), turns(&t));
+        let arm = -Vector3::z() * RADIUS;
+        let found: Vec<Contact> = (0..SECTIONS)
+            .filter(|&i| after[i].z < RADIUS)
+            .map(|i| {
+                let slip = after[i] - before[i] + (turned_after[i] - turned_before[i]).cross(&arm);
+                Contact::new(s(i), Vector3::z(), RADIUS - after[i].z).with_friction(1.0, slip)
+            })
+            .collect();
+        solver.resolve(&mut t, &found).unwrap();
+    }
+    let time = steps as f64 * 1e-3;
+    let moved = t.position_at(0.5).unwrap().y - y0;
+    let expected = 0.5 * 9.81 * theta.sin() / (1.0 + (a * a + b * b) / (2.0 * b * b)) * time * time;
+    let turned = t.rotation_at(0.5).unwrap().x;
+    eprintln!(
+        "rolled {moved:e} m (a rolling cylinder: {expected:e}), turned {turned:e} rad (distance / b: {:e})",
+        moved / b
     );
+    assert!(
+        (moved - expected).abs() < 0.01 * expected,
+        "{moved} vs {expected}"
+    );
+    // No slip at the contact point b below the axis: Δy + (ΔΘ × (−b z))·y
+    // = Δy + b ΔΘ_x = 0, so the section turns by −Δy / b about x.
+    assert!((turned + moved / b).abs() < 1e-6 * moved / b, "{turned}");
 }

@@ -893,6 +893,10 @@ fn strain_of(x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn corrects_rotation(&self) -> bool {
+        false
+    }
+
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.beam.elements;
         dx.check(n, "correction")?;
