@@ -205,6 +205,40 @@ fn a_tube_far_from_every_collider_finds_no_contacts() {
     }
 }
 
+/// A 0.5 m tube (b = 1 cm) along its entity's x, on a rapier cuboid
+/// turned by `tilt`, both with friction `mu`, at 1 kHz: the middle
+/// section's position after 3 steps and 500 steps later \[m\].
+fn half_second_on_a_slope(tilt: Quat, mu: f32) -> (Vec3, Vec3) {
+    let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
+    let b = 0.01_f32;
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(2.0, 0.1, 2.0),
+        Friction::coefficient(mu),
+        Transform::from_translation(tilt * Vec3::new(0.0, -0.1, 0.0)).with_rotation(tilt),
+    ));
+    let tube = app
+        .world_mut()
+        .spawn((
+            free_tube(0.5, 0.0, b as f64, 1e9),
+            TubeCollision {
+                sections: 17,
+                friction: mu,
+                ..default()
+            },
+            Transform::from_translation(tilt * Vec3::new(-0.25, b, 0.0)).with_rotation(tilt),
+        ))
+        .id();
+    for _ in 0..3 {
+        app.update();
+    }
+    let start = sections(&app, tube, 17)[8];
+    for _ in 0..500 {
+        app.update();
+    }
+    (start, sections(&app, tube, 17)[8])
+}
+
 #[test]
 fn a_tube_on_a_rapier_slope_sticks_above_tan_theta_and_slides_below() {
     // A rapier cuboid tilted by θ = 0.3 rad (tan θ = 0.309), the tube lying
@@ -215,38 +249,10 @@ fn a_tube_on_a_rapier_slope_sticks_above_tan_theta_and_slides_below() {
     // ½ g (sin θ - μ cos θ) t², to 3 %.
     let theta = 0.3_f32;
     for (mu, slides) in [(0.4_f32, false), (0.2, true)] {
-        let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
         let tilt = Quat::from_rotation_z(-theta);
-        let b = 0.01_f32;
-        app.world_mut().spawn((
-            RigidBody::Fixed,
-            Collider::cuboid(2.0, 0.1, 0.5),
-            Friction::coefficient(mu),
-            Transform::from_translation(tilt * Vec3::new(0.0, -0.1, 0.0)).with_rotation(tilt),
-        ));
-        let tube = app
-            .world_mut()
-            .spawn((
-                free_tube(0.5, 0.0, b as f64, 1e9),
-                TubeCollision {
-                    sections: 17,
-                    friction: mu,
-                    ..default()
-                },
-                Transform::from_translation(tilt * Vec3::new(-0.25, b, 0.0)).with_rotation(tilt),
-            ))
-            .id();
-        for _ in 0..3 {
-            app.update();
-        }
-        let start = sections(&app, tube, 17)[8];
-        let steps = 500;
-        for _ in 0..steps {
-            app.update();
-        }
-        let end = sections(&app, tube, 17)[8];
+        let (start, end) = half_second_on_a_slope(tilt, mu);
         let along = (end - start).dot(tilt * Vec3::X);
-        let t = steps as f32 * 1e-3;
+        let t = 0.5_f32;
         let expected = 0.5 * 9.81 * (theta.sin() - mu * theta.cos()) * t * t;
         eprintln!(
             "μ {mu}: moved {along:e} m down the slope (Coulomb: {})",
@@ -520,36 +526,9 @@ fn a_tube_across_a_rapier_slope_rolls_down_it() {
     // (μ = 1 on both: it cannot slip) rolls down at a rolling cylinder's
     // ½ g sin θ / (3/2) t², to 2 % over 0.5 s at 1 kHz.
     let theta = 0.2_f32;
-    let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
     let tilt = Quat::from_rotation_x(theta);
-    let b = 0.01_f32;
-    app.world_mut().spawn((
-        RigidBody::Fixed,
-        Collider::cuboid(1.0, 0.1, 2.0),
-        Friction::coefficient(1.0),
-        Transform::from_translation(tilt * Vec3::new(0.0, -0.1, 0.0)).with_rotation(tilt),
-    ));
-    let tube = app
-        .world_mut()
-        .spawn((
-            free_tube(0.5, 0.0, b as f64, 1e9),
-            TubeCollision {
-                sections: 17,
-                friction: 1.0,
-                ..default()
-            },
-            Transform::from_translation(tilt * Vec3::new(-0.25, b, 0.0)).with_rotation(tilt),
-        ))
-        .id();
-    for _ in 0..3 {
-        app.update();
-    }
-    let start = sections(&app, tube, 17)[8];
+    let (start, end) = half_second_on_a_slope(tilt, 1.0);
     let steps = 500;
-    for _ in 0..steps {
-        app.update();
-    }
-    let end = sections(&app, tube, 17)[8];
     // Downhill: the surface normal tilt · y leans towards +z.
     let along = (end - start).dot(tilt * Vec3::Z);
     let t = steps as f32 * 1e-3;
