@@ -164,6 +164,12 @@ impl ContactSolver {
     /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
     /// sections share few elements); `None` if not positive definite.
     fn solve_rows(&mut self, rows: &[usize]) -> Option<Vec<f64>> {
+        let rhs: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
+        self.solve_rows_with(rows, rhs)
+    }
+
+    /// `W_RR x = rhs` (see [`ContactSolver::solve_rows`]).
+    fn solve_rows_with(&mut self, rows: &[usize], rhs: Vec<f64>) -> Option<Vec<f64>> {
         let (m, k) = (self.rows.len(), rows.len());
         // The velocity pass mostly solves on the row sets the position pass
         // just factored (same W, same normal set, same sticking set): keep
@@ -200,46 +206,102 @@ impl ContactSolver {
         if !f.ok {
             return None;
         }
-        let mut x: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
+        let mut x = rhs;
         cholesky_substitute(&f.l, &mut x, k);
         Some(x)
     }
 
-    /// With friction: if every pushing contact sticks, the normal and
-    /// tangent rows of those contacts solved together as equalities are the
-    /// answer (static friction, the resting case): take it when its normals
-    /// push and its tangents lie in their cones; otherwise Gauss-Seidel
-    /// starts from the normals' solution.
+    /// With friction: the pushing contacts' normal and tangent rows solved
+    /// together as equalities (static friction, the resting case), where a
+    /// tangent row that needs more than its cone allows is held on the
+    /// cone's edge instead (`±μ λ_n`, moved to the right-hand side; a few
+    /// fixed-point rounds as `λ_n` changes) and released when the slip it
+    /// fights turns: a box-friction active set. Taken when its normals push
+    /// and every tangent lies in its cone; otherwise Gauss-Seidel starts
+    /// from the normals' solution.
     fn try_sticking(&mut self, contacts: &[Contact]) -> bool {
         let m = self.rows.len();
-        let rows: Vec<usize> = (0..m)
-            .filter(|&r| {
-                let row = self.rows[r];
-                self.lambda[row.normal] > 0.0 && self.target[r].is_finite()
-            })
-            .collect();
-        if rows.iter().all(|&r| self.rows[r].is_normal) {
+        let pushing =
+            |s: &Self, r: usize| s.lambda[s.rows[r].normal] > 0.0 && s.target[r].is_finite();
+        if (0..m).all(|r| self.rows[r].is_normal || !pushing(self, r)) {
             return true; // no friction rows among the pushing contacts
         }
-        let Some(x) = self.solve_rows(&rows) else {
-            return false;
-        };
-        let value = |r: usize| rows.iter().position(|&q| q == r).map(|i| x[i]);
-        let fits = rows.iter().zip(&x).all(|(&r, &v)| {
-            let row = self.rows[r];
-            if row.is_normal {
-                v >= 0.0
-            } else {
-                let n = value(row.normal).unwrap_or(0.0);
-                v.abs() <= contacts[row.contact].friction * n
+        let mus: Vec<f64> = self
+            .rows
+            .iter()
+            .map(|row| contacts[row.contact].friction)
+            .collect();
+        let mu = |r: usize| mus[r];
+        // Rows on the cone's edge, with their sign.
+        let mut edge: Vec<(usize, f64)> = Vec::new();
+        let mut lambda = self.lambda.clone();
+        for _ in 0..8 {
+            let rows: Vec<usize> = (0..m)
+                .filter(|&r| pushing(self, r) && !edge.iter().any(|&(e, _)| e == r))
+                .collect();
+            let mut x = Vec::new();
+            for _ in 0..30 {
+                let fixed: Vec<(usize, f64)> = edge
+                    .iter()
+                    .map(|&(r, sign)| (r, sign * mu(r) * lambda[self.rows[r].normal].max(0.0)))
+                    .collect();
+                let rhs: Vec<f64> = rows
+                    .iter()
+                    .map(|&r| {
+                        self.target[r]
+                            - fixed
+                                .iter()
+                                .map(|&(c, f)| self.w[r * m + c] * f)
+                                .sum::<f64>()
+                    })
+                    .collect();
+                let Some(next) = self.solve_rows_with(&rows, rhs) else {
+                    return false;
+                };
+                let mut change = 0.0_f64;
+                for (&r, &v) in rows.iter().zip(&next) {
+                    change = change.max((lambda[r] - v).abs());
+                    lambda[r] = v;
+                }
+                for &(r, f) in &fixed {
+                    lambda[r] = f;
+                }
+                x = next;
+                let largest = lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
+                if edge.is_empty() || change <= 1e-12 * largest {
+                    break;
+                }
             }
-        });
-        if fits {
-            for (&r, v) in rows.iter().zip(x) {
-                self.lambda[r] = v;
+            if rows
+                .iter()
+                .zip(&x)
+                .any(|(&r, &v)| self.rows[r].is_normal && v < 0.0)
+            {
+                return false;
+            }
+            // Rows past their cone go to its edge; edge rows whose remaining
+            // slip turned against their sign come back.
+            let mut changed = false;
+            for &r in &rows {
+                let row = self.rows[r];
+                let bound = mu(r) * lambda[row.normal];
+                if !row.is_normal && lambda[r].abs() > bound * (1.0 + 1e-12) {
+                    edge.push((r, lambda[r].signum()));
+                    changed = true;
+                }
+            }
+            edge.retain(|&(r, sign)| {
+                let reached: f64 = (0..m).map(|b| self.w[r * m + b] * lambda[b]).sum();
+                let keep = (self.target[r] - reached) * sign >= 0.0;
+                changed |= !keep;
+                keep
+            });
+            if !changed {
+                self.lambda = lambda;
+                return true;
             }
         }
-        fits
+        false
     }
 }
 
