@@ -7,7 +7,8 @@
 //! the ECS overhead over the bare core step, on 1 and 2 threads, and the
 //! step with every tube asleep). `--per-update 16` runs 16 fixed steps per
 //! app update (a 60 Hz frame of 1 kHz physics; default 1: the whole app
-//! schedule per fixed step); `--single-executor` runs the fixed schedules on
+//! schedule per fixed step); `--sample-per-frame` samples the tubes once
+//! per update instead of after each fixed step; `--single-executor` runs the fixed schedules on
 //! Bevy's single-threaded executor. Bevy's
 //! task pools are global to a process, so each thread count runs in a child
 //! process of this one (`--ecs-threads K`). Windowed (`--features window`,
@@ -37,6 +38,9 @@ struct Args {
     /// still step in parallel inside theirs): it saves the multi-threaded
     /// executor's per-system dispatch, which dominates when little is awake.
     single_executor: bool,
+    /// Sample the tubes once per update (`TubePlugin::sample_per_frame`)
+    /// instead of after every fixed step.
+    sample_per_frame: bool,
 }
 
 fn args() -> Args {
@@ -50,6 +54,7 @@ fn args() -> Args {
         asleep: false,
         per_update: 1,
         single_executor: false,
+        sample_per_frame: false,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -59,6 +64,7 @@ fn args() -> Args {
             "--headless" => a.headless = true,
             "--asleep" => a.asleep = true,
             "--single-executor" => a.single_executor = true,
+            "--sample-per-frame" => a.sample_per_frame = true,
             "--tubes" => a.tubes = next(i).map_or(a.tubes, |x| x as usize),
             "--elements" => a.elements = next(i).map_or(a.elements, |x| x as usize),
             "--hz" => a.hz = next(i).unwrap_or(a.hz),
@@ -72,7 +78,7 @@ fn args() -> Args {
         }
         let flag = matches!(
             v[i].as_str(),
-            "--headless" | "--asleep" | "--single-executor"
+            "--headless" | "--asleep" | "--single-executor" | "--sample-per-frame"
         );
         i += if flag { 1 } else { 2 };
     }
@@ -138,7 +144,11 @@ fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
             task_pool_options: options,
         }),
         TransformPlugin,
-        TubePlugin::default(),
+        if a.sample_per_frame {
+            TubePlugin::default().sample_per_frame()
+        } else {
+            TubePlugin::default()
+        },
     ))
     .insert_resource(Time::<Fixed>::from_hz(a.hz))
     .insert_resource(TimeUpdateStrategy::FixedTimesteps(a.per_update));
@@ -215,11 +225,20 @@ fn core_step_seconds(a: &Args, rounds: usize) -> f64 {
     for t in &mut tubes {
         t.step().expect("finite");
     }
+    // The same sampling as the app's: every step, or (with
+    // `--sample-per-frame`) once every `per_update` steps.
+    let every = if a.sample_per_frame {
+        a.per_update as usize
+    } else {
+        1
+    };
     let t0 = Instant::now();
-    for _ in 0..rounds {
+    for round in 0..rounds {
         for t in &mut tubes {
             t.step().expect("finite");
-            t.sample_into(&mut frames);
+            if (round + 1) % every == 0 {
+                t.sample_into(&mut frames);
+            }
         }
     }
     t0.elapsed().as_secs_f64() / (rounds * a.tubes) as f64

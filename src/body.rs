@@ -52,6 +52,8 @@ pub struct TubeBody {
     /// epochs): what caches of its factorisation are keyed by.
     #[cfg_attr(not(feature = "collision"), allow(dead_code))]
     pub(crate) id: u64,
+    /// Stepped since it was last sampled (`TubePlugin::sample_per_frame`).
+    pub(crate) unsampled: bool,
 }
 
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -68,6 +70,7 @@ impl TubeBody {
             guard: EnergyGuard::default(),
             scratch: vec![FrameSample::default(); samples],
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            unsampled: false,
         }
     }
 

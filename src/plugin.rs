@@ -32,6 +32,9 @@ pub struct TubePlugin {
     pub schedule: Interned<dyn ScheduleLabel>,
     /// Model steps per fixed step (default 1): `dt = timestep / substeps`.
     pub substeps: u32,
+    /// Sample [`TubeSamples`] after every fixed step (default), or once per
+    /// frame after the fixed steps ([`TubePlugin::sample_per_frame`]).
+    pub sample_every_step: bool,
 }
 
 impl Default for TubePlugin {
@@ -39,6 +42,7 @@ impl Default for TubePlugin {
         Self {
             schedule: FixedUpdate.intern(),
             substeps: 1,
+            sample_every_step: true,
         }
     }
 }
@@ -57,6 +61,18 @@ impl TubePlugin {
         self.substeps = n.max(1);
         self
     }
+
+    /// Sample [`TubeSamples`] once per frame, after the frame's fixed steps,
+    /// instead of after each: for fixed rates far above the frame rate (a
+    /// 1 kHz haptic loop under a 60 Hz frame) this saves the sampling of
+    /// every fixed step but one. `previous` is then `current` (no
+    /// interpolation between fixed steps: at 1 kHz a step is 1 ms of
+    /// motion), and `TubeSamples` read inside the fixed schedule are the
+    /// last frame's.
+    pub fn sample_per_frame(mut self) -> Self {
+        self.sample_every_step = false;
+        self
+    }
 }
 
 /// The plugin's settings, as a resource.
@@ -66,6 +82,8 @@ pub struct TubeSettings {
     pub substeps: u32,
     /// The schedule the tubes step in.
     pub schedule: Interned<dyn ScheduleLabel>,
+    /// Samples after every fixed step (else once per frame).
+    pub sample_every_step: bool,
 }
 
 impl Plugin for TubePlugin {
@@ -74,6 +92,7 @@ impl Plugin for TubePlugin {
             .insert_resource(TubeSettings {
                 substeps: self.substeps.max(1),
                 schedule: self.schedule,
+                sample_every_step: self.sample_every_step,
             })
             .add_message::<TubeDiverged>()
             .add_message::<TubeReset>()
@@ -90,6 +109,12 @@ impl Plugin for TubePlugin {
             )
             .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
             .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback))
+            .add_systems(
+                RunFixedMainLoop,
+                sample_for_frame
+                    .in_set(RunFixedMainLoopSystems::AfterFixedMainLoop)
+                    .run_if(|s: Res<TubeSettings>| !s.sample_every_step),
+            )
             .add_plugins((
                 crate::attach::TubeAttachmentPlugin,
                 crate::floating::TubeFloatingFramePlugin,
@@ -297,8 +322,10 @@ pub(crate) fn step_bodies(
         &mut TubeSleep,
     )>,
     time: Res<Time<Fixed>>,
+    settings: Res<TubeSettings>,
 ) {
     let fixed_dt = time.timestep().as_secs_f32();
+    let every_step = settings.sample_every_step;
     bodies
         .par_iter_mut()
         .for_each(|(mut body, global, mut samples, mut sleep)| {
@@ -322,26 +349,10 @@ pub(crate) fn step_bodies(
                     }
                 }
             }
-            let mut scratch = std::mem::take(&mut body.scratch);
-            body.model().sample_into(&mut scratch);
-            body.scratch = scratch;
-            let samples = &mut *samples;
-            std::mem::swap(&mut samples.current, &mut samples.previous);
-            samples
-                .current
-                .resize(body.scratch.len(), TubeFrame::default());
-            // Decomposing the affine for its rotation costs a square root and
-            // branches: once per tube, not per sample.
-            let rotation = global.rotation();
-            for (out, f) in samples.current.iter_mut().zip(&body.scratch) {
-                *out = TubeFrame {
-                    s: f.s as f32,
-                    position: global.transform_point(to_vec3(f.position)),
-                    rotation: rotation * to_quat(f.frame),
-                };
-            }
-            if samples.previous.len() != samples.current.len() {
-                samples.previous.clone_from(&samples.current);
+            if every_step {
+                sample(body, global, &mut samples);
+            } else {
+                body.unsampled = true;
             }
             let (lin, ang) = body.model().max_speeds();
             if sleep.enabled
@@ -351,10 +362,51 @@ pub(crate) fn step_bodies(
                 sleep.still_for += fixed_dt;
                 if sleep.still_for >= sleep.time_to_sleep {
                     sleep.sleeping = true;
+                    let samples = &mut *samples;
                     samples.previous.clone_from(&samples.current);
                 }
             } else {
                 sleep.still_for = 0.0;
+            }
+        });
+}
+
+/// Sample `body` into `samples` (world space): the last samples become
+/// `previous`.
+pub(crate) fn sample(body: &mut TubeBody, global: &GlobalTransform, samples: &mut TubeSamples) {
+    let mut scratch = std::mem::take(&mut body.scratch);
+    body.model().sample_into(&mut scratch);
+    body.scratch = scratch;
+    std::mem::swap(&mut samples.current, &mut samples.previous);
+    samples
+        .current
+        .resize(body.scratch.len(), TubeFrame::default());
+    // Decomposing the affine for its rotation costs a square root and
+    // branches: once per tube, not per sample.
+    let rotation = global.rotation();
+    for (out, f) in samples.current.iter_mut().zip(&body.scratch) {
+        *out = TubeFrame {
+            s: f.s as f32,
+            position: global.transform_point(to_vec3(f.position)),
+            rotation: rotation * to_quat(f.frame),
+        };
+    }
+    if samples.previous.len() != samples.current.len() {
+        samples.previous.clone_from(&samples.current);
+    }
+    body.unsampled = false;
+}
+
+/// With [`TubePlugin::sample_per_frame`]: sample the tubes that stepped,
+/// once per frame after the fixed steps (`previous` = `current`).
+fn sample_for_frame(mut bodies: Query<(&mut TubeBody, &GlobalTransform, &mut TubeSamples)>) {
+    bodies
+        .par_iter_mut()
+        .for_each(|(mut body, global, mut samples)| {
+            if body.unsampled {
+                sample(&mut body, global, &mut samples);
+                let samples = &mut *samples;
+                samples.previous.clone_from(&samples.current);
             }
         });
 }

@@ -28,7 +28,10 @@ impl Default for TubeFrame {
 /// The sampled cross-sections after the last fixed step (`current`) and
 /// the one before (`previous`), equally spaced in `s` from 0 to `L`, world
 /// space. Interpolate between them with `Time<Fixed>::overstep_fraction()`
-/// for motion that is smooth at any frame rate.
+/// for motion that is smooth at any frame rate. With
+/// [`TubePlugin::sample_per_frame`](crate::TubePlugin::sample_per_frame)
+/// they are taken once per frame after its fixed steps, `previous` =
+/// `current`.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
 pub struct TubeSamples {
     /// After the last fixed step.

@@ -701,3 +701,64 @@ fn the_energy_guard_watches_every_model_without_false_alarms() {
         assert!(b.model().steps() >= 1100);
     }
 }
+
+#[test]
+fn samples_taken_once_per_frame_are_the_state_after_the_frames_last_fixed_step() {
+    // 1 kHz fixed steps under 16 ms frames (16 fixed steps an update): with
+    // `sample_per_frame` the samples after each update are the model's
+    // state after its last fixed step (to f32), with `previous` = `current`;
+    // the same tube sampled every step ends up with the same `current`.
+    let run = |per_frame: bool| {
+        let mut app = App::new();
+        let plugin = if per_frame {
+            TubePlugin::default().sample_per_frame()
+        } else {
+            TubePlugin::default()
+        };
+        app.add_plugins((MinimalPlugins, TransformPlugin, plugin))
+            .insert_resource(Time::<Fixed>::from_seconds(1e-3))
+            .insert_resource(TimeUpdateStrategy::ManualDuration(
+                std::time::Duration::from_millis(16),
+            ))
+            .insert_resource(TubeGravity(Vec3::new(0.0, -9.81, 0.0)));
+        let e = app.world_mut().spawn(Tube::new(stiff(), 8)).id();
+        let mut out = Vec::new();
+        for _ in 0..10 {
+            app.update();
+            let world = app.world();
+            let (Some(samples), Some(body)) =
+                (world.get::<TubeSamples>(e), world.get::<TubeBody>(e))
+            else {
+                continue;
+            };
+            if samples.current.is_empty() {
+                continue;
+            }
+            let global = world.get::<GlobalTransform>(e).unwrap();
+            let last = samples.current.last().unwrap();
+            let tip = body.position_at(last.s, global).unwrap();
+            out.push((
+                (last.position - tip).length(),
+                samples.previous == samples.current,
+                last.position,
+                body.model().steps(),
+            ));
+        }
+        out
+    };
+    let (per_frame, every_step) = (run(true), run(false));
+    assert!(per_frame.len() >= 5);
+    for (((off, same, p, steps), (_, _, q, steps_q)), k) in
+        per_frame.iter().zip(&every_step).zip(0..)
+    {
+        assert!(*off < 1e-6, "frame {k}: samples {off:e} m from the model");
+        assert!(*same, "frame {k}: previous = current");
+        assert_eq!(steps, steps_q);
+        assert!((*p - *q).length() < 1e-6, "frame {k}: {p} vs {q}");
+    }
+    assert!(
+        every_step.iter().skip(1).any(|(_, same, ..)| !same),
+        "sampled every step, previous is the step before"
+    );
+    assert!(per_frame.last().unwrap().3 > 100, "16 steps a frame");
+}

@@ -501,13 +501,17 @@ fn collide(
                     *t = r;
                 }
             }
-            let mut sample = std::mem::take(&mut body.scratch);
-            body.model().sample_into(&mut sample);
-            for (out, f) in samples.current.iter_mut().zip(&sample) {
-                out.position = global.transform_point(to_vec3(f.position));
-                out.rotation = global.rotation() * crate::body::to_quat(f.frame);
+            // Per-frame sampling (`TubePlugin::sample_per_frame`) samples
+            // the corrected state after the frame's fixed steps anyway.
+            if !body.unsampled {
+                let mut sample = std::mem::take(&mut body.scratch);
+                body.model().sample_into(&mut sample);
+                for (out, f) in samples.current.iter_mut().zip(&sample) {
+                    out.position = global.transform_point(to_vec3(f.position));
+                    out.rotation = global.rotation() * crate::body::to_quat(f.frame);
+                }
+                body.scratch = sample;
             }
-            body.scratch = sample;
         }
         std::mem::swap(&mut row.2.previous, &mut view.now);
         std::mem::swap(&mut row.2.previous_local, &mut view.local);
