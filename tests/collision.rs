@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::sections;
+
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
@@ -31,18 +33,6 @@ fn free_tube(length: f64, a: f64, b: f64, e: f64) -> Tube {
     )
     .with_beam(material)
     .with_supports(Vec::new())
-}
-
-fn sections(app: &App, tube: Entity, n: usize) -> Vec<Vec3> {
-    let body = app.world().get::<TubeBody>(tube).unwrap();
-    let global = app.world().get::<GlobalTransform>(tube).unwrap();
-    let l = body.model().config().params.length;
-    (0..n)
-        .map(|i| {
-            body.position_at((l * i as f64 / (n - 1) as f64) as f32, global)
-                .unwrap()
-        })
-        .collect()
 }
 
 #[test]
@@ -146,11 +136,7 @@ fn a_fast_catheter_does_not_pass_a_wall_thinner_than_a_tenth_of_its_radius() {
         let steps = (0.3 / dt) as usize;
         for k in 0..steps {
             app.update();
-            let diverged = app
-                .world_mut()
-                .resource_mut::<Messages<TubeDiverged>>()
-                .drain()
-                .count();
+            let diverged = common::diverged(&mut app);
             assert_eq!(diverged, 0, "dt {dt}: reset at step {k}");
             far += sections(&app, tube, 101)
                 .iter()
@@ -376,11 +362,7 @@ fn a_catheter_pushed_into_a_bent_trimesh_vessel_follows_it() {
     let mut worst = 0.0_f32;
     for k in 0..(6 * hz as usize) {
         app.update();
-        let diverged = app
-            .world_mut()
-            .resource_mut::<Messages<TubeDiverged>>()
-            .drain()
-            .count();
+        let diverged = common::diverged(&mut app);
         assert_eq!(diverged, 0, "the catheter failed a step at {k}");
         let inside = app
             .world()

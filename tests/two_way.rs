@@ -5,6 +5,8 @@
 
 mod common;
 
+use common::sections;
+
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
@@ -29,18 +31,6 @@ fn tube(length: f64, b: f64, e: f64, alpha: f64, elements: usize) -> Tube {
     )
     .with_beam(material)
     .with_supports(Vec::new())
-}
-
-fn sections(app: &App, tube: Entity, n: usize) -> Vec<Vec3> {
-    let body = app.world().get::<TubeBody>(tube).unwrap();
-    let global = app.world().get::<GlobalTransform>(tube).unwrap();
-    let l = body.model().config().params.length;
-    (0..n)
-        .map(|i| {
-            body.position_at((l * i as f64 / (n - 1) as f64) as f32, global)
-                .unwrap()
-        })
-        .collect()
 }
 
 #[test]

@@ -164,6 +164,10 @@ struct CollisionScratch {
     body_entities: Vec<Entity>,
     /// Tubes told this step that they do not fit the lumen they name.
     lumen_rejected: Vec<Entity>,
+    /// Colliders near the tube being tested.
+    near: Vec<Entity>,
+    /// For each tube slot: its index in the solve (`usize::MAX`: not in it).
+    remap: Vec<usize>,
 }
 
 /// Rapier bodies: found from their colliders, written when pushed.
@@ -185,22 +189,29 @@ fn to_unit_quaternion(q: Quat) -> UnitQuaternion<f64> {
     ))
 }
 
+/// The colliding tubes, as the collision step reads and corrects them.
+type Colliding<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static TubeCollision,
+        &'static mut TubeContacts,
+        &'static mut TubeBody,
+        &'static GlobalTransform,
+        &'static mut TubeSamples,
+        Option<&'static crate::TubeAttachments>,
+    ),
+>;
+
 /// Two tubes' groups let them touch.
 fn groups_meet(a: CollisionGroups, b: CollisionGroups) -> bool {
     a.memberships.intersects(b.filters) && b.memberships.intersects(a.filters)
 }
 
-#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 fn collide(
-    mut tubes: Query<(
-        Entity,
-        &TubeCollision,
-        &mut TubeContacts,
-        &mut TubeBody,
-        &GlobalTransform,
-        &mut TubeSamples,
-        Option<&crate::TubeAttachments>,
-    )>,
+    mut tubes: Colliding,
     mut rigid: Bodies,
     mut commands: Commands,
     rapier: ReadRapierContext,
@@ -275,11 +286,17 @@ fn collide(
         view.inner = cfg.params.inner_radius as f32;
         view.friction = settings.friction;
         view.restitution = settings.restitution;
+        (view.lo, view.hi) = bounds(view);
+        view.groups = settings.groups;
+        view.self_collision = settings.self_collision;
+        view.inside = settings.inside;
+        view.lumen_rejected = contacts.lumen_rejected;
     }
     scratch.tubes.truncate(count);
     scratch.lumen_rejected.clear();
-    // Rapier's BVH holds the moving colliders' boxes from before its step
-    // moved them: widen the query by the fastest awake body's step.
+    // Rapier refits its BVH at the start of its step, so a moving
+    // collider's box there may lag its pose by the step: widen the query
+    // by the fastest awake body's step (nothing when all is still).
     let lag = ctx
         .simulation
         .islands
@@ -294,17 +311,19 @@ fn collide(
             continue;
         }
         let b = view.outer;
-        let (lo, hi) = bounds(view);
         let aabb = bevy::math::bounding::Aabb3d {
-            min: (lo - Vec3::splat(b + lag)).into(),
-            max: (hi + Vec3::splat(b + lag)).into(),
+            min: (view.lo - Vec3::splat(b + lag)).into(),
+            max: (view.hi + Vec3::splat(b + lag)).into(),
         };
         // Bodies the tube carries or is held by are not obstacles.
         let own = |e: Entity| attachments.is_some_and(|a| a.0.iter().any(|a| a.target == e));
         let skip = |e: Entity| !own(e);
         let filter = QueryFilter::new().groups(settings.groups).predicate(&skip);
-        let near: Vec<Entity> =
-            ctx.with_query_pipeline(filter, |qp| qp.intersect_aabb_conservative(aabb).collect());
+        let mut near = std::mem::take(&mut scratch.near);
+        near.clear();
+        ctx.with_query_pipeline(filter, |qp| {
+            near.extend(qp.intersect_aabb_conservative(aabb))
+        });
         for &c in &near {
             // Rapier's own state: the pose its step just computed (the
             // entity's `GlobalTransform` is a step behind for moving bodies),
@@ -382,8 +401,9 @@ fn collide(
                 ));
             }
         }
+        scratch.near = near;
     }
-    tube_pairs(&tubes, scratch, &mut rejected);
+    tube_pairs(scratch, &mut rejected);
     if scratch.found.is_empty() {
         for (k, (_, _, mut contacts, ..)) in tubes.iter_mut().enumerate() {
             if scratch.tubes[k].entity.is_some() {
@@ -395,20 +415,21 @@ fn collide(
         return;
     }
     // 4. One solve over every tube, body and obstacle (islands apart).
-    let mut involved = vec![false; scratch.tubes.len()];
+    // Contacts index tubes by slot; the solve takes only the involved ones.
+    let remap = &mut scratch.remap;
+    remap.clear();
+    remap.resize(scratch.tubes.len(), usize::MAX);
     for c in &scratch.found {
-        involved[c.tube] = true;
+        remap[c.tube] = 0;
         if let Obstacle::Tube { index, .. } = c.other {
-            involved[index] = true;
+            remap[index] = 0;
         }
     }
     let mut rows: Vec<_> = tubes.iter_mut().collect();
     let mut slots: Vec<usize> = Vec::new();
     let mut models: Vec<ContactTube> = Vec::new();
-    // Contacts index tubes by slot; the solve takes only the involved ones.
-    let mut remap = vec![usize::MAX; rows.len()];
     for (k, row) in rows.iter_mut().enumerate() {
-        if involved[k] {
+        if remap[k] != usize::MAX {
             remap[k] = models.len();
             slots.push(k);
             row.3.guard.inputs_changed();
@@ -427,6 +448,7 @@ fn collide(
             *index = remap[*index];
         }
     }
+    let remap = &scratch.remap;
     let result = scratch
         .solver
         .resolve_many(&mut models, &mut scratch.bodies, &scratch.found);
@@ -489,7 +511,7 @@ fn collide(
         if view.entity.is_none() {
             continue;
         }
-        if involved[k] {
+        if remap[k] != usize::MAX {
             let (body, global, samples) = (&mut *row.3, row.4, &mut *row.5);
             for (i, (p, l)) in view.now.iter_mut().zip(&mut view.local).enumerate() {
                 let s = (i as f64 * view.spacing).min(body.model().config().params.length);
@@ -497,7 +519,11 @@ fn collide(
                     *p = global.transform_point(to_vec3(q));
                     *l = q;
                 }
-                if let (Some(t), Ok(r)) = (view.turn.get_mut(i), body.model().rotation_at(s)) {
+                // (Only models whose contacts turn sections keep turns: the
+                // rod's `rotation_at` carries frames along the whole tube.)
+                if let Some(t) = view.turn.get_mut(i)
+                    && let Ok(r) = body.model().rotation_at(s)
+                {
                     *t = r;
                 }
             }
@@ -600,38 +626,19 @@ fn contact_body(rb: &bevy_rapier3d::rapier::dynamics::RigidBody) -> ContactBody 
 
 /// Contacts between tubes (outer walls, self-contact, lumens) into the
 /// scratch's contacts and points.
-#[allow(clippy::type_complexity)]
-fn tube_pairs(
-    tubes: &Query<(
-        Entity,
-        &TubeCollision,
-        &mut TubeContacts,
-        &mut TubeBody,
-        &GlobalTransform,
-        &mut TubeSamples,
-        Option<&crate::TubeAttachments>,
-    )>,
-    scratch: &mut CollisionScratch,
-    rejected: &mut MessageWriter<TubeRejected>,
-) {
-    let pairs = tubes.iter().any(|(_, s, ..)| s.self_collision)
-        || scratch.tubes.iter().filter(|v| v.entity.is_some()).count() > 1;
-    if !pairs {
+fn tube_pairs(scratch: &mut CollisionScratch, rejected: &mut MessageWriter<TubeRejected>) {
+    let colliding = scratch.tubes.iter().filter(|v| v.entity.is_some());
+    if colliding.clone().count() < 2 && !colliding.clone().any(|v| v.self_collision) {
         return;
     }
-    let settings: Vec<(&TubeCollision, bool)> = tubes
-        .iter()
-        .map(|(_, s, c, ..)| (s, c.lumen_rejected))
-        .collect();
     for view in scratch.tubes.iter_mut().filter(|v| v.entity.is_some()) {
         view.index();
     }
     let views = &scratch.tubes;
     scratch.between.clear();
-    let boxes: Vec<(Vec3, Vec3)> = views.iter().map(bounds).collect();
     for a in 0..views.len() {
         let Some(ea) = views[a].entity else { continue };
-        let sa = settings[a].0;
+        let sa = &views[a];
         if sa.self_collision {
             tubes::within(a, &views[a], &mut scratch.between);
         }
@@ -640,10 +647,10 @@ fn tube_pairs(
             if a == b {
                 continue;
             }
-            let sb = settings[b].0;
+            let sb = &views[b];
             if sa.inside == Some(eb) {
-                if views[a].outer >= views[b].inner {
-                    if !settings[a].1 {
+                if sa.outer >= sb.inner {
+                    if !sa.lumen_rejected {
                         scratch.lumen_rejected.push(ea);
                         rejected.write(TubeRejected {
                             entity: ea,
@@ -662,9 +669,8 @@ fn tube_pairs(
             if b < a || sb.inside == Some(ea) || !groups_meet(sa.groups, sb.groups) {
                 continue;
             }
-            let reach = Vec3::splat(2.0 * (views[a].outer + views[b].outer));
-            let ((la, ha), (lb, hb)) = (boxes[a], boxes[b]);
-            if (la - reach).cmple(hb).all() && (lb - reach).cmple(ha).all() {
+            let reach = Vec3::splat(2.0 * (sa.outer + sb.outer));
+            if (sa.lo - reach).cmple(sb.hi).all() && (sb.lo - reach).cmple(sa.hi).all() {
                 tubes::between(a, &views[a], b, &views[b], &mut scratch.between);
             }
         }

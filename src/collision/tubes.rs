@@ -33,6 +33,18 @@ pub(super) struct Sections {
     pub turn: Vec<Vector3<f64>>,
     /// See `turn`.
     pub turn_previous: Vec<Vector3<f64>>,
+    /// The box around the sections now and a step ago \[m\].
+    pub lo: Vec3,
+    /// See `lo`.
+    pub hi: Vec3,
+    /// The tube's `TubeCollision` settings that pairs of tubes need.
+    pub groups: bevy_rapier3d::prelude::CollisionGroups,
+    /// See `groups`.
+    pub self_collision: bool,
+    /// See `groups`.
+    pub inside: Option<Entity>,
+    /// The tube was told it does not fit the lumen it names.
+    pub lumen_rejected: bool,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].

@@ -31,3 +31,25 @@ pub fn rapier_app(dt: f64, g: Vec3) -> App {
     app.update();
     app
 }
+
+/// `n` cross-sections of `tube`, equally spaced from `s = 0` to `L`, world
+/// space \[m\].
+pub fn sections(app: &App, tube: Entity, n: usize) -> Vec<Vec3> {
+    let body = app.world().get::<TubeBody>(tube).unwrap();
+    let global = app.world().get::<GlobalTransform>(tube).unwrap();
+    let l = body.model().config().params.length;
+    (0..n)
+        .map(|i| {
+            body.position_at((l * i as f64 / (n - 1) as f64) as f32, global)
+                .unwrap()
+        })
+        .collect()
+}
+
+/// How many `TubeDiverged` messages are waiting (drained).
+pub fn diverged(app: &mut App) -> usize {
+    app.world_mut()
+        .resource_mut::<Messages<TubeDiverged>>()
+        .drain()
+        .count()
+}

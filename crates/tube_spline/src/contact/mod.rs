@@ -545,6 +545,21 @@ fn zero_for(v: &mut DofVector, elements: usize) {
     }
 }
 
+/// `out += w col`, both fields.
+fn add_scaled(out: &mut DofVector, w: f64, col: &DofVector) {
+    let fields = [
+        (&mut out.position, &col.position),
+        (&mut out.rotation, &col.rotation),
+    ];
+    for (o, c) in fields {
+        for (o, c) in o.iter_mut().zip(c) {
+            for k in 0..3 {
+                o[k] += w * c[k];
+            }
+        }
+    }
+}
+
 /// `a · b` over the rows (both fields) of one element.
 fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
     let rows = 3 * element..3 * element + 6;
@@ -844,18 +859,8 @@ impl ContactSolver {
                         .zip(dir.iter())
                         .chain(entry.2.iter().flatten().zip(turn.iter()));
                     for (col, &w) in weighted {
-                        if w == 0.0 {
-                            continue;
-                        }
-                        for (o, c) in out.position.iter_mut().zip(&col.position) {
-                            for k in 0..3 {
-                                o[k] += w * c[k];
-                            }
-                        }
-                        for (o, c) in out.rotation.iter_mut().zip(&col.rotation) {
-                            for k in 0..3 {
-                                o[k] += w * c[k];
-                            }
+                        if w != 0.0 {
+                            add_scaled(out, w, col);
                         }
                     }
                 } else {
@@ -1032,17 +1037,7 @@ impl ContactSolver {
                 continue;
             }
             for e in ends.iter().flatten() {
-                let (o, col) = (&mut out[e.tube], &self.cols[e.slot]);
-                for (o, c) in o.position.iter_mut().zip(&col.position) {
-                    for k in 0..3 {
-                        o[k] += l * c[k];
-                    }
-                }
-                for (o, c) in o.rotation.iter_mut().zip(&col.rotation) {
-                    for k in 0..3 {
-                        o[k] += l * c[k];
-                    }
-                }
+                add_scaled(&mut out[e.tube], l, &self.cols[e.slot]);
             }
             if let Some(b) = self.body_ends[r] {
                 let body = &mut bodies[b.body];
