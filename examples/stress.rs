@@ -4,7 +4,9 @@
 //! `cargo run --release --example stress -- --headless --tubes 100 --elements 128 --hz 1000 --seconds 5`
 //!
 //! (the fixed-step rate it achieves, the time per tube-step inside the ECS,
-//! the ECS overhead over the bare core step, on 1 and 2 threads, and the
+//! what an awake tube adds over an app whose tubes all sleep,
+//! the ECS overhead over the bare core step (measured in the same process,
+//! in alternating blocks, medians), on 1 and 2 threads, and the
 //! step with every tube asleep). `--per-update 16` runs 16 fixed steps per
 //! app update (a 60 Hz frame of 1 kHz physics; default 1: the whole app
 //! schedule per fixed step); `--sample-per-frame` samples the tubes once
@@ -114,8 +116,9 @@ fn spawn(app: &mut App, a: &Args) {
     }
 }
 
-/// Seconds per fixed step of the whole app on `threads` workers.
-fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
+/// Seconds per fixed step of the whole app on `threads` workers, and
+/// seconds per tube-step of the bare core measured alongside.
+fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> (f64, f64) {
     // `threads` workers in the compute pool (where the tubes step), none in
     // the other pools.
     let none = || TaskPoolThreadAssignmentPolicy {
@@ -194,54 +197,82 @@ fn ecs_step_seconds(a: &Args, threads: usize, steps: usize) -> f64 {
     for _ in 0..20 {
         app.update();
     }
-    let updates = steps.div_ceil(a.per_update as usize);
-    let t0 = Instant::now();
-    for _ in 0..updates {
-        app.update();
+    // The ECS and the bare core alternate in blocks, in this process, so
+    // both see the same clock speed and cache state; the medians of the
+    // blocks are compared (a baseline in the same run).
+    let mut core = CoreTubes::new(a);
+    let blocks = 5;
+    let updates = steps.div_ceil(a.per_update as usize * blocks).max(1);
+    let (mut ecs_t, mut core_t) = (Vec::new(), Vec::new());
+    for _ in 0..blocks {
+        let t0 = Instant::now();
+        for _ in 0..updates {
+            app.update();
+        }
+        ecs_t.push(t0.elapsed().as_secs_f64() / (updates * a.per_update as usize) as f64);
+        core_t.push(core.seconds_per_tube_step(updates * a.per_update as usize));
     }
-    t0.elapsed().as_secs_f64() / (updates * a.per_update as usize) as f64
+    (median(ecs_t), median(core_t))
 }
 
-/// Seconds per tube-step of `a.tubes` bare core tubes (no ECS), same tube,
-/// dt and sampling, stepped round-robin on one thread (the same memory
-/// traffic as the ECS).
-fn core_step_seconds(a: &Args, rounds: usize) -> f64 {
-    let mut tubes: Vec<PaperTube> = (0..a.tubes)
-        .map(|_| {
-            let mut tube = PaperTube::new(TubeConfig {
-                params: params(),
-                newmark: Newmark::average_acceleration(1.0 / a.hz),
-                ..TubeConfig::paper_benchmark(a.elements)
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// `a.tubes` bare core tubes (no ECS): the same tube, dt, loads and
+/// sampling, stepped round-robin on one thread (the same memory traffic as
+/// the ECS).
+struct CoreTubes {
+    tubes: Vec<PaperTube>,
+    frames: Vec<bevy_tube::tube_spline::FrameSample>,
+    /// Sample every `every` rounds: every step, or (with
+    /// `--sample-per-frame`) once every `per_update` steps, as the app does.
+    every: usize,
+}
+
+impl CoreTubes {
+    fn new(a: &Args) -> Self {
+        let tubes = (0..a.tubes)
+            .map(|_| {
+                let mut tube = PaperTube::new(TubeConfig {
+                    params: params(),
+                    newmark: Newmark::average_acceleration(1.0 / a.hz),
+                    ..TubeConfig::paper_benchmark(a.elements)
+                })
+                .expect("valid tube");
+                tube.add_point_force(2.0, nalgebra::Vector3::new(0.1, 0.0, 0.2))
+                    .expect("valid load");
+                tube.add_point_torque(2.0, nalgebra::Vector3::new(0.01, 0.0, 0.0))
+                    .expect("valid load");
+                tube.step().expect("finite");
+                tube
             })
-            .expect("valid tube");
-            tube.add_point_force(2.0, nalgebra::Vector3::new(0.1, 0.0, 0.2))
-                .expect("valid load");
-            tube.add_point_torque(2.0, nalgebra::Vector3::new(0.01, 0.0, 0.0))
-                .expect("valid load");
-            tube
-        })
-        .collect();
-    let mut frames = vec![bevy_tube::tube_spline::FrameSample::default(); a.elements + 1];
-    for t in &mut tubes {
-        t.step().expect("finite");
-    }
-    // The same sampling as the app's: every step, or (with
-    // `--sample-per-frame`) once every `per_update` steps.
-    let every = if a.sample_per_frame {
-        a.per_update as usize
-    } else {
-        1
-    };
-    let t0 = Instant::now();
-    for round in 0..rounds {
-        for t in &mut tubes {
-            t.step().expect("finite");
-            if (round + 1) % every == 0 {
-                t.sample_into(&mut frames);
-            }
+            .collect();
+        Self {
+            tubes,
+            frames: vec![bevy_tube::tube_spline::FrameSample::default(); a.elements + 1],
+            every: if a.sample_per_frame {
+                a.per_update as usize
+            } else {
+                1
+            },
         }
     }
-    t0.elapsed().as_secs_f64() / (rounds * a.tubes) as f64
+
+    /// Step every tube `rounds` times: seconds per tube-step.
+    fn seconds_per_tube_step(&mut self, rounds: usize) -> f64 {
+        let t0 = Instant::now();
+        for round in 0..rounds {
+            for t in &mut self.tubes {
+                t.step().expect("finite");
+                if (round + 1) % self.every == 0 {
+                    t.sample_into(&mut self.frames);
+                }
+            }
+        }
+        t0.elapsed().as_secs_f64() / (rounds * self.tubes.len()) as f64
+    }
 }
 
 fn main() {
@@ -252,41 +283,33 @@ fn main() {
     }
     let steps = ((a.hz * a.seconds) as usize).max(10);
     if let Some(threads) = a.ecs_threads {
-        println!("{}", ecs_step_seconds(&a, threads.max(1), steps));
+        let (ecs, core) = ecs_step_seconds(&a, threads.max(1), steps);
+        println!("{ecs} {core}");
         return;
     }
-    let core = core_step_seconds(&a, steps);
-    let child = |threads: usize| -> f64 {
+    let child = |extra: &[&str]| -> (f64, f64) {
         let out = std::process::Command::new(std::env::current_exe().expect("this program"))
             .args(std::env::args().skip(1))
-            .args(["--ecs-threads", &threads.to_string()])
+            .args(extra)
             .output()
             .expect("the child measurement runs");
-        String::from_utf8_lossy(&out.stdout)
-            .trim()
-            .parse()
-            .expect("the child prints seconds per step")
+        let text = String::from_utf8_lossy(&out.stdout);
+        let v: Vec<f64> = text
+            .split_whitespace()
+            .map(|x| x.parse().expect("the child prints seconds"))
+            .collect();
+        (v[0], v[1])
     };
-    let one = child(1);
-    let two = child(2);
-    let asleep = {
-        let out = std::process::Command::new(std::env::current_exe().expect("this program"))
-            .args(std::env::args().skip(1))
-            .args(["--ecs-threads", "1", "--asleep"])
-            .output()
-            .expect("the child measurement runs");
-        String::from_utf8_lossy(&out.stdout)
-            .trim()
-            .parse::<f64>()
-            .expect("the child prints seconds per step")
-    };
+    let (one, core) = child(&["--ecs-threads", "1"]);
+    let (two, _) = child(&["--ecs-threads", "2"]);
+    let (asleep, _) = child(&["--ecs-threads", "1", "--asleep"]);
     let per_tube = |t: f64| t / a.tubes as f64;
     println!(
         "{{\"tubes\":{},\"elements\":{},\"hz\":{},\"steps\":{},\"core_tube_step_us\":{:.3},\
 \"ecs_step_us_1_thread\":{:.1},\"ecs_step_us_2_threads\":{:.1},\
 \"ecs_tube_step_us_1_thread\":{:.3},\"ecs_tube_step_us_2_threads\":{:.3},\
 \"ecs_overhead_1_thread\":{:.3},\"achieved_hz_1_thread\":{:.0},\"achieved_hz_2_threads\":{:.0},\
-\"real_time_2_threads\":{},\"asleep_step_us_1_thread\":{:.1}}}",
+\"real_time_2_threads\":{},\"asleep_step_us_1_thread\":{:.1},\"awake_tube_overhead_1_thread\":{:.3}}}",
         a.tubes,
         a.elements,
         a.hz,
@@ -300,7 +323,10 @@ fn main() {
         1.0 / one,
         1.0 / two,
         1.0 / two >= a.hz,
-        asleep * 1e6
+        asleep * 1e6,
+        // What an awake tube adds over the same app with every tube asleep
+        // (Bevy's own per-step cost taken out), against the core step.
+        per_tube(one - asleep) / core - 1.0
     );
 }
 

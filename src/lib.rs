@@ -22,6 +22,41 @@
 //! }
 //! ```
 //!
+//! ## Contents
+//!
+//! | where | what |
+//! |---|---|
+//! | [`Tube`], [`TubeModelKind`], [`TubePlugin`], [`TubeSet`] | the component, its model, the plugin and its phases (below) |
+//! | [`TubeLoads`], [`TubeGravity`], [`TubeSamples`], [`TubeSleep`] | loads in, world-space cross-sections out, sleeping |
+//! | [`attach`], [`insertion`], [`floating`] | nodes driven by entities, feeding a tube through an entry, the moving frame's inertial forces |
+//! | `rapier`, `collision` (features) | rapier bodies as attachment targets both ways; contacts with colliders, bodies and tubes |
+//! | `render`, `debug`, `asset` (features) | the tube's mesh, gizmos, `.tube.ron` files |
+//! | [`diagnostics`] | step time, awake and sleeping tubes, contacts in Bevy's diagnostics |
+//! | [`tube_spline`] | the numerical core: the models, the solvers, the exact solutions they are tested against |
+//!
+//! ## The model
+//!
+//! A tube is a rigid annulus (inner radius `a`, outer `b` \[m\]) swept along
+//! an *oriented spline*: the axis `p(s) = p_ref(s) + X(s)` and a rotation
+//! vector field `Θ(s)` turning the rest frame of each cross-section, both
+//! quintic Hermite splines in the rest arc length `s` (C², three DOFs per
+//! node and component: value, first and second derivative). Lagrange's
+//! equations with
+//!
+//! `T = ½ μ̂ ∫ (π(b² - a²) |Ẋ|² + Θ̇ᵀ J Θ̇) ds`,  `U = ½ ∫ (k̂ |X'|² + ℓ̂ |Θ'|²) ds`
+//!
+//! (`μ̂` density \[kg/m³\], `k̂` tension stiffness \[N\], `ℓ̂` twist
+//! stiffness [N·m²], `J` the annulus' inertia per unit density) give two
+//! decoupled linear systems, `M_p Ẍ + C_p Ẋ + K_p X = S_p` and the same for
+//! `Θ`. Newmark's average acceleration turns each step into one solve with
+//! the constant matrix `F = M + dt/2 C + dt²/4 K`, factored once
+//! (banded `L D Lᵀ`, half-bandwidth 5 per component): a step is a few
+//! matrix-vector products and substitutions, 7 µs at 128 elements.
+//! [`tube_spline`]'s docs give the details; the same interface (residual,
+//! tangent, current factorisation) also runs a linear Timoshenko beam,
+//! curved rest shapes and a geometrically exact rod for large deformation
+//! (FAQ below).
+//!
 //! ## How it runs
 //!
 //! A [`Tube`] describes the tube (material, elements, supports, rest shape
@@ -106,10 +141,11 @@
 //! **Haptic rates, many tubes?** Run several fixed steps per frame (Bevy does
 //! when `Time<Fixed>` is faster than the frame rate) and put the fixed
 //! schedules on the single-threaded executor: the multi-threaded one costs
-//! ~180 µs of dispatch per fixed step here whatever runs, while the tubes
-//! still step in parallel inside [`TubeSet::Step`]. Measured with
-//! `examples/stress.rs` (README): the ECS then adds 11 % to the core step, and
-//! a sleeping tube 0.15 µs.
+//! 130–310 µs of dispatch per fixed step here whatever runs, while the tubes
+//! still step in parallel inside [`TubeSet::Step`]; sample once per frame
+//! ([`TubePlugin::sample_per_frame`]). Measured with `examples/stress.rs`
+//! (README): 100 tubes × 128 elements at 1 kHz in real time on 2 threads,
+//! the ECS adding 6–15 % to the core step, a sleeping tube 0.16 µs.
 //!
 //! ```no_run
 //! use bevy::app::{FixedFirst, FixedLast, FixedMain, FixedPostUpdate, FixedPreUpdate, RunFixedMainLoop};
@@ -117,7 +153,7 @@
 //! use bevy::prelude::*;
 //!
 //! let mut app = App::new();
-//! app.add_plugins((MinimalPlugins, bevy_tube::TubePlugin::default()))
+//! app.add_plugins((MinimalPlugins, bevy_tube::TubePlugin::default().sample_per_frame()))
 //!     .insert_resource(Time::<Fixed>::from_hz(1000.0));
 //! for label in [
 //!     RunFixedMainLoop.intern(),

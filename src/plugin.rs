@@ -354,10 +354,11 @@ pub(crate) fn step_bodies(
             } else {
                 body.unsampled = true;
             }
-            let (lin, ang) = body.model().max_speeds();
             if sleep.enabled
-                && lin < sleep.linear_threshold as f64
-                && ang < sleep.angular_threshold as f64
+                && body.model().is_slower_than(
+                    sleep.linear_threshold as f64,
+                    sleep.angular_threshold as f64,
+                )
             {
                 sleep.still_for += fixed_dt;
                 if sleep.still_for >= sleep.time_to_sleep {

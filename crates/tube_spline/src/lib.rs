@@ -59,6 +59,44 @@
 //! # Ok::<(), tube_spline::TubeError>(())
 //! ```
 //!
+//! ## Contents
+//!
+//! | module | what |
+//! |---|---|
+//! | [`basis`], [`element`], [`quadrature`] | quintic Hermite shape functions, the element integrals, Gauss rules |
+//! | [`banded`] | the banded `L D Lᵀ` factorisation (factor, solve, rank updates) |
+//! | [`paper`] | [`PaperTube`]: the paper's model, its fused SIMD step kernels |
+//! | [`beam`], [`curved`] | the linear Timoshenko / Euler-Bernoulli beam; any model on a curved rest shape |
+//! | [`rod`] | [`RodTube`]: the geometrically exact rod (large deformation) |
+//! | [`model`] | [`TubeModel`], the stepping interface every model implements |
+//! | [`contact`] | contacts as constraints on a model's current factorisation, with friction, rigid bodies and other tubes |
+//! | [`insertion`], [`guard`] | feeding a tube through an entry; the energy guard that catches a diverging step |
+//! | [`exact`], [`scenario`] | the analytic and independently computed solutions the tests compare against; the paper's test cases |
+//! | [`file`](mod@file), [`geometry`] | `.tube.ron` descriptions; rest shapes, frames and rotations |
+//!
+//! ## Features
+//!
+//! None: the crate always builds everything above, on `nalgebra`,
+//! `thiserror`, `serde` and `ron` only (seconds from clean). The SIMD step
+//! kernels are chosen at run time from what the CPU has ([`Kernel`]).
+//!
+//! ## FAQ
+//!
+//! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
+//! stable: choose `dt` for accuracy or for the rate you need anyway. The
+//! spatial error falls as h⁶ and the temporal as dt²; `docs/benchmarks.md`
+//! (`tube-bench report`) has error against cost for every pair and the
+//! cheapest configuration per target error.
+//!
+//! **Paper model or beam?** [`PaperTube`] is the paper's model: its axis is
+//! a string under tension `k̂`, its frames twist on their own; fastest, and
+//! the reference of the paper's Table 1. [`beam::BeamTube`] is a beam from
+//! material constants (E, ν, ρ), with bending stiffness `EI`: what a real
+//! catheter or cable does for small deflections. For deflections beyond a
+//! tenth of the length or so, [`RodTube`].
+//!
+//! **Units?** SI, below; every physical field's doc states its unit.
+//!
 //! ## Units
 //!
 //! SI throughout: lengths \[m\], `k̂` \[N\], `ℓ̂` [N·m²], `μ̂` \[kg/m³\], `m̂`

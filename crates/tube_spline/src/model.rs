@@ -455,6 +455,14 @@ pub trait TubeModel: Send + Sync {
         (lin, ang)
     }
 
+    /// Whether every node moves slower than `linear` \[m/s\] and turns
+    /// slower than `angular` \[rad/s\] (the sleep test; models may stop at
+    /// the first node that is faster).
+    fn is_slower_than(&self, linear: f64, angular: f64) -> bool {
+        let (lin, ang) = self.max_speeds();
+        lin < linear && ang < angular
+    }
+
     /// Fill `out` with equally spaced cross-sections, allocation-free (see
     /// [`TubeModel::sample_frames`]; models may provide a faster one).
     fn sample_into(&self, out: &mut [FrameSample]) {

@@ -661,13 +661,15 @@ impl<const W: usize> Block<W> {
 
     /// `Sᵀ X` of this block (point loads and the uniform density) \[J\].
     pub fn load_work(&self, dens: &[f64]) -> f64 {
-        let mut w = 0.0;
+        // One accumulator per lane: independent chains the compiler can
+        // keep in one vector register.
+        let mut w = [0.0; W];
         for ((x, s), d) in self.x.iter().zip(&self.load).zip(dens) {
             for l in 0..W {
-                w += x[l] * (s[l] + d * self.density[l]);
+                w[l] += x[l] * (s[l] + d * self.density[l]);
             }
         }
-        w
+        w.iter().sum()
     }
 
     /// Whether a held row has a non-zero target (prescribed motion).

@@ -337,6 +337,20 @@ impl PaperTube {
         (max(&self.pos), max(&self.rot))
     }
 
+    /// Whether every node's value DOFs move slower than `linear` \[m/s\]
+    /// and turn slower than `angular` \[rad/s\]: stops at the first faster
+    /// node, so a moving tube's sleep test reads a few rows, not all.
+    pub fn is_slower_than(&self, linear: f64, angular: f64) -> bool {
+        let below = |b: &Block<4>, limit: f64| {
+            let l2 = limit * limit;
+            // `<` is false for NaN: a NaN speed is not still.
+            b.v.iter()
+                .step_by(3)
+                .all(|r| r[0] * r[0] + r[1] * r[1] + r[2] * r[2] < l2)
+        };
+        linear > 0.0 && angular > 0.0 && below(&self.pos, linear) && below(&self.rot, angular)
+    }
+
     /// Put the tube back at rest in its rest shape: state, prescribed targets
     /// and time zero, acceleration consistent with the current loads (kept,
     /// as are the factorisations).
@@ -955,6 +969,10 @@ impl TubeModel for PaperTube {
 
     fn max_speeds(&self) -> (f64, f64) {
         PaperTube::max_speeds(self)
+    }
+
+    fn is_slower_than(&self, linear: f64, angular: f64) -> bool {
+        PaperTube::is_slower_than(self, linear, angular)
     }
 
     fn sample_into(&self, out: &mut [FrameSample]) {

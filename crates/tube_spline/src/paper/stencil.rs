@@ -117,19 +117,75 @@ impl NodeStencil {
         }
     }
 
-    /// `Σ_l w_l x_lᵀ A x_l`, allocation-free (the energy guard's per-step check).
+    /// `Σ_l w_l x_lᵀ A x_l`, allocation-free (the energy guard's check).
+    ///
+    /// By symmetry, node by node: `x_jᵀ D_j x_j + 2 x_jᵀ U x_{j+1}` with
+    /// `D_j` the node's diagonal 3×3 block and `U` the coupling to the next
+    /// node: 15 products per lane and node instead of the 27 of `xᵀ (A x)`.
     pub fn quadratic<const W: usize>(&self, x: &[[f64; W]], w: [f64; W]) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2_fma<const W: usize>(s: &NodeStencil, x: &[[f64; W]], w: [f64; W]) -> f64 {
+                s.quadratic_lanes(x, w)
+            }
+            // SAFETY: the features were detected just above.
+            return unsafe { avx2_fma(self, x, w) };
+        }
+        self.quadratic_lanes(x, w)
+    }
+
+    #[inline(always)]
+    fn quadratic_lanes<const W: usize>(&self, x: &[[f64; W]], w: [f64; W]) -> f64 {
         let nodes = x.len() / 3;
-        let mut total = 0.0;
-        for j in 0..nodes {
+        if nodes < 2 {
+            return 0.0;
+        }
+        let mut acc = [0.0; W];
+        let mut node = |j: usize, diag: [[f64; 3]; 3], up: Option<[[f64; 3]; 3]>| {
+            let xj = &x[3 * j..3 * j + 3];
             for k in 0..3 {
-                let ax = self.row_times(x, nodes, j, k);
+                // Diagonal block: the lower triangle twice, the diagonal once.
+                let mut row = [0.0; W];
+                for c in 0..k {
+                    for l in 0..W {
+                        row[l] += 2.0 * diag[k][c] * xj[c][l];
+                    }
+                }
                 for l in 0..W {
-                    total += w[l] * x[3 * j + k][l] * ax[l];
+                    row[l] += diag[k][k] * xj[k][l];
+                }
+                if let Some(up) = up {
+                    let xn = &x[3 * j + 3..3 * j + 6];
+                    for c in 0..3 {
+                        for l in 0..W {
+                            row[l] += 2.0 * up[k][c] * xn[c][l];
+                        }
+                    }
+                }
+                for l in 0..W {
+                    acc[l] += xj[k][l] * row[l];
                 }
             }
+        };
+        let block = |rows: &[[f64; 9]; 3], at: usize| {
+            let mut b = [[0.0; 3]; 3];
+            for k in 0..3 {
+                b[k].copy_from_slice(&rows[k][at..at + 3]);
+            }
+            b
+        };
+        let pad = |r: &[[f64; 6]; 3]| {
+            r.map(|row| std::array::from_fn(|c| row.get(c).copied().unwrap_or(0.0)))
+        };
+        let (first, last) = (pad(&self.first), pad(&self.last));
+        node(0, block(&first, 0), Some(block(&first, 3)));
+        let (diag, up) = (block(&self.interior, 3), block(&self.interior, 6));
+        for j in 1..nodes - 1 {
+            node(j, diag, Some(up));
         }
-        total
+        node(nodes - 1, block(&last, 3), None);
+        (0..W).map(|l| w[l] * acc[l]).sum()
     }
 }
 
@@ -162,6 +218,16 @@ mod tests {
             let mut yb = vec![[0.0; 2]; n];
             st.apply(&x, &mut y);
             band.mul_lanes(&x, &mut yb);
+            // The symmetric quadratic form against `xᵀ (A x)` from the band.
+            let w = [0.3, 1.7];
+            let dense: f64 = (0..n)
+                .map(|i| (0..2).map(|l| w[l] * x[i][l] * yb[i][l]).sum::<f64>())
+                .sum();
+            let q = st.quadratic(&x, w);
+            assert!(
+                (q - dense).abs() < 1e-13 * (1.0 + dense.abs()),
+                "{q} vs {dense}"
+            );
             for i in 0..n {
                 for l in 0..2 {
                     assert!((y[i][l] - yb[i][l]).abs() < 1e-13);

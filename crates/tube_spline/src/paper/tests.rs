@@ -780,8 +780,13 @@ fn reset_returns_to_rest_and_max_speeds_measure_motion() {
     }
     assert!((lin - expect.0).abs() < 1e-15 && (ang - expect.1).abs() < 1e-15);
     assert!(lin > 0.0 && ang > 0.0);
+    // The early-exit sleep test agrees with the largest speeds on both sides.
+    assert!(tube.is_slower_than(expect.0 * 1.001, expect.1 * 1.001));
+    assert!(!tube.is_slower_than(expect.0 * 0.999, 1e9));
+    assert!(!tube.is_slower_than(1e9, expect.1 * 0.999));
     tube.reset().unwrap();
     assert_eq!(tube.max_speeds(), (0.0, 0.0));
+    assert!(tube.is_slower_than(1e-12, 1e-12));
     assert_eq!(tube.time(), 0.0);
     assert_eq!(
         tube.node_dofs(Field::Position, 16).unwrap().value,
