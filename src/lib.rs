@@ -145,7 +145,7 @@
 //! still step in parallel inside [`TubeSet::Step`]; sample once per frame
 //! ([`TubePlugin::sample_per_frame`]). Measured with `examples/stress.rs`
 //! (README): 100 tubes × 128 elements at 1 kHz in real time on 2 threads,
-//! the ECS adding 6–15 % to the core step, a sleeping tube 0.16 µs.
+//! the ECS adding 6–15 % to the core step, a sleeping tube 16 ns.
 //!
 //! ```no_run
 //! use bevy::app::{FixedFirst, FixedLast, FixedMain, FixedPostUpdate, FixedPreUpdate, RunFixedMainLoop};
