@@ -111,7 +111,7 @@ use crate::error::{Result, TubeError, check_finite, check_positive};
 use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Holds, Newmark, SupportKind};
 use energy::{Density, Strain};
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// Gauss points per element: exact for the linear limit (the director's
 /// values squared are degree 10), with room for the rational energy of
@@ -322,6 +322,10 @@ pub struct RodTube {
     rest_hessian: energy::Hessian,
     /// The rest tangent (unit).
     rest_tangent: Vector3<f64>,
+    /// The dissipation's metric `H_R` per Gauss point, and whether the
+    /// step's Newton iterations hold it fixed (see `RodOptions::dissipation`).
+    metric: Vec<[[Matrix3<f64>; 3]; 3]>,
+    metric_frozen: bool,
     /// Round-off level of the internal forces on one row \[N\].
     residual_floor: f64,
     /// `(p', n, n')` and `ψ` at each Gauss point of `x`, and of the Newton iterate.
@@ -552,6 +556,8 @@ impl RodTube {
                 .hessian(&[t, t, Vector3::zeros()])
                 .expect("the rest state has a unit director"),
             rest_tangent: t,
+            metric: vec![[[Matrix3::zeros(); 3]; 3]; nq],
+            metric_frozen: false,
             residual_floor: 1e3
                 * f64::EPSILON
                 * h

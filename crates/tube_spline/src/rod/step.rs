@@ -177,14 +177,17 @@ impl RodTube {
                 let metric = match mode {
                     Mode::Dynamic { .. } if chi > 0.0 => {
                         let y0 = self.strain[idx];
-                        let turn =
-                            Rotation3::rotation_between(&self.rest_tangent, &(y0[1] + y1[1]))
-                                .unwrap_or_else(Rotation3::identity);
-                        let r = turn.matrix();
-                        let hr = self
-                            .rest_hessian
-                            .blocks
-                            .map(|row| row.map(|b| r * b * r.transpose()));
+                        if !self.metric_frozen {
+                            let turn =
+                                Rotation3::rotation_between(&self.rest_tangent, &(y0[1] + y1[1]))
+                                    .unwrap_or_else(Rotation3::identity);
+                            let r = turn.matrix();
+                            self.metric[idx] = self
+                                .rest_hessian
+                                .blocks
+                                .map(|row| row.map(|b| r * b * r.transpose()));
+                        }
+                        let hr = self.metric[idx];
                         let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
                         for a in 0..3 {
                             for c in 0..3 {
@@ -303,6 +306,18 @@ impl RodTube {
     /// violent moment) is shifted by `μ M`, Levenberg-Marquardt style, `μ`
     /// halved as the iteration settles: the converged step is the same.
     fn newton(&mut self, mode: Mode, solver: RodSolver, max_iterations: usize) -> Result<usize> {
+        let out = self.newton_iterations(mode, solver, max_iterations);
+        // Other evaluations (residuals asked from outside) take the metric fresh.
+        self.metric_frozen = false;
+        out
+    }
+
+    fn newton_iterations(
+        &mut self,
+        mode: Mode,
+        solver: RodSolver,
+        max_iterations: usize,
+    ) -> Result<usize> {
         let tol = self.options.tolerance * self.beam.length;
         let mut last = f64::INFINITY;
         let mut ratio = 0.0;
@@ -319,6 +334,11 @@ impl RodTube {
             // Near the round-off floor increments stop shrinking: accept.
             let stalled = last <= 1e3 * tol && ratio >= 0.5;
             let done = it > 0 && (last <= tol || stalled || solver == RodSolver::Linearised);
+            // The dissipation's rotation follows the first two iterates and
+            // is then held: the remaining iterations solve a problem whose
+            // tangent is exact (quadratic convergence), and `H_R` stays
+            // positive semi-definite, so the step still only dissipates.
+            self.metric_frozen = it >= 2;
             self.evaluate(mode, refactor && !done)?;
             if done || (it > 0 && self.free_residual() <= self.residual_floor) {
                 return Ok(it);
