@@ -815,27 +815,34 @@ impl ElementShape {
     }
 
     /// Add `Bᵀ H B` of this point to the element matrix `local` (lower
-    /// triangle, flat element index `3 l + c`).
+    /// triangle, flat element index `3 l + c`): first each row's
+    /// `Σ_slot coef · H[slot][·]`, then each pair of rows from those (a
+    /// third of the block products of summing over slot pairs).
     fn accumulate(&self, local: &mut [[f64; 36]; 36], h: &[[Matrix3<f64>; 3]; 3]) {
-        for l in 0..12 {
-            let sl = self.slots(l);
-            for k in 0..=l {
-                let sk = self.slots(k);
-                let mut b = Matrix3::zeros();
-                for &(ra, ca) in &sl {
-                    if ca == 0.0 {
-                        continue;
-                    }
-                    for &(rb, cb) in &sk {
-                        if cb != 0.0 {
-                            b += h[ra][rb] * (ca * cb);
-                        }
-                    }
+        let rows: [[Matrix3<f64>; 3]; 12] = std::array::from_fn(|l| {
+            let [(sa, ca), (sb, cb)] = self.slots(l);
+            std::array::from_fn(|c| {
+                if cb != 0.0 {
+                    h[sa][c] * ca + h[sb][c] * cb
+                } else {
+                    h[sa][c] * ca
                 }
+            })
+        });
+        for l in 0..12 {
+            for k in 0..=l {
+                let [(sa, ca), (sb, cb)] = self.slots(k);
+                let b = if cb != 0.0 {
+                    rows[l][sa] * ca + rows[l][sb] * cb
+                } else {
+                    rows[l][sa] * ca
+                };
+                // The whole block, also on the diagonal (only the lower
+                // triangle is scattered): no branch in the inner loop.
                 for c in 0..3 {
-                    let top = if k == l { c + 1 } else { 3 };
-                    for d in 0..top {
-                        local[3 * l + c][3 * k + d] += b[(c, d)];
+                    let out = &mut local[3 * l + c][3 * k..3 * k + 3];
+                    for d in 0..3 {
+                        out[d] += b[(c, d)];
                     }
                 }
             }

@@ -78,6 +78,22 @@ impl BandedLdlt {
     /// half-bandwidth 35 (n = 162: 39 against 57 µs here), for the models
     /// that refactor every step.
     pub fn refactor_right_looking(&mut self, a: &SymBand, name: &'static str) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // The rank-one updates are contiguous multiply-adds: four lanes
+            // and fused multiply-adds where the CPU has them.
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2_fma(f: &mut BandedLdlt, a: &SymBand, name: &'static str) -> Result<()> {
+                f.right_looking(a, name)
+            }
+            // SAFETY: the features were detected just above.
+            return unsafe { avx2_fma(self, a, name) };
+        }
+        self.right_looking(a, name)
+    }
+
+    #[inline(always)]
+    fn right_looking(&mut self, a: &SymBand, name: &'static str) -> Result<()> {
         let (n, kd) = (a.order(), a.half_bandwidth());
         let w = kd + 1;
         self.n = n;
