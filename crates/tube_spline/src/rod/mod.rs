@@ -148,7 +148,9 @@ pub struct RodOptions {
     /// How each step's Newton iterations factor the tangent.
     pub solver: RodSolver,
     /// Converged when the largest increment is below `tolerance × L`
-    /// (dimensionless; default 1e-10).
+    /// (dimensionless; default 1e-10), each derivative row's increment
+    /// weighed by how far it can move its field (the largest value of its
+    /// basis function: 16/81 for `h f'`, 0.01728 for `h² f''`).
     pub tolerance: f64,
     /// Iterations before a step fails with [`TubeError::NotConverged`].
     pub max_iterations: usize,

@@ -7,6 +7,14 @@ use crate::error::{Result, TubeError};
 use crate::params::SupportKind;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
+/// How far a unit change of each row moves the field it belongs to, at
+/// most: the largest values of the quintic basis functions of a node's
+/// value, `h f'` and `h² f''` (1, 16/81 at ξ = 1/3, 0.01728 at ξ = 0.4).
+/// The convergence test weighs each row's increment by it, so the
+/// derivative rows nearest to free (a free end's `h² n''`) are converged
+/// as far as they move the rod, not to the last digit of their own value.
+const ROW_REACH: [f64; 3] = [1.0, 16.0 / 81.0, 0.01728];
+
 /// What the residual balances.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Mode {
@@ -262,8 +270,9 @@ impl RodTube {
         Ok(())
     }
 
-    /// Factor the current tangent (plus `shift × M`) with the held rows made identity.
-    fn factor_work(&mut self, shift: f64) -> Result<()> {
+    /// Factor the current tangent (plus `shift × M`) with the held rows
+    /// made identity; `indefinite` accepts negative pivots (not near zero).
+    fn factor_work(&mut self, shift: f64, indefinite: bool) -> Result<()> {
         let mut work = std::mem::replace(&mut self.work, crate::banded::SymBand::zeros(0, 0));
         work.copy_from(&self.tangent);
         if shift != 0.0 {
@@ -272,7 +281,11 @@ impl RodTube {
         self.for_held(|i| work.hold(i));
         self.work = work;
         self.factor_valid = false;
-        self.factor.refactor_right_looking(&self.work, "F_rod")?;
+        if indefinite {
+            self.factor.refactor_indefinite(&self.work, "F_rod")?;
+        } else {
+            self.factor.refactor_right_looking(&self.work, "F_rod")?;
+        }
         self.factor_valid = true;
         self.stats.refactors += 1;
         self.epoch += 1;
@@ -296,7 +309,8 @@ impl RodTube {
     /// Newton on `mode` from the current `x` (targets applied). Returns the
     /// iterations; on error `x` is not restored (the callers do).
     ///
-    /// Converged when the largest increment is below `tolerance × L` (or
+    /// Converged when the largest increment (rows weighed by `ROW_REACH`)
+    /// is below `tolerance × L` (or
     /// below 1000 times that and no longer shrinking), or when the
     /// residual is down to the round-off of the internal forces
     /// (`residual_floor`: the softest DOFs of a stiff rod, the director's
@@ -355,10 +369,28 @@ impl RodTube {
                 });
             }
             if refactor {
-                match (self.factor_work(shift), mode) {
+                let mut factored = self.factor_work(shift, false);
+                // Statics: an equilibrium may be a saddle of the (p, n)
+                // system alone, e.g. the planar arc under a dead tip moment
+                // past a quarter turn, where turning the whole arc about the
+                // clamp's axis releases the moment's work. Newton converges
+                // to it on the indefinite tangent (`L D Lᵀ` with negative
+                // pivots); the shift would only slow it to a crawl.
+                if matches!(factored, Err(TubeError::NotPositiveDefinite { .. }))
+                    && matches!(mode, Mode::Static { .. })
+                    && shift == 0.0
+                {
+                    factored = self.factor_work(0.0, true);
+                }
+                match (factored, mode) {
                     (Ok(()), _) => {
-                        if ratio < 0.5 {
-                            shift *= 0.5;
+                        // Try a quarter of the shift at the next factorisation
+                        // (back up by 4 if that is not positive definite):
+                        // a shift kept while it slows the iteration would keep
+                        // slowing it (Newton turned into a damped descent).
+                        shift *= 0.25;
+                        if shift < 1e-6 * self.mass_shift() {
+                            shift = 0.0;
                         }
                     }
                     (Err(TubeError::NotPositiveDefinite { .. }), _)
@@ -385,10 +417,10 @@ impl RodTube {
             // throw the iterate into a loop of the rod.
             let (mut big_axis, mut big_dir): (f64, f64) = (0.0, 0.0);
             for (i, d) in dx.iter().enumerate() {
-                if (i / 3) % 6 < 3 {
-                    big_axis = big_axis.max(d.abs());
-                } else {
-                    big_dir = big_dir.max(d.abs());
+                match (i / 3) % 6 {
+                    0 => big_axis = big_axis.max(d.abs()),
+                    3 => big_dir = big_dir.max(d.abs()),
+                    _ => {}
                 }
             }
             let limit = match mode {
@@ -398,10 +430,16 @@ impl RodTube {
                 Mode::Dynamic { .. } => 1.0,
             };
             let mut inc: f64 = 0.0;
-            for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(dx.iter_mut()) {
+            for (i, (xi, d)) in self
+                .x
+                .as_flattened_mut()
+                .iter_mut()
+                .zip(dx.iter_mut())
+                .enumerate()
+            {
                 *d *= limit;
                 *xi += *d;
-                inc = inc.max(d.abs());
+                inc = inc.max(ROW_REACH[(i / 3) % 3] * d.abs());
             }
             self.dx = dx;
             if !inc.is_finite() {
@@ -722,7 +760,7 @@ impl RodTube {
             if mu < 1e-12 * self.mass_shift() {
                 mu = 0.0;
             }
-            match self.factor_work(mu) {
+            match self.factor_work(mu, false) {
                 Ok(()) => {}
                 Err(TubeError::NotPositiveDefinite { .. }) => {
                     mu = if mu == 0.0 {

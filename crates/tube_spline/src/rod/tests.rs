@@ -82,24 +82,43 @@ fn stiff_stretch_and_shear_approach_the_inextensible_elastica() {
 }
 
 #[test]
-fn a_tip_moment_of_two_pi_ei_over_l_rolls_a_full_circle() {
-    let mut rod = RodTube::new(soft(16)).unwrap();
-    let (l, ei) = (rod.beam().length, rod.rigidities().ei);
-    // Turning +x toward +z is about -y.
-    rod.add_point_torque(l, Vector3::new(0.0, -std::f64::consts::TAU * ei / l, 0.0))
-        .unwrap();
+fn a_tip_moment_of_two_pi_ei_over_l_rolls_a_full_circle_from_four_elements() {
+    // Past a quarter turn the planar arc is a saddle of the (p, n) system
+    // (turning it about the clamp's axis releases the dead moment's work):
+    // the static solve must converge there on the indefinite tangent (it
+    // used to stall under a Levenberg-Marquardt shift at Nelt < 16).
+    for n in [4, 8, 16] {
+        let mut rod = RodTube::new(soft(n)).unwrap();
+        let (l, ei) = (rod.beam().length, rod.rigidities().ei);
+        // Turning +x toward +z is about -y.
+        rod.add_point_torque(l, Vector3::new(0.0, -std::f64::consts::TAU * ei / l, 0.0))
+            .unwrap();
+        rod.solve_static().unwrap();
+        let radius = l / std::f64::consts::TAU;
+        let across = (rod.position_at(0.5 * l).unwrap() - rod.position_at(0.0).unwrap()).norm();
+        assert!(
+            (0.5 * across - radius).abs() < 1e-3 * radius,
+            "{n}: {} vs {radius}",
+            0.5 * across
+        );
+        assert!(tip(&rod).norm() < 1e-3 * radius, "{n}: tip {:?}", tip(&rod));
+        // The tip's director is back along +x, after a full turn.
+        let d = rod.director_at(l).unwrap();
+        assert!((d - Vector3::x()).norm() < 1e-3, "{n}: {d:?}");
+    }
+}
+
+#[test]
+fn a_two_element_soft_cantilever_finds_its_static_hang() {
+    // It used to end in "did not converge" (the step limit of 0.1 rad
+    // also throttled the director's derivative rows, which are no angles).
+    let mut rod = RodTube::new(soft(2)).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
     rod.solve_static().unwrap();
-    let radius = l / std::f64::consts::TAU;
-    let across = (rod.position_at(0.5 * l).unwrap() - rod.position_at(0.0).unwrap()).norm();
-    assert!(
-        (0.5 * across - radius).abs() < 1e-3 * radius,
-        "{} vs {radius}",
-        0.5 * across
-    );
-    assert!(tip(&rod).norm() < 1e-3 * radius, "tip {:?}", tip(&rod));
-    // The tip's director is back along +x, after a full turn.
-    let d = rod.director_at(l).unwrap();
-    assert!((d - Vector3::x()).norm() < 1e-3, "{d:?}");
+    let exact = elastica_of(&rod, false).solve(2000, 40).unwrap();
+    let (ex, ez) = relative_errors(tip(&rod), exact.position);
+    // Two quintic elements on a boundary layer of radius 5 mm at the clamp.
+    assert!(ex < 0.15 && ez < 0.02, "{ex:e} {ez:e}");
 }
 
 #[test]
@@ -469,4 +488,47 @@ fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
             "ratio {ratio}: {measured} vs {discrete}"
         );
     }
+}
+
+#[test]
+fn a_tip_torques_tangent_is_the_derivative_of_the_residual_in_its_plane() {
+    // A point torque about y on a rod bent in the x–z plane (in-plane
+    // perturbations only: there the torque is conservative, W = τ θ).
+    let mut rod = RodTube::new(soft(3)).unwrap();
+    rod.add_point_torque(1.0, Vector3::new(0.0, -0.02, 0.0))
+        .unwrap();
+    let mut rng = crate::testing::SplitMix64::new(7);
+    for row in rod.x.iter_mut() {
+        for c in [0, 2] {
+            row[c] += rng.uniform(-0.05, 0.05);
+        }
+    }
+    rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, true)
+        .unwrap();
+    let tangent = rod.tangent.clone();
+    let n = rod.res.len();
+    let mut worst: f64 = 0.0;
+    for j in (0..n).filter(|j| j % 3 != 1) {
+        let e = 1e-6;
+        let x0 = rod.x.clone();
+        rod.x[j / 3][j % 3] += e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rp = rod.res.clone();
+        rod.x[j / 3][j % 3] -= 2.0 * e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rm = rod.res.clone();
+        rod.x = x0;
+        for i in (0..n).filter(|i| i % 3 != 1) {
+            let fd = -(rp[i] - rm[i]) / (2.0 * e);
+            let k = if i.abs_diff(j) <= 35 {
+                tangent.get(i, j)
+            } else {
+                0.0
+            };
+            worst = worst.max((k - fd).abs() / (1.0 + fd.abs()));
+        }
+    }
+    assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
 }

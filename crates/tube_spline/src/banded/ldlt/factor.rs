@@ -84,16 +84,26 @@ impl BandedLdlt {
             // and fused multiply-adds where the CPU has them.
             #[target_feature(enable = "avx2,fma")]
             fn avx2_fma(f: &mut BandedLdlt, a: &SymBand, name: &'static str) -> Result<()> {
-                f.right_looking(a, name)
+                f.right_looking(a, name, false)
             }
             // SAFETY: the features were detected just above.
             return unsafe { avx2_fma(self, a, name) };
         }
-        self.right_looking(a, name)
+        self.right_looking(a, name, false)
+    }
+
+    /// [`BandedLdlt::refactor_right_looking`] for a symmetric matrix that
+    /// need not be positive definite: negative pivots are kept (no
+    /// pivoting), only pivots within round-off of zero fail
+    /// ([`TubeError::NotPositiveDefinite`], the error of a singular
+    /// matrix). For Newton steps towards a saddle; not for the time step's
+    /// matrices, which are positive definite.
+    pub fn refactor_indefinite(&mut self, a: &SymBand, name: &'static str) -> Result<()> {
+        self.right_looking(a, name, true)
     }
 
     #[inline(always)]
-    fn right_looking(&mut self, a: &SymBand, name: &'static str) -> Result<()> {
+    fn right_looking(&mut self, a: &SymBand, name: &'static str, indefinite: bool) -> Result<()> {
         let (n, kd) = (a.order(), a.half_bandwidth());
         let w = kd + 1;
         self.n = n;
@@ -114,7 +124,8 @@ impl BandedLdlt {
         }
         for j in 0..n {
             let dj = band[j * w];
-            if !(dj.is_finite() && dj > PIVOT_RELATIVE_FLOOR * a.row(j)[0].abs()) {
+            let size = if indefinite { dj.abs() } else { dj };
+            if !(dj.is_finite() && size > PIVOT_RELATIVE_FLOOR * a.row(j)[0].abs()) {
                 self.scratch = scratch;
                 return Err(TubeError::NotPositiveDefinite {
                     matrix: name,
