@@ -244,14 +244,17 @@ pub fn run(quick: bool) -> Large {
     let dyn_ns: &[usize] = if quick { &[8] } else { &[4, 8, 16] };
     let mut dynamics = Vec::new();
     for &n in dyn_ns {
-        for dt in [1e-3, 1.0 / 60.0] {
+        for dt in [1e-3, 1.0 / 60.0, 0.05] {
             for solver in [
                 RodSolver::Newton,
                 RodSolver::default(),
                 RodSolver::Linearised,
             ] {
                 for chi in [RodOptions::default().dissipation, 0.0] {
-                    if chi == 0.0 && solver != RodSolver::Newton {
+                    // χ = 0 is the energy-conserving step, shown with Newton
+                    // at the two rates of the issue (at 0.05 s it cannot
+                    // remove the whip's director modes).
+                    if chi == 0.0 && (solver != RodSolver::Newton || dt > 0.02) {
                         continue;
                     }
                     // Three repeats (median) where a run is short.
@@ -334,7 +337,7 @@ pub fn markdown(r: &Large) -> String {
     m += "\nThe issue's bound is 0.1 % in x and z at Nelt ≤ 16. Peers quoted by the issue (not measured here), at 40 \
           segments: MuJoCo 4 flexcomp −0.31 % in z, +4.0 % in x; PyElastica about +0.5 % in z, −0.6 % in x.\n\n";
     m += &format!(
-        "### Released from horizontal\n\nThe same rod, straight and at rest, released under gravity, {:.0} s simulated at dt = 1e-3 s and {:.0} s at 1/60 s, one core. \
+        "### Released from horizontal\n\nThe same rod, straight and at rest, released under gravity, {:.0} s simulated at dt = 1e-3 s and {:.0} s at 1/60 s and at 0.05 s (MuJoCo's largest stable step), one core. \
          Trajectory error: RMS distance of the tip from the reference run (Nelt 16, dt = 2.5e-4 s, Newton, default \
          dissipation) at 0.1 s, 0.2 s, … 1 s, over L. Energy: `H = T + U − fᵀx` at the end minus at the start, and its \
          largest rise, over the work of gravity of the fall (ρAgL/2). χ is the controlled dissipation \
@@ -362,5 +365,29 @@ pub fn markdown(r: &Large) -> String {
     m += "\nPeers quoted by the issue for this release (not measured here; one core, 40 segments): MuJoCo 4 flexcomp \
           282 µs a step implicit, stable to dt = 0.05 (177 simulated seconds per wall second), 100 µs with Euler \
           (dt ≤ 1e-3: 10 per second); MuJoCo 3.17 cable 257 µs (dt ≤ 1e-3); PyElastica 79 µs (dt ≤ 2e-4: 2.5 per second).\n";
+    // The fastest run whose discretisation is at least as accurate as
+    // MuJoCo's in statics (|x| ≤ 4.0 %, |z| ≤ 0.31 %) and that finished.
+    let as_accurate = |n: usize| {
+        r.statics
+            .iter()
+            .any(|s| s.elements == n && s.error_x <= 0.040 && s.error_z <= 0.0031)
+    };
+    if let Some(best) = r
+        .dynamics
+        .iter()
+        .filter(|d| d.failure.is_none() && as_accurate(d.elements))
+        .max_by(|a, b| a.sim_per_wall.total_cmp(&b.sim_per_wall))
+    {
+        m += &format!(
+            "\nFastest here at MuJoCo's static accuracy or better: {:.0} simulated seconds per wall second (Nelt {}, \
+             dt = {:.4} s, {}; trajectory error {:.1e}), {:.1}× MuJoCo 4's 177; the issue's goal is 10×.\n",
+            best.sim_per_wall,
+            best.elements,
+            best.dt,
+            best.solver,
+            best.trajectory_error,
+            best.sim_per_wall / 177.0
+        );
+    }
     m
 }

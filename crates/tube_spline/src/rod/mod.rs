@@ -131,8 +131,13 @@ pub enum RodSolver {
         /// Iterations of one step after which it refactors.
         refactor_after: usize,
     },
-    /// One linearised solve per step with a fresh tangent, no iteration
-    /// (Rosenbrock-like): cheapest, energy no longer exactly conserved.
+    /// One fresh tangent per step, and solves with it only until the
+    /// increment is below 1e-6 L (not the tolerance): cheaper, energy
+    /// conserved to that bound instead of round-off. One solve usually
+    /// does at small `dt`. A step that raised the energy anyway (constant
+    /// loads, nothing driven) is taken again with iterations to the
+    /// tolerance ([`RodStats::linearised_retries`]), so the bound never
+    /// shows as energy from nowhere.
     Linearised,
 }
 
@@ -218,6 +223,9 @@ pub struct RodStats {
     pub refactors: u64,
     /// Iterations of the last step.
     pub last_iterations: usize,
+    /// [`RodSolver::Linearised`] steps that raised the energy and were
+    /// taken again with iterations.
+    pub linearised_retries: u64,
 }
 
 /// One Gauss point of the reference element: weight and the basis'
@@ -319,6 +327,9 @@ pub struct RodTube {
     /// predictor, and the velocity reported for the director.
     v_mid: Vec<[f64; 3]>,
     v_mid_saved: Vec<[f64; 3]>,
+    /// `v`, `v_mid` at the start of a linearised midpoint step (to take it again).
+    v_start: Vec<[f64; 3]>,
+    v_mid_start: Vec<[f64; 3]>,
     /// `∂²ψ/∂y²` at rest (positive semi-definite): the metric of the
     /// controlled dissipation.
     rest_hessian: energy::Hessian,
@@ -554,6 +565,8 @@ impl RodTube {
             v_saved: vec![[0.0; 3]; rows],
             v_mid: vec![[0.0; 3]; rows],
             v_mid_saved: vec![[0.0; 3]; rows],
+            v_start: vec![[0.0; 3]; rows],
+            v_mid_start: vec![[0.0; 3]; rows],
             rest_hessian: density
                 .hessian(&[t, t, Vector3::zeros()])
                 .expect("the rest state has a unit director"),

@@ -4,6 +4,7 @@
 use super::{QUADRATURE_POINTS, RodSolver, RodSupport, RodTube, axis_row, director_row, strain_of};
 use crate::Field;
 use crate::error::{Result, TubeError};
+use crate::model::TubeModel;
 use crate::params::SupportKind;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -14,6 +15,11 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 /// derivative rows nearest to free (a free end's `h² n''`) are converged
 /// as far as they move the rod, not to the last digit of their own value.
 const ROW_REACH: [f64; 3] = [1.0, 16.0 / 81.0, 0.01728];
+
+/// How far from the converged step [`RodSolver::Linearised`] may stop
+/// (× L): its iterations on the step's one factorisation end when the
+/// increment is below this.
+const LINEARISED_BOUND: f64 = 1e-6;
 
 /// What the residual balances.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -332,7 +338,13 @@ impl RodTube {
         solver: RodSolver,
         max_iterations: usize,
     ) -> Result<usize> {
-        let tol = self.options.tolerance * self.beam.length;
+        let tol = match (solver, mode) {
+            // Linearised: converged to the bound its one solve is allowed.
+            (RodSolver::Linearised, Mode::Dynamic { .. }) => {
+                self.options.tolerance.max(LINEARISED_BOUND) * self.beam.length
+            }
+            _ => self.options.tolerance * self.beam.length,
+        };
         let mut last = f64::INFINITY;
         let mut ratio = 0.0;
         let mut it = 0;
@@ -340,14 +352,14 @@ impl RodTube {
         loop {
             let refactor = match solver {
                 RodSolver::Newton => true,
-                RodSolver::Linearised => it == 0,
+                RodSolver::Linearised => it == 0 || (it >= 2 && ratio > 0.5),
                 RodSolver::Lazy { refactor_after } => {
                     !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
                 }
             };
             // Near the round-off floor increments stop shrinking: accept.
             let stalled = last <= 1e3 * tol && ratio >= 0.5;
-            let done = it > 0 && (last <= tol || stalled || solver == RodSolver::Linearised);
+            let done = it > 0 && (last <= tol || stalled);
             // The dissipation's rotation follows the first two iterates and
             // is then held: the remaining iterations solve a problem whose
             // tangent is exact (quadratic convergence), and `H_R` stays
@@ -569,7 +581,45 @@ impl RodTube {
 
     /// One midpoint step of length `dt` of the axis and director; on
     /// failure the state is as before.
+    ///
+    /// [`RodSolver::Linearised`] takes one solve, then checks the step's
+    /// energy where it must not rise (constant loads, nothing driven: `T +
+    /// U - fᵀx` of the axis and director may only fall, by the damping and
+    /// the controlled dissipation). A linearised step that raised it is
+    /// taken again with iterations to convergence ([`RodSolver::Lazy`]): the
+    /// one-solve step's error is bounded by the energy it may not create.
     fn midpoint(&mut self, dt: f64) -> Result<()> {
+        let solver = self.options.solver;
+        let check = solver == RodSolver::Linearised && !self.load_changed && !self.is_driven();
+        if !check {
+            return self.midpoint_with(dt, solver);
+        }
+        let h0 = self.axis_energy();
+        self.v_start.copy_from_slice(&self.v);
+        self.v_mid_start.copy_from_slice(&self.v_mid);
+        self.midpoint_with(dt, solver)?;
+        let h1 = self.axis_energy();
+        let slack = 1e-9 * (h0.abs() + self.kinetic_axis() + self.elastic_axis()) + 1e-15;
+        if h1.is_finite() && h1 <= h0 + slack {
+            return Ok(());
+        }
+        // Undo (the strains' swap too) and iterate.
+        self.x.copy_from_slice(&self.x_start);
+        self.v.copy_from_slice(&self.v_start);
+        self.v_mid.copy_from_slice(&self.v_mid_start);
+        std::mem::swap(&mut self.strain, &mut self.trial_strain);
+        std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        self.stats.linearised_retries += 1;
+        self.midpoint_with(dt, RodSolver::Lazy { refactor_after: 4 })
+    }
+
+    /// `T + U - fᵀx` of the axis and director (the twist is a linear system
+    /// of its own) \[J\].
+    fn axis_energy(&self) -> f64 {
+        self.kinetic_axis() + self.elastic_axis() - (self.load_work() - self.twist.load_work())
+    }
+
+    fn midpoint_with(&mut self, dt: f64, solver: RodSolver) -> Result<()> {
         let alpha = self.beam.material.mass_damping;
         let cm = 2.0 / (dt * dt) + alpha / dt;
         self.x_start.copy_from_slice(&self.x);
@@ -586,7 +636,7 @@ impl RodTube {
             }
         }
         self.apply_targets();
-        let (solver, max) = (self.options.solver, self.options.max_iterations);
+        let max = self.options.max_iterations;
         match self.newton(Mode::Dynamic { cm }, solver, max) {
             Ok(it) => self.stats.last_iterations = it,
             Err(e) => {
