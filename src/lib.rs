@@ -125,9 +125,9 @@
 //! [`Tube::with_rod`] runs [`tube_spline::RodTube`], a geometrically exact
 //! (Simo-Reissner) rod: any rotation, hanging, coiling, full turns of twist;
 //! its static tip is within 1e-5 of the elastica at 16 elements. It costs
-//! Newton iterations with a refactored band (hundreds of µs a step at 8
-//! elements, see section 7 of `docs/benchmarks.md`), straight rest shapes
-//! only, 2 elements or more.
+//! Newton iterations with a refactored band (170–570 µs a step at 4–8
+//! elements and 1/60 s while it whips, see section 7 of
+//! `docs/benchmarks.md`), straight rest shapes only, 2 elements or more.
 //!
 //! **Rigid bodies, catheters, contacts?** With the `rapier` feature an
 //! attachment may target a rapier body: kinematic or fixed ones drive the
