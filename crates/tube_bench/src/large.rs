@@ -247,7 +247,7 @@ pub fn run(quick: bool) -> Large {
         for dt in [1e-3, 1.0 / 60.0, 0.05] {
             for solver in [
                 RodSolver::Newton,
-                RodSolver::default(),
+                RodSolver::Lazy { refactor_after: 4 },
                 RodSolver::Linearised,
             ] {
                 for chi in [RodOptions::default().dissipation, 0.0] {

@@ -287,14 +287,19 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
     ] {
         assert!(sixteen[key].as_f64().unwrap() < 1e-3, "{key}: {sixteen}");
     }
-    // (The one linearised solve a step is not energy-stable: the report
-    // shows it growing at 1/60 s.)
+    // Every solver, the linearised one too (it retakes a step that raised
+    // the energy). The trajectory against the dt = 2.5e-4 s reference: within
+    // 2 % of L at 1e-3 and 1/60 s; at 0.05 s (10–20 steps through the whip)
+    // the midpoint rule's phase error is larger, within 10 %.
     for row in large["dynamics"].as_array().unwrap() {
-        if row["solver"] != "linearised" {
-            assert!(row["energy_rise"].as_f64().unwrap() < 1e-9, "{row}");
-            assert!(row["failure"].is_null(), "{row}");
-            assert!(row["trajectory_error"].as_f64().unwrap() < 2e-2, "{row}");
-        }
+        assert!(row["energy_rise"].as_f64().unwrap() < 1e-9, "{row}");
+        assert!(row["failure"].is_null(), "{row}");
+        let bound = if row["dt"].as_f64().unwrap() > 0.02 {
+            0.1
+        } else {
+            2e-2
+        };
+        assert!(row["trajectory_error"].as_f64().unwrap() < bound, "{row}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -141,9 +141,12 @@ pub enum RodSolver {
     Linearised,
 }
 
+/// [`RodSolver::Linearised`]: the cheapest of the three on the soft
+/// cantilever at every `Nelt` and `dt` measured (`tube-bench large`), with
+/// Newton's trajectory.
 impl Default for RodSolver {
     fn default() -> Self {
-        RodSolver::Lazy { refactor_after: 4 }
+        RodSolver::Linearised
     }
 }
 

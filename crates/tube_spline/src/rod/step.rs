@@ -21,6 +21,10 @@ const ROW_REACH: [f64; 3] = [1.0, 16.0 / 81.0, 0.01728];
 /// increment is below this.
 const LINEARISED_BOUND: f64 = 1e-6;
 
+/// Increment (× L) below which a step's Newton iterations hold the
+/// dissipation's rotation fixed.
+const METRIC_FREEZE: f64 = 1e-4;
+
 /// What the residual balances.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Mode {
@@ -349,6 +353,9 @@ impl RodTube {
         let mut ratio = 0.0;
         let mut it = 0;
         let mut shift = 0.0;
+        // Whether the last increment came from a factorisation of its own
+        // iterate's tangent (only then is a stalled increment round-off).
+        let mut fresh = false;
         loop {
             let refactor = match solver {
                 RodSolver::Newton => true,
@@ -358,13 +365,18 @@ impl RodTube {
                 }
             };
             // Near the round-off floor increments stop shrinking: accept.
-            let stalled = last <= 1e3 * tol && ratio >= 0.5;
+            let stalled = fresh && last <= 1e3 * tol && ratio >= 0.5;
             let done = it > 0 && (last <= tol || stalled);
-            // The dissipation's rotation follows the first two iterates and
-            // is then held: the remaining iterations solve a problem whose
-            // tangent is exact (quadratic convergence), and `H_R` stays
-            // positive semi-definite, so the step still only dissipates.
-            self.metric_frozen = it >= 2;
+            // The dissipation's rotation follows the iterates until they
+            // are near the step's solution (two Newton steps from the
+            // predictor, or within 1e-4 L) and is then held: the remaining
+            // iterations solve a problem whose tangent is exact (quadratic
+            // convergence), every solver freezes it at nearly the same
+            // rotation, and `H_R` stays positive semi-definite, so the step
+            // still only dissipates.
+            if last <= METRIC_FREEZE * self.beam.length || (it >= 2 && fresh) {
+                self.metric_frozen = true;
+            }
             self.evaluate(mode, refactor && !done)?;
             if done || (it > 0 && self.free_residual() <= self.residual_floor) {
                 return Ok(it);
@@ -420,6 +432,7 @@ impl RodTube {
                     (Err(e), _) => return Err(e),
                 }
             }
+            fresh = refactor;
             let mut dx = std::mem::take(&mut self.dx);
             dx.copy_from_slice(&self.res);
             self.solve_constrained(&mut dx, true);
@@ -586,7 +599,7 @@ impl RodTube {
     /// energy where it must not rise (constant loads, nothing driven: `T +
     /// U - fᵀx` of the axis and director may only fall, by the damping and
     /// the controlled dissipation). A linearised step that raised it is
-    /// taken again with iterations to convergence ([`RodSolver::Lazy`]): the
+    /// taken again with Newton iterations to the tolerance: the
     /// one-solve step's error is bounded by the energy it may not create.
     fn midpoint(&mut self, dt: f64) -> Result<()> {
         let solver = self.options.solver;
@@ -610,7 +623,7 @@ impl RodTube {
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
         self.stats.linearised_retries += 1;
-        self.midpoint_with(dt, RodSolver::Lazy { refactor_after: 4 })
+        self.midpoint_with(dt, RodSolver::Newton)
     }
 
     /// `T + U - fᵀx` of the axis and director (the twist is a linear system

@@ -293,7 +293,7 @@ fn the_solvers_agree_and_lazy_refactors_under_a_third_as_often() {
     let mut stats = Vec::new();
     for solver in [
         RodSolver::Newton,
-        RodSolver::default(),
+        RodSolver::Lazy { refactor_after: 4 },
         RodSolver::Linearised,
     ] {
         let mut beam = soft(8);
@@ -312,7 +312,8 @@ fn the_solvers_agree_and_lazy_refactors_under_a_third_as_often() {
         stats.push(rod.stats());
     }
     assert!((tips[0] - tips[1]).norm() < 1e-8, "{tips:?}");
-    assert!((tips[0] - tips[2]).norm() < 1e-2, "{tips:?}");
+    // Linearised stops within 1e-6 L of each step's solution.
+    assert!((tips[0] - tips[2]).norm() < 1e-5, "{tips:?}");
     // (Newton converges in two iterations a step here: lazy needs 0.55 factorisations.)
     assert!(stats[1].refactors * 3 < stats[0].refactors, "{stats:?}");
 }
