@@ -95,6 +95,7 @@
 //! # Ok::<(), tube_spline::TubeError>(())
 //! ```
 
+mod anderson;
 mod energy;
 mod frames;
 pub(crate) mod step;
@@ -124,20 +125,26 @@ pub enum RodSolver {
     /// Full Newton: a fresh tangent and factorisation at every iteration.
     Newton,
     /// Keep the factorisation across iterations and steps while it
-    /// converges: refactor when a step needs more than `refactor_after`
-    /// iterations or an increment fails to halve. Most steps of a smooth
-    /// motion then cost gradient evaluations and solves only.
+    /// converges (Anderson-accelerated): refactor when a step needs more
+    /// than `refactor_after` iterations or an increment fails to halve.
+    /// Most steps of a smooth motion then cost gradient evaluations and
+    /// solves only. At large steps of a violent motion (the soft
+    /// cantilever's whip at 1/60 s and 0.05 s) iterations from an earlier
+    /// step's tangent can settle on another solution of the step's
+    /// equations: 2–5× Newton's trajectory error in `tube-bench large`.
     Lazy {
         /// Iterations of one step after which it refactors.
         refactor_after: usize,
     },
-    /// One fresh tangent per step, and solves with it only until the
-    /// increment is below 1e-6 L (not the tolerance): cheaper, energy
-    /// conserved to that bound instead of round-off. One solve usually
-    /// does at small `dt`. A step that raised the energy anyway (constant
-    /// loads, nothing driven) is taken again with iterations to the
-    /// tolerance ([`RodStats::linearised_retries`]), so the bound never
-    /// shows as energy from nowhere.
+    /// A fresh tangent at the start of each step, and solves with it
+    /// (Anderson-accelerated) only until the increment is below 1e-6 L
+    /// (not the tolerance): energy conserved to that bound instead of
+    /// round-off. It refactors within the step only where the iterations
+    /// need it (after four, when one fails to halve the increment, or while
+    /// the tangent is not positive definite). A step that raised the energy
+    /// anyway (constant loads, nothing driven) is taken again with Newton
+    /// iterations to the tolerance ([`RodStats::linearised_retries`]), so
+    /// the bound never shows as energy from nowhere.
     Linearised,
 }
 
@@ -342,6 +349,8 @@ pub struct RodTube {
     /// step's Newton iterations hold it fixed (see `RodOptions::dissipation`).
     metric: Vec<[[Matrix3<f64>; 3]; 3]>,
     metric_frozen: bool,
+    /// Acceleration of the iterations on an older factorisation.
+    anderson: anderson::Anderson,
     /// Round-off level of the internal forces on one row \[N\].
     residual_floor: f64,
     /// `(p', n, n')` and `ψ` at each Gauss point of `x`, and of the Newton iterate.
@@ -576,6 +585,7 @@ impl RodTube {
             rest_tangent: t,
             metric: vec![[[Matrix3::zeros(); 3]; 3]; nq],
             metric_frozen: false,
+            anderson: anderson::Anderson::new(3 * rows),
             residual_floor: 1e3
                 * f64::EPSILON
                 * h

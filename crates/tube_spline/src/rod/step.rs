@@ -342,6 +342,7 @@ impl RodTube {
         solver: RodSolver,
         max_iterations: usize,
     ) -> Result<usize> {
+        self.anderson.reset();
         let tol = match (solver, mode) {
             // Linearised: converged to the bound its one solve is allowed.
             (RodSolver::Linearised, Mode::Dynamic { .. }) => {
@@ -356,10 +357,13 @@ impl RodTube {
         // Whether the last increment came from a factorisation of its own
         // iterate's tangent (only then is a stalled increment round-off).
         let mut fresh = false;
+        let mut factored_here = false;
         loop {
             let refactor = match solver {
                 RodSolver::Newton => true,
-                RodSolver::Linearised => it == 0 || (it >= 2 && ratio > 0.5),
+                RodSolver::Linearised => {
+                    it == 0 || shift > 0.0 || it == 4 || (it >= 2 && ratio > 0.5)
+                }
                 RodSolver::Lazy { refactor_after } => {
                     !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
                 }
@@ -436,6 +440,20 @@ impl RodTube {
             let mut dx = std::mem::take(&mut self.dx);
             dx.copy_from_slice(&self.res);
             self.solve_constrained(&mut dx, true);
+            // Iterations on an older factorisation of this step's own
+            // iterates: Anderson-accelerate the fixed point `x + F⁻¹ r(x)`
+            // (a new factorisation is a new map). Not on a factorisation
+            // from an earlier step: accelerated from a tangent that far
+            // off, lazy iterations jumped to other solutions of the step's
+            // equations at dt = 0.05 s.
+            factored_here |= refactor;
+            if matches!(mode, Mode::Dynamic { .. }) && factored_here {
+                if refactor {
+                    self.anderson.reset();
+                }
+                self.anderson
+                    .accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
+            }
             // Damped Newton in statics: no row moves more than a tenth of the
             // length (axis) or a tenth of a radian (director) in one
             // iteration, so a linearisation far from the solution cannot
