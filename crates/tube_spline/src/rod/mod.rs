@@ -140,8 +140,8 @@ pub enum RodSolver {
     /// (Anderson-accelerated) only until the increment is below 1e-6 L
     /// (not the tolerance): energy conserved to that bound instead of
     /// round-off. It refactors within the step only where the iterations
-    /// need it (after four, when one fails to halve the increment, or while
-    /// the tangent is not positive definite). A step that raised the energy
+    /// need it (when one fails to halve the increment, or while the
+    /// tangent is not positive definite). A step that raised the energy
     /// anyway (constant loads, nothing driven) is taken again with Newton
     /// iterations to the tolerance ([`RodStats::linearised_retries`]), so
     /// the bound never shows as energy from nowhere.

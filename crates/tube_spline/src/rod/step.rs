@@ -361,9 +361,7 @@ impl RodTube {
         loop {
             let refactor = match solver {
                 RodSolver::Newton => true,
-                RodSolver::Linearised => {
-                    it == 0 || shift > 0.0 || it == 4 || (it >= 2 && ratio > 0.5)
-                }
+                RodSolver::Linearised => it == 0 || shift > 0.0 || (it >= 2 && ratio > 0.5),
                 RodSolver::Lazy { refactor_after } => {
                     !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
                 }
