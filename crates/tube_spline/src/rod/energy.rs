@@ -51,7 +51,9 @@ struct Derivatives {
 }
 
 impl Density {
-    fn derivatives(&self, y: &Strain) -> Option<Derivatives> {
+    /// `second`: also `∂²ψ/∂I²` (the tangent); `ψ` and the gradient need
+    /// only the first derivatives.
+    fn derivatives(&self, y: &Strain, second: bool) -> Option<Derivatives> {
         let [a, n, m] = y;
         let nn = n.dot(n);
         if !(nn > 1e-24 && nn.is_finite() && a.iter().chain(m.iter()).all(|v| v.is_finite())) {
@@ -67,34 +69,36 @@ impl Density {
         // Stretch ½ EA (u - 1)², u = P N^{-1/2}.
         let u = p * rs;
         let (u_p, u_n) = (rs, -0.5 * p * rs * i1);
-        let (u_pn, u_nn) = (-0.5 * rs * i1, 0.75 * p * rs * i2);
         let s = ea * (u - 1.0);
         d1[2] += s * u_p;
         d1[1] += s * u_n;
-        d2[2][2] += ea * u_p * u_p;
-        d2[2][1] += ea * u_p * u_n + s * u_pn;
-        d2[1][1] += ea * u_n * u_n + s * u_nn;
         // Shear ½ κGA (A - P²/N).
         d1[0] += 0.5 * kga;
         d1[2] += -kga * p * i1;
         d1[1] += 0.5 * kga * p * p * i2;
-        d2[2][2] += -kga * i1;
-        d2[2][1] += kga * p * i2;
-        d2[1][1] += -kga * p * p * i3;
         // Bending ½ EI (M/N - Q²/N²).
         d1[3] += 0.5 * ei * i1;
         d1[4] += -ei * q * i2;
         d1[1] += 0.5 * ei * (-mm * i2 + 2.0 * q * q * i3);
-        d2[3][1] += -0.5 * ei * i2;
-        d2[4][4] += -ei * i2;
-        d2[4][1] += 2.0 * ei * q * i3;
-        d2[1][1] += 0.5 * ei * (2.0 * mm * i3 - 6.0 * q * q * i2 * i2);
         // Gauge ½ k_g (N - 1)².
         d1[1] += gauge * (nn - 1.0);
-        d2[1][1] += gauge;
-        for i in 0..5 {
-            for j in 0..i {
-                d2[j][i] = d2[i][j];
+        if second {
+            let (u_pn, u_nn) = (-0.5 * rs * i1, 0.75 * p * rs * i2);
+            d2[2][2] += ea * u_p * u_p;
+            d2[2][1] += ea * u_p * u_n + s * u_pn;
+            d2[1][1] += ea * u_n * u_n + s * u_nn;
+            d2[2][2] += -kga * i1;
+            d2[2][1] += kga * p * i2;
+            d2[1][1] += -kga * p * p * i3;
+            d2[3][1] += -0.5 * ei * i2;
+            d2[4][4] += -ei * i2;
+            d2[4][1] += 2.0 * ei * q * i3;
+            d2[1][1] += 0.5 * ei * (2.0 * mm * i3 - 6.0 * q * q * i2 * i2);
+            d2[1][1] += gauge;
+            for i in 0..5 {
+                for j in 0..i {
+                    d2[j][i] = d2[i][j];
+                }
             }
         }
         // `A - P²/N = |a × n|²/N` and `M/N - Q²/N² = |n × m|²/N²` (Lagrange's
@@ -110,7 +114,7 @@ impl Density {
 
     /// `ψ(y)` \[J/m\]; `None` when `n` is zero or an entry is not finite.
     pub fn value(&self, y: &Strain) -> Option<f64> {
-        self.derivatives(y).map(|d| d.psi)
+        self.derivatives(y, false).map(|d| d.psi)
     }
 
     /// `∇I_i` restricted to slot `slot`.
@@ -128,7 +132,7 @@ impl Density {
 
     /// `ψ` and `∂ψ/∂y`.
     pub fn gradient(&self, y: &Strain) -> Option<(f64, Strain)> {
-        let d = self.derivatives(y)?;
+        let d = self.derivatives(y, false)?;
         let mut g = [Vector3::zeros(); 3];
         for (slot, gs) in g.iter_mut().enumerate() {
             for i in 0..5 {
@@ -142,7 +146,7 @@ impl Density {
 
     /// `∂²ψ/∂y² = Σ ψ_ij ∇I_i ∇I_jᵀ + Σ ψ_i ∇²I_i`.
     pub fn hessian(&self, y: &Strain) -> Option<Hessian> {
-        let d = self.derivatives(y)?;
+        let d = self.derivatives(y, true)?;
         let mut grads = [[Vector3::zeros(); 3]; 5];
         for (i, gi) in grads.iter_mut().enumerate() {
             for slot in 0..3 {

@@ -308,7 +308,7 @@ impl RodTube {
         if zero_held {
             self.for_held(|i| b[i] = 0.0);
         }
-        self.factor.solve_in_place(b);
+        self.factor.solve_one(b);
     }
 
     /// `b ← F⁻¹ b` for [`crate::TubeModel::solve_tangent`].

@@ -189,3 +189,28 @@ fn right_looking_gives_the_same_factors() {
         Err(crate::TubeError::NotPositiveDefinite { row: 17, .. })
     ));
 }
+
+#[test]
+fn the_single_vector_solve_matches_the_lane_solve_at_wide_bands() {
+    // Half-bandwidths of the rod (35) and around it; the lane solve is
+    // checked against dense elimination above.
+    let mut rng = SplitMix64::new(11);
+    for (n, kd) in [(1, 3), (7, 35), (90, 35), (60, 17), (40, 5)] {
+        let a = random_spd_band(&mut rng, n, kd);
+        let f = BandedLdlt::factor(&a, "A").unwrap();
+        let b: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let mut x = b.clone();
+        f.solve_in_place(&mut x);
+        let mut y = b.clone();
+        f.solve_one(&mut y);
+        let scale = x.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+        for i in 0..n {
+            assert!(
+                (x[i] - y[i]).abs() <= 1e-12 * scale,
+                "n={n} kd={kd} row {i}: {} vs {}",
+                x[i],
+                y[i]
+            );
+        }
+    }
+}
