@@ -298,6 +298,7 @@ fn main() {
             .split_whitespace()
             .map(|x| x.parse().expect("the child prints seconds"))
             .collect();
+        assert_eq!(v.len(), 2, "the child prints two numbers: {text:?}");
         (v[0], v[1])
     };
     let (one, core) = child(&["--ecs-threads", "1"]);

@@ -171,8 +171,9 @@ pub struct RodOptions {
     pub max_iterations: usize,
     /// Controlled numerical dissipation `χ ≥ 0` (dimensionless): each step
     /// adds the force `χ/2 H_R Δy` per quadrature point (`H_R = R H₀ Rᵀ`: the
-    /// energy's Hessian at rest turned by the section's rotation `R`, so
-    /// rigid motion dissipates nothing; `Δy` the step's strain change),
+    /// energy's Hessian at rest turned by the section's rotation `R` over
+    /// the step, taken from the iterates and held once they are near the
+    /// step's solution, so rigid motion dissipates nothing; `Δy` the step's strain change),
     /// which removes `χ/2 Δyᵀ H_R Δy ≥ 0` of energy. A mode of frequency `ω` gets the damping
     /// ratio `χ ω dt / 4`: the stiff, nearly massless modes of the director
     /// (`ω dt ≫ 1`), which the midpoint rule would leave flipping sign

@@ -327,8 +327,10 @@ impl RodTube {
     /// second derivatives, then have increments far above the tolerance
     /// that are noise). A tangent that is not positive definite (far from
     /// equilibrium; in a step, the director's nearly massless modes at a
-    /// violent moment) is shifted by `μ M`, Levenberg-Marquardt style, `μ`
-    /// halved as the iteration settles: the converged step is the same.
+    /// violent moment) is shifted by `μ M`, Levenberg-Marquardt style, a
+    /// quarter of `μ` tried at each next factorisation: the converged step
+    /// is the same. In statics a tangent that is not positive definite is
+    /// first factored as it is (a saddle of the (p, n) system).
     fn newton(&mut self, mode: Mode, solver: RodSolver, max_iterations: usize) -> Result<usize> {
         let out = self.newton_iterations(mode, solver, max_iterations);
         // Other evaluations (residuals asked from outside) take the metric fresh.
@@ -452,10 +454,11 @@ impl RodTube {
                 self.anderson
                     .accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
             }
-            // Damped Newton in statics: no row moves more than a tenth of the
-            // length (axis) or a tenth of a radian (director) in one
-            // iteration, so a linearisation far from the solution cannot
-            // throw the iterate into a loop of the rod.
+            // Damped Newton in statics: no node's position moves more than a
+            // tenth of the length, no director more than a tenth of a radian
+            // in one iteration (the derivative rows are no angles: limiting
+            // them throttled coarse rods), so a linearisation far from the
+            // solution cannot throw the iterate into a loop of the rod.
             let (mut big_axis, mut big_dir): (f64, f64) = (0.0, 0.0);
             for (i, d) in dx.iter().enumerate() {
                 match (i / 3) % 6 {
@@ -611,12 +614,12 @@ impl RodTube {
     /// One midpoint step of length `dt` of the axis and director; on
     /// failure the state is as before.
     ///
-    /// [`RodSolver::Linearised`] takes one solve, then checks the step's
-    /// energy where it must not rise (constant loads, nothing driven: `T +
+    /// [`RodSolver::Linearised`] iterates to `LINEARISED_BOUND` only, then
+    /// checks the step's energy where it must not rise (constant loads, nothing driven: `T +
     /// U - fᵀx` of the axis and director may only fall, by the damping and
     /// the controlled dissipation). A linearised step that raised it is
-    /// taken again with Newton iterations to the tolerance: the
-    /// one-solve step's error is bounded by the energy it may not create.
+    /// taken again with Newton iterations to the tolerance: the loosely
+    /// converged step's error is bounded by the energy it may not create.
     fn midpoint(&mut self, dt: f64) -> Result<()> {
         let solver = self.options.solver;
         let check = solver == RodSolver::Linearised && !self.load_changed && !self.is_driven();
