@@ -360,6 +360,40 @@ fn bad_input_is_a_typed_error() {
     );
 }
 
+/// The largest relative mismatch between the static tangent at the rod's
+/// state and central differences of its residual, over the scalar rows
+/// `rows` keeps (both as columns and as rows).
+fn tangent_mismatch(rod: &mut RodTube, rows: impl Fn(usize) -> bool) -> f64 {
+    rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, true)
+        .unwrap();
+    let tangent = rod.tangent.clone();
+    let n = rod.res.len();
+    let mut worst: f64 = 0.0;
+    for j in (0..n).filter(|&j| rows(j)) {
+        let e = 1e-6;
+        let x0 = rod.x.clone();
+        rod.x[j / 3][j % 3] += e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rp = rod.res.clone();
+        rod.x[j / 3][j % 3] -= 2.0 * e;
+        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
+            .unwrap();
+        let rm = rod.res.clone();
+        rod.x = x0;
+        for i in (0..n).filter(|&i| rows(i)) {
+            let fd = -(rp[i] - rm[i]) / (2.0 * e);
+            let k = if i.abs_diff(j) <= 35 {
+                tangent.get(i, j)
+            } else {
+                0.0
+            };
+            worst = worst.max((k - fd).abs() / (1.0 + fd.abs()));
+        }
+    }
+    worst
+}
+
 #[test]
 fn the_tangent_is_the_derivative_of_the_residual() {
     // Statics: F = -∂r/∂x exactly (the analytic Hessian, checked by central
@@ -372,33 +406,24 @@ fn the_tangent_is_the_derivative_of_the_residual() {
             *c += rng.uniform(-0.05, 0.05);
         }
     }
-    rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, true)
+    let worst = tangent_mismatch(&mut rod, |_| true);
+    assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
+}
+
+#[test]
+fn a_tip_torques_tangent_is_the_derivative_of_the_residual_in_its_plane() {
+    // A point torque about y on a rod bent in the x–z plane (in-plane
+    // perturbations only: there the torque is conservative, W = τ θ).
+    let mut rod = RodTube::new(soft(3)).unwrap();
+    rod.add_point_torque(1.0, Vector3::new(0.0, -0.02, 0.0))
         .unwrap();
-    let tangent = rod.tangent.clone();
-    let n = rod.res.len();
-    let mut worst: f64 = 0.0;
-    for j in 0..n {
-        let e = 1e-6;
-        let x0 = rod.x.clone();
-        rod.x[j / 3][j % 3] += e;
-        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
-            .unwrap();
-        let rp = rod.res.clone();
-        rod.x[j / 3][j % 3] -= 2.0 * e;
-        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
-            .unwrap();
-        let rm = rod.res.clone();
-        rod.x = x0;
-        for i in 0..n {
-            let fd = -(rp[i] - rm[i]) / (2.0 * e);
-            let k = if i.abs_diff(j) <= 35 {
-                tangent.get(i, j)
-            } else {
-                0.0
-            };
-            worst = worst.max((k - fd).abs() / (1.0 + fd.abs()));
+    let mut rng = crate::testing::SplitMix64::new(7);
+    for row in rod.x.iter_mut() {
+        for c in [0, 2] {
+            row[c] += rng.uniform(-0.05, 0.05);
         }
     }
+    let worst = tangent_mismatch(&mut rod, |i| i % 3 != 1);
     assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
 }
 
@@ -489,47 +514,4 @@ fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
             "ratio {ratio}: {measured} vs {discrete}"
         );
     }
-}
-
-#[test]
-fn a_tip_torques_tangent_is_the_derivative_of_the_residual_in_its_plane() {
-    // A point torque about y on a rod bent in the x–z plane (in-plane
-    // perturbations only: there the torque is conservative, W = τ θ).
-    let mut rod = RodTube::new(soft(3)).unwrap();
-    rod.add_point_torque(1.0, Vector3::new(0.0, -0.02, 0.0))
-        .unwrap();
-    let mut rng = crate::testing::SplitMix64::new(7);
-    for row in rod.x.iter_mut() {
-        for c in [0, 2] {
-            row[c] += rng.uniform(-0.05, 0.05);
-        }
-    }
-    rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, true)
-        .unwrap();
-    let tangent = rod.tangent.clone();
-    let n = rod.res.len();
-    let mut worst: f64 = 0.0;
-    for j in (0..n).filter(|j| j % 3 != 1) {
-        let e = 1e-6;
-        let x0 = rod.x.clone();
-        rod.x[j / 3][j % 3] += e;
-        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
-            .unwrap();
-        let rp = rod.res.clone();
-        rod.x[j / 3][j % 3] -= 2.0 * e;
-        rod.evaluate_public(step::Mode::Static { lambda: 1.0 }, false)
-            .unwrap();
-        let rm = rod.res.clone();
-        rod.x = x0;
-        for i in (0..n).filter(|i| i % 3 != 1) {
-            let fd = -(rp[i] - rm[i]) / (2.0 * e);
-            let k = if i.abs_diff(j) <= 35 {
-                tangent.get(i, j)
-            } else {
-                0.0
-            };
-            worst = worst.max((k - fd).abs() / (1.0 + fd.abs()));
-        }
-    }
-    assert!(worst < 1e-5, "worst relative mismatch {worst:e}");
 }
