@@ -155,7 +155,6 @@ struct CollisionScratch {
     solver: ContactSolver,
     tubes: Vec<Sections>,
     found: Vec<Contact>,
-    /// For each contact: the tube it is on, the point record.
     /// For each contact: the tube it is on and its record, and the same
     /// for the other tube of a tube-tube contact.
     points: Vec<ContactRecord>,
@@ -168,6 +167,8 @@ struct CollisionScratch {
     near: Vec<Entity>,
     /// For each tube slot: its index in the solve (`usize::MAX`: not in it).
     remap: Vec<usize>,
+    /// The tube slots in the solve, in its order.
+    slots: Vec<usize>,
 }
 
 /// Rapier bodies: found from their colliders, written when pushed.
@@ -425,9 +426,13 @@ fn collide(
             remap[index] = 0;
         }
     }
+    // (These two hold borrows of this step's query items, so they cannot
+    // be kept across steps: a vector of references a tube, on contact
+    // steps only.)
     let mut rows: Vec<_> = tubes.iter_mut().collect();
-    let mut slots: Vec<usize> = Vec::new();
     let mut models: Vec<ContactTube> = Vec::new();
+    let slots = &mut scratch.slots;
+    slots.clear();
     for (k, row) in rows.iter_mut().enumerate() {
         if remap[k] != usize::MAX {
             remap[k] = models.len();
@@ -448,13 +453,13 @@ fn collide(
             *index = remap[*index];
         }
     }
-    let remap = &scratch.remap;
+    let (remap, slots) = (&scratch.remap, &scratch.slots);
     let result = scratch
         .solver
         .resolve_many(&mut models, &mut scratch.bodies, &scratch.found);
     drop(models);
     if let Err(error) = result {
-        for &k in &slots {
+        for &k in slots {
             let entity = rows[k].0;
             tracing::error!(?entity, %error, "bevy_tube: contacts rejected");
             rejected.write(TubeRejected {

@@ -391,6 +391,7 @@ pub struct ContactSolver {
     w_version: u64,
     factors: [RowFactor; 2],
     factor_uses: u64,
+    row_scratch: solve::RowScratch,
 }
 
 /// The last Cholesky factor of a set of `W`'s rows.
@@ -430,6 +431,7 @@ impl Default for ContactSolver {
             w_version: 0,
             factors: Default::default(),
             factor_uses: 0,
+            row_scratch: Default::default(),
         }
     }
 }

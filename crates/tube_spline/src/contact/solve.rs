@@ -108,6 +108,12 @@ impl ContactSolver {
     /// until neither happens (at most `2m` rounds; what is left over is
     /// Gauss-Seidel's).
     fn solve_normals(&mut self) {
+        let mut scratch = std::mem::take(&mut self.row_scratch);
+        self.solve_normals_in(&mut scratch);
+        self.row_scratch = scratch;
+    }
+
+    fn solve_normals_in(&mut self, scratch: &mut RowScratch) {
         let m = self.rows.len();
         let usable = |s: &Self, r: usize| {
             s.rows[r].is_normal && s.target[r].is_finite() && s.w[r * m + r] > 0.0
@@ -118,9 +124,9 @@ impl ContactSolver {
             .filter(|t| t.is_finite())
             .fold(0.0_f64, |a, t| a.max(t.abs()));
         let tol = 1e-9 * scale;
-        let mut active: Vec<usize> = (0..m)
-            .filter(|&r| usable(self, r) && self.target[r] > 0.0)
-            .collect();
+        let RowScratch { active, x, .. } = scratch;
+        active.clear();
+        active.extend((0..m).filter(|&r| usable(self, r) && self.target[r] > 0.0));
         for _ in 0..2 * m {
             for r in 0..m {
                 if self.rows[r].is_normal {
@@ -128,20 +134,20 @@ impl ContactSolver {
                 }
             }
             if !active.is_empty() {
-                let Some(x) = self.solve_rows(&active) else {
+                x.clear();
+                x.extend(active.iter().map(|&r| self.target[r]));
+                if !self.solve_rows(active, x) {
                     return; // leave it to Gauss-Seidel
-                };
+                }
                 if x.iter().any(|&v| v < 0.0) {
-                    let keep: Vec<usize> = active
-                        .iter()
-                        .zip(&x)
-                        .filter(|(_, v)| **v >= 0.0)
-                        .map(|(r, _)| *r)
-                        .collect();
-                    active = keep;
+                    let mut k = 0;
+                    active.retain(|_| {
+                        k += 1;
+                        x[k - 1] >= 0.0
+                    });
                     continue;
                 }
-                for (&r, v) in active.iter().zip(x) {
+                for (&r, &v) in active.iter().zip(x.iter()) {
                     self.lambda[r] = v;
                 }
             }
@@ -160,16 +166,11 @@ impl ContactSolver {
         }
     }
 
-    /// `W_RR λ_R = target_R` on the rows `R` as equalities, by Cholesky with
-    /// `1e-9 ×` their mean diagonal added (`W` is nearly singular when many
-    /// sections share few elements); `None` if not positive definite.
-    fn solve_rows(&mut self, rows: &[usize]) -> Option<Vec<f64>> {
-        let rhs: Vec<f64> = rows.iter().map(|&r| self.target[r]).collect();
-        self.solve_rows_with(rows, rhs)
-    }
-
-    /// `W_RR x = rhs` (see [`ContactSolver::solve_rows`]).
-    fn solve_rows_with(&mut self, rows: &[usize], rhs: Vec<f64>) -> Option<Vec<f64>> {
+    /// `W_RR x = b` on the rows `R` as equalities, `b` in `x` on entry
+    /// and the solution on return, by Cholesky with `1e-9 ×` their mean
+    /// diagonal added (`W` is nearly singular when many sections share few
+    /// elements); `false` if not positive definite.
+    fn solve_rows(&mut self, rows: &[usize], x: &mut [f64]) -> bool {
         let (m, k) = (self.rows.len(), rows.len());
         // The velocity pass mostly solves on the row sets the position pass
         // just factored (same W, same normal set, same sticking set): keep
@@ -204,11 +205,10 @@ impl ContactSolver {
         let f = &mut self.factors[slot];
         f.used = self.factor_uses;
         if !f.ok {
-            return None;
+            return false;
         }
-        let mut x = rhs;
-        cholesky_substitute(&f.l, &mut x, k);
-        Some(x)
+        cholesky_substitute(&f.l, x, k);
+        true
     }
 
     /// With friction: the pushing contacts' normal and tangent rows solved
@@ -220,53 +220,60 @@ impl ContactSolver {
     /// and every tangent lies in its cone; otherwise Gauss-Seidel starts
     /// from the normals' solution.
     fn try_sticking(&mut self, contacts: &[Contact]) -> bool {
+        let mut scratch = std::mem::take(&mut self.row_scratch);
+        let stuck = self.try_sticking_in(contacts, &mut scratch);
+        self.row_scratch = scratch;
+        stuck
+    }
+
+    fn try_sticking_in(&mut self, contacts: &[Contact], scratch: &mut RowScratch) -> bool {
         let m = self.rows.len();
         let pushing =
             |s: &Self, r: usize| s.lambda[s.rows[r].normal] > 0.0 && s.target[r].is_finite();
         if (0..m).all(|r| self.rows[r].is_normal || !pushing(self, r)) {
             return true; // no friction rows among the pushing contacts
         }
-        let mus: Vec<f64> = self
-            .rows
-            .iter()
-            .map(|row| contacts[row.contact].friction)
-            .collect();
-        let mu = |r: usize| mus[r];
-        // Rows on the cone's edge, with their sign.
-        let mut edge: Vec<(usize, f64)> = Vec::new();
-        let mut lambda = self.lambda.clone();
+        let mu = |row: super::Row| contacts[row.contact].friction;
+        // Rows on the cone's edge, with their sign; the trial multipliers.
+        let RowScratch {
+            x,
+            rows,
+            edge,
+            fixed,
+            lambda,
+            ..
+        } = scratch;
+        edge.clear();
+        lambda.clear();
+        lambda.extend_from_slice(&self.lambda);
         for _ in 0..8 {
-            let rows: Vec<usize> = (0..m)
-                .filter(|&r| pushing(self, r) && !edge.iter().any(|&(e, _)| e == r))
-                .collect();
-            let mut x = Vec::new();
+            rows.clear();
+            rows.extend((0..m).filter(|&r| pushing(self, r) && !edge.iter().any(|&(e, _)| e == r)));
             for _ in 0..30 {
-                let fixed: Vec<(usize, f64)> = edge
-                    .iter()
-                    .map(|&(r, sign)| (r, sign * mu(r) * lambda[self.rows[r].normal].max(0.0)))
-                    .collect();
-                let rhs: Vec<f64> = rows
-                    .iter()
-                    .map(|&r| {
-                        self.target[r]
-                            - fixed
-                                .iter()
-                                .map(|&(c, f)| self.w[r * m + c] * f)
-                                .sum::<f64>()
-                    })
-                    .collect();
-                let Some(next) = self.solve_rows_with(&rows, rhs) else {
+                fixed.clear();
+                fixed.extend(edge.iter().map(|&(r, sign)| {
+                    let row = self.rows[r];
+                    (r, sign * mu(row) * lambda[row.normal].max(0.0))
+                }));
+                x.clear();
+                x.extend(rows.iter().map(|&r| {
+                    self.target[r]
+                        - fixed
+                            .iter()
+                            .map(|&(c, f)| self.w[r * m + c] * f)
+                            .sum::<f64>()
+                }));
+                if !self.solve_rows(rows, x) {
                     return false;
-                };
+                }
                 let mut change = 0.0_f64;
-                for (&r, &v) in rows.iter().zip(&next) {
+                for (&r, &v) in rows.iter().zip(x.iter()) {
                     change = change.max((lambda[r] - v).abs());
                     lambda[r] = v;
                 }
-                for &(r, f) in &fixed {
+                for &(r, f) in fixed.iter() {
                     lambda[r] = f;
                 }
-                x = next;
                 let largest = lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
                 if edge.is_empty() || change <= 1e-12 * largest {
                     break;
@@ -274,7 +281,7 @@ impl ContactSolver {
             }
             if rows
                 .iter()
-                .zip(&x)
+                .zip(x.iter())
                 .any(|(&r, &v)| self.rows[r].is_normal && v < 0.0)
             {
                 return false;
@@ -282,9 +289,9 @@ impl ContactSolver {
             // Rows past their cone go to its edge; edge rows whose remaining
             // slip turned against their sign come back.
             let mut changed = false;
-            for &r in &rows {
+            for &r in rows.iter() {
                 let row = self.rows[r];
-                let bound = mu(r) * lambda[row.normal];
+                let bound = mu(row) * lambda[row.normal];
                 if !row.is_normal && lambda[r].abs() > bound * (1.0 + 1e-12) {
                     edge.push((r, lambda[r].signum()));
                     changed = true;
@@ -297,12 +304,24 @@ impl ContactSolver {
                 keep
             });
             if !changed {
-                self.lambda = lambda;
+                std::mem::swap(&mut self.lambda, lambda);
                 return true;
             }
         }
         false
     }
+}
+
+/// Row sets, right-hand sides and trial multipliers of the active-set
+/// solves, kept across calls (no allocation once they have grown).
+#[derive(Clone, Debug, Default)]
+pub(super) struct RowScratch {
+    active: Vec<usize>,
+    x: Vec<f64>,
+    rows: Vec<usize>,
+    edge: Vec<(usize, f64)>,
+    fixed: Vec<(usize, f64)>,
+    lambda: Vec<f64>,
 }
 
 /// Factor `a` (symmetric positive definite, `k × k`, row-major) in place

@@ -626,12 +626,12 @@ impl RodTube {
         if !check {
             return self.midpoint_with(dt, solver);
         }
-        let h0 = self.axis_energy();
+        let (h0, _) = self.axis_energy();
         self.v_start.copy_from_slice(&self.v);
         self.v_mid_start.copy_from_slice(&self.v_mid);
         self.midpoint_with(dt, solver)?;
-        let h1 = self.axis_energy();
-        let slack = 1e-9 * (h0.abs() + self.kinetic_axis() + self.elastic_axis()) + 1e-15;
+        let (h1, stored) = self.axis_energy();
+        let slack = 1e-9 * (h0.abs() + stored) + 1e-15;
         if h1.is_finite() && h1 <= h0 + slack {
             return Ok(());
         }
@@ -645,10 +645,11 @@ impl RodTube {
         self.midpoint_with(dt, RodSolver::Newton)
     }
 
-    /// `T + U - fᵀx` of the axis and director (the twist is a linear system
-    /// of its own) \[J\].
-    fn axis_energy(&self) -> f64 {
-        self.kinetic_axis() + self.elastic_axis() - (self.load_work() - self.twist.load_work())
+    /// `(T + U - fᵀx, T + U)` of the axis and director (the twist is a
+    /// linear system of its own) \[J\].
+    fn axis_energy(&self) -> (f64, f64) {
+        let stored = self.kinetic_axis() + self.elastic_axis();
+        (stored - (self.load_work() - self.twist.load_work()), stored)
     }
 
     fn midpoint_with(&mut self, dt: f64, solver: RodSolver) -> Result<()> {
