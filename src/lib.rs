@@ -125,7 +125,7 @@
 //! [`Tube::with_rod`] runs [`tube_spline::RodTube`], a geometrically exact
 //! (Simo-Reissner) rod: any rotation, hanging, coiling, full turns of twist;
 //! its static tip is within 1e-5 of the elastica at 16 elements. It costs
-//! Newton iterations with a refactored band (180–330 µs a step at 4–8
+//! Newton iterations with a refactored band (170–330 µs a step at 4–8
 //! elements and 1/60 s while it whips, see section 7 of
 //! `docs/benchmarks.md`), straight rest shapes only, 2 elements or more.
 //!
