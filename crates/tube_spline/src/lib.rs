@@ -138,4 +138,4 @@ pub use geometry::{FrameSample, RestShape};
 pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 pub use paper::{Kernel, PaperTube};
 pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};
-pub use rod::{RodOptions, RodRigidities, RodSolver, RodStats, RodTube};
+pub use rod::{RodBending, RodOptions, RodRigidities, RodSolver, RodStats, RodTube};

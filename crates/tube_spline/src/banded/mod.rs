@@ -91,6 +91,24 @@ impl SymBand {
         }
     }
 
+    /// Add the lower triangle of the square block `local` at rows and
+    /// columns `base..base + N` (`N ≤ kd + 1`).
+    pub fn add_lower_square<const N: usize>(&mut self, base: usize, local: &[[f64; N]; N]) {
+        debug_assert!(N <= self.kd + 1 && base + N <= self.n);
+        let w = self.kd + 1;
+        for (i, li) in local.iter().enumerate() {
+            let row = &mut self.data[(base + i) * w..(base + i) * w + i + 1];
+            for (j, v) in li.iter().enumerate().take(i + 1) {
+                row[i - j] += v;
+            }
+        }
+    }
+
+    /// `self *= scale`.
+    pub fn scale(&mut self, scale: f64) {
+        self.data.iter_mut().for_each(|v| *v *= scale);
+    }
+
     /// Set every entry to zero, keeping the storage.
     pub fn fill_zero(&mut self) {
         self.data.iter_mut().for_each(|v| *v = 0.0);

@@ -35,7 +35,7 @@ pub(crate) type Strain = [Vector3<f64>; 3];
 
 /// Stiffnesses: `EA`, `κGA`, gauge `k_g` \[N\], `EI` [N·m²] (the rod takes
 /// `k_g = √(κGA EI) / h`); `kirchhoff`: the shear-rigid density (`κGA`
-/// and `k_g` unused).
+/// and `k_g` unused); `isotropic`: with `kirchhoff`, bending `½ EI |m|²`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Density {
     pub ea: f64,
@@ -43,6 +43,7 @@ pub(crate) struct Density {
     pub ei: f64,
     pub gauge: f64,
     pub kirchhoff: bool,
+    pub isotropic: bool,
 }
 
 /// `∂²ψ/∂y²` as 3×3 blocks, `blocks[i][j] = ∂²ψ/∂y_i∂y_j` (slots a, n, m).
@@ -140,6 +141,11 @@ impl Density {
         let i3 = i2 * i1;
         // `|a| - 1` without cancellation near rest.
         let stretch = (aa - 1.0) / (s + 1.0);
+        if self.isotropic {
+            let psi = 0.5 * ea * stretch * stretch + 0.5 * ei * bb;
+            let d2 = [if second { 0.25 * ea * i1 / s } else { 0.0 }, 0.0, 0.0, 0.0];
+            return Some((psi, [0.5 * ea * stretch / s, 0.5 * ei, 0.0], d2));
+        }
         let psi = 0.5 * ea * stretch * stretch + 0.5 * ei * a.cross(m).norm_squared() * i2;
         let d1 = [
             0.5 * ea * stretch / s + 0.5 * ei * (-bb * i2 + 2.0 * c * c * i3),
@@ -369,6 +375,7 @@ mod tests {
         ei: 0.7,
         gauge: 2.1,
         kirchhoff: false,
+        isotropic: false,
     };
 
     /// The shear-rigid density on strains `(a, 0, m)`.

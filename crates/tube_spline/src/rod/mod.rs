@@ -117,6 +117,17 @@
 mod anderson;
 mod energy;
 mod frames;
+mod isotropic;
+
+/// Scratch experiment switches (env vars read once).
+pub(crate) fn flag(name: &str) -> bool {
+    use std::sync::OnceLock;
+    static FLAGS: OnceLock<Vec<String>> = OnceLock::new();
+    FLAGS
+        .get_or_init(|| std::env::vars().map(|(k, _)| k).collect())
+        .iter()
+        .any(|k| k == name)
+}
 pub(crate) mod step;
 #[cfg(test)]
 mod tests;
@@ -180,6 +191,23 @@ impl Default for RodSolver {
     }
 }
 
+/// The shear-rigid rod's bending energy.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RodBending {
+    /// `½ EI |p' × p''|²/|p'|⁴`: the curvature, exact for any stretch.
+    #[default]
+    Curvature,
+    /// `½ EI |p''|²`: the paper's isotropic stiffness `EI ⊗ I₃`. Exactly
+    /// the curvature where the rod does not stretch (the elastica is its
+    /// inextensible limit), and `O(λ - 1)` stiffer in bending where it
+    /// stretches by `λ` (the soft cantilever: under 1 %). Quadratic, so its
+    /// force and tangent in a step are one constant matrix, built once:
+    /// only the stretch is evaluated per quadrature point, which makes the
+    /// step several times cheaper (`tube-bench large`). The Kirchhoff rod
+    /// (`BeamTheory::EulerBernoulli`) only.
+    Isotropic,
+}
+
 /// Newton settings of a [`RodTube`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RodOptions {
@@ -206,6 +234,8 @@ pub struct RodOptions {
     /// those modes and a violent motion (the soft rod whipping after its
     /// fall) can stall Newton's method. Default 0.1.
     pub dissipation: f64,
+    /// The shear-rigid rod's bending energy (default: the curvature).
+    pub bending: RodBending,
 }
 
 impl Default for RodOptions {
@@ -215,6 +245,7 @@ impl Default for RodOptions {
             tolerance: 1e-10,
             max_iterations: 30,
             dissipation: 0.1,
+            bending: RodBending::Curvature,
         }
     }
 }
@@ -432,6 +463,10 @@ pub struct RodTube {
     psi: Vec<f64>,
     trial_strain: Vec<Strain>,
     trial_psi: Vec<f64>,
+    /// `½ (|p'| - 1)²` at each Gauss point of `x` and of the iterate (the
+    /// isotropic-bending rod's discrete gradient).
+    stretch: Vec<f64>,
+    trial_stretch: Vec<f64>,
     mass: SymBand,
     /// `h M̂` per scalar row of one field (half-bandwidth 5): the mass is
     /// `ρA` times it on the axis and `ρI` on the director, each component
@@ -468,12 +503,46 @@ pub struct RodTube {
     tmp: Vec<f64>,
     /// `x - x_start` (flat).
     moved: Vec<f64>,
+    /// The isotropic-bending rod's constant bending matrices.
+    bending: Option<isotropic::Bending>,
+    /// Scratch of one 3-vector per row (the isotropic bending's product).
+    lanes: Vec<[f64; 3]>,
+    lanes_out: Vec<[f64; 3]>,
+    v_mid_prev: Vec<[f64; 3]>,
     /// Residual at the end of the last step or static solve \[N\].
     last_residual: Vec<[f64; 3]>,
     stats: RodStats,
     time: f64,
     steps: u64,
     epoch: u64,
+}
+
+/// The density of a rod of layout `lay` (element length `h` \[m\]).
+fn density_of(lay: Layout, r: &RodRigidities, h: f64, bending: RodBending) -> Density {
+    if lay.kirchhoff {
+        // The director is `p'` itself: no shear, no gauge.
+        Density {
+            ea: r.ea,
+            kga: 0.0,
+            ei: r.ei,
+            gauge: 0.0,
+            kirchhoff: true,
+            isotropic: bending == RodBending::Isotropic,
+        }
+    } else {
+        Density {
+            ea: r.ea,
+            kga: r.kga,
+            ei: r.ei,
+            // Between the bending scale `EI/h²` (the gauge's radial stiffness
+            // must hold the director's length against the bending terms) and
+            // `κGA` (its transverse curvature `2 k_g (|n|² - 1)`, negative
+            // where `|n| < 1`, must stay below the physical stiffnesses).
+            gauge: (r.kga * r.ei).sqrt() / h,
+            kirchhoff: false,
+            isotropic: false,
+        }
+    }
 }
 
 /// Rows of the twist system the supports hold (`Fixed`: the value;
@@ -638,28 +707,14 @@ impl RodTube {
             })
             .collect();
         let nq = nelt * lay.quadrature_points();
-        let density = if lay.kirchhoff {
-            // The director is `p'` itself: no shear, no gauge.
-            Density {
-                ea: rigidities.ea,
-                kga: 0.0,
-                ei: rigidities.ei,
-                gauge: 0.0,
-                kirchhoff: true,
-            }
-        } else {
-            Density {
-                ea: rigidities.ea,
-                kga: rigidities.kga,
-                ei: rigidities.ei,
-                // Between the bending scale `EI/h²` (the gauge's radial stiffness
-                // must hold the director's length against the bending terms) and
-                // `κGA` (its transverse curvature `2 k_g (|n|² - 1)`, negative
-                // where `|n| < 1`, must stay below the physical stiffnesses).
-                gauge: (rigidities.kga * rigidities.ei).sqrt() / h,
-                kirchhoff: false,
-            }
-        };
+        if options.bending == RodBending::Isotropic && !lay.kirchhoff {
+            return Err(TubeError::InvalidParameter {
+                field: "bending",
+                value: 0.0,
+                reason: "isotropic bending is the shear-rigid rod's (BeamTheory::EulerBernoulli)",
+            });
+        }
+        let density = density_of(lay, &rigidities, h, options.bending);
         let mut rod = Self {
             lay,
             density,
@@ -700,6 +755,8 @@ impl RodTube {
             psi: vec![0.0; nq],
             trial_strain: vec![[Vector3::zeros(); 3]; nq],
             trial_psi: vec![0.0; nq],
+            stretch: vec![0.0; nq],
+            trial_stretch: vec![0.0; nq],
             tangent: SymBand::zeros(n, kd),
             work: SymBand::zeros(n, kd),
             factor: BandedLdlt::factor(&SymBand::zeros(0, 1), "F_rod")?,
@@ -723,6 +780,10 @@ impl RodTube {
             rhs: vec![0.0; n],
             tmp: vec![0.0; n],
             moved: vec![0.0; n],
+            bending: None,
+            lanes: vec![[0.0; 3]; rows],
+            lanes_out: vec![[0.0; 3]; rows],
+            v_mid_prev: vec![[0.0; 3]; rows],
             last_residual: vec![[0.0; 3]; rows],
             stats: RodStats::default(),
             time: 0.0,
@@ -732,10 +793,7 @@ impl RodTube {
             config,
             section,
         };
-        rod.metric_blocks = (0..3)
-            .flat_map(|a| (0..3).map(move |c| (a, c)))
-            .filter(|&(a, c)| rod.rest_hessian.blocks[a][c] != Matrix3::zeros())
-            .collect();
+        rod.refresh_density();
         rod.reset_state();
         Ok(rod)
     }
@@ -760,12 +818,49 @@ impl RodTube {
         self.options
     }
 
-    /// Change the Newton settings (the next step refactors).
+    /// Change the Newton settings (the next step refactors). A change of
+    /// [`RodOptions::bending`] changes the energy (the state is kept).
     pub fn set_options(&mut self, options: RodOptions) -> Result<()> {
         options.validate()?;
+        if options.bending == RodBending::Isotropic && !self.lay.kirchhoff {
+            return Err(TubeError::InvalidParameter {
+                field: "bending",
+                value: 0.0,
+                reason: "isotropic bending is the shear-rigid rod's (BeamTheory::EulerBernoulli)",
+            });
+        }
+        let changed = options.bending != self.options.bending;
         self.options = options;
+        if changed {
+            self.density = density_of(self.lay, &self.rigidities, self.h, options.bending);
+            self.refresh_density();
+            self.refresh_strain();
+        }
         self.factor_valid = false;
         Ok(())
+    }
+
+    /// What follows from the density: the rest Hessian (the dissipation's
+    /// metric), its non-zero blocks, and the isotropic bending's matrices.
+    fn refresh_density(&mut self) {
+        let t = self.rest_tangent;
+        let director = if self.lay.kirchhoff { Vector3::zeros() } else { t };
+        self.rest_hessian = self
+            .density
+            .hessian(&[t, director, Vector3::zeros()])
+            .expect("the rest state has a unit director");
+        self.metric_blocks = (0..3)
+            .flat_map(|a| (0..3).map(move |c| (a, c)))
+            .filter(|&(a, c)| self.rest_hessian.blocks[a][c] != Matrix3::zeros())
+            .collect();
+        self.bending = self.density.isotropic.then(|| {
+            isotropic::Bending::new(
+                self.beam.elements,
+                self.h,
+                self.density.ei,
+                self.lay.half_bandwidth(),
+            )
+        });
     }
 
     /// Work counters (iterations, refactorisations).
@@ -877,6 +972,7 @@ impl RodTube {
             for (q, qp) in self.quad.iter().enumerate() {
                 let y = strain_of(self.lay, &self.x, e, qp);
                 self.strain[e * self.quad.len() + q] = y;
+                self.stretch[e * self.quad.len() + q] = isotropic::stretch_energy(&y[0]);
                 self.psi[e * self.quad.len() + q] = self.density.value(&y).unwrap_or(f64::INFINITY);
             }
         }
@@ -904,6 +1000,17 @@ impl RodTube {
     /// `out = M v` (flat rows) through the per-field scalar band: 12 flops
     /// per entry instead of the 71 of the coupled band.
     pub(crate) fn mass_apply(&self, v: &[f64], out: &mut [f64]) {
+        if self.lay.kirchhoff {
+            // One field, its rows the scalar band's: three lanes at once.
+            let rho = self.inertias[0];
+            self.unit_mass
+                .mul_lanes::<3>(v.as_chunks::<3>().0, out.as_chunks_mut::<3>().0);
+            out.iter_mut().for_each(|o| *o *= rho);
+            for &(i, m) in &self.lumped {
+                out[i] += m * v[i];
+            }
+            return;
+        }
         out.iter_mut().for_each(|o| *o = 0.0);
         let per = self.lay.per_node();
         let flat_of = |r: usize, f: usize, c: usize| 3 * (per * (r / 3) + 3 * f + r % 3) + c;
@@ -1007,6 +1114,9 @@ impl RodTube {
                 for i in rows(k) {
                     self.mass.add(i, i, m);
                     self.lumped.push((i, m));
+                    if let Some(b) = self.bending.as_mut() {
+                        b.invalidate(true);
+                    }
                 }
             }
         }
@@ -1034,7 +1144,28 @@ impl RodTube {
     }
 
     fn kinetic_axis(&self) -> f64 {
-        0.5 * self.mass.quadratic(self.v.as_flattened())
+        if !self.lay.kirchhoff {
+            return 0.5 * self.mass.quadratic(self.v.as_flattened());
+        }
+        // `vᵀ M v` on the scalar band, three lanes at once.
+        let (v, band) = (&self.v, &self.unit_mass);
+        let mut sum = 0.0;
+        for i in 0..band.order() {
+            let row = band.row(i);
+            let mut acc = [0.0; 3];
+            for c in 0..3 {
+                acc[c] = 0.5 * row[0] * v[i][c];
+            }
+            for m in 1..=5.min(i) {
+                for c in 0..3 {
+                    acc[c] += row[m] * v[i - m][c];
+                }
+            }
+            sum += (0..3).map(|c| acc[c] * v[i][c]).sum::<f64>();
+        }
+        let vf = v.as_flattened();
+        let lumped: f64 = self.lumped.iter().map(|&(i, m)| m * vf[i] * vf[i]).sum();
+        self.inertias[0] * sum + 0.5 * lumped
     }
 
     /// Interface rows (position: axis displacement; rotation: the

@@ -142,6 +142,9 @@ impl RodTube {
         n: usize,
         h: f64,
     ) -> Result<()> {
+        if let (Mode::Dynamic { cm }, true) = (mode, self.density.isotropic) {
+            return self.evaluate_isotropic(x, cm, with_tangent, n, h);
+        }
         if with_tangent {
             self.tangent.fill_zero();
         }
@@ -251,6 +254,9 @@ impl RodTube {
                 }
                 self.trial_strain[idx] = y1;
                 self.trial_psi[idx] = psi1;
+                if density.isotropic {
+                    self.trial_stretch[idx] = super::isotropic::stretch_energy(&y1[0]);
+                }
                 let wh = qp.weight * h;
                 // A distributed torque turns the director (the Kirchhoff
                 // rod's is its tangent, in the slot `a`).
@@ -557,6 +563,9 @@ impl RodTube {
             if !inc.is_finite() {
                 return Err(TubeError::Diverged { step: self.steps });
             }
+            if crate::rod::flag("TRACE") && self.steps % 50 == 0 {
+                eprintln!("  step {} it {it} refactor {refactor} inc {inc:.3e}", self.steps);
+            }
             ratio = inc / last;
             last = inc;
             if fresh {
@@ -715,6 +724,7 @@ impl RodTube {
         self.v_mid.copy_from_slice(&self.v_mid_start);
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
         self.stats.linearised_retries += 1;
         self.midpoint_with(dt, RodSolver::Newton)
     }
@@ -730,6 +740,9 @@ impl RodTube {
         let alpha = self.beam.material.mass_damping;
         let cm = 2.0 / (dt * dt) + alpha / dt;
         self.x_start.copy_from_slice(&self.x);
+        if let Some(b) = self.bending.as_mut() {
+            b.invalidate(false);
+        }
         let mut rhs = std::mem::take(&mut self.rhs);
         self.mass_apply(self.v.as_flattened(), &mut rhs);
         self.rhs = rhs;
@@ -737,9 +750,27 @@ impl RodTube {
         // Predict with the last step's mean velocity: the velocity of a
         // DOF with next to no inertia (the director's derivatives) flips
         // sign every step under the midpoint rule, its mean does not.
-        for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
-            for c in 0..3 {
-                x[c] += dt * v[c];
+        if self.lay.kirchhoff && !crate::rod::flag("NOROT") {
+            self.predict_turning(dt);
+        } else if crate::rod::flag("Q2") {
+            let w: f64 = std::env::var("Q2").unwrap().parse().unwrap();
+            for ((x, v), vp) in self.x.iter_mut().zip(&self.v_mid).zip(&self.v_mid_prev) {
+                for c in 0..3 {
+                    x[c] += dt * (v[c] + w * (v[c] - vp[c]));
+                }
+            }
+        } else if crate::rod::flag("V0") {
+            let w: f64 = std::env::var("V0").unwrap().parse().unwrap();
+            for ((x, v), vm) in self.x.iter_mut().zip(&self.v).zip(&self.v_mid) {
+                for c in 0..3 {
+                    x[c] += dt * (w * v[c] + (1.0 - w) * vm[c]);
+                }
+            }
+        } else {
+            for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
+                for c in 0..3 {
+                    x[c] += dt * v[c];
+                }
             }
         }
         self.apply_targets();
@@ -755,6 +786,7 @@ impl RodTube {
         for i in 0..self.x.len() {
             for c in 0..3 {
                 let mean = (self.x[i][c] - self.x_start[i][c]) / dt;
+                self.v_mid_prev[i][c] = self.v_mid[i][c];
                 self.v_mid[i][c] = mean;
                 self.v[i][c] = 2.0 * mean - self.v[i][c];
             }
@@ -772,7 +804,49 @@ impl RodTube {
         self.held_scratch = held;
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
         Ok(())
+    }
+
+    /// The shear-rigid rod's predictor: each node's derivative rows and
+    /// each element's chord turned on by the rotation they made over the
+    /// last step, and changed in that turning frame as they changed over
+    /// it (`Q (2 y₁ - Q y₀)`, `Q` the smallest rotation from `y₀` to `y₁`
+    /// of the tangent or chord), the positions summed from the first
+    /// node's linear prediction along the chords. A steady rigid rotation
+    /// is predicted exactly. Linear extrapolation of the rows instead
+    /// stretches a turning rod by `θ²/2` for a turn `θ` a step, which the
+    /// stiff stretch then answers with a large, strongly nonlinear force.
+    fn predict_turning(&mut self, dt: f64) {
+        let per = self.lay.per_node();
+        let nodes = self.beam.elements + 1;
+        let prev = |x: &[f64; 3], v: &[f64; 3]| {
+            Vector3::new(x[0] - dt * v[0], x[1] - dt * v[1], x[2] - dt * v[2])
+        };
+        let turn_on = |q: &Matrix3<f64>, y0: Vector3<f64>, y1: Vector3<f64>| q * (y1 * 2.0 - q * y0);
+        // Chords first (from the unchanged positions), into `lanes`.
+        for j in 0..nodes - 1 {
+            let (r0, r1) = (per * j, per * (j + 1));
+            let c1 = Vector3::from(self.x[r1]) - Vector3::from(self.x[r0]);
+            let c0 = prev(&self.x[r1], &self.v_mid[r1]) - prev(&self.x[r0], &self.v_mid[r0]);
+            let q = smallest_rotation_between(&c0, &c1);
+            self.lanes[j] = turn_on(&q, c0, c1).into();
+        }
+        for j in 0..nodes {
+            let r = per * j;
+            let (a1, b1) = (Vector3::from(self.x[r + 1]), Vector3::from(self.x[r + 2]));
+            let a0 = prev(&self.x[r + 1], &self.v_mid[r + 1]);
+            let b0 = prev(&self.x[r + 2], &self.v_mid[r + 2]);
+            let q = smallest_rotation_between(&a0, &a1);
+            self.x[r + 1] = turn_on(&q, a0, a1).into();
+            self.x[r + 2] = turn_on(&q, b0, b1).into();
+        }
+        let mut p = Vector3::from(self.x[0]) + Vector3::from(self.v_mid[0]) * dt;
+        self.x[0] = p.into();
+        for j in 1..nodes {
+            p += Vector3::from(self.lanes[j - 1]);
+            self.x[per * j] = p.into();
+        }
     }
 
     fn store_residual(&mut self) {
@@ -877,6 +951,7 @@ impl RodTube {
         }
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
         self.store_residual();
         self.v.iter_mut().for_each(|r| *r = [0.0; 3]);
         self.v_mid.iter_mut().for_each(|r| *r = [0.0; 3]);
@@ -1028,7 +1103,7 @@ impl RodTube {
 /// δd)`: `g = (τ × d)/|n|` on `n`) and the symmetric part of its negative
 /// derivative, `(u dᵀ + d uᵀ)/|n|²` with `u = τ × d` (exact in a plane,
 /// where the derivative is symmetric).
-fn torque_force(tau: Vector3<f64>, a: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+pub(super) fn torque_force(tau: Vector3<f64>, a: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
     if tau == Vector3::zeros() {
         return (Vector3::zeros(), Matrix3::zeros());
     }
@@ -1148,7 +1223,7 @@ impl ElementShape {
 /// The smallest rotation taking the unit `from` to the direction of `to`
 /// (Rodrigues with `k = from × t`, `c = from · t`: no trigonometry);
 /// the identity when `to` is zero or opposite.
-fn smallest_rotation(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
+pub(super) fn smallest_rotation(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
     let l = to.norm();
     if l.is_nan() || l <= 0.0 {
         return Matrix3::identity();
@@ -1161,6 +1236,16 @@ fn smallest_rotation(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() * c + k.cross_matrix() + k * k.transpose() / (1.0 + c)
 }
 
+/// The smallest rotation taking the direction of `from` to that of `to`
+/// (the identity if either is zero or they are opposite).
+fn smallest_rotation_between(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
+    let l = from.norm();
+    if l.is_nan() || l <= 0.0 {
+        return Matrix3::identity();
+    }
+    smallest_rotation(&(from / l), to)
+}
+
 /// Add an element matrix (lower triangle) to the band rows of element `e`.
 fn scatter(band: &mut crate::banded::SymBand, lay: Layout, e: usize, local: &[[f64; 36]; 36]) {
     let base = 3 * lay.per_node() * e;
@@ -1171,5 +1256,60 @@ fn scatter(band: &mut crate::banded::SymBand, lay: Layout, e: usize, local: &[[f
                 band.add(base + i, base + j, *v);
             }
         }
+    }
+}
+
+impl RodTube {
+    /// Scratch timing of the step's parts (temporary).
+    #[doc(hidden)]
+    pub fn scratch_parts(&mut self, reps: usize) -> [f64; 5] {
+        use std::time::Instant;
+        let dt = self.beam.newmark.dt;
+        let cm = 2.0 / (dt * dt);
+        let mode = Mode::Dynamic { cm };
+        self.x_start.copy_from_slice(&self.x);
+        if let Some(b) = self.bending.as_mut() {
+            b.invalidate(false);
+        }
+        for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
+            for c in 0..3 {
+                x[c] += dt * v[c];
+            }
+        }
+        let t = Instant::now();
+        for _ in 0..reps {
+            self.evaluate(mode, false).unwrap();
+        }
+        let res = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
+        let t = Instant::now();
+        for _ in 0..reps {
+            self.evaluate(mode, true).unwrap();
+        }
+        let tan = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
+        let t = Instant::now();
+        for _ in 0..reps {
+            self.factor_work(0.0, false).unwrap();
+        }
+        let fac = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
+        let t = Instant::now();
+        for _ in 0..reps {
+            self.factor.refactor_right_looking(&self.work, "x").unwrap();
+        }
+        eprintln!("bare factor {:.2} us", t.elapsed().as_secs_f64() / reps as f64 * 1e6);
+        let mut dx = self.res.clone();
+        let t = Instant::now();
+        for _ in 0..reps {
+            dx.copy_from_slice(&self.res);
+            self.solve_constrained(&mut dx, true);
+        }
+        let sol = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
+        let t = Instant::now();
+        for _ in 0..reps {
+            dx.copy_from_slice(&self.res);
+            self.anderson.accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
+        }
+        let and = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
+        self.x.copy_from_slice(&self.x_start);
+        [res, tan, fac, sol, and]
     }
 }

@@ -1,0 +1,267 @@
+//! The step of the isotropic-bending rod ([`super::RodBending::Isotropic`]):
+//! the bending is a constant matrix, the stretch the only term per point.
+//!
+//! Its bending energy `½ EI |p''|²` is quadratic, so the midpoint step's
+//! discrete gradient of it is exactly `EI m̄` (`m̄` the step's mean `p''`),
+//! and with the controlled dissipation's `χ/2 EI Δm` (the rest Hessian
+//! `EI I₃` turned by any rotation is itself) the whole bending force is
+//! `K_b (x̄ + χ/2 Δx)`: one banded product with `K_b = EI ∫ N''ᵀ N'' ⊗ I₃`,
+//! built once. Its tangent `(½ + χ/2) K_b` joins the mass in a constant
+//! part. What is left per quadrature point is the stretch `½ EA (|a| - 1)²`
+//! of `a = p'`: a 3-vector, its average-vector-field gradient (two points)
+//! with Gonzalez's correction, and one 3×3 block of the tangent, against
+//! the general rod's six strain slots and 9×9 Hessians.
+//!
+//! The result is the general path's step for the same density (test:
+//! `the_isotropic_step_is_the_general_one`), to the round-off of where the
+//! Gonzalez correction is put.
+
+use super::{RodTube, energy::Strain};
+use crate::banded::SymBand;
+use crate::element::ReferenceElement;
+use crate::error::{Result, TubeError};
+use nalgebra::{Matrix3, Vector3};
+
+/// Two-point Gauss-Legendre on `[0, 1]`: `(τ, weight)` (the average vector field's).
+const AVERAGE_POINTS: [(f64, f64); 2] = [
+    (0.5 - 0.288_675_134_594_812_9, 0.5),
+    (0.5 + 0.288_675_134_594_812_9, 0.5),
+];
+
+/// The constant bending matrices of an isotropic-bending rod, and the
+/// step's constant parts built from them.
+#[derive(Clone, Debug)]
+pub(super) struct Bending {
+    /// `K_b = EI/h³ B̂` per scalar row of the axis (half-bandwidth 5),
+    /// applied to the three components at once.
+    unit: SymBand,
+    /// The same on the rod's flat rows (the tangent's layout).
+    flat: SymBand,
+    /// `(c_m, c_b)` the step matrices below were built for (`None`: stale).
+    key: Option<(f64, f64)>,
+    /// `c_m ρA h M̂ + c_b K_b` per scalar row (the lumped bodies apart).
+    step_unit: SymBand,
+    /// `c_m M + c_b K_b` on the flat rows (the tangent's constant part).
+    step_flat: SymBand,
+    /// `K_b x₀` of the step's start, and whether it is current.
+    start_force: Vec<[f64; 3]>,
+    start_valid: bool,
+}
+
+impl Bending {
+    /// `K_b` of `elements` elements of length `h` \[m\], `EI` \[N·m²\],
+    /// in the Kirchhoff layout (three vector rows a node) with half-bandwidth `kd`.
+    pub fn new(elements: usize, h: f64, ei: f64, kd: usize) -> Self {
+        let e = ReferenceElement::new();
+        let rows = 3 * (elements + 1);
+        let mut unit = SymBand::zeros(rows, 5);
+        let mut flat = SymBand::zeros(3 * rows, kd);
+        let scale = ei / (h * h * h);
+        for el in 0..elements {
+            for a in 0..6 {
+                for b in 0..=a {
+                    let v = scale * e.bending[a][b];
+                    unit.add(3 * el + a, 3 * el + b, v);
+                    for c in 0..3 {
+                        flat.add(3 * (3 * el + a) + c, 3 * (3 * el + b) + c, v);
+                    }
+                }
+            }
+        }
+        Self {
+            step_unit: unit.clone(),
+            step_flat: flat.clone(),
+            unit,
+            flat,
+            key: None,
+            start_force: vec![[0.0; 3]; rows],
+            start_valid: false,
+        }
+    }
+
+    /// The step's start or the mass changed.
+    pub fn invalidate(&mut self, mass_too: bool) {
+        self.start_valid = false;
+        if mass_too {
+            self.key = None;
+        }
+    }
+}
+
+/// `½ (|a| - 1)²` without cancellation near `|a| = 1`.
+#[inline]
+pub(super) fn stretch_energy(a: &Vector3<f64>) -> f64 {
+    let aa = a.norm_squared();
+    let s = (aa - 1.0) / (aa.sqrt() + 1.0);
+    0.5 * s * s
+}
+
+impl RodTube {
+    /// The dynamic residual and, if asked, tangent of the isotropic-bending
+    /// rod at `x` (see the module docs); strains into `trial_*`.
+    pub(super) fn evaluate_isotropic(
+        &mut self,
+        x: &[[f64; 3]],
+        cm: f64,
+        with_tangent: bool,
+        n: usize,
+        h: f64,
+    ) -> Result<()> {
+        let chi = self.options.dissipation;
+        let cb = 0.5 + 0.5 * chi;
+        let mut b = self.bending.take().expect("an isotropic rod has its bending");
+        if b.key != Some((cm, cb)) {
+            b.step_unit.copy_from(&self.unit_mass);
+            b.step_unit.scale(cm * self.inertias[0]);
+            b.step_unit.add_scaled(&b.unit, cb);
+            b.step_flat.copy_from(&self.mass);
+            b.step_flat.scale(cm);
+            b.step_flat.add_scaled(&b.flat, cb);
+            b.key = Some((cm, cb));
+        }
+        if !b.start_valid {
+            b.unit.mul_lanes::<3>(&self.x_start, &mut b.start_force);
+            b.start_valid = true;
+        }
+        // The residual's linear part, `(c_m M + c_b K_b)(x - x₀) + K_b x₀`,
+        // `c_b = ½ + χ/2` (the midpoint and the dissipation).
+        for ((d, a), s) in self.lanes.iter_mut().zip(x).zip(&self.x_start) {
+            for c in 0..3 {
+                d[c] = a[c] - s[c];
+            }
+        }
+        b.step_unit.mul_lanes::<3>(&self.lanes, &mut self.lanes_out);
+        let blend = if self.load_changed { 0.5 } else { 0.0 };
+        let (l, lp) = (self.load.as_flattened(), self.load_prev.as_flattened());
+        let (lin, start) = (self.lanes_out.as_flattened(), b.start_force.as_flattened());
+        for i in 0..n {
+            let f = (1.0 - blend) * l[i] + blend * lp[i];
+            self.res[i] = f + self.rhs[i] - lin[i] - start[i];
+        }
+        let moved = self.lanes.as_flattened();
+        for &(i, m) in &self.lumped {
+            self.res[i] -= cm * m * moved[i];
+        }
+        if with_tangent {
+            self.tangent.copy_from(&b.step_flat);
+        }
+        self.bending = Some(b);
+        self.isotropic_points(x, with_tangent, h, chi)
+    }
+
+    /// The stretch (and a distributed torque) at every quadrature point.
+    fn isotropic_points(
+        &mut self,
+        x: &[[f64; 3]],
+        with_tangent: bool,
+        h: f64,
+        chi: f64,
+    ) -> Result<()> {
+        let (ea, ei) = (self.density.ea, self.density.ei);
+        let tq = self.torque_density;
+        let nq = self.quad.len();
+        let mut local = [[0.0_f64; 18]; 18];
+        for e in 0..self.beam.elements {
+            if with_tangent {
+                local.iter_mut().for_each(|r| r.fill(0.0));
+            }
+            let rows: [Vector3<f64>; 6] = std::array::from_fn(|k| Vector3::from(x[3 * e + k]));
+            for q in 0..nq {
+                let qp = self.quad[q];
+                let idx = e * nq + q;
+                let (mut a1, mut m1) = (Vector3::zeros(), Vector3::zeros());
+                for k in 0..6 {
+                    a1 += rows[k] * qp.d1[k];
+                    m1 += rows[k] * qp.d2[k];
+                }
+                let (a0, s0) = (self.strain[idx][0], self.stretch[idx]);
+                let s1 = stretch_energy(&a1);
+                let psi1 = ea * s1 + 0.5 * ei * m1.norm_squared();
+                if !(psi1.is_finite() && a1.norm_squared() > 1e-24) {
+                    return Err(TubeError::Diverged { step: self.steps });
+                }
+                // Average vector field of `EA (1 - 1/|a|) a` over the chord
+                // `a₀ → a₁` (two points), and its Jacobian in `a₁`, `Σ w τ H`,
+                // with only tension's transverse stiffness `(1 - 1/|a|)⁺`:
+                // a turning chord passes through `|a| < 1` (a compression of
+                // the chord, not of the rod), where the exact Jacobian is
+                // indefinite and the factorisation would need a shift. The
+                // residual is exact, so the converged step is the same.
+                let da = a1 - a0;
+                let mut g = Vector3::zeros();
+                let mut hs = Matrix3::zeros();
+                for (tau, w) in AVERAGE_POINTS {
+                    let aj = a0 + da * tau;
+                    let l2 = aj.norm_squared();
+                    if l2 <= 1e-24 {
+                        return Err(TubeError::Diverged { step: self.steps });
+                    }
+                    let il = 1.0 / l2.sqrt();
+                    g += aj * (w * ea * (1.0 - il));
+                    if with_tangent {
+                        let c = w * tau * ea;
+                        let tension = (1.0 - il).max(0.0);
+                        hs += Matrix3::identity() * (c * tension)
+                            + aj * aj.transpose() * (c * il * il * il);
+                    }
+                }
+                // Gonzalez's correction closes the energy difference exactly.
+                let (n2, work) = (da.norm_squared(), g.dot(&da));
+                let delta = ea * (s1 - s0) - work;
+                let noise = 64.0 * f64::EPSILON * (ea * (s0 + s1) + work.abs());
+                if n2 > 0.0 && delta.abs() > noise {
+                    g += da * (delta / n2);
+                }
+                // The dissipation's metric: the rest Hessian `EA t tᵀ` turned
+                // onto the mean tangent `ŝ` (the rod's `R H₀ Rᵀ`; its bending
+                // part `EI I₃` is in the constant matrix).
+                if chi > 0.0 {
+                    if !self.metric_frozen {
+                        let sum = a0 + a1;
+                        let l = sum.norm();
+                        let t = if l > 1e-12 { sum / l } else { self.rest_tangent };
+                        self.metric[idx][0][0] = t * t.transpose() * ea;
+                    }
+                    let hr = self.metric[idx][0][0];
+                    g += hr * da * (0.5 * chi);
+                    if with_tangent {
+                        hs += hr * (0.5 * chi);
+                    }
+                }
+                if tq != Vector3::zeros() {
+                    let (tg, tk) = super::step::torque_force(tq, &((a0 + a1) * 0.5));
+                    g -= tg;
+                    hs += tk * 0.5;
+                }
+                self.trial_stretch[idx] = s1;
+                self.trial_strain[idx] = [a1, Vector3::zeros(), m1] as Strain;
+                self.trial_psi[idx] = psi1;
+                let wh = qp.weight * h;
+                g *= wh;
+                for k in 0..6 {
+                    let f = g * qp.d1[k];
+                    for c in 0..3 {
+                        self.res[3 * (3 * e + k) + c] -= f[c];
+                    }
+                }
+                if with_tangent {
+                    hs *= wh;
+                    for l in 0..6 {
+                        for k in 0..=l {
+                            let b = hs * (qp.d1[l] * qp.d1[k]);
+                            for c in 0..3 {
+                                for d in 0..3 {
+                                    local[3 * l + c][3 * k + d] += b[(c, d)];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            if with_tangent {
+                self.tangent.add_lower_square(9 * e, &local);
+            }
+        }
+        Ok(())
+    }
+}
