@@ -6,8 +6,9 @@
 //! released from horizontal, the finest run (Nelt 16, dt = 2.5e-4 s) as the
 //! reference trajectory. Cost is wall time per simulated second on one core,
 //! per solver option (how much of the constant factorisation survives), for
-//! both rods: the Cosserat (shearable, axis and director) and the Kirchhoff
-//! (shear-rigid, axis only) one.
+//! three rods: the Cosserat (shearable, axis and director), the Kirchhoff
+//! (shear-rigid, axis only) one, and the Kirchhoff rod with the isotropic
+//! bending `½ EI |p''|²` (one constant bending matrix).
 
 use crate::timing::median;
 use serde::Serialize;
@@ -15,27 +16,52 @@ use std::time::Instant;
 use tube_spline::beam::BeamTheory;
 use tube_spline::exact::elastica::Elastica;
 use tube_spline::testing::peer_cantilever;
-use tube_spline::{Newmark, RestShape, RodOptions, RodRigidities, RodSolver, RodTube, TubeModel};
+use tube_spline::{
+    Newmark, RestShape, RodBending, RodOptions, RodRigidities, RodSolver, RodTube, TubeModel,
+};
 
 const G: f64 = 9.81;
 
-/// The two rods.
+/// The three rods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Rod {
     /// Shearable: axis and director (`BeamTheory::Timoshenko`).
     Cosserat,
     /// Shear-rigid: the axis alone (`BeamTheory::EulerBernoulli`).
     Kirchhoff,
+    /// Shear-rigid with the isotropic bending `½ EI |p''|²`
+    /// (`RodBending::Isotropic`).
+    Isotropic,
 }
 
 impl Rod {
     fn theory(self) -> BeamTheory {
         match self {
             Rod::Cosserat => BeamTheory::Timoshenko,
-            Rod::Kirchhoff => BeamTheory::EulerBernoulli,
+            Rod::Kirchhoff | Rod::Isotropic => BeamTheory::EulerBernoulli,
+        }
+    }
+
+    /// The rod's options for `solver` and dissipation `chi`.
+    fn options(self, solver: RodSolver, chi: f64) -> RodOptions {
+        RodOptions {
+            solver,
+            dissipation: chi,
+            bending: match self {
+                Rod::Isotropic => RodBending::Isotropic,
+                _ => RodBending::Curvature,
+            },
+            ..RodOptions::default()
         }
     }
 }
+
+/// MuJoCo 4.0.1's flex rod measured here at dt = 0.05 s (`docs/peers.md`,
+/// stiffest edges): simulated seconds per wall second and trajectory error (× L).
+const MUJOCO_HERE: (f64, f64) = (420.0, 0.135);
+/// MuJoCo 4 as the issue quotes it: simulated seconds per wall second, and
+/// its static tip errors in x and z.
+const MUJOCO_ISSUE: (f64, f64, f64) = (177.0, 0.040, 0.0031);
 
 /// One static resolution.
 #[derive(Debug, Serialize)]
@@ -141,7 +167,8 @@ struct Exact {
 
 fn static_row(kind: Rod, n: usize, exact: &Exact) -> StaticRow {
     let gravity = nalgebra::Vector3::new(0.0, 0.0, -G);
-    let mut rod = RodTube::new(soft(kind, n, 1e-3)).expect("valid rod");
+    let options = kind.options(RodSolver::default(), RodOptions::default().dissipation);
+    let mut rod = RodTube::with_options(soft(kind, n, 1e-3), options).expect("valid rod");
     rod.set_gravity(gravity).expect("finite");
     let t0 = Instant::now();
     let ok = rod.solve_static().is_ok();
@@ -149,7 +176,7 @@ fn static_row(kind: Rod, n: usize, exact: &Exact) -> StaticRow {
     let t = tip(&rod);
     let own = match kind {
         Rod::Cosserat => exact.full,
-        Rod::Kirchhoff => exact.shear_rigid,
+        Rod::Kirchhoff | Rod::Isotropic => exact.shear_rigid,
     };
     let errors = |want: [f64; 2]| {
         if ok {
@@ -166,7 +193,7 @@ fn static_row(kind: Rod, n: usize, exact: &Exact) -> StaticRow {
         kga: 10.0 * r.kga,
         ..r
     };
-    let mut s = RodTube::with_rigidities(soft(kind, n, 1e-3), RodOptions::default(), stiff)
+    let mut s = RodTube::with_rigidities(soft(kind, n, 1e-3), options, stiff)
         .expect("valid rod");
     s.set_gravity(gravity).expect("finite");
     let (stiff_error_x, stiff_error_z) = match s.solve_static() {
@@ -176,7 +203,7 @@ fn static_row(kind: Rod, n: usize, exact: &Exact) -> StaticRow {
         }
         Err(_) => (f64::NAN, f64::NAN),
     };
-    let mut c = RodTube::new(soft(kind, n, 1e-3)).expect("valid rod");
+    let mut c = RodTube::with_options(soft(kind, n, 1e-3), options).expect("valid rod");
     let (l, ei) = (c.beam().length, r.ei);
     c.add_point_torque(
         l,
@@ -218,11 +245,7 @@ struct Run {
 }
 
 fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, seconds: f64) -> Run {
-    let options = RodOptions {
-        solver,
-        dissipation,
-        ..RodOptions::default()
-    };
+    let options = kind.options(solver, dissipation);
     let mut rod = RodTube::with_options(soft(kind, n, dt), options).expect("valid rod");
     rod.set_gravity(nalgebra::Vector3::new(0.0, 0.0, -G))
         .expect("finite");
@@ -263,6 +286,7 @@ fn solver_name(s: RodSolver) -> &'static str {
         RodSolver::Newton => "Newton",
         RodSolver::Lazy { .. } => "lazy",
         RodSolver::Linearised => "linearised",
+        RodSolver::SingleSolve => "single solve",
     }
 }
 
@@ -285,7 +309,7 @@ pub fn run(quick: bool) -> Large {
     } else {
         &[2, 4, 6, 8, 16, 32]
     };
-    let statics = [Rod::Cosserat, Rod::Kirchhoff]
+    let statics = [Rod::Cosserat, Rod::Kirchhoff, Rod::Isotropic]
         .iter()
         .flat_map(|&kind| ns.iter().map(move |&n| (kind, n)))
         .map(|(kind, n)| static_row(kind, n, &exact))
@@ -307,34 +331,41 @@ pub fn run(quick: bool) -> Large {
     );
     let work = probe.beam().material.density * probe.section().area * G * 0.5;
     let mut dynamics = Vec::new();
-    // The Kirchhoff rod at Nelt 6 too: the coarsest at MuJoCo's static
-    // accuracy against the shearable elastica (its Nelt 4 misses z).
+    // The shear-rigid rods at Nelt 5 and 6 too: the coarsest at MuJoCo's
+    // static accuracy against the shearable elastica (Nelt 4 misses z).
     let runs: Vec<(Rod, usize)> = if quick {
-        vec![(Rod::Cosserat, 8), (Rod::Kirchhoff, 8)]
+        vec![(Rod::Cosserat, 8), (Rod::Kirchhoff, 8), (Rod::Isotropic, 8)]
     } else {
         [4, 8, 16]
             .map(|n| (Rod::Cosserat, n))
             .into_iter()
             .chain([4, 6, 8, 16].map(|n| (Rod::Kirchhoff, n)))
+            .chain([4, 5, 6, 8, 16].map(|n| (Rod::Isotropic, n)))
             .collect()
     };
     // The grid, then up to three rounds over it: a configuration's repeats
     // are a round apart, so the median is robust to this VM's slow drifts
     // (±20…40 % over minutes), not only to a single slow run. A run longer
     // than 2 s (or any in --quick) is not repeated.
+    let default_chi = RodOptions::default().dissipation;
     let mut grid = Vec::new();
     for (kind, n) in runs {
-        for dt in [1e-3, 1.0 / 60.0, 0.05] {
+        for dt in [1e-3, 1.0 / 60.0, 1.0 / 30.0, 0.05] {
             for solver in [
                 RodSolver::Newton,
                 RodSolver::Lazy { refactor_after: 4 },
                 RodSolver::Linearised,
+                RodSolver::SingleSolve,
             ] {
-                // The Kirchhoff rod with Newton and the default solver.
-                if kind == Rod::Kirchhoff && matches!(solver, RodSolver::Lazy { .. }) {
+                // Lazy for the Cosserat rod only; 1/30 s for one solve a step only.
+                let lazy = matches!(solver, RodSolver::Lazy { .. });
+                let single = solver == RodSolver::SingleSolve;
+                if (lazy && kind != Rod::Cosserat) || (dt == 1.0 / 30.0 && !single) {
                     continue;
                 }
-                for chi in [RodOptions::default().dissipation, 0.0] {
+                // One solve a step with the dissipation it is paired with.
+                let chis: &[f64] = if single { &[2.0] } else { &[default_chi, 0.0] };
+                for &chi in chis {
                     // χ = 0 is the energy-conserving step, shown with Newton
                     // at the two rates of the issue (at 0.05 s it cannot
                     // remove the whip's director modes).
@@ -471,32 +502,47 @@ pub fn markdown(r: &Large) -> String {
           (dt ≤ 1e-3: 10 per second); MuJoCo 3.17 cable 257 µs (dt ≤ 1e-3); PyElastica 79 µs (dt ≤ 2e-4: 2.5 per second). \
           MuJoCo 4.0.1 and 3.17 measured on this machine against the same reference (`baselines/mujoco_rod.py`): \
           `docs/peers.md`.\n";
-    // The fastest run whose discretisation is at least as accurate as
-    // MuJoCo's in statics (|x| ≤ 4.0 %, |z| ≤ 0.31 %) against the shearable
-    // elastica (the same truth for both rods) and that finished.
+    // The fastest run as accurate as MuJoCo or better: in statics as the
+    // issue quotes it (|x| ≤ 4.0 %, |z| ≤ 0.31 %, against the shearable
+    // elastica, the same truth for every rod), and in the trajectory as
+    // measured here (≤ 0.135 L at its 0.05 s), that finished.
     let as_accurate = |rod: Rod, n: usize| {
         r.statics.iter().any(|s| {
-            s.rod == rod && s.elements == n && s.full_error_x <= 0.040 && s.full_error_z <= 0.0031
+            s.rod == rod
+                && s.elements == n
+                && s.full_error_x <= MUJOCO_ISSUE.1
+                && s.full_error_z <= MUJOCO_ISSUE.2
         })
     };
-    for rod in [Rod::Cosserat, Rod::Kirchhoff] {
+    for rod in [Rod::Cosserat, Rod::Kirchhoff, Rod::Isotropic] {
         if let Some(best) = r
             .dynamics
             .iter()
-            .filter(|d| d.rod == rod && d.failure.is_none() && as_accurate(d.rod, d.elements))
+            .filter(|d| {
+                d.rod == rod
+                    && d.failure.is_none()
+                    && d.trajectory_error <= MUJOCO_HERE.1
+                    && as_accurate(d.rod, d.elements)
+            })
             .max_by(|a, b| a.sim_per_wall.total_cmp(&b.sim_per_wall))
         {
             m += &format!(
-                "\nFastest {:?} rod here at MuJoCo's static accuracy or better (against the shearable elastica): {:.0} simulated \
-                 seconds per wall second (Nelt {}, dt = {:.4} s, {}; trajectory error {:.1e}), {:.1}× MuJoCo 4's 177; the \
-                 issue's goal is 10×.\n",
+                "\nFastest {:?} rod here at MuJoCo's accuracy or better (static tip against the shearable elastica \
+                 as the issue quotes MuJoCo 4, trajectory error ≤ {} L as measured here): {:.0} simulated seconds \
+                 per wall second (Nelt {}, dt = {:.4} s, {}, χ = {}; trajectory error {:.1e}): {:.1}× the {:.0} the \
+                 issue quotes for MuJoCo 4, {:.1}× the {:.0} of MuJoCo 4.0.1 measured here. The issue's goal is 10×.\n",
                 rod,
+                MUJOCO_HERE.1,
                 best.sim_per_wall,
                 best.elements,
                 best.dt,
                 best.solver,
+                best.dissipation,
                 best.trajectory_error,
-                best.sim_per_wall / 177.0
+                best.sim_per_wall / MUJOCO_ISSUE.0,
+                MUJOCO_ISSUE.0,
+                best.sim_per_wall / MUJOCO_HERE.0,
+                MUJOCO_HERE.0,
             );
         }
     }

@@ -119,15 +119,6 @@ mod energy;
 mod frames;
 mod isotropic;
 
-/// Scratch experiment switches (env vars read once).
-pub(crate) fn flag(name: &str) -> bool {
-    use std::sync::OnceLock;
-    static FLAGS: OnceLock<Vec<String>> = OnceLock::new();
-    FLAGS
-        .get_or_init(|| std::env::vars().map(|(k, _)| k).collect())
-        .iter()
-        .any(|k| k == name)
-}
 pub(crate) mod step;
 #[cfg(test)]
 mod tests;
@@ -172,14 +163,21 @@ pub enum RodSolver {
     /// anyway (constant loads, nothing driven) is taken again with Newton
     /// iterations to the tolerance ([`RodStats::linearised_retries`]), so
     /// the bound never shows as energy from nowhere.
-    ///
-    /// One solve a step and no more (the linearised midpoint step, as a
-    /// linearly implicit integrator takes it) was measured on the soft
-    /// cantilever's release (Nelt 4) and left out: its energy rose in half
-    /// the steps at 0.05 s and a quarter at 1/60 s (each then retaken with
-    /// Newton), and the shear-rigid rod's tip left Newton's trajectory by
-    /// 0.11 L at 0.05 s.
     Linearised,
+    /// One Newton step a step: a fresh tangent, one factorisation and one
+    /// solve from the predictor (the linearised midpoint step), then the
+    /// energy check of [`RodSolver::Linearised`]: a step that raised
+    /// `T + U - fᵀx` is taken again with Newton iterations to the
+    /// tolerance, so the energy never grows. A step that cannot be checked
+    /// (a support driven, loads changing) iterates as `Linearised`.
+    ///
+    /// Pair it with a controlled dissipation of 1 or more
+    /// ([`RodOptions::dissipation`], [`RodOptions::real_time`]): the
+    /// dissipation removes what the one solve leaves in the stiff stretch
+    /// modes. On the soft cantilever released from horizontal at 0.05 s
+    /// (`tube-bench large`), χ = 0.1 retook about half the steps, χ = 2
+    /// about 2 %, with a trajectory error as Newton's.
+    SingleSolve,
 }
 
 /// [`RodSolver::Linearised`]: the cheapest of the three on the soft
@@ -251,6 +249,21 @@ impl Default for RodOptions {
 }
 
 impl RodOptions {
+    /// The cheapest step this crate has for a large-deformation rod, for
+    /// real-time scenes: one solve a step ([`RodSolver::SingleSolve`]),
+    /// controlled dissipation χ = 2, and the isotropic bending
+    /// ([`RodBending::Isotropic`]: one constant bending matrix). For the
+    /// shear-rigid rod (`BeamTheory::EulerBernoulli`); its costs and errors
+    /// against the other options are in `tube-bench large`.
+    pub fn real_time() -> Self {
+        Self {
+            solver: RodSolver::SingleSolve,
+            dissipation: 2.0,
+            bending: RodBending::Isotropic,
+            ..Self::default()
+        }
+    }
+
     fn validate(&self) -> Result<()> {
         check_positive("tolerance", self.tolerance)?;
         check_finite("dissipation", &[self.dissipation])?;
@@ -508,7 +521,6 @@ pub struct RodTube {
     /// Scratch of one 3-vector per row (the isotropic bending's product).
     lanes: Vec<[f64; 3]>,
     lanes_out: Vec<[f64; 3]>,
-    v_mid_prev: Vec<[f64; 3]>,
     /// Residual at the end of the last step or static solve \[N\].
     last_residual: Vec<[f64; 3]>,
     stats: RodStats,
@@ -783,7 +795,6 @@ impl RodTube {
             bending: None,
             lanes: vec![[0.0; 3]; rows],
             lanes_out: vec![[0.0; 3]; rows],
-            v_mid_prev: vec![[0.0; 3]; rows],
             last_residual: vec![[0.0; 3]; rows],
             stats: RodStats::default(),
             time: 0.0,

@@ -430,14 +430,18 @@ impl RodTube {
         loop {
             let refactor = match solver {
                 RodSolver::Newton => true,
-                RodSolver::Linearised => it == 0 || shift > 0.0 || (it >= 2 && ratio > 0.5),
+                RodSolver::Linearised | RodSolver::SingleSolve => {
+                    it == 0 || shift > 0.0 || (it >= 2 && ratio > 0.5)
+                }
                 RodSolver::Lazy { refactor_after } => {
                     !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
                 }
             };
             // Near the round-off floor increments stop shrinking: accept.
             let stalled = fresh && last <= 1e3 * tol && ratio >= 0.5;
-            let done = it > 0 && (last <= tol || stalled);
+            // One solve a step: done after the first increment.
+            let single = matches!(mode, Mode::Dynamic { .. }) && solver == RodSolver::SingleSolve;
+            let done = it > 0 && (last <= tol || stalled || single);
             // The dissipation's rotation follows the iterates until they
             // are near the step's solution (two Newton steps from the
             // predictor, or within 1e-4 L) and is then held: the remaining
@@ -562,9 +566,6 @@ impl RodTube {
             self.dx = dx;
             if !inc.is_finite() {
                 return Err(TubeError::Diverged { step: self.steps });
-            }
-            if crate::rod::flag("TRACE") && self.steps % 50 == 0 {
-                eprintln!("  step {} it {it} refactor {refactor} inc {inc:.3e}", self.steps);
             }
             ratio = inc / last;
             last = inc;
@@ -703,9 +704,15 @@ impl RodTube {
     /// and the controlled dissipation). A linearised step that raised it is
     /// taken again with Newton iterations to the tolerance: the loosely
     /// converged step's error is bounded by the energy it may not create.
+    ///
+    /// [`RodSolver::SingleSolve`] stops after one solve, with the same
+    /// check; a step it cannot check (driven) iterates as `Linearised`.
     fn midpoint(&mut self, dt: f64, check: bool) -> Result<()> {
-        let solver = self.options.solver;
-        let check = check && solver == RodSolver::Linearised;
+        let solver = match self.options.solver {
+            RodSolver::SingleSolve if !check => RodSolver::Linearised,
+            s => s,
+        };
+        let check = check && matches!(solver, RodSolver::Linearised | RodSolver::SingleSolve);
         if !check {
             return self.midpoint_with(dt, solver);
         }
@@ -750,22 +757,8 @@ impl RodTube {
         // Predict with the last step's mean velocity: the velocity of a
         // DOF with next to no inertia (the director's derivatives) flips
         // sign every step under the midpoint rule, its mean does not.
-        if self.lay.kirchhoff && !crate::rod::flag("NOROT") {
+        if self.lay.kirchhoff {
             self.predict_turning(dt);
-        } else if crate::rod::flag("Q2") {
-            let w: f64 = std::env::var("Q2").unwrap().parse().unwrap();
-            for ((x, v), vp) in self.x.iter_mut().zip(&self.v_mid).zip(&self.v_mid_prev) {
-                for c in 0..3 {
-                    x[c] += dt * (v[c] + w * (v[c] - vp[c]));
-                }
-            }
-        } else if crate::rod::flag("V0") {
-            let w: f64 = std::env::var("V0").unwrap().parse().unwrap();
-            for ((x, v), vm) in self.x.iter_mut().zip(&self.v).zip(&self.v_mid) {
-                for c in 0..3 {
-                    x[c] += dt * (w * v[c] + (1.0 - w) * vm[c]);
-                }
-            }
         } else {
             for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
                 for c in 0..3 {
@@ -786,7 +779,6 @@ impl RodTube {
         for i in 0..self.x.len() {
             for c in 0..3 {
                 let mean = (self.x[i][c] - self.x_start[i][c]) / dt;
-                self.v_mid_prev[i][c] = self.v_mid[i][c];
                 self.v_mid[i][c] = mean;
                 self.v[i][c] = 2.0 * mean - self.v[i][c];
             }
