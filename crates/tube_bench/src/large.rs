@@ -193,8 +193,7 @@ fn static_row(kind: Rod, n: usize, exact: &Exact) -> StaticRow {
         kga: 10.0 * r.kga,
         ..r
     };
-    let mut s = RodTube::with_rigidities(soft(kind, n, 1e-3), options, stiff)
-        .expect("valid rod");
+    let mut s = RodTube::with_rigidities(soft(kind, n, 1e-3), options, stiff).expect("valid rod");
     s.set_gravity(gravity).expect("finite");
     let (stiff_error_x, stiff_error_z) = match s.solve_static() {
         Ok(()) => {

@@ -384,6 +384,21 @@ mod tests {
         ..D
     };
 
+    /// The isotropic-bending density on the same strains.
+    const I: Density = Density {
+        isotropic: true,
+        ..K
+    };
+
+    /// The density of test case `k`: Cosserat, Kirchhoff, isotropic in turn.
+    fn case(k: usize, rng: &mut SplitMix64) -> (Density, Strain) {
+        match k % 3 {
+            0 => (D, random_strain(rng)),
+            1 => (K, kirchhoff_strain(rng)),
+            _ => (I, kirchhoff_strain(rng)),
+        }
+    }
+
     fn kirchhoff_strain(rng: &mut SplitMix64) -> Strain {
         let [a, _, m] = random_strain(rng);
         [a, Vector3::zeros(), m]
@@ -420,12 +435,8 @@ mod tests {
     #[test]
     fn gradient_matches_central_differences() {
         let mut rng = SplitMix64::new(11);
-        for k in 0..100 {
-            let (d, y) = if k % 2 == 0 {
-                (D, random_strain(&mut rng))
-            } else {
-                (K, kirchhoff_strain(&mut rng))
-            };
+        for k in 0..150 {
+            let (d, y) = case(k, &mut rng);
             let (_, g) = d.gradient(&y).unwrap();
             for i in 0..9 {
                 let e = 1e-6;
@@ -444,12 +455,8 @@ mod tests {
     #[test]
     fn hessian_matches_differences_of_the_gradient() {
         let mut rng = SplitMix64::new(12);
-        for k in 0..100 {
-            let (d, y) = if k % 2 == 0 {
-                (D, random_strain(&mut rng))
-            } else {
-                (K, kirchhoff_strain(&mut rng))
-            };
+        for k in 0..150 {
+            let (d, y) = case(k, &mut rng);
             let h = d.hessian(&y).unwrap();
             for j in 0..9 {
                 let e = 1e-6;
@@ -471,16 +478,40 @@ mod tests {
     fn discrete_gradient_closes_the_energy_difference() {
         let mut rng = SplitMix64::new(13);
         let h = 0.1;
-        for k in 0..200 {
-            let (d, y0, y1) = if k % 2 == 0 {
-                (D, random_strain(&mut rng), random_strain(&mut rng))
+        for k in 0..300 {
+            let (d, y0) = case(k, &mut rng);
+            let y1 = if k % 3 == 0 {
+                random_strain(&mut rng)
             } else {
-                (K, kirchhoff_strain(&mut rng), kirchhoff_strain(&mut rng))
+                kirchhoff_strain(&mut rng)
             };
             let (p0, p1) = (d.value(&y0).unwrap(), d.value(&y1).unwrap());
             let g = d.discrete_terms(&y0, p0, &y1, p1, h, None).unwrap();
             let work: f64 = (0..3).map(|i| g[i].dot(&(y1[i] - y0[i]))).sum();
             assert!((work - (p1 - p0)).abs() < 1e-12 * (1.0 + p0.abs() + p1.abs()));
+        }
+    }
+
+    /// The isotropic density is the curvature one where the rod does not
+    /// stretch (`|a| = 1`, `m ⊥ a`: `|a × m|² = |m|²`), and differs by
+    /// `½ EI (a·m)²` where it stretches along itself.
+    #[test]
+    fn isotropic_bending_is_the_curvature_on_unit_tangents() {
+        let mut rng = SplitMix64::new(15);
+        for _ in 0..50 {
+            let [a, _, m] = kirchhoff_strain(&mut rng);
+            let a = a.normalize();
+            let m_perp = m - a * a.dot(&m);
+            let y = [a, Vector3::zeros(), m_perp];
+            let (vi, vk) = (I.value(&y).unwrap(), K.value(&y).unwrap());
+            assert!((vi - vk).abs() < 1e-12 * (1.0 + vk), "{vi} vs {vk}");
+            let y = [a, Vector3::zeros(), m];
+            let extra = 0.5 * I.ei * a.dot(&m).powi(2);
+            let (vi, vk) = (I.value(&y).unwrap(), K.value(&y).unwrap());
+            assert!(
+                (vi - vk - extra).abs() < 1e-12 * (1.0 + vk),
+                "{vi} vs {vk} + {extra}"
+            );
         }
     }
 

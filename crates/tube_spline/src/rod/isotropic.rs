@@ -109,7 +109,10 @@ impl RodTube {
     ) -> Result<()> {
         let chi = self.options.dissipation;
         let cb = 0.5 + 0.5 * chi;
-        let mut b = self.bending.take().expect("an isotropic rod has its bending");
+        let mut b = self
+            .bending
+            .take()
+            .expect("an isotropic rod has its bending");
         if b.key != Some((cm, cb)) {
             b.step_unit.copy_from(&self.unit_mass);
             b.step_unit.scale(cm * self.inertias[0]);
@@ -219,7 +222,11 @@ impl RodTube {
                     if !self.metric_frozen {
                         let sum = a0 + a1;
                         let l = sum.norm();
-                        let t = if l > 1e-12 { sum / l } else { self.rest_tangent };
+                        let t = if l > 1e-12 {
+                            sum / l
+                        } else {
+                            self.rest_tangent
+                        };
                         self.metric[idx][0][0] = t * t.transpose() * ea;
                     }
                     let hr = self.metric[idx][0][0];

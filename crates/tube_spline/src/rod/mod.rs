@@ -123,6 +123,8 @@ pub(crate) mod step;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_isotropic;
+#[cfg(test)]
 mod tests_kirchhoff;
 
 use crate::Field;
@@ -855,7 +857,11 @@ impl RodTube {
     /// metric), its non-zero blocks, and the isotropic bending's matrices.
     fn refresh_density(&mut self) {
         let t = self.rest_tangent;
-        let director = if self.lay.kirchhoff { Vector3::zeros() } else { t };
+        let director = if self.lay.kirchhoff {
+            Vector3::zeros()
+        } else {
+            t
+        };
         self.rest_hessian = self
             .density
             .hessian(&[t, director, Vector3::zeros()])

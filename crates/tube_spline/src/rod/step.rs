@@ -145,6 +145,30 @@ impl RodTube {
         if let (Mode::Dynamic { cm }, true) = (mode, self.density.isotropic) {
             return self.evaluate_isotropic(x, cm, with_tangent, n, h);
         }
+        self.evaluate_general(x, mode, with_tangent, n, h)
+    }
+
+    /// [`RodTube::evaluate`] through the general path for any density (the
+    /// isotropic one's dynamic step too), for the tests.
+    #[cfg(test)]
+    pub(super) fn evaluate_general_public(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
+        let (h, n) = (self.h, self.res.len());
+        let x = std::mem::take(&mut self.x);
+        let out = self.evaluate_general(&x, mode, with_tangent, n, h);
+        self.x = x;
+        out
+    }
+
+    /// Residual and tangent per quadrature point through the density's
+    /// strain slots, its discrete gradient and Hessians.
+    fn evaluate_general(
+        &mut self,
+        x: &[[f64; 3]],
+        mode: Mode,
+        with_tangent: bool,
+        n: usize,
+        h: f64,
+    ) -> Result<()> {
         if with_tangent {
             self.tangent.fill_zero();
         }
@@ -815,7 +839,8 @@ impl RodTube {
         let prev = |x: &[f64; 3], v: &[f64; 3]| {
             Vector3::new(x[0] - dt * v[0], x[1] - dt * v[1], x[2] - dt * v[2])
         };
-        let turn_on = |q: &Matrix3<f64>, y0: Vector3<f64>, y1: Vector3<f64>| q * (y1 * 2.0 - q * y0);
+        let turn_on =
+            |q: &Matrix3<f64>, y0: Vector3<f64>, y1: Vector3<f64>| q * (y1 * 2.0 - q * y0);
         // Chords first (from the unchanged positions), into `lanes`.
         for j in 0..nodes - 1 {
             let (r0, r1) = (per * j, per * (j + 1));
@@ -1287,7 +1312,10 @@ impl RodTube {
         for _ in 0..reps {
             self.factor.refactor_right_looking(&self.work, "x").unwrap();
         }
-        eprintln!("bare factor {:.2} us", t.elapsed().as_secs_f64() / reps as f64 * 1e6);
+        eprintln!(
+            "bare factor {:.2} us",
+            t.elapsed().as_secs_f64() / reps as f64 * 1e6
+        );
         let mut dx = self.res.clone();
         let t = Instant::now();
         for _ in 0..reps {
@@ -1298,7 +1326,8 @@ impl RodTube {
         let t = Instant::now();
         for _ in 0..reps {
             dx.copy_from_slice(&self.res);
-            self.anderson.accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
+            self.anderson
+                .accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
         }
         let and = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
         self.x.copy_from_slice(&self.x_start);

@@ -163,16 +163,16 @@ fn small_deformations_give_the_linear_beam_of_the_same_theory() {
     // The Cosserat rod and the Timoshenko beam, the Kirchhoff rod and the
     // Euler-Bernoulli beam.
     for theory in BOTH {
-        small_deformations_give_the_linear_beam(soft_rod(theory, 8));
+        small_deformations_give_the_linear_beam(soft_rod(theory, 8), RodOptions::default());
     }
 }
 
 /// Gravity scaled to a 1e-6 L tip deflection (the nonlinear terms are
 /// 1e-6 of the linear ones): the rod's statics and released motion are the
 /// linear beam's of the same configuration.
-fn small_deformations_give_the_linear_beam(beam: BeamConfig) {
+pub(super) fn small_deformations_give_the_linear_beam(beam: BeamConfig, options: RodOptions) {
     let mut lin = crate::beam::BeamTube::new(beam.clone()).unwrap();
-    let mut rod = RodTube::new(beam).unwrap();
+    let mut rod = RodTube::with_options(beam, options).unwrap();
     let g = Vector3::new(0.0, -1e-7 * G, -2e-7 * G);
     lin.set_gravity(g).unwrap();
     rod.set_gravity(g).unwrap();
@@ -205,17 +205,27 @@ fn release(n: usize, dt: f64, dissipation: f64, seconds: f64) -> (f64, f64, f64,
 
 /// [`release`] of the rod `beam` configures.
 pub(super) fn release_of(
-    mut beam: BeamConfig,
+    beam: BeamConfig,
     dt: f64,
     dissipation: f64,
     seconds: f64,
 ) -> (f64, f64, f64, f64) {
-    let n = beam.elements;
-    beam.newmark = Newmark::average_acceleration(dt);
     let options = RodOptions {
         dissipation,
         ..RodOptions::default()
     };
+    release_with(beam, dt, options, seconds)
+}
+
+/// [`release_of`] with the rod's options.
+pub(super) fn release_with(
+    mut beam: BeamConfig,
+    dt: f64,
+    options: RodOptions,
+    seconds: f64,
+) -> (f64, f64, f64, f64) {
+    let n = beam.elements;
+    beam.newmark = Newmark::average_acceleration(dt);
     let mut rod = RodTube::with_options(beam, options).unwrap();
     rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
     rod.recompute_acceleration().unwrap();
@@ -427,7 +437,7 @@ fn bad_input_is_a_typed_error() {
 
 /// Move components `components` of every row of the rod's state by up to
 /// `amplitude` (uniform, seeded).
-fn perturb(rod: &mut RodTube, seed: u64, amplitude: f64, components: &[usize]) {
+pub(super) fn perturb(rod: &mut RodTube, seed: u64, amplitude: f64, components: &[usize]) {
     let mut rng = crate::testing::SplitMix64::new(seed);
     for row in rod.x.iter_mut() {
         for &c in components {
@@ -453,7 +463,11 @@ fn assert_tangent_is_exact(rod: &mut RodTube, mode: step::Mode, rows: impl Fn(us
 /// The largest relative mismatch between the tangent of `mode` at the rod's
 /// state and central differences of its residual, over the scalar rows
 /// `rows` keeps (both as columns and as rows).
-fn tangent_mismatch(rod: &mut RodTube, mode: step::Mode, rows: impl Fn(usize) -> bool) -> f64 {
+pub(super) fn tangent_mismatch(
+    rod: &mut RodTube,
+    mode: step::Mode,
+    rows: impl Fn(usize) -> bool,
+) -> f64 {
     rod.evaluate_public(mode, true).unwrap();
     let tangent = rod.tangent.clone();
     let n = rod.res.len();
