@@ -90,7 +90,8 @@ impl TubeAsset {
             ModelSpec::Timoshenko(b)
             | ModelSpec::EulerBernoulli(b)
             | ModelSpec::Rod(b)
-            | ModelSpec::KirchhoffRod(b) => {
+            | ModelSpec::KirchhoffRod(b)
+            | ModelSpec::Cable(b) => {
                 let mut m = BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density)
                     .expect("checked by build");
                 m.mass_damping = b.mass_damping;
@@ -99,6 +100,7 @@ impl TubeAsset {
                     ModelSpec::Timoshenko(_) => TubeModelKind::Timoshenko(m),
                     ModelSpec::Rod(_) => TubeModelKind::Rod(m),
                     ModelSpec::KirchhoffRod(_) => TubeModelKind::KirchhoffRod(m),
+                    ModelSpec::Cable(_) => TubeModelKind::Cable(m),
                     _ => TubeModelKind::EulerBernoulli(m),
                 }
             }

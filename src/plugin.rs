@@ -4,7 +4,7 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 use tube_spline::beam::{BeamConfig, BeamTheory, BeamTube};
-use tube_spline::{CurvedTube, Newmark, PaperTube, RodTube, TubeConfig, TubeError};
+use tube_spline::{CurvedTube, Newmark, PaperTube, RodOptions, RodTube, TubeConfig, TubeError};
 
 use crate::body::BodyModel;
 use crate::tube::TubeModelKind;
@@ -187,7 +187,8 @@ pub(crate) fn build_bodies(
                 TubeModelKind::Timoshenko(material)
                 | TubeModelKind::EulerBernoulli(material)
                 | TubeModelKind::Rod(material)
-                | TubeModelKind::KirchhoffRod(material) => {
+                | TubeModelKind::KirchhoffRod(material)
+                | TubeModelKind::Cable(material) => {
                     let beam = BeamConfig {
                         length: cfg.params.length,
                         inner_radius: cfg.params.inner_radius,
@@ -199,14 +200,19 @@ pub(crate) fn build_bodies(
                         newmark: cfg.newmark,
                         theory: if matches!(
                             tube.model,
-                            TubeModelKind::EulerBernoulli(_) | TubeModelKind::KirchhoffRod(_)
+                            TubeModelKind::EulerBernoulli(_)
+                                | TubeModelKind::KirchhoffRod(_)
+                                | TubeModelKind::Cable(_)
                         ) {
                             BeamTheory::EulerBernoulli
                         } else {
                             BeamTheory::Timoshenko
                         },
                     };
-                    if matches!(
+                    if matches!(tube.model, TubeModelKind::Cable(_)) {
+                        RodTube::with_options(beam, RodOptions::real_time())
+                            .map(|m| BodyModel::Rod(Box::new(m)))
+                    } else if matches!(
                         tube.model,
                         TubeModelKind::Rod(_) | TubeModelKind::KirchhoffRod(_)
                     ) {

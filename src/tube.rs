@@ -28,6 +28,15 @@ pub enum TubeModelKind {
     /// shear is negligible, about a third of [`TubeModelKind::Rod`]'s step;
     /// the clamp holds the axis' slope (as the Euler-Bernoulli beam's).
     KirchhoffRod(BeamMaterial),
+    /// Large deformation in real time: the Kirchhoff rod with
+    /// [`tube_spline::RodOptions::real_time`]: the isotropic bending
+    /// `½ EI |p''|²` (one constant bending matrix; exactly the curvature's
+    /// where the rod does not stretch), one solve a step with an energy
+    /// check, controlled dissipation 2. Several times cheaper a step than
+    /// [`TubeModelKind::KirchhoffRod`] at large steps (`tube-bench large`);
+    /// the choice for cables, hoses and catheters that must run at frame
+    /// rate or haptic rate.
+    Cable(BeamMaterial),
 }
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
@@ -95,6 +104,13 @@ impl Tube {
     /// [`TubeModelKind::KirchhoffRod`]).
     pub fn with_kirchhoff_rod(mut self, material: BeamMaterial) -> Self {
         self.model = TubeModelKind::KirchhoffRod(material);
+        self
+    }
+
+    /// Use the real-time large-deformation rod of this material (see
+    /// [`TubeModelKind::Cable`]).
+    pub fn with_cable(mut self, material: BeamMaterial) -> Self {
+        self.model = TubeModelKind::Cable(material);
         self
     }
 

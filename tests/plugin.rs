@@ -534,13 +534,30 @@ fn a_soft_kirchhoff_rod_falls_through_the_ecs_as_the_core_rod_does() {
     soft_rod_falls_as_the_core_rod(bevy_tube::tube_spline::beam::BeamTheory::EulerBernoulli);
 }
 
+#[test]
+fn a_soft_cable_falls_through_the_ecs_as_the_core_real_time_rod_does() {
+    soft_rod_falls_as_the_core_rod_with(
+        bevy_tube::tube_spline::beam::BeamTheory::EulerBernoulli,
+        true,
+    );
+}
+
 /// The peer benchmark's soft rod as the large-deformation model of
 /// `theory` (Timoshenko: the Cosserat rod; Euler-Bernoulli: the Kirchhoff
 /// rod) under the default gravity: the ECS steps the core `RodTube` bit for
 /// bit, and within 1 s the tip swings down to nearly a length below the clamp.
 fn soft_rod_falls_as_the_core_rod(theory: bevy_tube::tube_spline::beam::BeamTheory) {
+    soft_rod_falls_as_the_core_rod_with(theory, false);
+}
+
+/// [`soft_rod_falls_as_the_core_rod`], `cable`: as `Tube::with_cable`
+/// against the core rod with `RodOptions::real_time`.
+fn soft_rod_falls_as_the_core_rod_with(
+    theory: bevy_tube::tube_spline::beam::BeamTheory,
+    cable: bool,
+) {
     use bevy_tube::tube_spline::beam::{BeamConfig, BeamMaterial, BeamTheory};
-    use bevy_tube::tube_spline::{RestShape, RodTube};
+    use bevy_tube::tube_spline::{RestShape, RodOptions, RodTube};
     let mut app = app();
     let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
     let geometry = TubeParams {
@@ -551,6 +568,7 @@ fn soft_rod_falls_as_the_core_rod(theory: bevy_tube::tube_spline::beam::BeamTheo
     };
     let tube = Tube::new(geometry, 8).with_samples(17);
     let tube = match theory {
+        BeamTheory::EulerBernoulli if cable => tube.with_cable(material),
         BeamTheory::EulerBernoulli => tube.with_kirchhoff_rod(material),
         BeamTheory::Timoshenko => tube.with_rod(material),
     };
@@ -573,17 +591,25 @@ fn soft_rod_falls_as_the_core_rod(theory: bevy_tube::tube_spline::beam::BeamTheo
         .resource::<Time<Fixed>>()
         .timestep()
         .as_secs_f64();
-    let mut core = RodTube::new(BeamConfig {
-        length: 1.0,
-        inner_radius: 0.0,
-        outer_radius: 0.01,
-        material,
-        elements: 8,
-        rest: RestShape::along_x(),
-        supports: vec![Support::fixed(0)],
-        newmark: Newmark::average_acceleration(dt),
-        theory,
-    })
+    let options = if cable {
+        RodOptions::real_time()
+    } else {
+        RodOptions::default()
+    };
+    let mut core = RodTube::with_options(
+        BeamConfig {
+            length: 1.0,
+            inner_radius: 0.0,
+            outer_radius: 0.01,
+            material,
+            elements: 8,
+            rest: RestShape::along_x(),
+            supports: vec![Support::fixed(0)],
+            newmark: Newmark::average_acceleration(dt),
+            theory,
+        },
+        options,
+    )
     .unwrap();
     // As the ECS applies loads: cleared, then the density, its first step
     // blending no load into gravity.

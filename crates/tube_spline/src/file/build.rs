@@ -9,8 +9,8 @@ use super::{
 };
 use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
 use crate::{
-    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, RodTube, Support, SupportKind,
-    TubeConfig, TubeError, TubeModel, TubeParams,
+    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, RodOptions, RodTube, Support,
+    SupportKind, TubeConfig, TubeError, TubeModel, TubeParams,
 };
 use nalgebra::{Rotation3, Vector3};
 
@@ -207,7 +207,8 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
         ModelSpec::Timoshenko(b)
         | ModelSpec::EulerBernoulli(b)
         | ModelSpec::Rod(b)
-        | ModelSpec::KirchhoffRod(b) => {
+        | ModelSpec::KirchhoffRod(b)
+        | ModelSpec::Cable(b) => {
             let mut material =
                 BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density).map_err(at)?;
             material.mass_damping = b.mass_damping;
@@ -223,14 +224,16 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
                 newmark,
                 theory: if matches!(
                     file.model,
-                    ModelSpec::EulerBernoulli(_) | ModelSpec::KirchhoffRod(_)
+                    ModelSpec::EulerBernoulli(_) | ModelSpec::KirchhoffRod(_) | ModelSpec::Cable(_)
                 ) {
                     BeamTheory::EulerBernoulli
                 } else {
                     BeamTheory::Timoshenko
                 },
             };
-            if matches!(file.model, ModelSpec::Rod(_) | ModelSpec::KirchhoffRod(_)) {
+            if matches!(file.model, ModelSpec::Cable(_)) {
+                Box::new(RodTube::with_options(beam, RodOptions::real_time()).map_err(at)?)
+            } else if matches!(file.model, ModelSpec::Rod(_) | ModelSpec::KirchhoffRod(_)) {
                 Box::new(RodTube::new(beam).map_err(at)?)
             } else if straight {
                 Box::new(BeamTube::new(beam).map_err(at)?)

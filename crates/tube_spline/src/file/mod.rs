@@ -20,7 +20,7 @@
 //!
 //! | field | type | meaning |
 //! |---|---|---|
-//! | `model` | `Paper((length, inner_radius, outer_radius, stiffness, twist_stiffness, density, damping))` \| `Timoshenko(beam)` \| `EulerBernoulli(beam)` \| `Rod(beam)` \| `KirchhoffRod(beam)` | the energy (`Rod`: large deformation; `KirchhoffRod`: large deformation, shear-rigid); `beam` = `(length, inner_radius, outer_radius, youngs_modulus, poisson, density, mass_damping: 0, stiffness_damping: 0)` (SI: m, Pa, kg/m³, 1/s, s) |
+//! | `model` | `Paper((length, inner_radius, outer_radius, stiffness, twist_stiffness, density, damping))` \| `Timoshenko(beam)` \| `EulerBernoulli(beam)` \| `Rod(beam)` \| `KirchhoffRod(beam)` \| `Cable(beam)` | the energy (`Rod`: large deformation; `KirchhoffRod`: large deformation, shear-rigid; `Cable`: the shear-rigid rod in real time, `RodOptions::real_time`); `beam` = `(length, inner_radius, outer_radius, youngs_modulus, poisson, density, mass_damping: 0, stiffness_damping: 0)` (SI: m, Pa, kg/m³, 1/s, s) |
 //! | `elements` | integer, `1..=`[`MAX_FILE_ELEMENTS`] | `Nelt` |
 //! | `rest` | `Straight(origin, tangent, normal?)` \| `Arc(origin, tangent, normal?, radius)` \| `Helix(origin, tangent, normal?, radius, pitch)` \| `Points(points: [..], normal?)` | rest shape (m); `normal` picks the rest frame's x axis; a curved shape takes the curved model; `Points` fixes the length |
 //! | `supports` | `[(node, kind: Fixed \| PaperClamp, holds: Both \| Position \| Rotation)]` | default `[]` |
@@ -134,6 +134,10 @@ pub enum ModelSpec {
     /// [`crate::beam::BeamTheory::EulerBernoulli`]; as `Rod`, about a third
     /// of its time a step).
     KirchhoffRod(BeamSpec),
+    /// Large deformation in real time: the Kirchhoff rod with
+    /// [`crate::RodOptions::real_time`] (isotropic bending, one solve a
+    /// step, controlled dissipation 2).
+    Cable(BeamSpec),
 }
 
 /// The rest shape, in the tube's frame \[m\].

@@ -230,15 +230,27 @@ fn a_given_state_starts_the_run_as_set_state_does() {
 fn a_kirchhoff_rod_file_runs_the_shear_rigid_rod() {
     // The soft rod's file with `KirchhoffRod`: the core rod with
     // `BeamTheory::EulerBernoulli`, step for step.
+    shear_rigid_file_runs_the_core_rod("KirchhoffRod", crate::RodOptions::default());
+}
+
+#[test]
+fn a_cable_file_runs_the_real_time_rod() {
+    // `Cable`: the same rod with `RodOptions::real_time`.
+    shear_rigid_file_runs_the_core_rod("Cable", crate::RodOptions::real_time());
+}
+
+/// The soft rod's file with model `model` against the core shear-rigid
+/// rod with `options`, step for step.
+fn shear_rigid_file_runs_the_core_rod(model: &str, options: crate::RodOptions) {
     let (text, path) = asset("soft_rod.tube.ron");
-    let text = text.replace("model: Rod((", "model: KirchhoffRod((");
+    let text = text.replace("model: Rod((", &format!("model: {model}(("));
     let file = TubeFile::parse(&text, &path).unwrap();
     let mut built = build(&file, &text, &path).unwrap();
     let mut beam = crate::testing::peer_cantilever(8, crate::RestShape::along_x());
     beam.theory = crate::beam::BeamTheory::EulerBernoulli;
     beam.material.mass_damping = 0.5;
     beam.newmark = crate::Newmark::average_acceleration(0.0166666667);
-    let mut core = crate::RodTube::new(beam).unwrap();
+    let mut core = crate::RodTube::with_options(beam, options).unwrap();
     core.set_gravity(nalgebra::Vector3::new(0.0, -9.81, 0.0))
         .unwrap();
     core.recompute_acceleration().unwrap();
