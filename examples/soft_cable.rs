@@ -1,13 +1,15 @@
-//! Large deformation, side by side: three soft 1 m cables (r = 1 cm,
+//! Large deformation, side by side: four soft 1 m cables (r = 1 cm,
 //! E = 1e6 Pa, ρ = 1000 kg/m³: the peer benchmark's rod) clamped
 //! horizontally and released under full gravity. Left, blue: the linear
 //! Timoshenko beam, which can only stretch its straight line downwards (the
 //! tip drops by the linear formula, 49 m, through the floor). Middle,
 //! orange: the geometrically exact (Cosserat) rod, which swings down, whips
 //! past the vertical and hangs with its tip 7.4 cm beyond the clamp and
-//! 97.5 cm below it, as the elastica says. Right, green: the shear-rigid
+//! 97.5 cm below it, as the elastica says. Green: the shear-rigid
 //! (Kirchhoff) rod, the same hang to its missing shear (1 mm here) at a
-//! third of the cost a step.
+//! third of the cost a step. Right, purple: the real-time cable
+//! (`Tube::with_cable`: the Kirchhoff rod with isotropic bending and one
+//! solve a step), the same hang at a fraction of that again.
 //!
 //! `cargo run --release --example soft_cable --features window`
 
@@ -46,7 +48,7 @@ pub fn geometry() -> TubeParams {
     }
 }
 
-/// Marks the rods of the scene (the Cosserat and the Kirchhoff one).
+/// Marks the rods of the scene (the Cosserat, the Kirchhoff one, the cable).
 #[derive(Component)]
 pub struct Rod;
 
@@ -70,27 +72,35 @@ fn setup(
             ))
             .id()
     };
-    let rod = cable(
-        Tube::new(geometry(), 12).with_rod(material()),
-        [0.9, 0.45, 0.1],
-        0.1,
-    );
-    let kirchhoff = cable(
-        Tube::new(geometry(), 12).with_kirchhoff_rod(material()),
-        [0.3, 0.75, 0.35],
-        0.9,
-    );
+    let rods = [
+        cable(
+            Tube::new(geometry(), 12).with_rod(material()),
+            [0.9, 0.45, 0.1],
+            -0.5,
+        ),
+        cable(
+            Tube::new(geometry(), 12).with_kirchhoff_rod(material()),
+            [0.3, 0.75, 0.35],
+            0.3,
+        ),
+        cable(
+            Tube::new(geometry(), 12).with_cable(material()),
+            [0.65, 0.35, 0.85],
+            1.1,
+        ),
+    ];
     cable(
         Tube::new(geometry(), 12).with_beam(material()),
         [0.2, 0.45, 0.9],
-        -1.1,
+        -1.3,
     );
-    commands.entity(rod).insert(Rod);
-    commands.entity(kirchhoff).insert(Rod);
+    for rod in rods {
+        commands.entity(rod).insert(Rod);
+    }
     // The posts they hang from, and the floor.
     let post = meshes.add(Cuboid::new(0.06, clamp_height + 0.05, 0.06));
     let grey = materials.add(Color::srgb(0.5, 0.5, 0.55));
-    for x in [-1.1, 0.1, 0.9] {
+    for x in [-1.3, -0.5, 0.3, 1.1] {
         commands.spawn((
             Mesh3d(post.clone()),
             MeshMaterial3d(grey.clone()),
@@ -111,6 +121,6 @@ fn setup(
     ));
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(-0.1, 0.9, 2.7).looking_at(Vec3::new(-0.1, 0.75, 0.0), Vec3::Y),
+        Transform::from_xyz(-0.05, 0.9, 3.0).looking_at(Vec3::new(-0.05, 0.72, 0.0), Vec3::Y),
     ));
 }

@@ -132,8 +132,8 @@ fn quickstart_settles_on_the_static_sag() {
 
 #[test]
 fn soft_cable_hangs_on_the_elastica_where_the_beam_cannot() {
-    // The scene's three cables after 30 s (α = 1/s damps the swing): each
-    // rod's tip (Cosserat and Kirchhoff) within 1 % of L of the elastica's
+    // The scene's four cables after 30 s (α = 1/s damps the swing): each
+    // rod's tip (Cosserat, Kirchhoff, the real-time cable) within 1 % of L of the elastica's
     // (0.0745, -0.9752) m from its clamp; the linear beam's is metres below
     // (its small-deflection formula, 49 m static), far outside the
     // picture's physics.
@@ -156,7 +156,7 @@ fn soft_cable_hangs_on_the_elastica_where_the_beam_cannot() {
         }
         seen += 1;
     }
-    assert_eq!(seen, 3);
+    assert_eq!(seen, 4);
 }
 
 #[cfg(feature = "rapier")]
