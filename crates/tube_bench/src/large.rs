@@ -437,9 +437,13 @@ pub fn markdown(r: &Large) -> String {
     let mut m = String::from("\n## 7. Large deformation: the soft cantilever\n\n");
     m += &format!(
         "`RodTube` on the peer benchmark's rod, L = 1 m, r = 1 cm, E = 1e6 Pa, ν = 0.5, ρ = 1000 kg/m³, clamped \
-         horizontal under g = 9.81, as two rods on the same quintic splines (see `tube_spline::rod`): the Cosserat \
-         (Simo-Reissner) rod, axis and director, shearable (`BeamTheory::Timoshenko`), and the Kirchhoff rod, the \
-         axis alone with the director its tangent, shear-rigid (`BeamTheory::EulerBernoulli`). The tip of the \
+         horizontal under g = 9.81, as three rods on the same quintic splines (see `tube_spline::rod`): the Cosserat \
+         (Simo-Reissner) rod, axis and director, shearable (`BeamTheory::Timoshenko`); the Kirchhoff rod, the \
+         axis alone with the director its tangent, shear-rigid (`BeamTheory::EulerBernoulli`); and the Isotropic \
+         rod, the Kirchhoff rod with the bending `½ EI |p''|²` (`RodBending::Isotropic`: the curvature's where the \
+         rod does not stretch, one constant matrix a step). \
+         `single solve` is one Newton step a step (`RodSolver::SingleSolve`, energy-checked), shown with the \
+         dissipation it is paired with (χ = 2: `RodOptions::real_time` for the Isotropic rod). The tip of the \
          extensible, shearable elastica (shooting, RK4 with 4000 steps, converged to 1e-10) ends at ({:.6}, {:.6}) m; \
          without shear (the Kirchhoff rod's limit) at ({:.6}, {:.6}) m; inextensible at ({:.6}, {:.6}) m.\n\n",
         r.exact_tip[0],
@@ -449,7 +453,7 @@ pub fn markdown(r: &Large) -> String {
         r.exact_tip_inextensible[0],
         r.exact_tip_inextensible[1]
     );
-    m += "### Statics\n\nTip errors against the rod's own elastica (the Cosserat rod's: shearable; the Kirchhoff rod's: without shear) and against the shearable one (for the Kirchhoff rod, its discretisation and its missing shear together).\n\n\
+    m += "### Statics\n\nTip errors against the rod's own elastica (the Cosserat rod's: shearable; the Kirchhoff rod's: without shear; the Isotropic rod's: also the one without shear, which it meets where it does not stretch) and against the shearable one (for the shear-rigid rods, their discretisation and their missing shear together; for the Isotropic rod also its stretch-bending coupling).\n\n\
           | rod | Nelt | tip x error | tip z error | vs shearable: x | z | EA, κGA ×10 vs inextensible: x | z | circle radius (tip moment 2πEI/L) | solve (ms) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for s in &r.statics {
         m += &format!(

@@ -53,6 +53,29 @@
 //! beam's clamp holds the slope). Everything else (supports, loads, twist,
 //! frames, the solvers) is the same.
 //!
+//! ## The real-time (isotropic-bending) rod
+//!
+//! [`RodBending::Isotropic`] gives the shear-rigid rod the paper's
+//! isotropic bending stiffness on `p''`:
+//!
+//! `U = ∫ [½ EA (|p'| - 1)² + ½ EI |p''|² + ½ GJ φ'²] ds`.
+//!
+//! Where the rod does not stretch (`|p'| = 1`, so `p'' ⊥ p'`) `|p''|` is
+//! the curvature: the inextensible elastica is its limit as for the
+//! Kirchhoff rod. Where it stretches by `λ`, `|p''|² = λ'² + λ² θ'²`: its
+//! bending is `O(λ - 1)` stiffer (the soft cantilever's 1 % at the clamp:
+//! its tip within 0.2 % of the shearable elastica at 16 elements; a tip
+//! moment's circle `λ³ L/2π`, 0.3 % small, from `EA (λ - 1) = -EI λ κ²`).
+//! The gain: the bending is quadratic, so its force and tangent in a step
+//! are one constant matrix (built once, the `isotropic` module), and only the
+//! stretch, a 3-vector with a 3×3 Hessian, is evaluated per point.
+//!
+//! [`RodSolver::SingleSolve`] takes one Newton step a step (with the
+//! energy check of the linearised solver), which with a controlled
+//! dissipation of 2 is stable on the soft cantilever at every rate
+//! measured. [`RodOptions::real_time`] is the two together, the cheapest
+//! large-deformation step here (`tube-bench large`).
+//!
 //! Left out, and its size: `ρI |ṅ|²` is the rotary inertia exactly while
 //! `|n| = 1` (the gauge term `½ k_g (|n|² - 1)²` keeps it there; the radial
 //! part of `ṅ` is the gauge's own, decoupled motion), and the twist-bending
