@@ -105,7 +105,7 @@
 //! curved rest shape ([`Tube::with_rest`]: arc, helix, fitted points) runs
 //! [`tube_spline::CurvedTube`] with either energy. [`Tube::with_rod`] runs
 //! the large-deformation rod ([`TubeModelKind::Rod`]; shear-rigid:
-//! [`TubeModelKind::KirchhoffRod`]).
+//! [`TubeModelKind::KirchhoffRod`]; in real time: [`TubeModelKind::Cable`]).
 //!
 //! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
 //! stable, so `dt` is chosen for accuracy, not stability: the fixed rate you
@@ -132,6 +132,12 @@
 //! iterations with a refactored band (150 and 53 µs a step at 4 elements
 //! and 1/60 s while the soft cantilever whips, see section 7 of
 //! `docs/benchmarks.md`), straight rest shapes only, 2 elements or more.
+//! [`Tube::with_cable`] is the shear-rigid rod built for frame and haptic
+//! rates ([`tube_spline::RodOptions::real_time`]): bending `½ EI |p''|²`
+//! (the curvature's where the rod does not stretch; one constant matrix),
+//! one solve a step with an energy check, controlled dissipation 2. Its
+//! step is several times cheaper than the Kirchhoff rod's at large steps;
+//! its hang is the elastica's to its stretch (0.2 % for the soft cable).
 //!
 //! **Rigid bodies, catheters, contacts?** With the `rapier` feature an
 //! attachment may target a rapier body: kinematic or fixed ones drive the

@@ -306,7 +306,7 @@ pub fn run(quick: bool) -> Large {
     let ns: &[usize] = if quick {
         &[4, 16]
     } else {
-        &[2, 4, 6, 8, 16, 32]
+        &[2, 4, 5, 6, 8, 16, 32]
     };
     let statics = [Rod::Cosserat, Rod::Kirchhoff, Rod::Isotropic]
         .iter()

@@ -270,9 +270,12 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
     // Large deformation: each 16-element rod's static tip within the
     // issue's 0.1 % of its own elastica (shearable or not), the circle of a
     // tip moment within 0.1 % of its radius; released from horizontal, no
-    // Newton-iterated step fails and H never rises beyond round-off.
+    // Newton-iterated step fails and H never rises beyond round-off. The
+    // isotropic rod meets the inextensible elastica (its limit) to 0.1 %;
+    // soft, its stretch-bending coupling leaves 0.55 % in x against the
+    // extensible one and a circle 0.3 % small (λ³ L/2π, its own energy's).
     let large = &v["large"];
-    for rod in ["Cosserat", "Kirchhoff"] {
+    for rod in ["Cosserat", "Kirchhoff", "Isotropic"] {
         let sixteen = large["statics"]
             .as_array()
             .unwrap()
@@ -286,7 +289,12 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
             "stiff_error_z",
             "circle_radius_error",
         ] {
-            assert!(sixteen[key].as_f64().unwrap() < 1e-3, "{key}: {sixteen}");
+            let bound = match (rod, key) {
+                ("Isotropic", "error_x") => 1e-2,
+                ("Isotropic", "circle_radius_error") => 4e-3,
+                _ => 1e-3,
+            };
+            assert!(sixteen[key].as_f64().unwrap() < bound, "{key}: {sixteen}");
         }
     }
     // Every solver, the linearised one too (it retakes a step that raised
@@ -304,7 +312,15 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
         if row["solver"] == "lazy" && dt > 0.002 {
             continue;
         }
-        let bound = if dt > 0.02 { 0.1 } else { 2e-2 };
+        // One solve a step keeps its linearisation's error (the Cosserat
+        // rod's the most: 0.16 L at 0.05 s, 3e-2 at 1/60 s).
+        let single = row["solver"] == "single solve";
+        let bound = match (dt > 0.02, single) {
+            (true, false) => 0.1,
+            (true, true) => 0.2,
+            (false, false) => 2e-2,
+            (false, true) => 5e-2,
+        };
         assert!(row["trajectory_error"].as_f64().unwrap() < bound, "{row}");
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -97,7 +97,8 @@
 //! tenth of the length or so, [`RodTube`]: the Cosserat rod, or with
 //! [`beam::BeamTheory::EulerBernoulli`] the shear-rigid Kirchhoff rod (about
 //! a third of the cost a step; for a slender tube the same shape to its shear
-//! strain).
+//! strain), and with [`RodOptions::real_time`] the shear-rigid rod for real
+//! time (isotropic bending on one constant matrix, one solve a step).
 //!
 //! **Units?** SI, below; every physical field's doc states its unit.
 //!
