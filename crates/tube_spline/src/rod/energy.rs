@@ -346,7 +346,7 @@ impl Density {
 }
 
 /// Two-point Gauss-Legendre on `[0, 1]`: `(τ, weight)`.
-const AVERAGE_POINTS: [(f64, f64); 2] = [
+pub(super) const AVERAGE_POINTS: [(f64, f64); 2] = [
     (0.5 - 0.288_675_134_594_812_9, 0.5),
     (0.5 + 0.288_675_134_594_812_9, 0.5),
 ];

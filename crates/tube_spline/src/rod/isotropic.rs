@@ -12,21 +12,22 @@
 //! with Gonzalez's correction, and one 3×3 block of the tangent, against
 //! the general rod's six strain slots and 9×9 Hessians.
 //!
-//! The result is the general path's step for the same density (test:
-//! `the_isotropic_step_is_the_general_one`), to the round-off of where the
-//! Gonzalez correction is put.
+//! The residual is the general path's for the same density (test:
+//! `the_isotropic_step_is_the_general_one_for_the_same_density`), up to
+//! where Gonzalez's correction is put (the stretch's slot alone). The
+//! tangent keeps only tension's transverse stiffness, `(1 - 1/|a|)⁺`: a
+//! chord between two turned tangents passes through `|a| < 1`, where the
+//! exact one is indefinite and the factorisation would need a shift; in
+//! tension it is the general path's exactly. On the soft cantilever at
+//! 0.05 s (Nelt 6, linearised solver) it took the factorisations from 2.9
+//! to 2.65 a step, and with the turning predictor from 3.6 to 2.4.
 
-use super::{RodTube, energy::Strain};
+use super::RodTube;
+use super::energy::{AVERAGE_POINTS, Strain};
 use crate::banded::SymBand;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError};
 use nalgebra::{Matrix3, Vector3};
-
-/// Two-point Gauss-Legendre on `[0, 1]`: `(τ, weight)` (the average vector field's).
-const AVERAGE_POINTS: [(f64, f64); 2] = [
-    (0.5 - 0.288_675_134_594_812_9, 0.5),
-    (0.5 + 0.288_675_134_594_812_9, 0.5),
-];
 
 /// The constant bending matrices of an isotropic-bending rod, and the
 /// step's constant parts built from them.

@@ -289,6 +289,18 @@ impl RodOptions {
         }
     }
 
+    /// The isotropic bending is the shear-rigid rod's only.
+    fn fits(&self, lay: Layout) -> Result<()> {
+        if self.bending == RodBending::Isotropic && !lay.kirchhoff {
+            return Err(TubeError::InvalidParameter {
+                field: "bending",
+                value: 0.0,
+                reason: "isotropic bending is the shear-rigid rod's (BeamTheory::EulerBernoulli)",
+            });
+        }
+        Ok(())
+    }
+
     fn validate(&self) -> Result<()> {
         check_positive("tolerance", self.tolerance)?;
         check_finite("dissipation", &[self.dissipation])?;
@@ -744,13 +756,7 @@ impl RodTube {
             })
             .collect();
         let nq = nelt * lay.quadrature_points();
-        if options.bending == RodBending::Isotropic && !lay.kirchhoff {
-            return Err(TubeError::InvalidParameter {
-                field: "bending",
-                value: 0.0,
-                reason: "isotropic bending is the shear-rigid rod's (BeamTheory::EulerBernoulli)",
-            });
-        }
+        options.fits(lay)?;
         let density = density_of(lay, &rigidities, h, options.bending);
         let mut rod = Self {
             lay,
@@ -772,13 +778,10 @@ impl RodTube {
             v_mid_saved: vec![[0.0; 3]; rows],
             v_start: vec![[0.0; 3]; rows],
             v_mid_start: vec![[0.0; 3]; rows],
-            rest_hessian: density
-                .hessian(&[
-                    t,
-                    if lay.kirchhoff { Vector3::zeros() } else { t },
-                    Vector3::zeros(),
-                ])
-                .expect("the rest state has a unit director"),
+            // Set by `refresh_density` below.
+            rest_hessian: energy::Hessian {
+                blocks: [[Matrix3::zeros(); 3]; 3],
+            },
             rest_tangent: t,
             metric: vec![[[Matrix3::zeros(); 3]; 3]; nq],
             metric_frozen: false,
@@ -858,13 +861,7 @@ impl RodTube {
     /// [`RodOptions::bending`] changes the energy (the state is kept).
     pub fn set_options(&mut self, options: RodOptions) -> Result<()> {
         options.validate()?;
-        if options.bending == RodBending::Isotropic && !self.lay.kirchhoff {
-            return Err(TubeError::InvalidParameter {
-                field: "bending",
-                value: 0.0,
-                reason: "isotropic bending is the shear-rigid rod's (BeamTheory::EulerBernoulli)",
-            });
-        }
+        options.fits(self.lay)?;
         let changed = options.bending != self.options.bending;
         self.options = options;
         if changed {

@@ -780,7 +780,11 @@ impl RodTube {
         self.rhs.iter_mut().for_each(|r| *r *= 2.0 / dt);
         // Predict with the last step's mean velocity: the velocity of a
         // DOF with next to no inertia (the director's derivatives) flips
-        // sign every step under the midpoint rule, its mean does not.
+        // sign every step under the midpoint rule, its mean does not. The
+        // shear-rigid rod's rows turn on with it (`predict_turning`): on
+        // the soft cantilever at 0.05 s one solve a step then retakes 9
+        // steps of 400 instead of 94 (linearised: 3–10 % fewer iterations;
+        // the curvature rod's factorisations 2.9 → 3.5 a step at 0.05 s).
         if self.lay.kirchhoff {
             self.predict_turning(dt);
         } else {
@@ -1273,64 +1277,5 @@ fn scatter(band: &mut crate::banded::SymBand, lay: Layout, e: usize, local: &[[f
                 band.add(base + i, base + j, *v);
             }
         }
-    }
-}
-
-impl RodTube {
-    /// Scratch timing of the step's parts (temporary).
-    #[doc(hidden)]
-    pub fn scratch_parts(&mut self, reps: usize) -> [f64; 5] {
-        use std::time::Instant;
-        let dt = self.beam.newmark.dt;
-        let cm = 2.0 / (dt * dt);
-        let mode = Mode::Dynamic { cm };
-        self.x_start.copy_from_slice(&self.x);
-        if let Some(b) = self.bending.as_mut() {
-            b.invalidate(false);
-        }
-        for (x, v) in self.x.iter_mut().zip(&self.v_mid) {
-            for c in 0..3 {
-                x[c] += dt * v[c];
-            }
-        }
-        let t = Instant::now();
-        for _ in 0..reps {
-            self.evaluate(mode, false).unwrap();
-        }
-        let res = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
-        let t = Instant::now();
-        for _ in 0..reps {
-            self.evaluate(mode, true).unwrap();
-        }
-        let tan = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
-        let t = Instant::now();
-        for _ in 0..reps {
-            self.factor_work(0.0, false).unwrap();
-        }
-        let fac = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
-        let t = Instant::now();
-        for _ in 0..reps {
-            self.factor.refactor_right_looking(&self.work, "x").unwrap();
-        }
-        eprintln!(
-            "bare factor {:.2} us",
-            t.elapsed().as_secs_f64() / reps as f64 * 1e6
-        );
-        let mut dx = self.res.clone();
-        let t = Instant::now();
-        for _ in 0..reps {
-            dx.copy_from_slice(&self.res);
-            self.solve_constrained(&mut dx, true);
-        }
-        let sol = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
-        let t = Instant::now();
-        for _ in 0..reps {
-            dx.copy_from_slice(&self.res);
-            self.anderson
-                .accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
-        }
-        let and = t.elapsed().as_secs_f64() / reps as f64 * 1e6;
-        self.x.copy_from_slice(&self.x_start);
-        [res, tan, fac, sol, and]
     }
 }
