@@ -126,10 +126,26 @@ impl RodTube {
     }
 
     fn evaluate(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
-        let h = self.h;
-        let n = self.res.len();
+        self.evaluate_through(mode, with_tangent, Self::evaluate_at)
+    }
+
+    /// [`RodTube::evaluate`] through the general path for any density (the
+    /// isotropic one's dynamic step too), for the tests.
+    #[cfg(test)]
+    pub(super) fn evaluate_general_public(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
+        self.evaluate_through(mode, with_tangent, Self::evaluate_general)
+    }
+
+    /// `path` at the current iterate (taken out of `self` for the call).
+    fn evaluate_through(
+        &mut self,
+        mode: Mode,
+        with_tangent: bool,
+        path: fn(&mut Self, &[[f64; 3]], Mode, bool, usize, f64) -> Result<()>,
+    ) -> Result<()> {
+        let (h, n) = (self.h, self.res.len());
         let x = std::mem::take(&mut self.x);
-        let out = self.evaluate_at(&x, mode, with_tangent, n, h);
+        let out = path(self, &x, mode, with_tangent, n, h);
         self.x = x;
         out
     }
@@ -146,17 +162,6 @@ impl RodTube {
             return self.evaluate_isotropic(x, cm, with_tangent, n, h);
         }
         self.evaluate_general(x, mode, with_tangent, n, h)
-    }
-
-    /// [`RodTube::evaluate`] through the general path for any density (the
-    /// isotropic one's dynamic step too), for the tests.
-    #[cfg(test)]
-    pub(super) fn evaluate_general_public(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
-        let (h, n) = (self.h, self.res.len());
-        let x = std::mem::take(&mut self.x);
-        let out = self.evaluate_general(&x, mode, with_tangent, n, h);
-        self.x = x;
-        out
     }
 
     /// Residual and tangent per quadrature point through the density's

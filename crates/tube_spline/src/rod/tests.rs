@@ -57,7 +57,7 @@ fn elastica_of(rod: &RodTube, rigid: bool) -> Elastica {
     }
 }
 
-fn relative_errors(got: Vector3<f64>, want: [f64; 2]) -> (f64, f64) {
+pub(super) fn relative_errors(got: Vector3<f64>, want: [f64; 2]) -> (f64, f64) {
     (
         (got.x - want[0]).abs() / want[0].abs(),
         (got.z - want[1]).abs() / want[1].abs(),

@@ -5,10 +5,10 @@
 //! closed-form circle of its own energy, the linear Euler-Bernoulli beam,
 //! and the energy over the release.
 
-use super::tests::{G, release_with, soft};
+use super::tests::{G, relative_errors, release_with, soft};
+use super::tests_kirchhoff::elastica_without_shear;
 use super::*;
 use crate::TubeModel;
-use crate::exact::elastica::Elastica;
 
 fn isotropic(elements: usize) -> BeamConfig {
     let mut beam = soft(elements);
@@ -96,36 +96,29 @@ fn the_isotropic_step_tangent_is_the_derivative_of_its_residual_in_tension() {
     }
 }
 
+/// The tip of the 16-element isotropic rod hanging under gravity, with
+/// `EA` times `stiffen`, against the elastica without shear of that `EA`
+/// (`inextensible`: of none): relative errors in x and z.
+fn hang_errors(stiffen: f64, inextensible: bool) -> (f64, f64) {
+    let beam = isotropic(16);
+    let r = RodTube::new(beam.clone()).unwrap().rigidities();
+    let rig = RodRigidities {
+        ea: stiffen * r.ea,
+        ..r
+    };
+    let mut rod = RodTube::with_rigidities(beam, options(RodSolver::default(), 0.1), rig).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    rod.solve_static().unwrap();
+    let ea = (!inextensible).then_some(rig.ea);
+    let want = elastica_without_shear(&rod, ea).solve(4000, 40).unwrap();
+    relative_errors(tip(&rod), want.position)
+}
+
 #[test]
 fn a_stiff_isotropic_rod_hangs_as_the_inextensible_elastica() {
     // Its continuum limit: the bending `|p''|²` is the curvature's where
     // `|p'| = 1`. EA ×100 leaves strains of 1e-4.
-    let beam = isotropic(16);
-    let r = RodTube::new(beam.clone()).unwrap().rigidities();
-    let stiff = RodRigidities {
-        ea: 100.0 * r.ea,
-        ..r
-    };
-    let mut rod =
-        RodTube::with_rigidities(beam, options(RodSolver::default(), 0.1), stiff).unwrap();
-    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
-    rod.solve_static().unwrap();
-    let want = Elastica {
-        length: 1.0,
-        ei: r.ei,
-        ea: None,
-        kga: None,
-        load: rod.beam().material.density * rod.section().area * G,
-        tip_force: [0.0, 0.0],
-        tip_moment: 0.0,
-    }
-    .solve(4000, 40)
-    .unwrap();
-    let t = tip(&rod);
-    let (ex, ez) = (
-        (t.x - want.position[0]).abs() / want.position[0].abs(),
-        (t.z - want.position[1]).abs() / want.position[1].abs(),
-    );
+    let (ex, ez) = hang_errors(100.0, true);
     // Measured 3.1e-4 and 4.7e-4 (the Kirchhoff rod's at ×10).
     assert!(ex < 1e-3 && ez < 1e-3, "{ex:e} {ez:e}");
 }
@@ -135,26 +128,7 @@ fn the_soft_isotropic_rod_hangs_within_its_stretch_of_the_extensible_elastica() 
     // The soft cantilever stretches by up to 1 % at the clamp, where its
     // bending is that much stiffer than the curvature's: its tip stays
     // within 1 % of the extensible elastica without shear.
-    let mut rod = RodTube::with_options(isotropic(16), options(RodSolver::default(), 0.1)).unwrap();
-    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
-    rod.solve_static().unwrap();
-    let r = rod.rigidities();
-    let want = Elastica {
-        length: 1.0,
-        ei: r.ei,
-        ea: Some(r.ea),
-        kga: None,
-        load: rod.beam().material.density * rod.section().area * G,
-        tip_force: [0.0, 0.0],
-        tip_moment: 0.0,
-    }
-    .solve(4000, 40)
-    .unwrap();
-    let t = tip(&rod);
-    let (ex, ez) = (
-        (t.x - want.position[0]).abs() / want.position[0].abs(),
-        (t.z - want.position[1]).abs() / want.position[1].abs(),
-    );
+    let (ex, ez) = hang_errors(1.0, false);
     assert!(ex < 1e-2 && ez < 1e-2, "{ex:e} {ez:e}");
 }
 

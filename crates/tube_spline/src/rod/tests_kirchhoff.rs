@@ -17,7 +17,7 @@ fn kirchhoff(elements: usize) -> BeamConfig {
 }
 
 /// The elastica of `rod`'s weight with its `EA` (`None`: inextensible), no shear.
-fn elastica_without_shear(rod: &RodTube, ea: Option<f64>) -> Elastica {
+pub(super) fn elastica_without_shear(rod: &RodTube, ea: Option<f64>) -> Elastica {
     Elastica {
         length: rod.beam().length,
         ei: rod.rigidities().ei,
