@@ -30,6 +30,9 @@ const MAX_HALVINGS: u32 = 6;
 /// dissipation's rotation fixed.
 const METRIC_FREEZE: f64 = 1e-4;
 
+/// A residual-and-tangent evaluation at `(x, mode, with_tangent, n, h)`.
+type EvaluationPath = fn(&mut RodTube, &[[f64; 3]], Mode, bool, usize, f64) -> Result<()>;
+
 /// What the residual balances.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Mode {
@@ -141,7 +144,7 @@ impl RodTube {
         &mut self,
         mode: Mode,
         with_tangent: bool,
-        path: fn(&mut Self, &[[f64; 3]], Mode, bool, usize, f64) -> Result<()>,
+        path: EvaluationPath,
     ) -> Result<()> {
         let (h, n) = (self.h, self.res.len());
         let x = std::mem::take(&mut self.x);
