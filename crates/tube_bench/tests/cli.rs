@@ -305,8 +305,14 @@ fn quick_report_writes_its_files_and_its_figures_hold() {
     // earlier step's tangent and can settle on another solution of a large
     // step's equations (the report shows it): its trajectory is held to
     // the bound at 1e-3 s only, where the step's solution is unique.
+    // With dissipation H may only fall (a rise of round-off at most); the
+    // energy-conserving step (χ = 0) holds it to its Newton iterations,
+    // which near round-off accept an increment of up to 1e3× the
+    // tolerance (1e-7 L): measured up to 2.3e-7 of the fall's work over 20 s.
     for row in large["dynamics"].as_array().unwrap() {
-        assert!(row["energy_rise"].as_f64().unwrap() < 1e-9, "{row}");
+        let conserving = row["dissipation"].as_f64().unwrap() == 0.0;
+        let rise = if conserving { 1e-6 } else { 1e-9 };
+        assert!(row["energy_rise"].as_f64().unwrap() < rise, "{row}");
         assert!(row["failure"].is_null(), "{row}");
         let dt = row["dt"].as_f64().unwrap();
         if row["solver"] == "lazy" && dt > 0.002 {
