@@ -280,6 +280,73 @@ fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, se
     }
 }
 
+/// Wall time a step of the real-time rod, over `runs` releases.
+#[derive(Debug, Serialize)]
+pub struct RealTimeRelease {
+    pub elements: usize,
+    pub dt: f64,
+    pub runs: usize,
+    /// Median, least and largest over the runs of the mean wall time a step \[µs\].
+    pub median_us: f64,
+    pub min_us: f64,
+    pub max_us: f64,
+    /// Simulated seconds per wall second at the median.
+    pub sim_per_wall: f64,
+    pub trajectory_error: f64,
+}
+
+/// The Isotropic rod with `RodOptions::real_time` released `runs` times
+/// (20 s each) at `dt`: its step time against a peer measured in the same
+/// minutes (`baselines/cable_vs_mujoco.py`).
+pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> RealTimeRelease {
+    let chi = RodOptions::real_time().dissipation;
+    let reference = release(
+        Rod::Cosserat,
+        16,
+        2.5e-4,
+        RodSolver::Newton,
+        RodOptions::default().dissipation,
+        1.0,
+    );
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs {
+        let run = release(
+            Rod::Isotropic,
+            elements,
+            dt,
+            RodSolver::SingleSolve,
+            chi,
+            20.0,
+        );
+        times.push(run.wall / run.steps.max(1) as f64 * 1e6);
+        last = Some(run);
+    }
+    let run = last.expect("one run");
+    let m = run.samples.len().min(reference.samples.len());
+    let trajectory_error = (run.samples[..m]
+        .iter()
+        .zip(&reference.samples)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum::<f64>()
+        / m.max(1) as f64)
+        .sqrt();
+    let (min_us, max_us) = times.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &t| {
+        (lo.min(t), hi.max(t))
+    });
+    let median_us = median(times);
+    RealTimeRelease {
+        elements,
+        dt,
+        runs,
+        median_us,
+        min_us,
+        max_us,
+        sim_per_wall: dt / (median_us * 1e-6),
+        trajectory_error,
+    }
+}
+
 fn solver_name(s: RodSolver) -> &'static str {
     match s {
         RodSolver::Newton => "Newton",

@@ -137,6 +137,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The real-time rod (`RodOptions::real_time`) released from horizontal,
+    /// 20 s at DT, RUNS times in this process: JSON with the median, least
+    /// and largest wall time a step \[µs\] (for `baselines/cable_vs_mujoco.py`,
+    /// which alternates it with MuJoCo in the same minutes).
+    Cable {
+        #[arg(long, default_value_t = 5)]
+        elements: usize,
+        #[arg(long, default_value_t = 0.05)]
+        dt: f64,
+        #[arg(long, default_value_t = 20)]
+        runs: usize,
+    },
     /// Measured convergence orders in space and time against exact modes.
     Orders {
         #[arg(long)]
@@ -269,6 +281,13 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 print!("{}", tube_bench::large::markdown(&r));
             }
+        }
+        Command::Cable { elements, dt, runs } => {
+            print_json(&tube_bench::large::real_time_release(
+                elements,
+                dt,
+                runs.max(1),
+            ))?;
         }
         Command::Orders { json } => {
             let o = orders::run().map_err(|e| e.to_string())?;
