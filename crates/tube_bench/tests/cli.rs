@@ -413,3 +413,23 @@ fn soak_on_one_and_two_threads_ends_on_the_same_bits() {
     assert_eq!(v["identical"], true);
     assert!(v["largest_tip"].as_f64().unwrap() < 30.0);
 }
+
+#[test]
+fn cable_times_the_real_time_rod_and_its_trajectory_holds() {
+    // Two runs of the real-time rod's release at MuJoCo's 0.05 s: the
+    // object `baselines/cable_vs_mujoco.py` reads, a positive step time
+    // (median within its range) and the trajectory error of section 7
+    // (8.6e-2 L at Nelt 4), within MuJoCo 4.0.1's 0.135 L here.
+    let (ok, out, err) = bench(&["cable", "--elements", "4", "--dt", "0.05", "--runs", "2"]);
+    assert!(ok, "{err}");
+    let v = json(&out);
+    let (lo, mid, hi) = (
+        v["min_us"].as_f64().unwrap(),
+        v["median_us"].as_f64().unwrap(),
+        v["max_us"].as_f64().unwrap(),
+    );
+    assert!(lo > 0.0 && lo <= mid && mid <= hi, "{v}");
+    assert_eq!(v["runs"], 2);
+    let e = v["trajectory_error"].as_f64().unwrap();
+    assert!(e > 0.0 && e < 0.135, "{v}");
+}
