@@ -280,6 +280,34 @@ fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, se
     }
 }
 
+/// The reference trajectory: the Cosserat rod, Nelt 16, dt = 2.5e-4 s,
+/// Newton, default dissipation, over the first second.
+fn reference_run() -> Run {
+    release(
+        Rod::Cosserat,
+        16,
+        2.5e-4,
+        RodSolver::Newton,
+        RodOptions::default().dissipation,
+        1.0,
+    )
+}
+
+/// RMS distance of `run`'s tip samples from the reference's (`NaN`: none).
+fn trajectory_error(run: &Run, reference: &Run) -> f64 {
+    let m = run.samples.len().min(reference.samples.len());
+    if m == 0 {
+        return f64::NAN;
+    }
+    (run.samples[..m]
+        .iter()
+        .zip(&reference.samples)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum::<f64>()
+        / m as f64)
+        .sqrt()
+}
+
 /// Wall time a step of the real-time rod, over `runs` releases.
 #[derive(Debug, Serialize)]
 pub struct RealTimeRelease {
@@ -300,14 +328,7 @@ pub struct RealTimeRelease {
 /// minutes (`baselines/cable_vs_mujoco.py`).
 pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> RealTimeRelease {
     let chi = RodOptions::real_time().dissipation;
-    let reference = release(
-        Rod::Cosserat,
-        16,
-        2.5e-4,
-        RodSolver::Newton,
-        RodOptions::default().dissipation,
-        1.0,
-    );
+    let reference = reference_run();
     let mut times = Vec::new();
     let mut last = None;
     for _ in 0..runs {
@@ -323,14 +344,7 @@ pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> RealTimeRelea
         last = Some(run);
     }
     let run = last.expect("one run");
-    let m = run.samples.len().min(reference.samples.len());
-    let trajectory_error = (run.samples[..m]
-        .iter()
-        .zip(&reference.samples)
-        .map(|(a, b)| (a - b).norm_squared())
-        .sum::<f64>()
-        / m.max(1) as f64)
-        .sqrt();
+    let trajectory_error = trajectory_error(&run, &reference);
     let (min_us, max_us) = times.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &t| {
         (lo.min(t), hi.max(t))
     });
@@ -387,14 +401,7 @@ pub fn run(quick: bool) -> Large {
         (false, true) | (true, false) => 2.0,
         (true, true) => 1.0,
     };
-    let reference = release(
-        Rod::Cosserat,
-        16,
-        2.5e-4,
-        RodSolver::Newton,
-        RodOptions::default().dissipation,
-        1.0,
-    );
+    let reference = reference_run();
     let work = probe.beam().material.density * probe.section().area * G * 0.5;
     let mut dynamics = Vec::new();
     // The shear-rigid rods at Nelt 5 and 6 too: the coarsest at MuJoCo's
@@ -458,18 +465,7 @@ pub fn run(quick: bool) -> Large {
     }
     for ((&(kind, n, dt, solver, chi), times), run) in grid.iter().zip(times).zip(last) {
         let run = run.expect("one round");
-        let m = run.samples.len().min(reference.samples.len());
-        let trajectory_error = if m == 0 {
-            f64::NAN
-        } else {
-            (run.samples[..m]
-                .iter()
-                .zip(&reference.samples)
-                .map(|(a, b)| (a - b).norm_squared())
-                .sum::<f64>()
-                / m as f64)
-                .sqrt()
-        };
+        let trajectory_error = trajectory_error(&run, &reference);
         let step_us = median(times);
         let steps = run.steps.max(1) as f64;
         dynamics.push(DynamicRow {

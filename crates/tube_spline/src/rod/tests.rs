@@ -252,7 +252,18 @@ fn undamped_energy_consistent_release_conserves_energy() {
     // the Newton tolerance (1e-10 L per step), over the fall (the first
     // second; the whip that follows drives the director's nearly massless
     // modes hard enough to stall Newton at this χ, see `RodOptions`).
-    let (rise, change, z_min, scale) = release(8, 1e-3, 0.0, 1.0);
+    let options = RodOptions {
+        dissipation: 0.0,
+        ..RodOptions::default()
+    };
+    assert_conserved_over_the_fall(soft(8), options);
+}
+
+/// The rod of `beam` with `options` (χ = 0) released at 1e-3 s for 1 s:
+/// it falls, and `H` is conserved to 1e-8 of the fall's work (the Newton
+/// tolerance's share).
+pub(super) fn assert_conserved_over_the_fall(beam: BeamConfig, options: RodOptions) {
+    let (rise, change, z_min, scale) = release_with(beam, 1e-3, options, 1.0);
     assert!(z_min < -0.5, "it fell: {z_min}");
     assert!(
         rise < 1e-8 * scale && change.abs() < 1e-8 * scale,

@@ -205,13 +205,7 @@ fn the_released_isotropic_rod_never_gains_energy_with_any_solver() {
         }
     }
     // χ = 0 with Newton: conserved to the tolerance over the fall.
-    let (rise, change, z_min, scale) =
-        release_with(isotropic(8), 1e-3, options(RodSolver::Newton, 0.0), 1.0);
-    assert!(z_min < -0.5, "it fell: {z_min}");
-    assert!(
-        rise < 1e-8 * scale && change.abs() < 1e-8 * scale,
-        "rise {rise:e}, change {change:e}"
-    );
+    super::tests::assert_conserved_over_the_fall(isotropic(8), options(RodSolver::Newton, 0.0));
 }
 
 #[test]
@@ -249,31 +243,22 @@ fn one_solve_a_step_follows_the_converged_step() {
 #[test]
 fn isotropic_bending_is_the_shear_rigid_rods_only() {
     let beam = soft(4);
-    let err = RodTube::with_options(beam.clone(), options(RodSolver::default(), 0.1)).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            TubeError::InvalidParameter {
-                field: "bending",
-                ..
-            }
-        ),
-        "{err}"
-    );
-    let mut rod = RodTube::new(beam).unwrap();
-    let err = rod
-        .set_options(options(RodSolver::default(), 0.1))
-        .unwrap_err();
-    assert!(
-        matches!(
-            err,
-            TubeError::InvalidParameter {
-                field: "bending",
-                ..
-            }
-        ),
-        "{err}"
-    );
+    let refused = |r: Result<()>| {
+        let err = r.unwrap_err();
+        assert!(
+            matches!(
+                err,
+                TubeError::InvalidParameter {
+                    field: "bending",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    };
+    let iso = options(RodSolver::default(), 0.1);
+    refused(RodTube::with_options(beam.clone(), iso).map(|_| ()));
+    refused(RodTube::new(beam).unwrap().set_options(iso));
 }
 
 #[test]

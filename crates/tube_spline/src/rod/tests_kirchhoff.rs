@@ -50,12 +50,11 @@ fn the_released_kirchhoff_rod_never_gains_energy_and_conserves_it_undamped() {
         );
     }
     // χ = 0: conserved to the Newton tolerance over the fall.
-    let (rise, change, z_min, scale) = release_of(kirchhoff(8), 1e-3, 0.0, 1.0);
-    assert!(z_min < -0.5, "it fell: {z_min}");
-    assert!(
-        rise < 1e-8 * scale && change.abs() < 1e-8 * scale,
-        "rise {rise:e}, change {change:e}"
-    );
+    let options = RodOptions {
+        dissipation: 0.0,
+        ..RodOptions::default()
+    };
+    super::tests::assert_conserved_over_the_fall(kirchhoff(8), options);
 }
 
 #[test]
