@@ -8,11 +8,16 @@
 //!
 //! - [`SymBand`]: the matrix (assembly target, matrix-vector products);
 //! - [`ldlt::BandedLdlt`]: factor once, then solve many right-hand sides,
-//!   several at a time when they are interleaved (`[f64; W]` per row).
+//!   several at a time when they are interleaved (`[f64; W]` per row);
+//! - [`block::BlockLdlt`]: the same factors of a block-tridiagonal band
+//!   (the rods': one block per node), refactored every step, by fixed-size
+//!   blocks.
 
+pub mod block;
 pub mod full;
 pub mod ldlt;
 
+pub use block::BlockLdlt;
 pub use full::FullBand;
 pub use ldlt::{BandedLdlt, SweepRows};
 
@@ -140,6 +145,19 @@ impl SymBand {
             }
         }
         self.data[i * (self.kd + 1)] = 1.0;
+    }
+
+    /// `(A x)[i]`, one row of the product.
+    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (n, kd, w) = (self.n, self.kd, self.kd + 1);
+        let mut sum = self.data[i * w] * x[i];
+        for m in 1..=kd.min(i) {
+            sum += self.data[i * w + m] * x[i - m];
+        }
+        for m in 1..=kd.min(n - 1 - i) {
+            sum += self.data[(i + m) * w + m] * x[i + m];
+        }
+        sum
     }
 
     /// `y = A x` for one right-hand side.

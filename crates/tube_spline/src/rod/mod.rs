@@ -139,6 +139,7 @@
 
 mod anderson;
 mod energy;
+mod factor;
 mod frames;
 mod isotropic;
 
@@ -152,7 +153,7 @@ mod tests_kirchhoff;
 
 use crate::Field;
 use crate::Support;
-use crate::banded::{BandedLdlt, SymBand};
+use crate::banded::SymBand;
 use crate::beam::system::LaneSystem;
 use crate::beam::{BeamConfig, BeamTheory, Section};
 use crate::element::ReferenceElement;
@@ -530,7 +531,7 @@ pub struct RodTube {
     tangent: SymBand,
     /// `tangent` with held rows made identity: what `factor` factors.
     work: SymBand,
-    factor: BandedLdlt,
+    factor: factor::RodFactor,
     factor_valid: bool,
     /// Generalised forces \[N\] (point forces, force density) on the rows,
     /// now and at the start of the step.
@@ -799,7 +800,7 @@ impl RodTube {
             trial_stretch: vec![0.0; nq],
             tangent: SymBand::zeros(n, kd),
             work: SymBand::zeros(n, kd),
-            factor: BandedLdlt::factor(&SymBand::zeros(0, 1), "F_rod")?,
+            factor: factor::RodFactor::new(lay.kirchhoff),
             factor_valid: false,
             mass,
             unit_mass,
@@ -1005,14 +1006,32 @@ impl RodTube {
 
     /// Strains and energy densities of the current state.
     fn refresh_strain(&mut self) {
+        let x = std::mem::take(&mut self.x);
+        self.trial_strains(&x);
+        self.x = x;
+        std::mem::swap(&mut self.strain, &mut self.trial_strain);
+        std::mem::swap(&mut self.psi, &mut self.trial_psi);
+        std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
+    }
+
+    /// Strains, stretch energies and energy densities of `x` into the
+    /// `trial_*` slots; `false` if a section collapsed (its density is
+    /// then infinite).
+    pub(super) fn trial_strains(&mut self, x: &[[f64; 3]]) -> bool {
+        let mut whole = true;
+        let nq = self.quad.len();
         for e in 0..self.beam.elements {
             for (q, qp) in self.quad.iter().enumerate() {
-                let y = strain_of(self.lay, &self.x, e, qp);
-                self.strain[e * self.quad.len() + q] = y;
-                self.stretch[e * self.quad.len() + q] = isotropic::stretch_energy(&y[0]);
-                self.psi[e * self.quad.len() + q] = self.density.value(&y).unwrap_or(f64::INFINITY);
+                let y = strain_of(self.lay, x, e, qp);
+                let idx = e * nq + q;
+                self.trial_strain[idx] = y;
+                self.trial_stretch[idx] = isotropic::stretch_energy(&y[0]);
+                let psi = self.density.value(&y);
+                whole &= psi.is_some();
+                self.trial_psi[idx] = psi.unwrap_or(f64::INFINITY);
             }
         }
+        whole
     }
 
     fn before_load_change(&mut self) {

@@ -388,11 +388,7 @@ impl RodTube {
         self.for_held(|i| work.hold(i));
         self.work = work;
         self.factor_valid = false;
-        if indefinite {
-            self.factor.refactor_indefinite(&self.work, "F_rod")?;
-        } else {
-            self.factor.refactor_right_looking(&self.work, "F_rod")?;
-        }
+        self.factor.refactor(&self.work, "F_rod", indefinite)?;
         self.factor_valid = true;
         self.stats.refactors += 1;
         self.epoch += 1;
@@ -405,7 +401,7 @@ impl RodTube {
         if zero_held {
             self.for_held(|i| b[i] = 0.0);
         }
-        self.factor.solve_one(b);
+        self.factor.solve_in_place(b);
     }
 
     /// `b ← F⁻¹ b` for [`crate::TubeModel::solve_tangent`].
@@ -469,11 +465,18 @@ impl RodTube {
                     !self.factor_valid || it == refactor_after || (it >= 2 && ratio > 0.5)
                 }
             };
+            // One solve a step: done after the first increment (not after
+            // a factorisation that failed, which solved nothing).
+            if matches!(mode, Mode::Dynamic { .. })
+                && solver == RodSolver::SingleSolve
+                && last.is_finite()
+            {
+                self.close_single_solve()?;
+                return Ok(it);
+            }
             // Near the round-off floor increments stop shrinking: accept.
             let stalled = fresh && last <= 1e3 * tol && ratio >= 0.5;
-            // One solve a step: done after the first increment.
-            let single = matches!(mode, Mode::Dynamic { .. }) && solver == RodSolver::SingleSolve;
-            let done = it > 0 && (last <= tol || stalled || single);
+            let done = it > 0 && (last <= tol || stalled);
             // The dissipation's rotation follows the iterates until they
             // are near the step's solution (two Newton steps from the
             // predictor, or within 1e-4 L) and is then held: the remaining
@@ -608,6 +611,29 @@ impl RodTube {
             it += 1;
             self.stats.iterations += 1;
         }
+    }
+
+    /// The state a single solve reached: its strains and energies (for the
+    /// step's energy check and the next step's start), and for the
+    /// reactions the linearised residual `r − K Δx` of the step's equations:
+    /// zero on the free rows (the linear equations the solve satisfied), the
+    /// holders' forces on the held ones. It is the residual a linear model's
+    /// exact Newton step leaves, without a second evaluation of the rod's
+    /// forces, and nearer the converged step's reactions than the residual
+    /// of the unconverged state (tested).
+    fn close_single_solve(&mut self) -> Result<()> {
+        let x = std::mem::take(&mut self.x);
+        let whole = self.trial_strains(&x);
+        self.x = x;
+        if !whole {
+            return Err(TubeError::Diverged { step: self.steps });
+        }
+        let mut closing = std::mem::take(&mut self.tmp);
+        closing.fill(0.0);
+        self.for_held(|i| closing[i] = self.res[i] - self.tangent.row_dot(i, &self.dx));
+        std::mem::swap(&mut self.res, &mut closing);
+        self.tmp = closing;
+        Ok(())
     }
 
     /// Largest residual entry on the free rows \[N\].

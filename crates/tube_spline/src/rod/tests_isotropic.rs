@@ -209,10 +209,12 @@ fn the_released_isotropic_rod_never_gains_energy_with_any_solver() {
 }
 
 #[test]
-fn one_solve_a_step_follows_the_converged_step() {
+fn one_solve_a_step_follows_the_converged_step_and_its_clamp_force() {
     // The same rod and dissipation, one solve a step against iterations
-    // to 1e-6 L: the tip's largest distance over the first second, which
-    // holds the fall and the whip.
+    // to 1e-6 L, over the first second (the fall and the whip): the tip's
+    // largest distance, and the largest difference of the force on the
+    // clamp, which one solve takes from its linearised residual `r − K Δx`
+    // and the converged step from the residual itself.
     let run = |solver: RodSolver, dt: f64| {
         let mut cfg = isotropic(5);
         cfg.newmark = Newmark::average_acceleration(dt);
@@ -222,21 +224,32 @@ fn one_solve_a_step_follows_the_converged_step() {
         (1..=10 * every)
             .filter_map(|k| {
                 rod.step().unwrap();
-                (k % every == 0).then(|| tip(&rod))
+                let force = rod.node_load_on_support(0).unwrap().0;
+                (k % every == 0).then(|| [tip(&rod), force])
             })
             .collect::<Vec<_>>()
     };
-    for (dt, bound) in [(1e-3, 1e-4), (1.0 / 60.0, 2e-2)] {
+    let weight = {
+        let rod = RodTube::new(isotropic(5)).unwrap();
+        rod.beam().material.density * rod.section().area * G * rod.beam().length
+    };
+    for (dt, bound, force_bound) in [(1e-3, 1e-4, 1e-3), (1.0 / 60.0, 2e-2, 1e-1)] {
         let (a, b) = (
             run(RodSolver::SingleSolve, dt),
             run(RodSolver::Linearised, dt),
         );
-        let worst = a
-            .iter()
-            .zip(&b)
-            .map(|(p, q)| (p - q).norm())
-            .fold(0.0, f64::max);
-        assert!(worst < bound, "dt {dt}: {worst:e}");
+        let worst = |pick: usize| {
+            a.iter()
+                .zip(&b)
+                .map(|(p, q)| (p[pick] - q[pick]).norm())
+                .fold(0.0, f64::max)
+        };
+        let (tip_off, force_off) = (worst(0), worst(1) / weight);
+        assert!(tip_off < bound, "dt {dt}: {tip_off:e}");
+        assert!(
+            force_off < force_bound,
+            "dt {dt}: {force_off:e} of the weight"
+        );
     }
 }
 

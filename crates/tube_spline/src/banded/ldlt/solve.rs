@@ -11,63 +11,6 @@ impl BandedLdlt {
         self.solve_lanes::<1>(crate::banded::as_lanes_mut(b));
     }
 
-    /// [`BandedLdlt::solve_in_place`] for one right-hand side at wide
-    /// bands: forward by rows of `L` as dot products with four partial
-    /// sums (no chain of `kd` dependent subtractions a row), backward by
-    /// the same rows as independent multiply-adds (the columns of `Lᵀ`),
-    /// with AVX2/FMA where the CPU has them. The same solution to
-    /// round-off, summed in another order (the rod's Newton iterations use
-    /// it; the linear models keep [`BandedLdlt::solve_in_place`]).
-    pub fn solve_one(&self, b: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            #[target_feature(enable = "avx2,fma")]
-            fn avx2_fma(f: &BandedLdlt, b: &mut [f64]) {
-                f.solve_one_rows(b);
-            }
-            // SAFETY: the features were detected just above.
-            return unsafe { avx2_fma(self, b) };
-        }
-        self.solve_one_rows(b);
-    }
-
-    #[inline(always)]
-    fn solve_one_rows(&self, b: &mut [f64]) {
-        let (n, kd) = (self.n, self.kd);
-        assert_eq!(b.len(), n, "right-hand side of the wrong length");
-        for i in 0..n {
-            let m = kd.min(i);
-            let row = &self.l[i * kd..i * kd + m];
-            let prev = &b[i - m..i];
-            let mut acc = [0.0; 4];
-            let (mut t, len) = (0, m);
-            // `row[k]` multiplies `b[i - 1 - k]`, i.e. `prev[m - 1 - k]`.
-            while t + 4 <= len {
-                for (u, a) in acc.iter_mut().enumerate() {
-                    *a += row[t + u] * prev[m - 1 - t - u];
-                }
-                t += 4;
-            }
-            for k in t..len {
-                acc[0] += row[k] * prev[m - 1 - k];
-            }
-            b[i] -= (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        }
-        for (x, d) in b.iter_mut().zip(&self.dinv) {
-            *x *= d;
-        }
-        for i in (0..n).rev() {
-            let m = kd.min(i);
-            let xi = b[i];
-            let row = &self.l[i * kd..i * kd + m];
-            let prev = &mut b[i - m..i];
-            // `row[k]` is `L[i][i - 1 - k]`, the entry of `prev[m - 1 - k]`.
-            for (k, l) in row.iter().enumerate() {
-                prev[m - 1 - k] -= l * xi;
-            }
-        }
-    }
-
     /// Solve `A x_l = b_l` in place for the `W` right-hand sides interleaved in `b`.
     pub fn solve_lanes<const W: usize>(&self, b: &mut [[f64; W]]) {
         let (n, kd) = (self.n, self.kd);

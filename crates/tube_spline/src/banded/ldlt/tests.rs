@@ -102,6 +102,7 @@ fn band_matvec_matches_dense() {
     let dense = a.to_dense() * DVector::from_column_slice(&x);
     for i in 0..33 {
         assert!((y[i] - dense[i]).abs() < 1e-13);
+        assert!((a.row_dot(i, &x) - dense[i]).abs() < 1e-13, "row {i}");
     }
 }
 
@@ -159,58 +160,4 @@ fn forward_error_tracks_the_condition_number() {
     let f = BandedLdlt::factor(&b, "B").unwrap();
     let e = f.forward_error(&b);
     assert!(e > 1e-6, "forward error {e:e} should expose κ = 2e13");
-}
-
-#[test]
-fn right_looking_gives_the_same_factors() {
-    let mut rng = SplitMix64::new(21);
-    for &(n, kd) in &[(1, 35), (7, 35), (162, 35), (60, 11), (30, 5)] {
-        let a = random_spd_band(&mut rng, n, kd);
-        let left = BandedLdlt::factor(&a, "a").unwrap();
-        let mut right = BandedLdlt::factor(&SymBand::zeros(0, 1), "a").unwrap();
-        right.refactor_right_looking(&a, "a").unwrap();
-        for i in 0..n {
-            assert!((left.pivots()[i] - right.pivots()[i]).abs() <= 1e-12 * left.pivots()[i].abs());
-            for j in i.saturating_sub(kd)..i {
-                assert!(
-                    (left.l(i, j) - right.l(i, j)).abs() <= 1e-12 * (1.0 + left.l(i, j).abs()),
-                    "n={n} kd={kd} ({i},{j})"
-                );
-            }
-        }
-    }
-    let mut bad = SymBand::zeros(40, 35);
-    for i in 0..40 {
-        bad.set(i, i, if i == 17 { -1.0 } else { 1.0 });
-    }
-    let mut f = BandedLdlt::factor(&SymBand::zeros(0, 1), "a").unwrap();
-    assert!(matches!(
-        f.refactor_right_looking(&bad, "bad"),
-        Err(crate::TubeError::NotPositiveDefinite { row: 17, .. })
-    ));
-}
-
-#[test]
-fn the_single_vector_solve_matches_the_lane_solve_at_wide_bands() {
-    // Half-bandwidths of the rod (35) and around it; the lane solve is
-    // checked against dense elimination above.
-    let mut rng = SplitMix64::new(11);
-    for (n, kd) in [(1, 3), (7, 35), (90, 35), (60, 17), (40, 5)] {
-        let a = random_spd_band(&mut rng, n, kd);
-        let f = BandedLdlt::factor(&a, "A").unwrap();
-        let b: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
-        let mut x = b.clone();
-        f.solve_in_place(&mut x);
-        let mut y = b.clone();
-        f.solve_one(&mut y);
-        let scale = x.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
-        for i in 0..n {
-            assert!(
-                (x[i] - y[i]).abs() <= 1e-12 * scale,
-                "n={n} kd={kd} row {i}: {} vs {}",
-                x[i],
-                y[i]
-            );
-        }
-    }
 }
