@@ -149,6 +149,12 @@ impl<const W: usize> LaneSystem<W> {
     /// with AVX2 (picked at run time). The operations and their order are the
     /// same (no FMA contraction), so both give the same bits.
     pub fn step(&mut self) {
+        if self.at_rest_unloaded() {
+            // Zero state, loads and targets: the step's solution is zero
+            // exactly (e.g. the twist of a rod nothing twists).
+            self.load_changed = false;
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
@@ -156,6 +162,18 @@ impl<const W: usize> LaneSystem<W> {
             return;
         }
         self.step_portable();
+    }
+
+    /// Whether the state, the loads (both ends of the step) and the held
+    /// targets are all zero.
+    fn at_rest_unloaded(&self) -> bool {
+        let zero = |rows: &[[f64; W]]| rows.iter().flatten().all(|&v| v == 0.0);
+        zero(&self.x)
+            && zero(&self.v)
+            && zero(&self.a)
+            && zero(&self.load)
+            && (!self.load_changed || zero(&self.load_prev))
+            && self.held.iter().all(|(_, t)| t.iter().all(|&v| v == 0.0))
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -408,5 +426,56 @@ impl<const W: usize> LaneSystem<W> {
             }
         }
         r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LaneSystem;
+    use crate::Newmark;
+    use crate::banded::SymBand;
+
+    /// A chain of 4 unit masses on springs, row 0 held.
+    fn chain() -> LaneSystem<1> {
+        let (mut m, mut k) = (SymBand::zeros(4, 1), SymBand::zeros(4, 1));
+        for i in 0..4 {
+            m.set(i, i, 1.0);
+            k.set(i, i, 2.0);
+            if i > 0 {
+                k.set(i, i - 1, -1.0);
+            }
+        }
+        LaneSystem::new(
+            m,
+            k,
+            0.1,
+            0.0,
+            &[0],
+            Newmark::average_acceleration(0.01),
+            "chain",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_system_at_rest_and_unloaded_skips_its_step_and_loses_nothing() {
+        let mut skipping = chain();
+        skipping.step();
+        assert!(skipping.at_rest_unloaded(), "it stays at rest");
+        // Loaded, both the step with the check and the full step move it
+        // the same, bit for bit, and every step after.
+        let mut full = chain();
+        for s in [&mut skipping, &mut full] {
+            s.load[3] = [1.0];
+            s.load_changed = true;
+        }
+        for _ in 0..5 {
+            skipping.step();
+            full.step_portable();
+        }
+        assert!(full.x[3][0] > 0.0);
+        assert_eq!(skipping.x, full.x);
+        assert_eq!(skipping.v, full.v);
+        assert_eq!(skipping.a, full.a);
     }
 }

@@ -150,10 +150,28 @@ impl RodTube {
             self.tangent.copy_from(&b.step_flat);
         }
         self.bending = Some(b);
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // The per-point sums and the element matrix' runs are
+            // independent multiply-adds: four lanes and fused ones.
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2_fma(
+                rod: &mut RodTube,
+                x: &[[f64; 3]],
+                with_tangent: bool,
+                h: f64,
+                chi: f64,
+            ) -> Result<()> {
+                rod.isotropic_points(x, with_tangent, h, chi)
+            }
+            // SAFETY: the features were detected just above.
+            return unsafe { avx2_fma(self, x, with_tangent, h, chi) };
+        }
         self.isotropic_points(x, with_tangent, h, chi)
     }
 
     /// The stretch (and a distributed torque) at every quadrature point.
+    #[inline(always)]
     fn isotropic_points(
         &mut self,
         x: &[[f64; 3]],
@@ -253,14 +271,24 @@ impl RodTube {
                     }
                 }
                 if with_tangent {
+                    // `local[3l + c][3k + d] += wh N'_l N'_k H(c, d)` for
+                    // `k ≤ l`, as contiguous runs of a row.
                     hs *= wh;
+                    let mut spread = [[0.0; 18]; 3];
+                    for (c, row) in spread.iter_mut().enumerate() {
+                        for k in 0..6 {
+                            for d in 0..3 {
+                                row[3 * k + d] = qp.d1[k] * hs[(c, d)];
+                            }
+                        }
+                    }
                     for l in 0..6 {
-                        for k in 0..=l {
-                            let b = hs * (qp.d1[l] * qp.d1[k]);
-                            for c in 0..3 {
-                                for d in 0..3 {
-                                    local[3 * l + c][3 * k + d] += b[(c, d)];
-                                }
+                        for (c, row) in spread.iter().enumerate() {
+                            let scale = qp.d1[l];
+                            let lower = 3 * (l + 1);
+                            for (out, v) in local[3 * l + c][..lower].iter_mut().zip(&row[..lower])
+                            {
+                                *out += scale * v;
                             }
                         }
                     }
