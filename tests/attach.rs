@@ -78,21 +78,32 @@ fn a_beam_held_by_an_instrument_weighs_on_it() {
 
 #[test]
 fn a_rod_follows_its_instrument_through_half_a_turn_and_stores_no_energy() {
-    rod_follows_its_instrument(false);
+    rod_follows_its_instrument(Tube::with_rod, 1e-4);
 }
 
 #[test]
 fn a_kirchhoff_rod_follows_its_instrument_through_half_a_turn_and_stores_no_energy() {
-    rod_follows_its_instrument(true);
+    rod_follows_its_instrument(Tube::with_kirchhoff_rod, 1e-4);
 }
 
-/// The large-deformation rod (the Cosserat one, or with `kirchhoff` the
-/// shear-rigid one; E = 1e8 Pa: a softer one turned this fast winds into a
-/// loop, which is physics, not the coupling) welded to a handle that moves
-/// 0.3 m and turns 180° about the vertical over 2 s: settled, the tube is
-/// its rest shape carried by the handle (no energy from rigid motion), and
-/// the handle feels no load.
-fn rod_follows_its_instrument(kirchhoff: bool) {
+#[test]
+fn a_real_time_cable_follows_its_instrument_through_half_a_turn_and_stores_no_energy() {
+    // The midpoint rule's velocity keeps a period-two mode of the stiff
+    // axial modes (2e-10 m a step here, decaying by 0.2 % a step), which
+    // the controlled dissipation's force shows in proportion to χ: the
+    // cable's χ = 2 puts ±1.2e-4 N on the clamp where it fell asleep
+    // (χ = 0.1: 2e-8 N).
+    rod_follows_its_instrument(Tube::with_cable, 1e-3);
+}
+
+/// A large-deformation rod (`model`: the Cosserat one, the shear-rigid one
+/// or the real-time cable; E = 1e8 Pa: a softer one turned this fast winds
+/// into a loop, which is physics, not the coupling) welded to a handle that
+/// moves 0.3 m and turns 180° about the vertical over 2 s: settled, the
+/// tube is its rest shape carried by the handle (no energy from rigid
+/// motion), and the handle feels no load (below `reaction_bound` of the
+/// bending force scale).
+fn rod_follows_its_instrument(model: fn(Tube, BeamMaterial) -> Tube, reaction_bound: f32) {
     let mut app = app();
     app.insert_resource(TubeGravity(Vec3::ZERO));
     let mut material = BeamMaterial::from_poisson(1e8, 0.5, 1000.0).unwrap();
@@ -102,11 +113,7 @@ fn rod_follows_its_instrument(kirchhoff: bool) {
     let tube = app
         .world_mut()
         .spawn((
-            if kirchhoff {
-                Tube::new(geometry(), 8).with_kirchhoff_rod(material)
-            } else {
-                Tube::new(geometry(), 8).with_rod(material)
-            },
+            model(Tube::new(geometry(), 8), material),
             TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, offset)]),
         ))
         .id();
@@ -136,12 +143,12 @@ fn rod_follows_its_instrument(kirchhoff: bool) {
         assert!((p - want).norm() < 1e-5, "node {j}: {p:?} vs {want:?}");
     }
     let _ = body.model().node_dofs(Field::Position, 0).unwrap();
-    // The handle feels under 1e-4 of the rod's bending force scale EI/L²
-    // (0.79 N; what is left is the damped motion's inertia).
+    // The handle feels under `reaction_bound` of the rod's bending force
+    // scale EI/L² (0.79 N; what is left is the damped motion's inertia).
     let r = app.world().get::<TubeReactions>(tube).unwrap().0[0];
     let scale = 1e8 * std::f32::consts::FRAC_PI_4 * 1e-8;
     assert!(
-        r.force.length() < 1e-4 * scale && r.torque.length() < 1e-4 * scale,
+        r.force.length() < reaction_bound * scale && r.torque.length() < reaction_bound * scale,
         "{r:?}"
     );
 }

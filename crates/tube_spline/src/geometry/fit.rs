@@ -155,7 +155,7 @@ impl FittedCurve {
         let (k, _, _) = self.locate(s);
         let t = self.tangent(s);
         let tk = self.frames[k] * Vector3::z();
-        let turn = Rotation3::rotation_between(&tk, &t).unwrap_or_else(Rotation3::identity);
+        let turn = super::smallest_turn(&tk, &t);
         turn * self.frames[k]
     }
 }

@@ -253,6 +253,34 @@ pub fn along_x_frame() -> Rotation3<f64> {
     ))
 }
 
+/// The smallest rotation taking the direction of `from` to that of `to`
+/// (the identity where either is zero or not finite, or they are opposite).
+///
+/// Rodrigues' formula in `k = a × b` and `c = a · b` of the unit
+/// directions, `R = c I + [k]× + k kᵀ/(1 + c)`, with no trigonometry:
+/// nearly parallel directions give a rotation near the identity. (nalgebra's
+/// `rotation_between` takes the angle as `acos(a · b)`, which is NaN where
+/// rounding puts the dot product of two nearly parallel unit vectors above
+/// 1: for 42 % of pairs 1e-15 apart in a scratch run. A resting rod's
+/// tangent moves that little between steps.)
+pub fn smallest_turn(from: &Vector3<f64>, to: &Vector3<f64>) -> Rotation3<f64> {
+    let (lf, lt) = (from.norm(), to.norm());
+    if !(lf.is_finite() && lt.is_finite() && lf > 0.0 && lt > 0.0) {
+        return Rotation3::identity();
+    }
+    Rotation3::from_matrix_unchecked(smallest_rotation_of_units(&(from / lf), &(to / lt)))
+}
+
+/// [`smallest_turn`]'s matrix for unit `from` and `to` (the identity where
+/// they are opposite).
+pub(crate) fn smallest_rotation_of_units(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
+    let (k, c) = (from.cross(to), from.dot(to));
+    if c <= -1.0 + 1e-12 {
+        return Matrix3::identity();
+    }
+    Matrix3::identity() * c + k.cross_matrix() + k * k.transpose() / (1.0 + c)
+}
+
 /// Rodrigues: `R(Θ) = cos ω I + sin ω [u]× + (1 - cos ω) u uᵀ`, `ω = |Θ|`, `u = Θ/ω`.
 pub fn rodrigues(theta: Vector3<f64>) -> Rotation3<f64> {
     let w = theta.norm();
@@ -291,6 +319,63 @@ impl Default for FrameSample {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_smallest_turn_between_nearly_parallel_directions_is_finite() {
+        // Pairs 1e-15 apart for which nalgebra's `rotation_between` gave a
+        // NaN matrix (a scratch search; the rod's base frame became NaN
+        // through one of them), and generic, zero and opposite ones.
+        let pairs = [
+            (
+                [
+                    -0.9999999999999991,
+                    4.499589654796086e-8,
+                    -4.669250279865165e-15,
+                ],
+                [
+                    -0.9999999999999991,
+                    4.499589695234977e-8,
+                    -4.406055646959347e-15,
+                ],
+            ),
+            (
+                [
+                    -0.9999999999999996,
+                    3.4129854472729003e-8,
+                    -2.087435629485496e-15,
+                ],
+                [
+                    -0.9999999999999994,
+                    3.412985402831345e-8,
+                    -1.7883754945278633e-15,
+                ],
+            ),
+            ([0.3, -0.2, 0.9], [-0.5, 0.7, 0.1]),
+        ];
+        for (a, b) in pairs {
+            let (a, b) = (Vector3::from(a), Vector3::from(b));
+            let r = smallest_turn(&a, &b);
+            let m = r.matrix();
+            assert!(m.iter().all(|v| v.is_finite()), "{a:?} → {b:?}");
+            assert!((m * m.transpose() - Matrix3::identity()).amax() < 1e-15);
+            assert!((r * a.normalize() - b.normalize()).norm() < 1e-15);
+            // The smallest: its axis (the skew part, `sin θ` times the
+            // axis; nalgebra's `scaled_axis` is NaN here too) is normal to both.
+            let axis = Vector3::new(
+                m[(2, 1)] - m[(1, 2)],
+                m[(0, 2)] - m[(2, 0)],
+                m[(1, 0)] - m[(0, 1)],
+            );
+            assert!(axis.dot(&a).abs() + axis.dot(&b).abs() < 1e-14, "{axis:?}");
+        }
+        let x = Vector3::x();
+        assert_eq!(smallest_turn(&x, &-x), Rotation3::identity());
+        assert_eq!(smallest_turn(&Vector3::zeros(), &x), Rotation3::identity());
+        assert_eq!(
+            smallest_turn(&x, &Vector3::repeat(f64::NAN)),
+            Rotation3::identity()
+        );
+    }
 
     #[test]
     fn rodrigues_matches_the_exponential_map() {

@@ -164,20 +164,25 @@ fn the_papers_tube_fed_in_rests_like_one_built_at_full_length() {
 
 #[test]
 fn a_soft_rod_fed_in_and_pulled_back_rests_like_rods_built_at_those_lengths() {
-    // The large-deformation rods, Cosserat and Kirchhoff (E = 1e8 Pa: the
-    // tip sags by 0.39 m, far outside the linear models), under gravity: fed
-    // from 0.5 m to 1 m and settled, it rests like a 1 m rod clamped at the
-    // entry (the rod's static solve); pulled back to 0.5 m, like a 0.5 m one.
-    for theory in [BeamTheory::Timoshenko, BeamTheory::EulerBernoulli] {
-        fed_rod_rests_like_built_ones(theory);
+    // The large-deformation rods, Cosserat, Kirchhoff and the real-time
+    // cable (E = 1e8 Pa: the tip sags by 0.39 m, far outside the linear
+    // models), under gravity: fed from 0.5 m to 1 m and settled, it rests
+    // like a 1 m rod clamped at the entry (the rod's static solve); pulled
+    // back to 0.5 m, like a 0.5 m one.
+    for (theory, options) in [
+        (BeamTheory::Timoshenko, crate::RodOptions::default()),
+        (BeamTheory::EulerBernoulli, crate::RodOptions::default()),
+        (BeamTheory::EulerBernoulli, crate::RodOptions::real_time()),
+    ] {
+        fed_rod_rests_like_built_ones(theory, options);
     }
 }
 
-fn fed_rod_rests_like_built_ones(theory: BeamTheory) {
+fn fed_rod_rests_like_built_ones(theory: BeamTheory, options: crate::RodOptions) {
     let rod = |length: f64, elements: usize, supports: Vec<Support>| {
         let mut material = BeamMaterial::from_poisson(1e8, 0.3, 1000.0).unwrap();
         material.mass_damping = 10.0; // about critical (ω₁ ≈ 5.6 rad/s)
-        let mut r = crate::RodTube::new(BeamConfig {
+        let config = BeamConfig {
             length,
             inner_radius: 0.0,
             outer_radius: 0.01,
@@ -187,8 +192,8 @@ fn fed_rod_rests_like_built_ones(theory: BeamTheory) {
             supports,
             newmark: Newmark::average_acceleration(2e-3),
             theory,
-        })
-        .unwrap();
+        };
+        let mut r = crate::RodTube::with_options(config, options).unwrap();
         r.set_gravity(Vector3::new(0.0, 0.0, -9.81)).unwrap();
         r
     };
@@ -200,14 +205,20 @@ fn fed_rod_rests_like_built_ones(theory: BeamTheory) {
     full.solve_static().unwrap();
     let gap = max_position_gap(&tube, 0.0, &full);
     let sag = full.position_at(1.0).unwrap().z;
-    eprintln!("{theory:?} rod, fed in: gap {gap:e} m (sag {sag:e} m)");
+    eprintln!(
+        "{theory:?} rod ({:?}), fed in: gap {gap:e} m (sag {sag:e} m)",
+        options.bending
+    );
     assert!(sag < -0.3, "the rod should sag far: {sag}");
     assert!(gap < 1e-6, "{gap:e}");
     feed(&mut tube, &mut insertion, 0.5, 0.25, 0.0, 8.0);
     let mut half = rod(0.5, n / 2, vec![Support::paper_clamp(0)]);
     half.solve_static().unwrap();
     let gap = max_position_gap(&tube, 0.5, &half);
-    eprintln!("{theory:?} rod, pulled back: gap {gap:e} m");
+    eprintln!(
+        "{theory:?} rod ({:?}), pulled back: gap {gap:e} m",
+        options.bending
+    );
     assert!(gap < 1e-6, "{gap:e}");
 }
 

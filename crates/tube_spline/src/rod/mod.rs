@@ -1632,8 +1632,7 @@ impl TubeModel for RodTube {
             });
         }
         let d0 = self.director_rows_at(&self.x, 0)[0].normalize();
-        let turn = Rotation3::rotation_between(&(self.rest_frame * Vector3::z()), &d0)
-            .unwrap_or_else(Rotation3::identity);
+        let turn = crate::geometry::smallest_turn(&(self.rest_frame * Vector3::z()), &d0);
         self.base = turn * self.rest_frame;
         self.time = 0.0;
         self.steps = 0;

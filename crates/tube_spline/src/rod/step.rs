@@ -6,7 +6,7 @@ use crate::Field;
 use crate::error::{Result, TubeError};
 use crate::model::TubeModel;
 use crate::params::SupportKind;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// How far a unit change of each row moves the field it belongs to, at
 /// most: the largest values of the quintic basis functions of a node's
@@ -728,8 +728,7 @@ impl RodTube {
         let j = s.node;
         let row = |r: usize| Vector3::from(self.x[r]);
         let [n, n1, n2] = self.director_rows_at(&self.x, j);
-        let turn = Rotation3::rotation_between(&(s.frame * Vector3::z()), &n.normalize())
-            .unwrap_or_else(Rotation3::identity);
+        let turn = crate::geometry::smallest_turn(&(s.frame * Vector3::z()), &n);
         RodSupport {
             target: [0, 1, 2].map(|k| row(self.lay.axis(j, k))),
             frame: turn * s.frame,
@@ -914,9 +913,7 @@ impl RodTube {
     fn transport_base(&mut self) {
         let t_new = self.director_rows_at(&self.x, 0)[0].normalize();
         let t_old = self.base * Vector3::z();
-        if let Some(turn) = Rotation3::rotation_between(&t_old, &t_new) {
-            self.base = turn * self.base;
-        }
+        self.base = crate::geometry::smallest_turn(&t_old, &t_new) * self.base;
     }
 
     /// The twist parts `τ · t` of the torque loads at the current shape.
@@ -1283,12 +1280,7 @@ pub(super) fn smallest_rotation(from: &Vector3<f64>, to: &Vector3<f64>) -> Matri
     if l.is_nan() || l <= 0.0 {
         return Matrix3::identity();
     }
-    let t = to / l;
-    let (k, c) = (from.cross(&t), from.dot(&t));
-    if c <= -1.0 + 1e-12 {
-        return Matrix3::identity();
-    }
-    Matrix3::identity() * c + k.cross_matrix() + k * k.transpose() / (1.0 + c)
+    crate::geometry::smallest_rotation_of_units(from, &(to / l))
 }
 
 /// The smallest rotation taking the direction of `from` to that of `to`

@@ -90,3 +90,52 @@ fn the_kirchhoff_rod_has_half_the_rows_and_band_of_the_cosserat_rod() {
     assert_eq!(k.tangent.half_bandwidth(), 17);
     assert_eq!(c.tangent.half_bandwidth(), 35);
 }
+
+#[test]
+fn a_rod_welded_to_a_jittering_frame_at_rest_keeps_a_finite_twist() {
+    // A regression: the base frame was carried from step to step by
+    // nalgebra's `rotation_between`, which is NaN for some nearly parallel
+    // tangents; a rod turned half a turn by its weld and then held with
+    // 1e-7 rad of jitter in the weld's frame (f32 poses from the ECS do
+    // this) got a NaN twist and NaN reactions after 39 steps at rest.
+    let mut material = crate::beam::BeamMaterial::from_poisson(1e8, 0.5, 1000.0).unwrap();
+    material.mass_damping = 8.0;
+    let mut cfg = kirchhoff(8);
+    cfg.material = material;
+    cfg.newmark = Newmark::average_acceleration(1.0 / 64.0);
+    cfg.supports = vec![Support::fixed(0)];
+    let mut rod = RodTube::new(cfg).unwrap();
+    let turn = 128;
+    for k in 0..turn + 128 {
+        let f = (k.min(turn) as f64 / turn as f64).min(1.0);
+        let w = f * f * (3.0 - 2.0 * f);
+        let jitter = 1e-7 * (k as f64 * 0.37).sin();
+        let theta = Vector3::new(jitter, std::f64::consts::PI * w, 0.0);
+        rod.prescribe(
+            0,
+            Field::Rotation,
+            NodeDofs {
+                value: theta,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        rod.step().unwrap();
+        let (force, torque) = rod.node_load_on_support(0).unwrap();
+        let e = rod.energies();
+        assert!(
+            force.iter().chain(torque.iter()).all(|v| v.is_finite())
+                && e.kinetic_rotation.is_finite()
+                && e.elastic_rotation.is_finite(),
+            "step {k}: {force:?} {torque:?} {e:?}"
+        );
+        let frame = rod.frame_at(0.5).unwrap();
+        assert!(frame.matrix().iter().all(|v| v.is_finite()), "step {k}");
+    }
+    // Turned: the rod lies along -x.
+    let tip = rod.position_at(1.0).unwrap();
+    assert!(
+        (tip - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-3,
+        "{tip:?}"
+    );
+}
