@@ -546,6 +546,8 @@ pub struct RodTube {
     supports: Vec<RodSupport>,
     /// Twist `φ` \[rad\] per scaled row (`φ`, `h φ'`, `h² φ''`).
     twist: LaneSystem<1>,
+    /// The twist's `x`, `v`, `a` before the step (restored if it fails).
+    twist_saved: [Vec<[f64; 1]>; 3],
     /// The Bishop frame at `s = 0` (third column the unit director there).
     base: Rotation3<f64>,
     res: Vec<f64>,
@@ -814,6 +816,7 @@ impl RodTube {
             dens_scalar: e.assembled_load(nelt, h),
             densities: Densities::default(),
             supports,
+            twist_saved: std::array::from_fn(|_| vec![[0.0]; twist.x.len()]),
             twist,
             base: rest_frame,
             res: vec![0.0; n],

@@ -680,11 +680,45 @@ impl RodTube {
             self.refresh_strain();
             return Err(e);
         }
-        self.store_residual();
+        let base = self.base;
+        for (saved, now) in
+            self.twist_saved
+                .iter_mut()
+                .zip([&self.twist.x, &self.twist.v, &self.twist.a])
+        {
+            saved.copy_from_slice(now);
+        }
         self.transport_base();
         self.update_twist_loads();
         self.update_twist_targets();
         self.twist.step();
+        // The frames and the twist from a finite axis are finite, unless a
+        // frame went wrong (as nalgebra's `rotation_between` once made
+        // them): a step that would publish a NaN frame fails as diverged,
+        // the state as before it.
+        let finite = self.base.matrix().iter().all(|v| v.is_finite())
+            && [&self.twist.x, &self.twist.v, &self.twist.a]
+                .iter()
+                .all(|rows| rows.iter().all(|r| r[0].is_finite()));
+        if !finite {
+            self.base = base;
+            for (saved, now) in self.twist_saved.iter().zip([
+                &mut self.twist.x,
+                &mut self.twist.v,
+                &mut self.twist.a,
+            ]) {
+                now.copy_from_slice(saved);
+            }
+            self.x.copy_from_slice(&self.x_saved);
+            self.v.copy_from_slice(&self.v_saved);
+            self.v_mid.copy_from_slice(&self.v_mid_saved);
+            self.factor_valid = false;
+            self.refresh_strain();
+            return Err(TubeError::Diverged {
+                step: self.steps + 1,
+            });
+        }
+        self.store_residual();
         if self.load_changed {
             self.load_prev.copy_from_slice(&self.load);
             self.load_changed = false;

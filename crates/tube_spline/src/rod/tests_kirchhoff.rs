@@ -139,3 +139,25 @@ fn a_rod_welded_to_a_jittering_frame_at_rest_keeps_a_finite_twist() {
         "{tip:?}"
     );
 }
+
+#[test]
+fn a_step_that_would_publish_a_nan_frame_fails_as_diverged_and_keeps_the_state() {
+    // A corrupted base frame (what nalgebra's `rotation_between` once
+    // produced): the step fails as diverged, nothing of it is kept, and
+    // the frames stay as they were.
+    let mut rod = RodTube::new(kirchhoff(4)).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    rod.step().unwrap();
+    let (x, twist) = (rod.x.clone(), rod.twist.x.clone());
+    let frame = rod.frame_at(0.7).unwrap();
+    let good = rod.base;
+    rod.base = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::repeat(f64::NAN));
+    let steps = rod.steps();
+    assert!(matches!(rod.step(), Err(TubeError::Diverged { .. })));
+    assert_eq!(
+        (rod.x.clone(), rod.twist.x.clone(), rod.steps()),
+        (x, twist, steps)
+    );
+    rod.base = good;
+    assert_eq!(rod.frame_at(0.7).unwrap(), frame);
+}
