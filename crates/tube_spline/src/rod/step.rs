@@ -797,7 +797,9 @@ impl RodTube {
     /// converged step's error is bounded by the energy it may not create.
     ///
     /// [`RodSolver::SingleSolve`] stops after one solve, with the same
-    /// check; a step it cannot check (driven) iterates as `Linearised`.
+    /// check, and is taken again as `Linearised` (and that, if it fails the
+    /// check too, with Newton); a step it cannot check (driven) iterates as
+    /// `Linearised`.
     fn midpoint(&mut self, dt: f64, check: bool) -> Result<()> {
         let solver = match self.options.solver {
             RodSolver::SingleSolve if !check => RodSolver::Linearised,
@@ -810,21 +812,30 @@ impl RodTube {
         let (h0, _) = self.axis_energy();
         self.v_start.copy_from_slice(&self.v);
         self.v_mid_start.copy_from_slice(&self.v_mid);
-        self.midpoint_with(dt, solver)?;
-        let (h1, stored) = self.axis_energy();
-        let slack = 1e-9 * (h0.abs() + stored) + 1e-15;
-        if h1.is_finite() && h1 <= h0 + slack {
-            return Ok(());
+        // A one-solve step that raised the energy is taken again with the
+        // linearised solver (one factorisation, a few solves), checked the
+        // same way, and only then with Newton.
+        let mut solver = solver;
+        loop {
+            self.midpoint_with(dt, solver)?;
+            let (h1, stored) = self.axis_energy();
+            let slack = 1e-9 * (h0.abs() + stored) + 1e-15;
+            if h1.is_finite() && h1 <= h0 + slack {
+                return Ok(());
+            }
+            // Undo (the strains' swap too) and iterate.
+            self.x.copy_from_slice(&self.x_start);
+            self.v.copy_from_slice(&self.v_start);
+            self.v_mid.copy_from_slice(&self.v_mid_start);
+            std::mem::swap(&mut self.strain, &mut self.trial_strain);
+            std::mem::swap(&mut self.psi, &mut self.trial_psi);
+            std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
+            self.stats.linearised_retries += 1;
+            if solver != RodSolver::SingleSolve {
+                return self.midpoint_with(dt, RodSolver::Newton);
+            }
+            solver = RodSolver::Linearised;
         }
-        // Undo (the strains' swap too) and iterate.
-        self.x.copy_from_slice(&self.x_start);
-        self.v.copy_from_slice(&self.v_start);
-        self.v_mid.copy_from_slice(&self.v_mid_start);
-        std::mem::swap(&mut self.strain, &mut self.trial_strain);
-        std::mem::swap(&mut self.psi, &mut self.trial_psi);
-        std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
-        self.stats.linearised_retries += 1;
-        self.midpoint_with(dt, RodSolver::Newton)
     }
 
     /// `(T + U - fᵀx, T + U)` of the axis and director (the twist is a
