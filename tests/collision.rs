@@ -94,6 +94,63 @@ fn a_tube_dropped_on_a_rapier_box_comes_to_rest_on_it() {
 }
 
 #[test]
+fn a_soft_real_time_cable_dropped_over_a_rapier_box_edge_drapes_over_it() {
+    // The soft cable of the peer benchmark (1 m, b = 1 cm, E = 1e6 Pa) as
+    // the real-time rod, dropped from 2 cm above a fixed cuboid (top at
+    // y = 0, edge at x = 0.6) with 0.4 m overhanging: after 3 s the part
+    // over the box rests on it (out of it to 1 % of b) without sliding off,
+    // and the overhang hangs far down (large deformation: its tip below
+    // the top by more than half the overhang).
+    let mut app = app(1.0 / 64.0, Vec3::new(0.0, -9.81, 0.0));
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(0.6, 0.1, 0.5),
+        Transform::from_xyz(0.0, -0.1, 0.0),
+    ));
+    let b = 0.01;
+    let mut material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
+    material.mass_damping = 2.0;
+    let cable = Tube::new(
+        TubeParams {
+            length: 1.0,
+            inner_radius: 0.0,
+            outer_radius: b,
+            ..TubeParams::paper_benchmark()
+        },
+        8,
+    )
+    .with_cable(material)
+    .with_supports(Vec::new());
+    let tube = app
+        .world_mut()
+        .spawn((
+            cable,
+            TubeCollision {
+                sections: 33,
+                ..default()
+            },
+            Transform::from_xyz(0.0, b as f32 + 0.02, 0.0),
+        ))
+        .id();
+    for _ in 0..192 {
+        app.update();
+    }
+    let now = sections(&app, tube, 33);
+    let on_box: Vec<&Vec3> = now.iter().filter(|p| p.x < 0.55).collect();
+    let lowest = on_box.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+    let tip = *now.last().unwrap();
+    eprintln!(
+        "cable: lowest section on the box {lowest:e} m, start {:?}, tip {tip:?}",
+        now[0]
+    );
+    assert!(on_box.len() > 10, "it slid off: {now:?}");
+    assert!(lowest > (b * 0.99) as f32, "into the box: {lowest}");
+    assert!(lowest < (b * 1.01) as f32 + 1e-3, "resting on it: {lowest}");
+    assert!(now[0].x.abs() < 0.05, "it slid: {:?}", now[0]);
+    assert!(tip.y < -0.2, "the overhang should hang far down: {tip:?}");
+}
+
+#[test]
 fn a_fast_catheter_does_not_pass_a_wall_thinner_than_a_tenth_of_its_radius() {
     // A catheter (b = 1 mm, a = 0.7 mm) flying at 1 m/s across its axis
     // into a rapier wall 0.25 mm thick: 15.6 mm a step at 64 Hz, 62 wall

@@ -56,8 +56,11 @@ impl Rod {
     }
 }
 
-/// MuJoCo 4.0.1's flex rod measured here at dt = 0.05 s (`docs/peers.md`,
-/// stiffest edges): simulated seconds per wall second and trajectory error (× L).
+/// MuJoCo 4.0.1's flex rod measured here at dt = 0.05 s on 2026-12-14
+/// (`docs/peers.md`, stiffest edges): simulated seconds per wall second and
+/// trajectory error (× L). Its speed moves with this VM's (220–231 µs a
+/// step on 12-20 against 119): the ratio in the same minutes is
+/// `baselines/cable_vs_mujoco.py`'s.
 const MUJOCO_HERE: (f64, f64) = (420.0, 0.135);
 /// MuJoCo 4 as the issue quotes it: simulated seconds per wall second, and
 /// its static tip errors in x and z.
@@ -596,7 +599,8 @@ pub fn markdown(r: &Large) -> String {
                 "\nFastest {:?} rod here at MuJoCo's accuracy or better (static tip against the shearable elastica \
                  as the issue quotes MuJoCo 4, trajectory error ≤ {} L as measured here): {:.0} simulated seconds \
                  per wall second (Nelt {}, dt = {:.4} s, {}, χ = {}; trajectory error {:.1e}): {:.1}× the {:.0} the \
-                 issue quotes for MuJoCo 4, {:.1}× the {:.0} of MuJoCo 4.0.1 measured here. The issue's goal is 10×.\n",
+                 issue quotes for MuJoCo 4, {:.1}× the {:.0} of MuJoCo 4.0.1 measured here on 2026-12-14 (a faster day of this VM; \
+                 the ratio in the same minutes: `baselines/cable_vs_mujoco.py`). The issue's goal is 10×.\n",
                 rod,
                 MUJOCO_HERE.1,
                 best.sim_per_wall,

@@ -92,10 +92,13 @@
 //! the Newton tolerance for any `dt` and any deformation (the trapezoidal
 //! rule is not energy-stable for nonlinear rods); with `α > 0` it
 //! decreases. Each step solves for `x₁` by Newton iterations on the
-//! residual `r(x₁)` with the tangent `F = (2/dt² + α/dt) M + ½ K(x̄)`, a band
-//! of half-bandwidth 35 (18 DOFs per node; the Kirchhoff rod's: 17 and 9),
-//! refactored as [`RodSolver`] says. The linear models are the same interface with one exact Newton
-//! step and a constant `F`.
+//! residual `r(x₁)` with the tangent `F = (2/dt² + α/dt) M + ½ K(x̄)`,
+//! block-tridiagonal with one block a node (18 DOFs; the Kirchhoff rod's 9),
+//! stored as a band of half-bandwidth 35 (17) and refactored as
+//! [`RodSolver`] says, by blocks ([`crate::banded::BlockLdlt`]: 2–3×
+//! faster than the band factorisation at 9 rows a block, 1.3–1.6× at 18).
+//! The linear models are the same interface with one exact Newton step and
+//! a constant `F`.
 //!
 //! Supports: holding position fixes `p` at the node (`PaperClamp`: also
 //! `p'`, `p''`); holding rotation fixes the director there (the clamp's
