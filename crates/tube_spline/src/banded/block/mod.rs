@@ -15,8 +15,11 @@
 //!
 //! `L` and `D` are those of the banded factorisation ([`super::BandedLdlt`],
 //! no pivoting, so they are unique): the same factors up to rounding, in
-//! fixed-size loops the compiler unrolls (`B` known), with about 40 % fewer
-//! multiply-adds than the band's.
+//! fixed-size loops the compiler unrolls (`B` known), as `B`-wide
+//! multiply-adds along rows (the Schur update and the dense block work on
+//! both triangles: more flops than the band's, but independent ones that
+//! vectorise). `cargo bench -p tube_bench --bench factor`: 2.1–3.5× the
+//! band factorisation's speed at `B = 9`, 1.8–2.3× at 18.
 //!
 //! - [`BlockLdlt::refactor`]: factor a [`SymBand`](super::SymBand) in the
 //!   storage held (no allocation when its order is unchanged);
