@@ -268,17 +268,14 @@ pub fn smallest_turn(from: &Vector3<f64>, to: &Vector3<f64>) -> Rotation3<f64> {
     if !(lf.is_finite() && lt.is_finite() && lf > 0.0 && lt > 0.0) {
         return Rotation3::identity();
     }
-    Rotation3::from_matrix_unchecked(smallest_rotation_of_units(&(from / lf), &(to / lt)))
-}
-
-/// [`smallest_turn`]'s matrix for unit `from` and `to` (the identity where
-/// they are opposite).
-pub(crate) fn smallest_rotation_of_units(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
-    let (k, c) = (from.cross(to), from.dot(to));
+    let (a, b) = (from / lf, to / lt);
+    let (k, c) = (a.cross(&b), a.dot(&b));
     if c <= -1.0 + 1e-12 {
-        return Matrix3::identity();
+        return Rotation3::identity();
     }
-    Matrix3::identity() * c + k.cross_matrix() + k * k.transpose() / (1.0 + c)
+    Rotation3::from_matrix_unchecked(
+        Matrix3::identity() * c + k.cross_matrix() + k * k.transpose() / (1.0 + c),
+    )
 }
 
 /// Rodrigues: `R(Θ) = cos ω I + sin ω [u]× + (1 - cos ω) u uᵀ`, `ω = |Θ|`, `u = Θ/ω`.

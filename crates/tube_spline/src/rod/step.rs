@@ -271,7 +271,7 @@ impl RodTube {
                     let y0 = &self.strain[idx];
                     if !self.metric_frozen {
                         let d = self.lay.director_of(y0) + self.lay.director_of(&y1);
-                        let r = smallest_rotation(&self.rest_tangent, &d);
+                        let r = crate::geometry::smallest_turn(&self.rest_tangent, &d).into_inner();
                         let rest = &self.rest_hessian.blocks;
                         let turned = &mut self.metric[idx];
                         for &(a, c) in &self.metric_blocks {
@@ -672,14 +672,6 @@ impl RodTube {
         // halving (a halved step holds its supports where they are, which
         // reads as driven).
         let check = !self.load_changed && !self.is_driven();
-        if let Err(e) = self.advance(dt, 0, check) {
-            self.x.copy_from_slice(&self.x_saved);
-            self.v.copy_from_slice(&self.v_saved);
-            self.v_mid.copy_from_slice(&self.v_mid_saved);
-            self.factor_valid = false;
-            self.refresh_strain();
-            return Err(e);
-        }
         let base = self.base;
         for (saved, now) in
             self.twist_saved
@@ -688,19 +680,28 @@ impl RodTube {
         {
             saved.copy_from_slice(now);
         }
-        self.transport_base();
-        self.update_twist_loads();
-        self.update_twist_targets();
-        self.twist.step();
-        // The frames and the twist from a finite axis are finite, unless a
-        // frame went wrong (as nalgebra's `rotation_between` once made
-        // them): a step that would publish a NaN frame fails as diverged,
-        // the state as before it.
-        let finite = self.base.matrix().iter().all(|v| v.is_finite())
-            && [&self.twist.x, &self.twist.v, &self.twist.a]
-                .iter()
-                .all(|rows| rows.iter().all(|r| r[0].is_finite()));
-        if !finite {
+        let stepped = self.advance(dt, 0, check).and_then(|()| {
+            self.transport_base();
+            self.update_twist_loads();
+            self.update_twist_targets();
+            self.twist.step();
+            // The frames and the twist from a finite axis are finite, unless
+            // a frame went wrong (as nalgebra's `rotation_between` once made
+            // them): a step that would publish a NaN frame fails as diverged.
+            let finite = self.base.matrix().iter().all(|v| v.is_finite())
+                && [&self.twist.x, &self.twist.v, &self.twist.a]
+                    .iter()
+                    .all(|rows| rows.iter().all(|r| r[0].is_finite()));
+            if finite {
+                Ok(())
+            } else {
+                Err(TubeError::Diverged {
+                    step: self.steps + 1,
+                })
+            }
+        });
+        if let Err(e) = stepped {
+            // The state as before the step.
             self.base = base;
             for (saved, now) in self.twist_saved.iter().zip([
                 &mut self.twist.x,
@@ -714,9 +715,7 @@ impl RodTube {
             self.v_mid.copy_from_slice(&self.v_mid_saved);
             self.factor_valid = false;
             self.refresh_strain();
-            return Err(TubeError::Diverged {
-                step: self.steps + 1,
-            });
+            return Err(e);
         }
         self.store_residual();
         if self.load_changed {
@@ -928,7 +927,7 @@ impl RodTube {
             let (r0, r1) = (per * j, per * (j + 1));
             let c1 = Vector3::from(self.x[r1]) - Vector3::from(self.x[r0]);
             let c0 = prev(&self.x[r1], &self.v_mid[r1]) - prev(&self.x[r0], &self.v_mid[r0]);
-            let q = smallest_rotation_between(&c0, &c1);
+            let q = crate::geometry::smallest_turn(&c0, &c1).into_inner();
             self.lanes[j] = turn_on(&q, c0, c1).into();
         }
         for j in 0..nodes {
@@ -936,7 +935,7 @@ impl RodTube {
             let (a1, b1) = (Vector3::from(self.x[r + 1]), Vector3::from(self.x[r + 2]));
             let a0 = prev(&self.x[r + 1], &self.v_mid[r + 1]);
             let b0 = prev(&self.x[r + 2], &self.v_mid[r + 2]);
-            let q = smallest_rotation_between(&a0, &a1);
+            let q = crate::geometry::smallest_turn(&a0, &a1).into_inner();
             self.x[r + 1] = turn_on(&q, a0, a1).into();
             self.x[r + 2] = turn_on(&q, b0, b1).into();
         }
@@ -1315,27 +1314,6 @@ impl ElementShape {
             }
         }
     }
-}
-
-/// The smallest rotation taking the unit `from` to the direction of `to`
-/// (Rodrigues with `k = from × t`, `c = from · t`: no trigonometry);
-/// the identity when `to` is zero or opposite.
-pub(super) fn smallest_rotation(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
-    let l = to.norm();
-    if l.is_nan() || l <= 0.0 {
-        return Matrix3::identity();
-    }
-    crate::geometry::smallest_rotation_of_units(from, &(to / l))
-}
-
-/// The smallest rotation taking the direction of `from` to that of `to`
-/// (the identity if either is zero or they are opposite).
-fn smallest_rotation_between(from: &Vector3<f64>, to: &Vector3<f64>) -> Matrix3<f64> {
-    let l = from.norm();
-    if l.is_nan() || l <= 0.0 {
-        return Matrix3::identity();
-    }
-    smallest_rotation(&(from / l), to)
 }
 
 /// Add an element matrix (lower triangle) to the band rows of element `e`.
