@@ -34,6 +34,19 @@ pub enum TubeError {
         value: f64,
         reason: &'static str,
     },
+    /// A finite value outside the range [`crate::limits`] accepts for its
+    /// field (beyond it a derived quantity would leave f64's range).
+    #[error("`{field}` = {value:e} is out of range: must be in [{min:e}, {max:e}]")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    /// A call whose inputs were each in range would have left a non-finite
+    /// state or energy (`field` names the input); the model is as before.
+    #[error("`{field}` would drive the tube beyond f64's range (a non-finite state or energy)")]
+    Overflow { field: &'static str },
     /// A value that must be finite (a load, a state, a target) is NaN or infinite.
     #[error("`{field}` must be finite")]
     NonFinite { field: &'static str },

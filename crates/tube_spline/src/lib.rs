@@ -124,6 +124,7 @@ pub mod file;
 pub mod geometry;
 pub mod guard;
 pub mod insertion;
+pub mod limits;
 pub mod model;
 pub mod paper;
 mod params;

@@ -114,8 +114,9 @@ impl TubeConfig {
     /// only where the support holds them.
     pub fn check_prescription(&self, node: usize, field: Field, dofs: &NodeDofs) -> Result<()> {
         self.check_node(node)?;
-        for v in [dofs.value, dofs.d1, dofs.d2] {
-            crate::error::check_finite("prescribed", v.as_slice())?;
+        let h = self.element_length();
+        for v in [dofs.value, dofs.d1 * h, dofs.d2 * (h * h)] {
+            crate::limits::check_magnitude("prescribed", v.as_slice(), crate::limits::STATE)?;
         }
         let support = self
             .supports
@@ -237,6 +238,16 @@ impl DofVector {
         Ok(())
     }
 
+    /// [`DofVector::check`], and every entry within [`crate::limits::STATE`]
+    /// (for a state, a velocity or a correction of one).
+    pub fn check_state(&self, elements: usize, name: &'static str) -> Result<()> {
+        self.check(elements, name)?;
+        for rows in [&self.position, &self.rotation] {
+            crate::limits::check_magnitude(name, rows.as_flattened(), crate::limits::STATE)?;
+        }
+        Ok(())
+    }
+
     /// Zeros for a tube of `elements` elements.
     pub fn zeros(elements: usize) -> Self {
         let n = 3 * (elements + 1);
@@ -270,6 +281,48 @@ impl DofVector {
             Field::Rotation => &mut self.rotation,
         }
     }
+}
+
+/// Whether every displacement and velocity DOF, every node's frame, the
+/// energies and the load work of `model` are finite.
+pub fn state_is_finite(model: &dyn TubeModel) -> bool {
+    let finite = |d: &NodeDofs| {
+        [d.value, d.d1, d.d2]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+    };
+    let nodes = model.config().elements + 1;
+    let fields_finite = [Field::Position, Field::Rotation].into_iter().all(|field| {
+        (0..nodes).all(|j| {
+            model.node_dofs(field, j).is_ok_and(|d| finite(&d))
+                && model.node_velocity(field, j).is_ok_and(|d| finite(&d))
+        })
+    });
+    fields_finite && model.total_energy().is_finite() && model.load_work().is_finite()
+}
+
+/// Run `change` on `model` and keep what it did only if it succeeded and
+/// left a finite state ([`state_is_finite`]; else [`TubeError::Overflow`]
+/// naming `field`): a call that returns `Err` changes nothing, bit for bit.
+/// The copy taken first costs what the model's memory does, so this guards
+/// the calls that refactor or re-solve anyway, never the per-step ones.
+pub(crate) fn all_or_nothing<M: TubeModel + Clone>(
+    model: &mut M,
+    field: &'static str,
+    change: impl FnOnce(&mut M) -> Result<()>,
+) -> Result<()> {
+    let before = model.clone();
+    let result = change(model).and_then(|()| {
+        if state_is_finite(model) {
+            Ok(())
+        } else {
+            Err(TubeError::Overflow { field })
+        }
+    });
+    if result.is_err() {
+        *model = before;
+    }
+    result
 }
 
 /// The stepping interface of a tube model (see the module docs).
@@ -324,12 +377,16 @@ pub trait TubeModel: Send + Sync {
     fn residual(&self, out: &mut DofVector);
 
     /// `out = F v` with `F` the step's tangent matrix (the matrix each step
-    /// solves with: `M + β1 dt C + β2 dt²/2 K` for a linear model).
-    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector);
+    /// solves with: `M + β1 dt C + β2 dt²/2 K` for a linear model). `v`
+    /// must have this tube's layout and finite entries
+    /// ([`TubeError::LengthMismatch`], [`TubeError::NonFinite`]); `out` is
+    /// resized to it.
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()>;
 
     /// Solve with the current factorisation of the step matrix restricted to
-    /// the free DOFs (held rows are identity rows): `b ← F_ff⁻¹ b`.
-    fn solve_tangent(&self, b: &mut DofVector);
+    /// the free DOFs (held rows are identity rows): `b ← F_ff⁻¹ b`. `b` must
+    /// have this tube's layout and finite entries; on an error it is unchanged.
+    fn solve_tangent(&self, b: &mut DofVector) -> Result<()>;
 
     /// Changes whenever the factorisation changes (parameters, supports,
     /// `dt`), so caches built on [`TubeModel::solve_tangent`] know to rebuild.
@@ -437,6 +494,7 @@ pub trait TubeModel: Send + Sync {
     fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
         crate::error::check_finite("gravity", g.as_slice())?;
         let q = g * self.config().params.mass_per_length();
+        crate::limits::check_magnitude("gravity", q.as_slice(), crate::limits::LOAD)?;
         self.set_force_density(q)
     }
 

@@ -1,6 +1,6 @@
 //! Physical and numerical parameters, each validated into a typed error.
 
-use crate::error::{Result, TubeError, check_positive};
+use crate::error::{Result, TubeError};
 
 /// The most elements a tube may have. Memory grows by about 3 kB an element
 /// (state, loads and three factorisations), so this cap keeps one tube under
@@ -44,7 +44,8 @@ impl TubeParams {
 
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
-        check_positive("length", self.length)?;
+        use crate::limits::{DAMPING, DENSITY, LENGTH, RADIUS, STIFFNESS, check_range};
+        check_range("length", self.length, LENGTH)?;
         if !self.inner_radius.is_finite() {
             return Err(TubeError::NonFinite {
                 field: "inner_radius",
@@ -57,7 +58,7 @@ impl TubeParams {
                 reason: "must be >= 0",
             });
         }
-        check_positive("outer_radius", self.outer_radius)?;
+        check_range("outer_radius", self.outer_radius, RADIUS)?;
         if self.inner_radius >= self.outer_radius {
             return Err(TubeError::InvalidParameter {
                 field: "inner_radius",
@@ -65,11 +66,14 @@ impl TubeParams {
                 reason: "must be < outer_radius",
             });
         }
-        check_positive("stiffness", self.stiffness)?;
-        check_positive("twist_stiffness", self.twist_stiffness)?;
-        check_positive("density", self.density)?;
+        check_range("stiffness", self.stiffness, STIFFNESS)?;
+        check_range("twist_stiffness", self.twist_stiffness, STIFFNESS)?;
+        check_range("density", self.density, DENSITY)?;
         if !self.damping.is_finite() {
             return Err(TubeError::NonFinite { field: "damping" });
+        }
+        if self.damping > DAMPING {
+            check_range("damping", self.damping, (0.0, DAMPING))?;
         }
         if self.damping < 0.0 {
             return Err(TubeError::InvalidParameter {
@@ -124,7 +128,7 @@ impl Newmark {
 
     /// Check `dt > 0` and the unconditionally stable region `β2 ≥ β1 ≥ ½`.
     pub fn validate(&self) -> Result<()> {
-        check_positive("dt", self.dt)?;
+        crate::limits::check_range("dt", self.dt, crate::limits::DT)?;
         for (field, v) in [("beta1", self.beta1), ("beta2", self.beta2)] {
             if !v.is_finite() {
                 return Err(TubeError::NonFinite { field });

@@ -17,7 +17,7 @@ use crate::Field;
 use crate::banded::SymBand;
 use crate::basis;
 use crate::element::ReferenceElement;
-use crate::error::{Result, TubeError, check_finite, check_positive};
+use crate::error::{Result, TubeError, check_finite};
 use crate::geometry::RestShape;
 use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind, TubeParams};
@@ -66,14 +66,18 @@ impl BeamMaterial {
     }
 
     fn validate(&self) -> Result<()> {
-        check_positive("youngs_modulus", self.youngs_modulus)?;
-        check_positive("shear_modulus", self.shear_modulus)?;
-        check_positive("density", self.density)?;
+        use crate::limits::{DAMPING, DENSITY, STIFFNESS, check_range};
+        check_range("youngs_modulus", self.youngs_modulus, STIFFNESS)?;
+        check_range("shear_modulus", self.shear_modulus, STIFFNESS)?;
+        check_range("density", self.density, DENSITY)?;
         for (field, v) in [
             ("mass_damping", self.mass_damping),
             ("stiffness_damping", self.stiffness_damping),
         ] {
             check_finite(field, &[v])?;
+            if v > DAMPING {
+                check_range(field, v, (0.0, DAMPING))?;
+            }
             if v < 0.0 {
                 return Err(TubeError::InvalidParameter {
                     field,
@@ -372,15 +376,17 @@ impl BeamTube {
 
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = self.config.with_supports(supports.clone())?;
-        let (hp, ha, ht) = held_rows(&supports, self.eb);
-        self.pairs.set_held(&hp, "G_bending")?;
-        self.axial.set_held(&ha, "F_axial")?;
-        self.torsion.set_held(&ht, "G_torsion")?;
-        self.config = cfg;
-        self.beam.supports = supports;
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "supports", |this| {
+            let cfg = this.config.with_supports(supports.clone())?;
+            let (hp, ha, ht) = held_rows(&supports, this.eb);
+            this.pairs.set_held(&hp, "G_bending")?;
+            this.axial.set_held(&ha, "F_axial")?;
+            this.torsion.set_held(&ht, "G_torsion")?;
+            this.config = cfg;
+            this.beam.supports = supports;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// The beam's own configuration.
@@ -443,14 +449,16 @@ impl BeamTube {
 
     /// Static equilibrium under the current loads, at rest.
     pub fn solve_static(&mut self) -> Result<()> {
-        if self.beam.supports.is_empty() {
-            return Err(TubeError::Unconstrained {
-                field: Field::Position,
-            });
-        }
-        self.pairs.solve_static("K_bending")?;
-        self.axial.solve_static("K_axial")?;
-        self.torsion.solve_static("K_torsion")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            if this.beam.supports.is_empty() {
+                return Err(TubeError::Unconstrained {
+                    field: Field::Position,
+                });
+            }
+            this.pairs.solve_static("K_bending")?;
+            this.axial.solve_static("K_axial")?;
+            this.torsion.solve_static("K_torsion")
+        })
     }
 
     /// Value, d/ds and d²/ds² (physical) of one slot at a node, global.
@@ -468,9 +476,11 @@ impl BeamTube {
     /// which become the loads at the start of the next step (call after
     /// setting a state and its loads, e.g. to release a static state).
     pub fn recompute_acceleration(&mut self) -> Result<()> {
-        self.pairs.recompute_acceleration("M_bending")?;
-        self.axial.recompute_acceleration("M_axial")?;
-        self.torsion.recompute_acceleration("M_torsion")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            this.pairs.recompute_acceleration("M_bending")?;
+            this.axial.recompute_acceleration("M_axial")?;
+            this.torsion.recompute_acceleration("M_torsion")
+        })
     }
 
     /// Local `(X, Θ)` of one scaled-DOF row `3j + k`.
@@ -574,7 +584,7 @@ impl BeamTube {
         value: Vector3<f64>,
         name: &'static str,
     ) -> Result<()> {
-        check_finite(name, value.as_slice())?;
+        crate::limits::check_magnitude(name, value.as_slice(), crate::limits::LOAD)?;
         let (e, xi) = self.config.locate(s)?;
         self.before_load_change();
         for (k, w) in basis::values(xi).iter().enumerate() {
@@ -611,7 +621,7 @@ impl BeamTube {
 
     /// Set the uniform density of `field` to `q` (replacing the previous one).
     fn set_density(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
-        check_finite(name, q.as_slice())?;
+        crate::limits::check_magnitude(name, q.as_slice(), crate::limits::LOAD)?;
         let change = self.densities.replace(field, q);
         self.density_load(field, change, name)
     }
@@ -641,8 +651,8 @@ impl Slot {
 impl TubeModel for BeamTube {
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.beam.elements;
-        dx.check(n, "correction")?;
-        dv.check(n, "correction")?;
+        dx.check_state(n, "correction")?;
+        dv.check_state(n, "correction")?;
         let ((px, ax, tx), (pv, av, tv)) = (self.split(dx), self.split(dv));
         self.pairs.add_free(&px, &pv);
         self.axial.add_free(&ax, &av);
@@ -689,20 +699,22 @@ impl TubeModel for BeamTube {
     }
 
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
-        let n = self.beam.elements;
-        x.check(n, "state")?;
-        v.check(n, "velocity")?;
-        let (p, a, t) = self.split(x);
-        self.pairs.x = p;
-        self.axial.x = a;
-        self.torsion.x = t;
-        let (p, a, t) = self.split(v);
-        self.pairs.v = p;
-        self.axial.v = a;
-        self.torsion.v = t;
-        self.steps = 0;
-        self.time = 0.0;
-        BeamTube::recompute_acceleration(self)
+        crate::model::all_or_nothing(self, "state", |this| {
+            let n = this.beam.elements;
+            x.check_state(n, "state")?;
+            v.check_state(n, "velocity")?;
+            let (p, a, t) = this.split(x);
+            this.pairs.x = p;
+            this.axial.x = a;
+            this.torsion.x = t;
+            let (p, a, t) = this.split(v);
+            this.pairs.v = p;
+            this.axial.v = a;
+            this.torsion.v = t;
+            this.steps = 0;
+            this.time = 0.0;
+            BeamTube::recompute_acceleration(this)
+        })
     }
 
     fn config(&self) -> &TubeConfig {
@@ -918,7 +930,8 @@ impl TubeModel for BeamTube {
         Ok((x, t))
     }
 
-    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
+        v.check(self.config.elements, "apply_tangent.v")?;
         let (mut p, mut a, mut t) = self.split(v);
         let (mut op, mut oa, mut ot) = (p.clone(), a.clone(), t.clone());
         self.pairs.tangent.mul_lanes(&p, &mut op);
@@ -928,14 +941,17 @@ impl TubeModel for BeamTube {
         std::mem::swap(&mut a, &mut oa);
         std::mem::swap(&mut t, &mut ot);
         self.join(&p, &a, &t, out);
+        Ok(())
     }
 
-    fn solve_tangent(&self, b: &mut DofVector) {
+    fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
+        b.check(self.config.elements, "solve_tangent.b")?;
         let (mut p, mut a, mut t) = self.split(b);
         self.pairs.factor.solve_lanes(&mut p);
         self.axial.factor.solve_lanes(&mut a);
         self.torsion.factor.solve_lanes(&mut t);
         self.join(&p, &a, &t, b);
+        Ok(())
     }
 
     fn factorisation_epoch(&self) -> u64 {
@@ -943,30 +959,34 @@ impl TubeModel for BeamTube {
     }
 
     fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
-        newmark.validate()?;
-        self.pairs.refactor(newmark, "G_bending")?;
-        self.axial.refactor(newmark, "F_axial")?;
-        self.torsion.refactor(newmark, "G_torsion")?;
-        self.beam.newmark = newmark;
-        self.config.newmark = newmark;
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "dt", |this| {
+            newmark.validate()?;
+            this.pairs.refactor(newmark, "G_bending")?;
+            this.axial.refactor(newmark, "F_axial")?;
+            this.torsion.refactor(newmark, "G_torsion")?;
+            this.beam.newmark = newmark;
+            this.config.newmark = newmark;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     fn reset(&mut self) -> Result<()> {
-        for sys in [&mut self.axial, &mut self.torsion] {
-            for v in [&mut sys.x, &mut sys.v, &mut sys.a] {
-                v.iter_mut().for_each(|r| *r = [0.0; 1]);
+        crate::model::all_or_nothing(self, "loads", |this| {
+            for sys in [&mut this.axial, &mut this.torsion] {
+                for v in [&mut sys.x, &mut sys.v, &mut sys.a] {
+                    v.iter_mut().for_each(|r| *r = [0.0; 1]);
+                }
+                sys.held.iter_mut().for_each(|h| h.1 = [0.0; 1]);
             }
-            sys.held.iter_mut().for_each(|h| h.1 = [0.0; 1]);
-        }
-        for v in [&mut self.pairs.x, &mut self.pairs.v, &mut self.pairs.a] {
-            v.iter_mut().for_each(|r| *r = [0.0; 2]);
-        }
-        self.pairs.held.iter_mut().for_each(|h| h.1 = [0.0; 2]);
-        self.time = 0.0;
-        self.steps = 0;
-        self.recompute_acceleration()
+            for v in [&mut this.pairs.x, &mut this.pairs.v, &mut this.pairs.a] {
+                v.iter_mut().for_each(|r| *r = [0.0; 2]);
+            }
+            this.pairs.held.iter_mut().for_each(|h| h.1 = [0.0; 2]);
+            this.time = 0.0;
+            this.steps = 0;
+            this.recompute_acceleration()
+        })
     }
 }
 

@@ -842,16 +842,17 @@ impl ContactSolver {
                                 out[dof][d] = phi;
                             }
                         }
-                        model.solve_tangent(&mut v);
-                        v
+                        model.solve_tangent(&mut v).map(|()| v)
                     };
-                    let entry = cache
-                        .columns
-                        .entry(s.to_bits())
-                        .or_insert_with(|| (call, [unit(0, 0), unit(0, 1), unit(0, 2)], None));
+                    let entry = match cache.columns.entry(s.to_bits()) {
+                        std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                        std::collections::hash_map::Entry::Vacant(e) => {
+                            e.insert((call, [unit(0, 0)?, unit(0, 1)?, unit(0, 2)?], None))
+                        }
+                    };
                     entry.0 = call;
                     if turn != Vector3::zeros() && entry.2.is_none() {
-                        entry.2 = Some([unit(1, 0), unit(1, 1), unit(1, 2)]);
+                        entry.2 = Some([unit(1, 0)?, unit(1, 1)?, unit(1, 2)?]);
                     }
                     let out = &mut self.cols[slot];
                     zero_for(out, cfg.elements);
@@ -867,7 +868,7 @@ impl ContactSolver {
                     }
                 } else {
                     self.cols[slot].clone_from(jac);
-                    model.solve_tangent(&mut self.cols[slot]);
+                    model.solve_tangent(&mut self.cols[slot])?;
                 }
                 ends[side] = Some(TubeEnd {
                     tube,

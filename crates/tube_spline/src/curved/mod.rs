@@ -34,7 +34,7 @@ use crate::basis;
 use crate::beam::system::LaneSystem;
 use crate::beam::{BeamConfig, BeamTheory, prepare};
 use crate::element::ReferenceElement;
-use crate::error::{Result, TubeError, check_finite};
+use crate::error::{Result, TubeError};
 use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind};
 use crate::quadrature::gauss_legendre;
@@ -256,11 +256,13 @@ impl CurvedTube {
     /// Static equilibrium under the current loads, at rest.
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = self.config.with_supports(supports.clone())?;
-        self.system.set_held(&held_rows(&supports), "F_curved")?;
-        self.config = cfg;
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "supports", |this| {
+            let cfg = this.config.with_supports(supports.clone())?;
+            this.system.set_held(&held_rows(&supports), "F_curved")?;
+            this.config = cfg;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// Lump a rigid body into node `node`: its mass `mass` \[kg\] on the
@@ -305,17 +307,21 @@ impl CurvedTube {
 
     /// Static equilibrium `K X = S` under the current loads and supports.
     pub fn solve_static(&mut self) -> Result<()> {
-        if self.config.supports.is_empty() {
-            return Err(TubeError::Unconstrained {
-                field: Field::Position,
-            });
-        }
-        self.system.solve_static("K_curved")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            if this.config.supports.is_empty() {
+                return Err(TubeError::Unconstrained {
+                    field: Field::Position,
+                });
+            }
+            this.system.solve_static("K_curved")
+        })
     }
 
     /// Make the acceleration consistent with the state and current loads.
     pub fn recompute_acceleration(&mut self) -> Result<()> {
-        self.system.recompute_acceleration("M_curved")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            this.system.recompute_acceleration("M_curved")
+        })
     }
 
     fn offset(field: Field) -> usize {
@@ -345,7 +351,7 @@ impl CurvedTube {
         value: Vector3<f64>,
         name: &'static str,
     ) -> Result<()> {
-        check_finite(name, value.as_slice())?;
+        crate::limits::check_magnitude(name, value.as_slice(), crate::limits::LOAD)?;
         let (e, xi) = self.config.locate(s)?;
         self.system.before_load_change();
         for (k, w) in basis::values(xi).iter().enumerate() {
@@ -357,7 +363,7 @@ impl CurvedTube {
     }
 
     fn set_density(&mut self, field: Field, q: Vector3<f64>, name: &'static str) -> Result<()> {
-        check_finite(name, q.as_slice())?;
+        crate::limits::check_magnitude(name, q.as_slice(), crate::limits::LOAD)?;
         let change = self.densities.replace(field, q);
         self.system.before_load_change();
         for r in 0..self.dens.len() {
@@ -418,8 +424,8 @@ impl CurvedTube {
 impl TubeModel for CurvedTube {
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.config.elements;
-        dx.check(n, "correction")?;
-        dv.check(n, "correction")?;
+        dx.check_state(n, "correction")?;
+        dv.check_state(n, "correction")?;
         let (x, v) = (self.to_lanes(dx), self.to_lanes(dv));
         self.system.add_free(&x, &v);
         if self.system.trapezoidal() {
@@ -464,14 +470,16 @@ impl TubeModel for CurvedTube {
     }
 
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
-        let n = self.config.elements;
-        x.check(n, "state")?;
-        v.check(n, "velocity")?;
-        self.system.x = self.to_lanes(x);
-        self.system.v = self.to_lanes(v);
-        self.steps = 0;
-        self.time = 0.0;
-        CurvedTube::recompute_acceleration(self)
+        crate::model::all_or_nothing(self, "state", |this| {
+            let n = this.config.elements;
+            x.check_state(n, "state")?;
+            v.check_state(n, "velocity")?;
+            this.system.x = this.to_lanes(x);
+            this.system.v = this.to_lanes(v);
+            this.steps = 0;
+            this.time = 0.0;
+            CurvedTube::recompute_acceleration(this)
+        })
     }
 
     fn config(&self) -> &TubeConfig {
@@ -582,17 +590,21 @@ impl TubeModel for CurvedTube {
         self.write_lanes(&r, out);
     }
 
-    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
+        v.check(self.config().elements, "apply_tangent.v")?;
         let x = self.to_lanes(v);
         let mut y = x.clone();
         self.system.tangent.mul_lanes(&x, &mut y);
         self.write_lanes(&y, out);
+        Ok(())
     }
 
-    fn solve_tangent(&self, b: &mut DofVector) {
+    fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
+        b.check(self.config().elements, "solve_tangent.b")?;
         let mut x = self.to_lanes(b);
         self.system.factor.solve_lanes(&mut x);
         self.write_lanes(&x, b);
+        Ok(())
     }
 
     fn factorisation_epoch(&self) -> u64 {
@@ -600,24 +612,28 @@ impl TubeModel for CurvedTube {
     }
 
     fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
-        newmark.validate()?;
-        self.system.refactor(newmark, "F_curved")?;
-        self.config.newmark = newmark;
-        if let CurvedModel::Beam(b) = &mut self.model {
-            b.newmark = newmark;
-        }
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "dt", |this| {
+            newmark.validate()?;
+            this.system.refactor(newmark, "F_curved")?;
+            this.config.newmark = newmark;
+            if let CurvedModel::Beam(b) = &mut this.model {
+                b.newmark = newmark;
+            }
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     fn reset(&mut self) -> Result<()> {
-        for v in [&mut self.system.x, &mut self.system.v, &mut self.system.a] {
-            v.iter_mut().for_each(|r| *r = [0.0]);
-        }
-        self.system.held.iter_mut().for_each(|h| h.1 = [0.0]);
-        self.time = 0.0;
-        self.steps = 0;
-        self.recompute_acceleration()
+        crate::model::all_or_nothing(self, "loads", |this| {
+            for v in [&mut this.system.x, &mut this.system.v, &mut this.system.a] {
+                v.iter_mut().for_each(|r| *r = [0.0]);
+            }
+            this.system.held.iter_mut().for_each(|h| h.1 = [0.0]);
+            this.time = 0.0;
+            this.steps = 0;
+            this.recompute_acceleration()
+        })
     }
 }
 

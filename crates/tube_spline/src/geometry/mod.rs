@@ -10,6 +10,7 @@ pub mod fit;
 mod helix;
 
 use crate::error::{Result, TubeError, check_finite};
+use crate::limits::{CURVATURE, STATE, check_magnitude};
 pub use fit::{FittedCurve, MAX_REST_POINTS};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::sync::Arc;
@@ -149,7 +150,7 @@ impl RestShape {
     pub fn validate(&self, length: f64) -> Result<()> {
         let frame = match self {
             RestShape::Straight { origin, frame } => {
-                check_finite("rest.origin", origin.as_slice())?;
+                check_magnitude("rest.origin", origin.as_slice(), STATE)?;
                 frame
             }
             RestShape::Helix {
@@ -158,8 +159,12 @@ impl RestShape {
                 curvature,
                 torsion,
             } => {
-                check_finite("rest.origin", origin.as_slice())?;
-                check_finite("rest.torsion", &[*torsion])?;
+                check_magnitude("rest.origin", origin.as_slice(), STATE)?;
+                // Beyond a turn per nanometre the frames lose their digits.
+                check_magnitude("rest.torsion", &[*torsion], CURVATURE)?;
+                if *curvature > CURVATURE {
+                    check_magnitude("rest.curvature", &[*curvature], CURVATURE)?;
+                }
                 if !(curvature.is_finite() && *curvature >= 0.0) {
                     return Err(TubeError::InvalidParameter {
                         field: "rest.curvature",
@@ -278,6 +283,26 @@ pub fn smallest_turn(from: &Vector3<f64>, to: &Vector3<f64>) -> Rotation3<f64> {
     )
 }
 
+/// The rotation vector `Θ` (axis times angle in `[0, π]`, \[rad\]) of `r`:
+/// the inverse of [`rodrigues`]. Finite for every rotation matrix.
+///
+/// Through the unit quaternion `(w, v)` (Shepperd's method) and
+/// `ω = 2 atan2(|v|, w)`, never `acos`: nalgebra's `scaled_axis` takes the
+/// angle from `acos((tr R - 1)/2)`, which is NaN where rounding puts the
+/// trace of a rotation near the identity above 3 (a rod at rest in many
+/// rest orientations).
+pub fn rotation_vector(r: &Rotation3<f64>) -> Vector3<f64> {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(r);
+    let (w, v) = (q.w, q.imag());
+    // q and -q are the same rotation: take the one with w ≥ 0 (angle ≤ π).
+    let (w, v) = if w < 0.0 { (-w, -v) } else { (w, v) };
+    let n = v.norm();
+    if !(n > 0.0) {
+        return Vector3::zeros();
+    }
+    v * (2.0 * n.atan2(w) / n)
+}
+
 /// Rodrigues: `R(Θ) = cos ω I + sin ω [u]× + (1 - cos ω) u uᵀ`, `ω = |Θ|`, `u = Θ/ω`.
 pub fn rodrigues(theta: Vector3<f64>) -> Rotation3<f64> {
     let w = theta.norm();
@@ -372,6 +397,32 @@ mod tests {
             smallest_turn(&x, &Vector3::repeat(f64::NAN)),
             Rotation3::identity()
         );
+    }
+
+    #[test]
+    fn the_rotation_vector_inverts_rodrigues_and_is_finite_near_the_identity() {
+        let mut rng = crate::testing::SplitMix64::new(25);
+        for _ in 0..2000 {
+            let dir = Vector3::new(
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+            );
+            let angle = rng.uniform(0.0, 3.1);
+            let theta = dir.normalize() * angle;
+            let back = rotation_vector(&rodrigues(theta));
+            assert!((back - theta).norm() < 1e-12, "{theta:?} -> {back:?}");
+            // A frame times the inverse of a rounded copy of itself: the
+            // identity up to rounding, whose trace may exceed 3.
+            let f = rodrigues(theta);
+            let g = Rotation3::from_matrix_unchecked(f.matrix().map(|x| x * (1.0 + 1e-16)));
+            let rel = g * f.inverse();
+            let v = rotation_vector(&rel);
+            assert!(v.iter().all(|x| x.is_finite()) && v.norm() < 1e-14, "{v:?}");
+        }
+        assert_eq!(rotation_vector(&Rotation3::identity()), Vector3::zeros());
+        let half = rotation_vector(&rodrigues(Vector3::new(0.0, std::f64::consts::PI, 0.0)));
+        assert!((half.norm() - std::f64::consts::PI).abs() < 1e-12);
     }
 
     #[test]

@@ -134,91 +134,98 @@ impl PaperTube {
     /// Change material or geometry (not the length: that changes the mesh;
     /// build a new tube). Refactors once.
     pub fn set_params(&mut self, params: TubeParams) -> Result<()> {
-        params.validate()?;
-        if params.length != self.config.params.length {
-            return Err(TubeError::InvalidParameter {
-                field: "length",
-                value: params.length,
-                reason: "cannot change on a built tube (it changes the mesh)",
-            });
-        }
-        self.config.params = params;
-        self.refactor()
+        crate::model::all_or_nothing(self, "params", |this| {
+            params.validate()?;
+            if params.length != this.config.params.length {
+                return Err(TubeError::InvalidParameter {
+                    field: "length",
+                    value: params.length,
+                    reason: "cannot change on a built tube (it changes the mesh)",
+                });
+            }
+            this.config.params = params;
+            this.refactor()
+        })
     }
 
     /// Change `dt` or the Newmark parameters. Refactors once.
     pub fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
-        newmark.validate()?;
-        self.config.newmark = newmark;
-        self.consts = StepConstants::new(&newmark);
-        self.refactor()?;
-        // The acceleration form needs the acceleration the velocity form did not keep.
-        let accel_kept = self.pos.accel_valid && self.rot.accel_valid;
-        if !self.consts.trapezoidal && !accel_kept {
-            self.recompute_acceleration()?;
-        }
-        Ok(())
+        crate::model::all_or_nothing(self, "dt", |this| {
+            newmark.validate()?;
+            this.config.newmark = newmark;
+            this.consts = StepConstants::new(&newmark);
+            this.refactor()?;
+            // The acceleration form needs the acceleration the velocity form did not keep.
+            let accel_kept = this.pos.accel_valid && this.rot.accel_valid;
+            if !this.consts.trapezoidal && !accel_kept {
+                this.recompute_acceleration()?;
+            }
+            Ok(())
+        })
     }
 
     /// Replace the supports, keeping the state: a row held before keeps its
     /// target, a newly held one holds where it is. Refactors once.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        self.config = self.config.with_supports(supports)?;
-        let nelt = self.config.elements;
-        let consts = self.consts;
-        let hp = held_rows(&self.config.supports, Field::Position);
-        let hr = held_rows(&self.config.supports, Field::Rotation);
-        let (cp, cr) = coefficients(&self.config.params);
-        let unit = self.unit;
-        // Keep the state and loads; rebuild held rows, factors and couplings.
-        let keep = |b: &mut Block<4>| {
-            (
-                std::mem::take(&mut b.x),
-                std::mem::take(&mut b.v),
-                std::mem::take(&mut b.a),
-                std::mem::take(&mut b.load),
-                b.density,
-            )
-        };
-        let targets = |b: &Block<4>| b.held.iter().map(|h| (h.row, h.target)).collect::<Vec<_>>();
-        let (pt, rt) = (targets(&self.pos), targets(&self.rot));
-        let (pk, rk) = (keep(&mut self.pos), keep(&mut self.rot));
-        let lumped = (
-            std::mem::take(&mut self.pos.lumped),
-            std::mem::take(&mut self.rot.lumped),
-        );
-        self.pos = Block::new("F", nelt, &hp, cp, &unit, &consts)?;
-        self.rot = Block::new("G", nelt, &hr, cr, &unit, &consts)?;
-        if !lumped.0.is_empty() || !lumped.1.is_empty() {
-            (self.pos.lumped, self.rot.lumped) = lumped;
-            self.pos.refactor(nelt, cp, &consts)?;
-            self.rot.refactor(nelt, cr, &consts)?;
-        }
-        (
-            self.pos.x,
-            self.pos.v,
-            self.pos.a,
-            self.pos.load,
-            self.pos.density,
-        ) = pk;
-        (
-            self.rot.x,
-            self.rot.v,
-            self.rot.a,
-            self.rot.load,
-            self.rot.density,
-        ) = rk;
-        for (b, old) in [(&mut self.pos, pt), (&mut self.rot, rt)] {
-            for h in b.held.iter_mut() {
-                h.target = old
-                    .iter()
-                    .find(|(r, _)| *r == h.row)
-                    .map_or(b.x[h.row], |(_, t)| *t);
+        crate::model::all_or_nothing(self, "supports", |this| {
+            this.config = this.config.with_supports(supports)?;
+            let nelt = this.config.elements;
+            let consts = this.consts;
+            let hp = held_rows(&this.config.supports, Field::Position);
+            let hr = held_rows(&this.config.supports, Field::Rotation);
+            let (cp, cr) = coefficients(&this.config.params);
+            let unit = this.unit;
+            // Keep the state and loads; rebuild held rows, factors and couplings.
+            let keep = |b: &mut Block<4>| {
+                (
+                    std::mem::take(&mut b.x),
+                    std::mem::take(&mut b.v),
+                    std::mem::take(&mut b.a),
+                    std::mem::take(&mut b.load),
+                    b.density,
+                )
+            };
+            let targets =
+                |b: &Block<4>| b.held.iter().map(|h| (h.row, h.target)).collect::<Vec<_>>();
+            let (pt, rt) = (targets(&this.pos), targets(&this.rot));
+            let (pk, rk) = (keep(&mut this.pos), keep(&mut this.rot));
+            let lumped = (
+                std::mem::take(&mut this.pos.lumped),
+                std::mem::take(&mut this.rot.lumped),
+            );
+            this.pos = Block::new("F", nelt, &hp, cp, &unit, &consts)?;
+            this.rot = Block::new("G", nelt, &hr, cr, &unit, &consts)?;
+            if !lumped.0.is_empty() || !lumped.1.is_empty() {
+                (this.pos.lumped, this.rot.lumped) = lumped;
+                this.pos.refactor(nelt, cp, &consts)?;
+                this.rot.refactor(nelt, cr, &consts)?;
             }
-        }
-        self.epoch += 1;
-        self.recompute_active();
-        Ok(())
+            (
+                this.pos.x,
+                this.pos.v,
+                this.pos.a,
+                this.pos.load,
+                this.pos.density,
+            ) = pk;
+            (
+                this.rot.x,
+                this.rot.v,
+                this.rot.a,
+                this.rot.load,
+                this.rot.density,
+            ) = rk;
+            for (b, old) in [(&mut this.pos, pt), (&mut this.rot, rt)] {
+                for h in b.held.iter_mut() {
+                    h.target = old
+                        .iter()
+                        .find(|(r, _)| *r == h.row)
+                        .map_or(b.x[h.row], |(_, t)| *t);
+                }
+            }
+            this.epoch += 1;
+            this.recompute_active();
+            Ok(())
+        })
     }
 
     fn refactor(&mut self) -> Result<()> {
@@ -355,15 +362,17 @@ impl PaperTube {
     /// and time zero, acceleration consistent with the current loads (kept,
     /// as are the factorisations).
     pub fn reset(&mut self) -> Result<()> {
-        for b in [&mut self.pos, &mut self.rot] {
-            for v in [&mut b.x, &mut b.v, &mut b.a] {
-                v.iter_mut().for_each(|r| *r = [0.0; 4]);
+        crate::model::all_or_nothing(self, "loads", |this| {
+            for b in [&mut this.pos, &mut this.rot] {
+                for v in [&mut b.x, &mut b.v, &mut b.a] {
+                    v.iter_mut().for_each(|r| *r = [0.0; 4]);
+                }
+                b.held.iter_mut().for_each(|h| h.target = [0.0; 4]);
             }
-            b.held.iter_mut().for_each(|h| h.target = [0.0; 4]);
-        }
-        self.time = 0.0;
-        self.steps = 0;
-        self.recompute_acceleration()
+            this.time = 0.0;
+            this.steps = 0;
+            this.recompute_acceleration()
+        })
     }
 
     /// The step kernel in use (the fastest available by default).
@@ -394,19 +403,23 @@ impl PaperTube {
     /// Static equilibrium under the current loads (held DOFs at their
     /// targets), zero velocity, consistent acceleration. Both fields.
     pub fn solve_static(&mut self) -> Result<()> {
-        let nelt = self.config.elements;
-        self.pos.solve_static(nelt, &self.dens, Field::Position)?;
-        self.rot.solve_static(nelt, &self.dens, Field::Rotation)?;
-        self.recompute_acceleration()
+        crate::model::all_or_nothing(self, "loads", |this| {
+            let nelt = this.config.elements;
+            this.pos.solve_static(nelt, &this.dens, Field::Position)?;
+            this.rot.solve_static(nelt, &this.dens, Field::Rotation)?;
+            this.recompute_acceleration()
+        })
     }
 
     /// Make the acceleration consistent with the current state and loads:
     /// `μ̂ Ã A = S - m̂ Ã V - K X` (free rows; held rows get `A = 0`).
     pub fn recompute_acceleration(&mut self) -> Result<()> {
-        self.pos.recompute_acceleration(&self.dens)?;
-        self.rot.recompute_acceleration(&self.dens)?;
-        self.recompute_active();
-        Ok(())
+        crate::model::all_or_nothing(self, "loads", |this| {
+            this.pos.recompute_acceleration(&this.dens)?;
+            this.rot.recompute_acceleration(&this.dens)?;
+            this.recompute_active();
+            Ok(())
+        })
     }
 
     /// Set the state of `field` by Hermite interpolation: `displacement(s)`
@@ -432,8 +445,8 @@ impl PaperTube {
             .into_iter()
             .enumerate()
             {
-                check_finite("state", dv.as_slice())?;
-                check_finite("state", vv.as_slice())?;
+                crate::limits::check_magnitude("state", dv.as_slice(), crate::limits::STATE)?;
+                crate::limits::check_magnitude("velocity", vv.as_slice(), crate::limits::STATE)?;
                 let row = 3 * j + k;
                 self.write_row(field, Slot::X, row, dv);
                 self.write_row(field, Slot::V, row, vv);
@@ -513,12 +526,13 @@ impl PaperTube {
     }
 
     fn add_load_rows(&mut self, field: Field, s: f64, value: Vector3<f64>) -> Result<()> {
-        check_finite(
+        crate::limits::check_magnitude(
             match field {
                 Field::Position => "force",
                 Field::Rotation => "torque",
             },
             value.as_slice(),
+            crate::limits::LOAD,
         )?;
         let (e, xi) = self.check_s(s)?;
         let phi = basis::values(xi);
@@ -547,12 +561,13 @@ impl PaperTube {
     }
 
     fn set_density(&mut self, field: Field, q: Vector3<f64>) -> Result<()> {
-        check_finite(
+        crate::limits::check_magnitude(
             match field {
                 Field::Position => "force_density",
                 Field::Rotation => "torque_density",
             },
             q.as_slice(),
+            crate::limits::LOAD,
         )?;
         let v = self.to_local(field, q);
         match field {
@@ -578,8 +593,10 @@ impl PaperTube {
 
     /// Gravity `g` \[m/s²\] as the force density `μ̂ π (b² - a²) g`.
     pub fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
+        let q = g * self.config.params.mass_per_length();
         check_finite("gravity", g.as_slice())?;
-        self.set_density(Field::Position, g * self.config.params.mass_per_length())
+        crate::limits::check_magnitude("gravity", q.as_slice(), crate::limits::LOAD)?;
+        self.set_density(Field::Position, q)
     }
 
     fn node_slot(&self, field: Field, slot: Slot, node: usize) -> Result<NodeDofs> {
@@ -696,8 +713,8 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 impl TubeModel for PaperTube {
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.config.elements;
-        dx.check(n, "correction")?;
-        dv.check(n, "correction")?;
+        dx.check_state(n, "correction")?;
+        dv.check_state(n, "correction")?;
         for (slot, d) in [(Slot::X, dx), (Slot::V, dv)] {
             for field in [Field::Position, Field::Rotation] {
                 for (row, r) in d.field(field).iter().enumerate() {
@@ -760,19 +777,21 @@ impl TubeModel for PaperTube {
     }
 
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
-        let n = self.config.elements;
-        x.check(n, "state")?;
-        v.check(n, "velocity")?;
-        for (slot, d) in [(Slot::X, x), (Slot::V, v)] {
-            for field in [Field::Position, Field::Rotation] {
-                for (row, r) in d.field(field).iter().enumerate() {
-                    self.write_row(field, slot, row, Vector3::from(*r));
+        crate::model::all_or_nothing(self, "state", |this| {
+            let n = this.config.elements;
+            x.check_state(n, "state")?;
+            v.check_state(n, "velocity")?;
+            for (slot, d) in [(Slot::X, x), (Slot::V, v)] {
+                for field in [Field::Position, Field::Rotation] {
+                    for (row, r) in d.field(field).iter().enumerate() {
+                        this.write_row(field, slot, row, Vector3::from(*r));
+                    }
                 }
             }
-        }
-        self.steps = 0;
-        self.time = 0.0;
-        PaperTube::recompute_acceleration(self)
+            this.steps = 0;
+            this.time = 0.0;
+            PaperTube::recompute_acceleration(this)
+        })
     }
 
     fn config(&self) -> &TubeConfig {
@@ -839,9 +858,9 @@ impl TubeModel for PaperTube {
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
         self.check_node(node)?;
-        check_finite("prescribed", dofs.value.as_slice())?;
-        check_finite("prescribed", dofs.d1.as_slice())?;
-        check_finite("prescribed", dofs.d2.as_slice())?;
+        for v in [dofs.value, dofs.d1 * self.h, dofs.d2 * (self.h * self.h)] {
+            crate::limits::check_magnitude("prescribed", v.as_slice(), crate::limits::STATE)?;
+        }
         let support = *self
             .support_at(node)
             .filter(|s| s.holds.holds(field))
@@ -937,7 +956,8 @@ impl TubeModel for PaperTube {
         lanes_to_global(&self.frame, &p, &r, out);
     }
 
-    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
+        v.check(self.config.elements, "apply_tangent.v")?;
         if !self.has_layout(out) {
             *out = DofVector::zeros(self.config.elements);
         }
@@ -946,13 +966,16 @@ impl TubeModel for PaperTube {
         self.pos.apply_tangent(&self.consts, &p, &mut op);
         self.rot.apply_tangent(&self.consts, &r, &mut or);
         lanes_to_global(&self.frame, &op, &or, out);
+        Ok(())
     }
 
-    fn solve_tangent(&self, b: &mut DofVector) {
+    fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
+        b.check(self.config.elements, "solve_tangent.b")?;
         let (mut p, mut r) = global_to_lanes(&self.frame, b);
         self.pos.factor.solve(&mut p);
         self.rot.factor.solve(&mut r);
         lanes_to_global(&self.frame, &p, &r, b);
+        Ok(())
     }
 
     fn factorisation_epoch(&self) -> u64 {

@@ -378,7 +378,7 @@ fn solve_tangent_inverts_apply_tangent_on_free_rows() {
         }
     }
     let mut fv = DofVector::zeros(9);
-    tube.apply_tangent(&v, &mut fv);
+    tube.apply_tangent(&v, &mut fv).unwrap();
     // held rows (node 0, PaperClamp: rows 0..3) of v are zero, so F v on the
     // free rows is F_ff v_f; put zeros on the held rows of the right-hand side.
     for field in [Field::Position, Field::Rotation] {
@@ -386,7 +386,7 @@ fn solve_tangent_inverts_apply_tangent_on_free_rows() {
             *row = [0.0; 3];
         }
     }
-    tube.solve_tangent(&mut fv);
+    tube.solve_tangent(&mut fv).unwrap();
     for field in [Field::Position, Field::Rotation] {
         for (a, b) in fv.field(field).iter().zip(v.field(field)) {
             for l in 0..3 {

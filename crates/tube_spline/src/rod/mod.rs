@@ -1102,40 +1102,42 @@ impl RodTube {
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`):
     /// a newly held node holds its current axis rows and section frame.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
-        let cfg = self.config.with_supports(supports.clone())?;
-        let mut held = Vec::with_capacity(supports.len());
-        for s in &supports {
-            let kept = self
-                .supports
-                .iter()
-                .find(|o| o.node == s.node && o.kind == s.kind && o.holds == s.holds);
-            let support = match kept {
-                Some(o) => *o,
-                None => {
-                    let j = s.node;
-                    let row = |k: usize| Vector3::from(self.x[self.lay.axis(j, k)]);
-                    let sj = (j as f64 * self.h).min(self.beam.length);
-                    let [_, n1, n2] = self.director_rows_at(&self.x, j);
-                    RodSupport {
-                        node: j,
-                        kind: s.kind,
-                        holds: s.holds,
-                        target: [row(0), row(1), row(2)],
-                        frame: TubeModel::frame_at(self, sj)?,
-                        director: [n1, n2],
+        crate::model::all_or_nothing(self, "supports", |this| {
+            let cfg = this.config.with_supports(supports.clone())?;
+            let mut held = Vec::with_capacity(supports.len());
+            for s in &supports {
+                let kept = this
+                    .supports
+                    .iter()
+                    .find(|o| o.node == s.node && o.kind == s.kind && o.holds == s.holds);
+                let support = match kept {
+                    Some(o) => *o,
+                    None => {
+                        let j = s.node;
+                        let row = |k: usize| Vector3::from(this.x[this.lay.axis(j, k)]);
+                        let sj = (j as f64 * this.h).min(this.beam.length);
+                        let [_, n1, n2] = this.director_rows_at(&this.x, j);
+                        RodSupport {
+                            node: j,
+                            kind: s.kind,
+                            holds: s.holds,
+                            target: [row(0), row(1), row(2)],
+                            frame: TubeModel::frame_at(this, sj)?,
+                            director: [n1, n2],
+                        }
                     }
-                }
-            };
-            held.push(support);
-        }
-        let twist_held = twist_held_rows(&supports);
-        self.twist.set_held(&twist_held, "G_twist")?;
-        self.supports = held;
-        self.config = cfg;
-        self.beam.supports = supports;
-        self.factor_valid = false;
-        self.epoch += 1;
-        Ok(())
+                };
+                held.push(support);
+            }
+            let twist_held = twist_held_rows(&supports);
+            this.twist.set_held(&twist_held, "G_twist")?;
+            this.supports = held;
+            this.config = cfg;
+            this.beam.supports = supports;
+            this.factor_valid = false;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// Lump a rigid body into node `node`: mass `mass` \[kg\] on the node's
@@ -1287,8 +1289,8 @@ impl TubeModel for RodTube {
 
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.beam.elements;
-        dx.check(n, "correction")?;
-        dv.check(n, "correction")?;
+        dx.check_state(n, "correction")?;
+        dv.check_state(n, "correction")?;
         // Held rows keep their values: note them (flat indices, no allocation).
         let mut held = std::mem::take(&mut self.held_scratch);
         held.clear();
@@ -1372,7 +1374,7 @@ impl TubeModel for RodTube {
     }
 
     fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
-        check_finite("force", f.as_slice())?;
+        crate::limits::check_magnitude("force", f.as_slice(), crate::limits::LOAD)?;
         let (e, xi) = self.config.locate(s)?;
         self.before_load_change();
         let nb = crate::basis::values(xi);
@@ -1386,7 +1388,7 @@ impl TubeModel for RodTube {
     }
 
     fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()> {
-        check_finite("torque", torque.as_slice())?;
+        crate::limits::check_magnitude("torque", torque.as_slice(), crate::limits::LOAD)?;
         let (element, xi) = self.config.locate(s)?;
         self.torques.push(PointTorque {
             element,
@@ -1399,7 +1401,7 @@ impl TubeModel for RodTube {
     }
 
     fn set_force_density(&mut self, q: Vector3<f64>) -> Result<()> {
-        check_finite("force_density", q.as_slice())?;
+        crate::limits::check_magnitude("force_density", q.as_slice(), crate::limits::LOAD)?;
         self.before_load_change();
         let change = self.densities.replace(Field::Position, q);
         for (i, w) in self.dens_scalar.iter().enumerate() {
@@ -1412,7 +1414,7 @@ impl TubeModel for RodTube {
     }
 
     fn set_torque_density(&mut self, q: Vector3<f64>) -> Result<()> {
-        check_finite("torque_density", q.as_slice())?;
+        crate::limits::check_magnitude("torque_density", q.as_slice(), crate::limits::LOAD)?;
         self.densities.replace(Field::Rotation, q);
         self.torque_density = q;
         self.factor_valid = false;
@@ -1534,7 +1536,7 @@ impl TubeModel for RodTube {
                 }
                 // Curvature d × d' and spin d × ḋ, plus the twist's rates.
                 Ok(FieldSample {
-                    value: rel.scaled_axis(),
+                    value: crate::geometry::rotation_vector(&rel),
                     d1: d.cross(&n[1]) / len + d * dphi,
                     velocity: d.cross(&nv[0]) / len + d * phidot,
                 })
@@ -1558,7 +1560,8 @@ impl TubeModel for RodTube {
         self.to_dofs(&self.last_residual, &tw, false, out);
     }
 
-    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) {
+    fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
+        v.check(self.config.elements, "apply_tangent.v")?;
         let (mut rows, tw) = self.rows_of(v);
         let mut y = vec![0.0; rows.len() * 3];
         self.tangent.mul_vec(rows.as_flattened(), &mut y);
@@ -1567,15 +1570,18 @@ impl TubeModel for RodTube {
         self.twist.tangent.mul_lanes(&tw, &mut o);
         *out = DofVector::zeros(self.beam.elements);
         self.to_dofs(&rows, &o, false, out);
+        Ok(())
     }
 
-    fn solve_tangent(&self, b: &mut DofVector) {
+    fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
+        b.check(self.config.elements, "solve_tangent.b")?;
         let (mut rows, mut tw) = self.rows_of(b);
         if self.factor_valid {
             self.solve_work(rows.as_flattened_mut());
         }
         self.twist.factor.solve_lanes(&mut tw);
         self.to_dofs(&rows, &tw, false, b);
+        Ok(())
     }
 
     fn factorisation_epoch(&self) -> u64 {
@@ -1583,31 +1589,37 @@ impl TubeModel for RodTube {
     }
 
     fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
-        newmark.validate()?;
-        self.twist.refactor(newmark, "G_twist")?;
-        self.beam.newmark = newmark;
-        self.config.newmark = newmark;
-        self.factor_valid = false;
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "dt", |this| {
+            newmark.validate()?;
+            this.twist.refactor(newmark, "G_twist")?;
+            this.beam.newmark = newmark;
+            this.config.newmark = newmark;
+            this.factor_valid = false;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     fn reset(&mut self) -> Result<()> {
-        self.reset_state();
-        self.load_prev.copy_from_slice(&self.load);
-        self.load_changed = false;
-        self.twist.recompute_acceleration("M_twist")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            this.reset_state();
+            this.load_prev.copy_from_slice(&this.load);
+            this.load_changed = false;
+            this.twist.recompute_acceleration("M_twist")
+        })
     }
 
     fn solve_static(&mut self) -> Result<()> {
-        self.solve_static_rod()
+        crate::model::all_or_nothing(self, "loads", |this| this.solve_static_rod())
     }
 
     fn recompute_acceleration(&mut self) -> Result<()> {
-        self.load_prev.copy_from_slice(&self.load);
-        self.load_changed = false;
-        self.update_twist_loads();
-        self.twist.recompute_acceleration("M_twist")
+        crate::model::all_or_nothing(self, "loads", |this| {
+            this.load_prev.copy_from_slice(&this.load);
+            this.load_changed = false;
+            this.update_twist_loads();
+            this.twist.recompute_acceleration("M_twist")
+        })
     }
 
     /// The rotation rows are read as small rotations `Θ`: the director
@@ -1615,38 +1627,40 @@ impl TubeModel for RodTube {
     /// The Kirchhoff rod's sections turn with its axis: of the rotation rows
     /// it reads the twist `Θ · t` only.
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
-        x.check(self.beam.elements, "state")?;
-        v.check(self.beam.elements, "velocity")?;
-        let (rows, tw) = self.rows_of(x);
-        let (vrows, vtw) = self.rows_of(v);
-        let per = self.lay.per_node();
-        for j in 0..=self.beam.elements {
-            let r = self.rest_rows(j);
-            for k in 0..per {
-                let i = per * j + k;
-                self.x[i] = (r[k] + Vector3::from(rows[i])).into();
+        crate::model::all_or_nothing(self, "state", |this| {
+            x.check_state(this.beam.elements, "state")?;
+            v.check_state(this.beam.elements, "velocity")?;
+            let (rows, tw) = this.rows_of(x);
+            let (vrows, vtw) = this.rows_of(v);
+            let per = this.lay.per_node();
+            for j in 0..=this.beam.elements {
+                let r = this.rest_rows(j);
+                for k in 0..per {
+                    let i = per * j + k;
+                    this.x[i] = (r[k] + Vector3::from(rows[i])).into();
+                }
             }
-        }
-        self.v.copy_from_slice(&vrows);
-        self.v_mid.copy_from_slice(&vrows);
-        self.twist.x.copy_from_slice(&tw);
-        self.twist.v.copy_from_slice(&vtw);
-        self.refresh_strain();
-        if self.psi.iter().any(|p| !p.is_finite()) {
-            self.reset_state();
-            return Err(TubeError::InvalidParameter {
-                field: "state",
-                value: 0.0,
-                reason: "gives a zero director somewhere",
-            });
-        }
-        let d0 = self.director_rows_at(&self.x, 0)[0].normalize();
-        let turn = crate::geometry::smallest_turn(&(self.rest_frame * Vector3::z()), &d0);
-        self.base = turn * self.rest_frame;
-        self.time = 0.0;
-        self.steps = 0;
-        self.factor_valid = false;
-        self.recompute_acceleration()
+            this.v.copy_from_slice(&vrows);
+            this.v_mid.copy_from_slice(&vrows);
+            this.twist.x.copy_from_slice(&tw);
+            this.twist.v.copy_from_slice(&vtw);
+            this.refresh_strain();
+            if this.psi.iter().any(|p| !p.is_finite()) {
+                this.reset_state();
+                return Err(TubeError::InvalidParameter {
+                    field: "state",
+                    value: 0.0,
+                    reason: "gives a zero director somewhere",
+                });
+            }
+            let d0 = this.director_rows_at(&this.x, 0)[0].normalize();
+            let turn = crate::geometry::smallest_turn(&(this.rest_frame * Vector3::z()), &d0);
+            this.base = turn * this.rest_frame;
+            this.time = 0.0;
+            this.steps = 0;
+            this.factor_valid = false;
+            this.recompute_acceleration()
+        })
     }
 
     /// The force on the held axis row and, from the director's row and the
