@@ -42,10 +42,13 @@ fn apply(tube: &PaperTube, m: Matrix, physical: bool, x: &[f64], y: &mut [f64], 
         row[c] = if inverse { xi / t(i) } else { xi * t(i) };
     }
     if inverse {
-        tube.solve_tangent(&mut v);
+        // The vector has the tube's layout and finite entries by construction.
+        tube.solve_tangent(&mut v)
+            .expect("a finite vector of the tube's layout");
     } else {
         let mut out = DofVector::zeros(tube.config().elements);
-        tube.apply_tangent(&v, &mut out);
+        tube.apply_tangent(&v, &mut out)
+            .expect("a finite vector of the tube's layout");
         v = out;
     }
     for (i, (yi, row)) in y.iter_mut().zip(v.field(field)).enumerate() {
