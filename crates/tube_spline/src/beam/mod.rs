@@ -730,23 +730,24 @@ impl TubeModel for BeamTube {
     }
 
     fn step(&mut self) -> Result<()> {
-        self.pairs.step();
-        self.axial.step();
-        self.torsion.step();
+        // All three systems or none: each is solved first, and its new state
+        // written only when every one of them is finite.
+        let finite =
+            self.pairs.prepare_step() & self.axial.prepare_step() & self.torsion.prepare_step();
+        if !finite {
+            self.pairs.abandon_step();
+            self.axial.abandon_step();
+            self.torsion.abandon_step();
+            return Err(TubeError::Diverged {
+                step: self.steps + 1,
+            });
+        }
+        self.pairs.commit_step();
+        self.axial.commit_step();
+        self.torsion.commit_step();
         self.steps += 1;
         self.time += self.beam.newmark.dt;
-        let last = self.axial.x.len() - 1;
-        if self.axial.x[last][0].is_finite()
-            && self
-                .pairs
-                .x
-                .last()
-                .is_some_and(|r| r.iter().all(|v| v.is_finite()))
-        {
-            Ok(())
-        } else {
-            Err(TubeError::Diverged { step: self.steps })
-        }
+        Ok(())
     }
 
     fn clear_loads(&mut self) {

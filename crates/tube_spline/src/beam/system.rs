@@ -36,6 +36,21 @@ pub(crate) struct LaneSystem<const W: usize> {
     tmp: Vec<[f64; W]>,
     rhs: Vec<[f64; W]>,
     held_u: Vec<[f64; W]>,
+    /// `x`, `v`, `a` before a step in acceleration form (whose predictor
+    /// writes the state before the solve), to put back if it fails; empty
+    /// for the trapezoidal rule, which writes the state only at the end.
+    saved: Vec<[[f64; W]; 3]>,
+    pending: Pending,
+}
+
+/// Where a two-phase step stands (see [`LaneSystem::prepare_step`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pending {
+    None,
+    /// At rest and unloaded: the step's solution is zero.
+    Skip,
+    /// Solved, the increments in `rhs`, the new state finite.
+    Solved,
 }
 
 impl<const W: usize> LaneSystem<W> {
@@ -70,6 +85,8 @@ impl<const W: usize> LaneSystem<W> {
             tmp: vec![[0.0; W]; n],
             rhs: vec![[0.0; W]; n],
             held_u: vec![[0.0; W]; n],
+            saved: Vec::new(),
+            pending: Pending::None,
         };
         s.refactor(newmark, name)?;
         Ok(s)
@@ -121,6 +138,8 @@ impl<const W: usize> LaneSystem<W> {
         let dt = newmark.dt;
         self.mass_dt.assign(&self.mass, dt);
         self.stiffness_dt.assign(&self.stiffness, -0.5 * dt * dt);
+        let saved = if self.trapezoidal() { 0 } else { n };
+        self.saved.resize(saved, [[0.0; W]; 3]);
         Ok(())
     }
 
@@ -145,23 +164,84 @@ impl<const W: usize> LaneSystem<W> {
         }
     }
 
-    /// One step. No allocation. Compiled twice: for the baseline x86-64 and
-    /// with AVX2 (picked at run time). The operations and their order are the
-    /// same (no FMA contraction), so both give the same bits.
-    pub fn step(&mut self) {
+    /// One step, all or nothing: `true` with the new state, or `false`
+    /// with the state as before (the step would have left a non-finite value).
+    pub fn step(&mut self) -> bool {
+        let finite = self.prepare_step();
+        if finite {
+            self.commit_step();
+        } else {
+            self.abandon_step();
+        }
+        finite
+    }
+
+    /// The first half of a step: solve for the increments and tell whether
+    /// the new state would be finite, leaving the state as it was (or, in
+    /// acceleration form, saved). Then [`LaneSystem::commit_step`] or
+    /// [`LaneSystem::abandon_step`]: a model with several systems commits
+    /// only when all of them are finite. No allocation. Compiled twice: for
+    /// the baseline x86-64 and with AVX2 (picked at run time). The
+    /// operations and their order are the same (no FMA contraction), so both
+    /// give the same bits.
+    pub fn prepare_step(&mut self) -> bool {
         if self.at_rest_unloaded() {
             // Zero state, loads and targets: the step's solution is zero
             // exactly (e.g. the twist of a rod nothing twists).
-            self.load_changed = false;
-            return;
+            self.pending = Pending::Skip;
+            return true;
         }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { self.step_avx2() };
+            return unsafe { self.prepare_avx2() };
+        }
+        self.prepare_portable()
+    }
+
+    /// Apply the prepared step's increments.
+    pub fn commit_step(&mut self) {
+        let pending = std::mem::replace(&mut self.pending, Pending::None);
+        self.load_changed = false;
+        if pending != Pending::Solved {
             return;
         }
-        self.step_portable();
+        let Newmark { dt, beta1, beta2 } = self.newmark;
+        let n = self.x.len();
+        if self.trapezoidal() {
+            // The acceleration is output only (the increment form does not
+            // use it): A_{n+1} = 2 (V_{n+1} - V_n)/dt - A_n. One division per step.
+            let two_over_dt = 2.0 / dt;
+            for i in 0..n {
+                for l in 0..W {
+                    let u = self.rhs[i][l];
+                    let v_new = two_over_dt * u - self.v[i][l];
+                    self.a[i][l] = two_over_dt * (v_new - self.v[i][l]) - self.a[i][l];
+                    self.x[i][l] += u;
+                    self.v[i][l] = v_new;
+                }
+            }
+        } else {
+            let (cx, cv) = (0.5 * beta2 * dt * dt, beta1 * dt);
+            for i in 0..n {
+                for l in 0..W {
+                    let u = self.rhs[i][l];
+                    self.a[i][l] = u;
+                    self.x[i][l] += cx * u;
+                    self.v[i][l] += cv * u;
+                }
+            }
+        }
+    }
+
+    /// Drop the prepared step: the state is as before it.
+    pub fn abandon_step(&mut self) {
+        if self.pending == Pending::Solved && !self.trapezoidal() {
+            for (i, [x, v, a]) in self.saved.iter().enumerate() {
+                (self.x[i], self.v[i], self.a[i]) = (*x, *v, *a);
+            }
+        }
+        self.pending = Pending::None;
     }
 
     /// Whether the state, the loads (both ends of the step) and the held
@@ -178,12 +258,12 @@ impl<const W: usize> LaneSystem<W> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn step_avx2(&mut self) {
-        self.step_portable();
+    unsafe fn prepare_avx2(&mut self) -> bool {
+        self.prepare_portable()
     }
 
     #[inline(always)]
-    fn step_portable(&mut self) {
+    fn prepare_portable(&mut self) -> bool {
         let Newmark { dt, beta1, beta2 } = self.newmark;
         let n = self.x.len();
         // Prescribed unknowns of held rows, and F times them (moved to the rhs).
@@ -225,6 +305,7 @@ impl<const W: usize> LaneSystem<W> {
             }
         } else {
             for i in 0..n {
+                self.saved[i] = [self.x[i], self.v[i], self.a[i]];
                 for l in 0..W {
                     self.x[i][l] += dt * self.v[i][l] + pxa * self.a[i][l];
                     self.v[i][l] += pva * self.a[i][l];
@@ -257,30 +338,30 @@ impl<const W: usize> LaneSystem<W> {
             self.rhs[g] = self.held_u[g];
         }
         self.sweeps.solve_lanes(&mut self.rhs);
+        self.pending = Pending::Solved;
+        // Whether every new value is finite, without writing one: a
+        // non-finite one shows in `0 · value`, which is NaN exactly then.
+        let mut probe = 0.0;
         if trap {
-            // The acceleration is output only (the increment form does not
-            // use it): A_{n+1} = 2 (V_{n+1} - V_n)/dt - A_n. One division per step.
             let two_over_dt = 2.0 / dt;
             for i in 0..n {
                 for l in 0..W {
                     let u = self.rhs[i][l];
                     let v_new = two_over_dt * u - self.v[i][l];
-                    self.a[i][l] = two_over_dt * (v_new - self.v[i][l]) - self.a[i][l];
-                    self.x[i][l] += u;
-                    self.v[i][l] = v_new;
+                    let a_new = two_over_dt * (v_new - self.v[i][l]) - self.a[i][l];
+                    probe += 0.0 * (self.x[i][l] + u) + 0.0 * v_new + 0.0 * a_new;
                 }
             }
         } else {
             for i in 0..n {
                 for l in 0..W {
                     let u = self.rhs[i][l];
-                    self.a[i][l] = u;
-                    self.x[i][l] += cx * u;
-                    self.v[i][l] += cv * u;
+                    probe +=
+                        0.0 * u + 0.0 * (self.x[i][l] + cx * u) + 0.0 * (self.v[i][l] + cv * u);
                 }
             }
         }
-        self.load_changed = false;
+        probe == 0.0
     }
 
     /// Static equilibrium `K X = S` (held rows at their targets), `V = 0`.
@@ -460,7 +541,7 @@ mod tests {
     #[test]
     fn a_system_at_rest_and_unloaded_skips_its_step_and_loses_nothing() {
         let mut skipping = chain();
-        skipping.step();
+        assert!(skipping.step());
         assert!(skipping.at_rest_unloaded(), "it stays at rest");
         // Loaded, both the step with the check and the full step move it
         // the same, bit for bit, and every step after.
@@ -470,8 +551,9 @@ mod tests {
             s.load_changed = true;
         }
         for _ in 0..5 {
-            skipping.step();
-            full.step_portable();
+            assert!(skipping.step());
+            assert!(full.prepare_portable());
+            full.commit_step();
         }
         assert!(full.x[3][0] > 0.0);
         assert_eq!(skipping.x, full.x);

@@ -661,3 +661,56 @@ fn the_support_load_is_the_held_rows_of_the_residual() {
         );
     }
 }
+
+#[test]
+fn a_step_that_would_leave_any_system_non_finite_fails_and_changes_nothing() {
+    // An infinite load in the torsion system alone (which the last-row check
+    // of the bending system never saw), in both Newmark forms: the step
+    // fails as diverged and none of the three systems moved.
+    for newmark in [
+        Newmark::average_acceleration(1e-3),
+        Newmark {
+            dt: 1e-3,
+            beta1: 0.6,
+            beta2: 0.7,
+        },
+    ] {
+        let mut beam = cantilever(8);
+        TubeModel::set_newmark(&mut beam, newmark).unwrap();
+        beam.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+        beam.step().unwrap();
+        let bits = |b: &BeamTube| -> Vec<u64> {
+            let mut out: Vec<u64> = Vec::new();
+            out.extend(
+                b.pairs
+                    .x
+                    .iter()
+                    .chain(&b.pairs.v)
+                    .flatten()
+                    .map(|v| v.to_bits()),
+            );
+            out.extend(
+                b.axial
+                    .x
+                    .iter()
+                    .chain(&b.axial.v)
+                    .flatten()
+                    .map(|v| v.to_bits()),
+            );
+            out.extend(
+                b.torsion
+                    .x
+                    .iter()
+                    .chain(&b.torsion.v)
+                    .flatten()
+                    .map(|v| v.to_bits()),
+            );
+            out.push(b.steps);
+            out
+        };
+        let before = bits(&beam);
+        beam.torsion.load[10] = [f64::INFINITY];
+        assert!(matches!(beam.step(), Err(TubeError::Diverged { .. })));
+        assert_eq!(bits(&beam), before, "{newmark:?}");
+    }
+}

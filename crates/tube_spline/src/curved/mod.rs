@@ -495,21 +495,14 @@ impl TubeModel for CurvedTube {
     }
 
     fn step(&mut self) -> Result<()> {
-        self.system.step();
+        if !self.system.step() {
+            return Err(TubeError::Diverged {
+                step: self.steps + 1,
+            });
+        }
         self.steps += 1;
         self.time += self.config.newmark.dt;
-        if self
-            .system
-            .x
-            .iter()
-            .rev()
-            .take(NODE_ROWS)
-            .all(|r| r[0].is_finite())
-        {
-            Ok(())
-        } else {
-            Err(TubeError::Diverged { step: self.steps })
-        }
+        Ok(())
     }
 
     fn clear_loads(&mut self) {

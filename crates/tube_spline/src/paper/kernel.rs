@@ -61,10 +61,25 @@ impl Kernel {
     }
 }
 
-/// Step `blk` by one `dt` with `kernel`, which must be available (checked
-/// when it was chosen). `dens` is the assembled `∫φ` of a unit density.
-pub(crate) fn step_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
-    sweep_block(blk, k, dens, kernel);
+/// Solve `blk`'s step of one `dt` with `kernel`, which must be available
+/// (checked when it was chosen), into its `next` arrays, leaving the state
+/// as it was; `dens` is the assembled `∫φ` of a unit density. Returns
+/// whether the new state is finite, all of it: then [`commit_block`] makes
+/// it the state (a swap), else it is dropped and the step changed nothing.
+pub(crate) fn prepare_block(
+    blk: &mut Block<4>,
+    k: &StepConstants,
+    dens: &[f64],
+    kernel: Kernel,
+) -> bool {
+    sweep_block(blk, k, dens, kernel)
+}
+
+/// Make the prepared step's state the block's state.
+pub(crate) fn commit_block(blk: &mut Block<4>, k: &StepConstants) {
+    std::mem::swap(&mut blk.x, &mut blk.next.x);
+    std::mem::swap(&mut blk.v, &mut blk.next.v);
+    std::mem::swap(&mut blk.a, &mut blk.next.a);
     blk.load_changed = false;
     if k.trapezoidal {
         // The increment form used `a` as scratch.
@@ -72,17 +87,17 @@ pub(crate) fn step_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], ke
     }
 }
 
-fn sweep_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
+fn sweep_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         use super::lanes::x86::F64x4;
         #[target_feature(enable = "avx2,fma")]
-        fn avx2_fma(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) {
-            dispatch::<4, F64x4>(blk, k, dens);
+        fn avx2_fma(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) -> bool {
+            dispatch::<4, F64x4>(blk, k, dens)
         }
         #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        fn avx512vl(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) {
-            dispatch::<4, F64x4>(blk, k, dens);
+        fn avx512vl(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) -> bool {
+            dispatch::<4, F64x4>(blk, k, dens)
         }
         match kernel {
             // SAFETY: a kernel is only ever chosen after `is_available()`.
@@ -92,7 +107,7 @@ fn sweep_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kern
         }
     }
     let _ = kernel;
-    dispatch::<4, Portable<4>>(blk, k, dens);
+    dispatch::<4, Portable<4>>(blk, k, dens)
 }
 
 /// Where the factor entries of a row come from: one scalar factorisation
@@ -151,8 +166,12 @@ impl<const W: usize, L: Lane<W>> FactorRows<W, L> for LaneRows<'_, W> {
     }
 }
 
-/// The parts of a block one sweep reads and writes.
+/// The parts of a block one sweep reads and writes: the state before the
+/// step (`x0`, `v0`, `a0`) is read only, the new one written to `x`, `v`, `a`.
 struct Parts<'a, const W: usize> {
+    x0: &'a [[f64; W]],
+    v0: &'a [[f64; W]],
+    a0: &'a [[f64; W]],
     x: &'a mut [[f64; W]],
     v: &'a mut [[f64; W]],
     a: &'a mut [[f64; W]],
@@ -174,12 +193,17 @@ struct Parts<'a, const W: usize> {
 }
 
 #[inline(always)]
-fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, dens: &[f64]) {
+fn dispatch<const W: usize, L: Lane<W>>(
+    blk: &mut Block<W>,
+    k: &StepConstants,
+    dens: &[f64],
+) -> bool {
     let n = blk.x.len();
     let Block {
         x,
         v,
         a,
+        next,
         load,
         load_prev,
         density,
@@ -210,9 +234,12 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
         (1.0, 0.0, *density, *scale_v, *scale_x)
     };
     let parts = Parts {
-        x: &mut x[..n],
-        v: &mut v[..n],
-        a: &mut a[..n],
+        x0: &x[..n],
+        v0: &v[..n],
+        a0: &a[..n],
+        x: &mut next.x[..n],
+        v: &mut next.v[..n],
+        a: &mut next.a[..n],
         load: &load[..n],
         load_prev: &load_prev[..n],
         w_load,
@@ -232,21 +259,21 @@ fn dispatch<const W: usize, L: Lane<W>>(blk: &mut Block<W>, k: &StepConstants, d
                 l5: &f.sub_diagonals()[..5 * n],
                 dinv: &f.inverse_pivots()[..n],
             };
-            run::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n])
         }
         LaneFactor::Paired { l5, dinv } => {
             let rows = PairedRows {
                 l5: &l5[..5 * n],
                 dinv: &dinv[..n],
             };
-            run::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n])
         }
         LaneFactor::PerLane { l5, dinv } => {
             let rows = LaneRows {
                 l5: &l5[..5 * n],
                 dinv: &dinv[..n],
             };
-            run::<W, L, _>(parts, &rows, k, &dens[..n]);
+            run::<W, L, _>(parts, &rows, k, &dens[..n])
         }
     }
 }
@@ -258,11 +285,11 @@ fn run<const W: usize, L: Lane<W>, F: FactorRows<W, L>>(
     f: &F,
     k: &StepConstants,
     dens: &[f64],
-) {
+) -> bool {
     if k.trapezoidal {
-        sweep::<W, L, F, false>(p, f, k, dens);
+        sweep::<W, L, F, false>(p, f, k, dens)
     } else {
-        sweep::<W, L, F, true>(p, f, k, dens);
+        sweep::<W, L, F, true>(p, f, k, dens)
     }
 }
 
@@ -272,8 +299,11 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
     f: &F,
     k: &StepConstants,
     dens: &[f64],
-) {
+) -> bool {
     let Parts {
+        x0,
+        v0,
+        a0,
         x,
         v,
         a,
@@ -297,7 +327,7 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
     for h in held.iter_mut() {
         let g = h.row;
         for l in 0..W {
-            let reach = x[g][l] + k.held_xv * v[g][l] + k.held_xa * a[g][l];
+            let reach = x0[g][l] + k.held_xv * v0[g][l] + k.held_xa * a0[g][l];
             h.accel[l] = (h.target[l] - reach) * k.held_scale;
         }
     }
@@ -313,12 +343,15 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
 
     let mut y = [L::zero(); 5];
     if PREDICT {
-        predict(&c, x, v, a, 0);
+        predict(&c, (x0, v0, a0), x, v, 0);
     }
     for j in 0..nodes {
         if PREDICT && j + 1 < nodes {
-            predict(&c, x, v, a, j + 1);
+            predict(&c, (x0, v0, a0), x, v, j + 1);
         }
+        // The stencil windows read the predicted state (acceleration form)
+        // or the state before the step (increment form).
+        let (xs, vs): (&[[f64; W]], &[[f64; W]]) = if PREDICT { (&*x, &*v) } else { (x0, v0) };
         // Right-hand side of node j's rows into `a` (node j's old `a` is dead:
         // its predictor ran one iteration ago).
         let rhs = Rhs {
@@ -332,14 +365,14 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
             dens,
         };
         if j == 0 {
-            rhs.rows::<6>(&mst.first, &sst.first, &x[0..6], &v[0..6], a, 0);
+            rhs.rows::<6>(&mst.first, &sst.first, &xs[0..6], &vs[0..6], a, 0);
         } else if j == nodes - 1 {
             let lo = 3 * (j - 1);
             rhs.rows::<6>(
                 &mst.last,
                 &sst.last,
-                &x[lo..lo + 6],
-                &v[lo..lo + 6],
+                &xs[lo..lo + 6],
+                &vs[lo..lo + 6],
                 a,
                 3 * j,
             );
@@ -348,8 +381,8 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
             rhs.rows::<9>(
                 &mst.interior,
                 &sst.interior,
-                &x[lo..lo + 9],
-                &v[lo..lo + 9],
+                &xs[lo..lo + 9],
+                &vs[lo..lo + 9],
                 a,
                 3 * j,
             );
@@ -368,7 +401,7 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
                 for &(row, m) in lumped.iter() {
                     if rows.contains(&row) {
                         for l in 0..W {
-                            a[row][l] += k.dt * m[l] * v[row][l];
+                            a[row][l] += k.dt * m[l] * v0[row][l];
                         }
                     }
                 }
@@ -403,6 +436,10 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
         L::splat(k.corr_vu),
     );
     let mut z = [L::zero(); 5];
+    // Finiteness of the new state, free of branches: `0 · value` is NaN
+    // exactly where a value is not finite, and NaN sticks in the sum.
+    let zero = L::zero();
+    let mut probe = L::zero();
     for i in (0..n).rev() {
         let mut acc = L::mul(L::load(&a[i]), f.dinv(i));
         if i + 5 < n {
@@ -418,9 +455,20 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
         }
         acc.store(&mut a[i]);
         z = [acc, z[0], z[1], z[2], z[3]];
-        L::madd(corr_xu, acc, L::load(&x[i])).store(&mut x[i]);
-        L::madd(corr_vu, acc, L::mul(corr_vv, L::load(&v[i]))).store(&mut v[i]);
+        let (xi, vi) = if PREDICT {
+            (L::load(&x[i]), L::load(&v[i]))
+        } else {
+            (L::load(&x0[i]), L::load(&v0[i]))
+        };
+        let x_new = L::madd(corr_xu, acc, xi);
+        let v_new = L::madd(corr_vu, acc, L::mul(corr_vv, vi));
+        x_new.store(&mut x[i]);
+        v_new.store(&mut v[i]);
+        probe = L::madd(L::madd(x_new, zero, v_new), zero, probe);
     }
+    let mut lanes = [0.0; W];
+    probe.store(&mut lanes);
+    lanes == [0.0; W]
 }
 
 /// Predictor constants as registers.
@@ -430,17 +478,17 @@ struct Coeffs<const W: usize, L: Lane<W>> {
     pred_va: L,
 }
 
-/// Predictor of one node's rows, in place.
+/// Predictor of one node's rows, from the state before the step into `x`, `v`.
 #[inline(always)]
 fn predict<const W: usize, L: Lane<W>>(
     c: &Coeffs<W, L>,
+    (x0, v0, a0): (&[[f64; W]], &[[f64; W]], &[[f64; W]]),
     x: &mut [[f64; W]],
     v: &mut [[f64; W]],
-    a: &[[f64; W]],
     node: usize,
 ) {
     for r in 3 * node..3 * node + 3 {
-        let (xr, vr, ar) = (L::load(&x[r]), L::load(&v[r]), L::load(&a[r]));
+        let (xr, vr, ar) = (L::load(&x0[r]), L::load(&v0[r]), L::load(&a0[r]));
         L::madd(c.pred_xa, ar, L::madd(c.pred_xv, vr, xr)).store(&mut x[r]);
         L::madd(c.pred_va, ar, vr).store(&mut v[r]);
     }

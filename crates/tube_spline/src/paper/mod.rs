@@ -807,28 +807,28 @@ impl TubeModel for PaperTube {
     }
 
     fn step(&mut self) -> Result<()> {
-        let mut stepped = 0;
-        if self.pos.active {
-            kernel::step_block(&mut self.pos, &self.consts, &self.dens, self.kernel);
-            stepped += 1;
+        // Both blocks or neither: each is solved into its `next` arrays,
+        // which become the state only when both are finite.
+        let (pos, rot) = (self.pos.active, self.rot.active);
+        let finite = (!pos
+            || kernel::prepare_block(&mut self.pos, &self.consts, &self.dens, self.kernel))
+            && (!rot
+                || kernel::prepare_block(&mut self.rot, &self.consts, &self.dens, self.kernel));
+        if !finite {
+            return Err(TubeError::Diverged {
+                step: self.steps + 1,
+            });
         }
-        if self.rot.active {
-            kernel::step_block(&mut self.rot, &self.consts, &self.dens, self.kernel);
-            stepped += 1;
+        if pos {
+            kernel::commit_block(&mut self.pos, &self.consts);
         }
-        self.stepped_last = stepped;
+        if rot {
+            kernel::commit_block(&mut self.rot, &self.consts);
+        }
+        self.stepped_last = usize::from(pos) + usize::from(rot);
         self.steps += 1;
         self.time += self.consts.dt;
-        // The tip row sees every disturbance within a step or two: a cheap
-        // divergence check that never scans the whole state.
-        let last = self.pos.x.len() - 1;
-        let finite = self.pos.x[last].iter().all(|v| v.is_finite())
-            && self.rot.x[last].iter().all(|v| v.is_finite());
-        if finite {
-            Ok(())
-        } else {
-            Err(TubeError::Diverged { step: self.steps })
-        }
+        Ok(())
     }
 
     fn clear_loads(&mut self) {

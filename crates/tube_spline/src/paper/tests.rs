@@ -943,3 +943,65 @@ fn lumped_inertia_is_rejected_when_bad_and_survives_new_supports() {
         "{e_with} {e_without}"
     );
 }
+
+/// Every state row and velocity as bits (for all-or-nothing checks).
+fn state_bits(t: &PaperTube) -> Vec<u64> {
+    [&t.pos, &t.rot]
+        .iter()
+        .flat_map(|b| [&b.x, &b.v])
+        .flat_map(|rows| rows.iter().flatten().map(|v| v.to_bits()))
+        .chain([t.time.to_bits(), t.steps])
+        .collect()
+}
+
+#[test]
+fn a_step_that_would_leave_any_row_non_finite_fails_and_changes_nothing() {
+    // An infinite load in one middle row of either block (the public
+    // setters refuse one; a corrupted row stands for any overflow), in both
+    // Newmark forms: the step fails as diverged and the state is bit for
+    // bit the state before it; a good step after that goes on as a twin's.
+    for newmark in [
+        Newmark::average_acceleration(0.005),
+        Newmark {
+            dt: 0.005,
+            beta1: 0.6,
+            beta2: 0.7,
+        },
+    ] {
+        for rotation in [false, true] {
+            let mut cfg = TubeConfig::paper_benchmark(16);
+            cfg.newmark = newmark;
+            let mut tube = PaperTube::new(cfg).unwrap();
+            tube.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+            for _ in 0..3 {
+                tube.step().unwrap();
+            }
+            let twin = tube.clone();
+            let before = state_bits(&tube);
+            let block = if rotation {
+                &mut tube.rot
+            } else {
+                &mut tube.pos
+            };
+            let saved = block.load[20];
+            block.load[20] = [f64::INFINITY, 0.0, 0.0, 0.0];
+            block.active = true;
+            assert!(matches!(tube.step(), Err(TubeError::Diverged { step: 4 })));
+            assert_eq!(
+                state_bits(&tube),
+                before,
+                "{newmark:?}, rotation {rotation}"
+            );
+            let block = if rotation {
+                &mut tube.rot
+            } else {
+                &mut tube.pos
+            };
+            block.load[20] = saved;
+            let mut twin = twin;
+            tube.step().unwrap();
+            twin.step().unwrap();
+            assert_eq!(state_bits(&tube), state_bits(&twin));
+        }
+    }
+}

@@ -684,14 +684,10 @@ impl RodTube {
             self.transport_base();
             self.update_twist_loads();
             self.update_twist_targets();
-            self.twist.step();
             // The frames and the twist from a finite axis are finite, unless
             // a frame went wrong (as nalgebra's `rotation_between` once made
             // them): a step that would publish a NaN frame fails as diverged.
-            let finite = self.base.matrix().iter().all(|v| v.is_finite())
-                && [&self.twist.x, &self.twist.v, &self.twist.a]
-                    .iter()
-                    .all(|rows| rows.iter().all(|r| r[0].is_finite()));
+            let finite = self.twist.step() && self.base.matrix().iter().all(|v| v.is_finite());
             if finite {
                 Ok(())
             } else {
