@@ -504,3 +504,39 @@ fn huge_prescriptions_are_refused_or_stay_finite() {
         let _ = Rotation3::<f64>::identity();
     }
 }
+
+// Class 6: a rod's frame queries read per-node frames cached after each
+// change; queried every step or only at the end, the frames are the same
+// bits (a stale cache would show here), and the node frames agree with
+// the frames at the nodes' arc lengths.
+#[test]
+fn rod_frames_are_the_same_queried_every_step_or_once() {
+    for model in ["Rod", "KirchhoffRod", "Cable"] {
+        let mut scene = Scene::new(model);
+        scene.elements = 6;
+        let mut watched = scene.build().unwrap();
+        let mut quiet = scene.build().unwrap();
+        let n = watched.config().elements;
+        let mut frames = vec![tube_spline::FrameSample::default(); n + 1];
+        for step in 0..12 {
+            watched.node_frames(&mut frames).unwrap();
+            let _ = watched.frame_at(0.37).unwrap();
+            watched.step().unwrap();
+            quiet.step().unwrap();
+            if step == 5 {
+                // A failed call in between: its clone and restore.
+                assert!(watched.set_newmark(Newmark::average_acceleration(1e200)).is_err());
+                let _ = watched.frame_at(0.8).unwrap();
+            }
+        }
+        for s in [0.0, 0.1, 0.37, 0.5, 0.99, 1.0] {
+            let (a, b) = (watched.frame_at(s).unwrap(), quiet.frame_at(s).unwrap());
+            assert_eq!(a, b, "{model}: s = {s}");
+        }
+        watched.node_frames(&mut frames).unwrap();
+        for (j, f) in frames.iter().enumerate() {
+            let at = quiet.frame_at(f.s).unwrap();
+            assert!((f.frame.matrix() - at.matrix()).abs().max() < 1e-12, "{model}: node {j}");
+        }
+    }
+}

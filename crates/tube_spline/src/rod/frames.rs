@@ -5,6 +5,35 @@
 use super::RodTube;
 use crate::FrameSample;
 use nalgebra::{Matrix3, Rotation3, Vector3};
+use std::sync::Mutex;
+
+/// The transported normal at each node, computed in one pass on the first
+/// query after the state changed, so a query at any `s` carries the frame
+/// from the node before it (at most one element), not from `s = 0`: a
+/// node's query is O(1), all of them O(N). A mutex, because queries take
+/// `&self` and a model is `Sync`; every call that can move the axis or the
+/// base frame marks it stale ([`NodeNormals::invalidate`]). A copy starts stale.
+#[derive(Default)]
+pub(super) struct NodeNormals(Mutex<(bool, Vec<Vector3<f64>>)>);
+
+impl Clone for NodeNormals {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for NodeNormals {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("NodeNormals")
+    }
+}
+
+impl NodeNormals {
+    /// The state changed: recompute on the next query.
+    pub(super) fn invalidate(&mut self) {
+        self.0.get_mut().unwrap_or_else(|e| e.into_inner()).0 = false;
+    }
+}
 
 /// Transport steps per element (each the smallest rotation between
 /// successive directors: parallel transport along the sphere's geodesic,
@@ -43,17 +72,47 @@ impl RodTube {
         (p, n.normalize())
     }
 
-    /// Point, unit director and transported normal at `s` (allocation-free).
+    /// Point, unit director and transported normal at `s`: carried from the
+    /// node at or before `s` (allocation-free after the first query).
     pub(super) fn bishop_at(&self, s: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let (mut p, mut d) = self.point_director(0.0);
-        let mut r = self.base * Vector3::x();
-        let steps = ((s / self.h) * STEPS_PER_ELEMENT as f64).ceil().max(1.0) as usize;
+        let s = s.clamp(0.0, self.beam.length);
+        let j = ((s / self.h) as usize).min(self.beam.elements);
+        let s0 = j as f64 * self.h;
+        let mut r = {
+            let mut cache = self.normals.0.lock().unwrap_or_else(|e| e.into_inner());
+            let (valid, normals) = &mut *cache;
+            if !*valid {
+                self.transport_to_nodes(normals);
+                *valid = true;
+            }
+            normals[j]
+        };
+        let (mut p, mut d) = self.point_director(s0);
+        let steps = (((s - s0) / self.h) * STEPS_PER_ELEMENT as f64).ceil() as usize;
         for i in 1..=steps {
-            let (p1, d1) = self.point_director(s * i as f64 / steps as f64);
+            let (p1, d1) = self.point_director(s0 + (s - s0) * i as f64 / steps as f64);
             r = carry(r, d, d1);
             (p, d) = (p1, d1);
         }
         (p, d, r)
+    }
+
+    /// The transported normal at every node, one pass from the base frame.
+    fn transport_to_nodes(&self, out: &mut Vec<Vector3<f64>>) {
+        let nodes = self.beam.elements + 1;
+        out.resize(nodes, Vector3::zeros());
+        let (_, mut d) = self.point_director(0.0);
+        let mut r = self.base * Vector3::x();
+        out[0] = r;
+        for (j, slot) in out.iter_mut().enumerate().skip(1) {
+            for k in 1..=STEPS_PER_ELEMENT {
+                let s = (j - 1) as f64 * self.h + self.h * k as f64 / STEPS_PER_ELEMENT as f64;
+                let (_, d1) = self.point_director(s);
+                r = carry(r, d, d1);
+                d = d1;
+            }
+            *slot = r;
+        }
     }
 
     /// The section's frame at `s`: Bishop frame turned by `φ(s)`.

@@ -491,6 +491,8 @@ pub struct RodTube {
     x_start: Vec<[f64; 3]>,
     /// `x`, `v` before the step (restored if it fails).
     x_saved: Vec<[f64; 3]>,
+    /// The frames' transported normals at the nodes (see [`frames::NodeNormals`]).
+    normals: frames::NodeNormals,
     v_saved: Vec<[f64; 3]>,
     /// Mean velocity over the last (sub-)step, `(x₁ - x₀)/dt`: the
     /// predictor, and the velocity reported for the director.
@@ -782,6 +784,7 @@ impl RodTube {
             support_scratch: Vec::new(),
             x_start: vec![[0.0; 3]; rows],
             x_saved: vec![[0.0; 3]; rows],
+            normals: frames::NodeNormals::default(),
             v_saved: vec![[0.0; 3]; rows],
             v_mid: vec![[0.0; 3]; rows],
             v_mid_saved: vec![[0.0; 3]; rows],
@@ -870,6 +873,7 @@ impl RodTube {
     /// Change the Newton settings (the next step refactors). A change of
     /// [`RodOptions::bending`] changes the energy (the state is kept).
     pub fn set_options(&mut self, options: RodOptions) -> Result<()> {
+        self.normals.invalidate();
         options.validate()?;
         options.fits(self.lay)?;
         let changed = options.bending != self.options.bending;
@@ -1102,6 +1106,7 @@ impl RodTube {
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`):
     /// a newly held node holds its current axis rows and section frame.
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        self.normals.invalidate();
         crate::model::all_or_nothing(self, "supports", |this| {
             let cfg = this.config.with_supports(supports.clone())?;
             let mut held = Vec::with_capacity(supports.len());
@@ -1152,6 +1157,7 @@ impl RodTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
+        self.normals.invalidate();
         self.config.check_node(node)?;
         let rows = |k: usize| (0..3).map(move |c| 3 * k + c);
         // The Kirchhoff rod turns its node by `h p'` (`n = p'`): `½ I |ṅ|²`
@@ -1288,6 +1294,7 @@ impl TubeModel for RodTube {
     }
 
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
+        self.normals.invalidate();
         let n = self.beam.elements;
         dx.check_state(n, "correction")?;
         dv.check_state(n, "correction")?;
@@ -1334,6 +1341,7 @@ impl TubeModel for RodTube {
     }
 
     fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
+        self.normals.invalidate();
         RodTube::set_supports(self, supports)
     }
 
@@ -1344,6 +1352,7 @@ impl TubeModel for RodTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
+        self.normals.invalidate();
         RodTube::add_node_inertia(self, node, mass, transverse, axial)
     }
 
@@ -1360,7 +1369,11 @@ impl TubeModel for RodTube {
     }
 
     fn step(&mut self) -> Result<()> {
-        self.step_dynamic()
+        self.normals.invalidate();
+        let stepped = self.step_dynamic();
+        // Queries inside the step saw its trial states.
+        self.normals.invalidate();
+        stepped
     }
 
     fn clear_loads(&mut self) {
@@ -1422,6 +1435,7 @@ impl TubeModel for RodTube {
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
+        self.normals.invalidate();
         self.config.check_prescription(node, field, &dofs)?;
         let rest = self.rest_rows(node);
         let h = self.h;
@@ -1589,6 +1603,7 @@ impl TubeModel for RodTube {
     }
 
     fn set_newmark(&mut self, newmark: Newmark) -> Result<()> {
+        self.normals.invalidate();
         crate::model::all_or_nothing(self, "dt", |this| {
             newmark.validate()?;
             this.twist.refactor(newmark, "G_twist")?;
@@ -1601,6 +1616,7 @@ impl TubeModel for RodTube {
     }
 
     fn reset(&mut self) -> Result<()> {
+        self.normals.invalidate();
         crate::model::all_or_nothing(self, "loads", |this| {
             this.reset_state();
             this.load_prev.copy_from_slice(&this.load);
@@ -1610,10 +1626,15 @@ impl TubeModel for RodTube {
     }
 
     fn solve_static(&mut self) -> Result<()> {
-        crate::model::all_or_nothing(self, "loads", |this| this.solve_static_rod())
+        self.normals.invalidate();
+        let solved = crate::model::all_or_nothing(self, "loads", |this| this.solve_static_rod());
+        // Queries inside the solve saw its trial states.
+        self.normals.invalidate();
+        solved
     }
 
     fn recompute_acceleration(&mut self) -> Result<()> {
+        self.normals.invalidate();
         crate::model::all_or_nothing(self, "loads", |this| {
             this.load_prev.copy_from_slice(&this.load);
             this.load_changed = false;
@@ -1627,6 +1648,7 @@ impl TubeModel for RodTube {
     /// The Kirchhoff rod's sections turn with its axis: of the rotation rows
     /// it reads the twist `Θ · t` only.
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
+        self.normals.invalidate();
         crate::model::all_or_nothing(self, "state", |this| {
             x.check_state(this.beam.elements, "state")?;
             v.check_state(this.beam.elements, "velocity")?;
