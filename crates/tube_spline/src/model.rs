@@ -19,6 +19,10 @@ use crate::geometry::{FrameSample, RestShape, rodrigues};
 use crate::params::{MAX_ELEMENTS, Newmark, Support, TubeParams};
 use nalgebra::{Rotation3, Vector3};
 
+/// How far beyond `[0, L]` an arc length may lie and still mean an end
+/// (relative to `L`): rounding, not a position off the tube.
+pub const ARC_LENGTH_ROUNDING: f64 = 1e-12;
+
 /// Everything that defines a tube before it moves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TubeConfig {
@@ -84,15 +88,19 @@ impl TubeConfig {
         Ok(())
     }
 
-    /// Element index and local coordinate `ξ ∈ [0, 1]` of arc length `s` \[m\].
+    /// Element index and local coordinate `ξ ∈ [0, 1]` of arc length `s`
+    /// \[m\], in `[0, L]` or within rounding of it ([`ARC_LENGTH_ROUNDING`]
+    /// `× L`: an `s` computed as `L i / n`, or from f32, lands a few ulps out).
     pub fn locate(&self, s: f64) -> Result<(usize, f64)> {
         let l = self.params.length;
         if !s.is_finite() {
             return Err(TubeError::NonFinite { field: "s" });
         }
-        if !(0.0..=l).contains(&s) {
+        let slack = ARC_LENGTH_ROUNDING * l;
+        if !(-slack..=l + slack).contains(&s) {
             return Err(TubeError::ArcLengthOutOfRange { s, length: l });
         }
+        let s = s.clamp(0.0, l);
         let h = self.element_length();
         let e = ((s / h) as usize).min(self.elements - 1);
         Ok((e, ((s - e as f64 * h) / h).clamp(0.0, 1.0)))

@@ -525,7 +525,11 @@ fn rod_frames_are_the_same_queried_every_step_or_once() {
             quiet.step().unwrap();
             if step == 5 {
                 // A failed call in between: its clone and restore.
-                assert!(watched.set_newmark(Newmark::average_acceleration(1e200)).is_err());
+                assert!(
+                    watched
+                        .set_newmark(Newmark::average_acceleration(1e200))
+                        .is_err()
+                );
                 let _ = watched.frame_at(0.8).unwrap();
             }
         }
@@ -536,7 +540,39 @@ fn rod_frames_are_the_same_queried_every_step_or_once() {
         watched.node_frames(&mut frames).unwrap();
         for (j, f) in frames.iter().enumerate() {
             let at = quiet.frame_at(f.s).unwrap();
-            assert!((f.frame.matrix() - at.matrix()).abs().max() < 1e-12, "{model}: node {j}");
+            assert!(
+                (f.frame.matrix() - at.matrix()).abs().max() < 1e-12,
+                "{model}: node {j}"
+            );
         }
+    }
+}
+
+// Class 9: values within rounding of a bound are accepted: an arc length a
+// few ulps past L (a section at L i / n), a contact normal from f32.
+#[test]
+fn values_within_rounding_of_their_bounds_are_accepted() {
+    use tube_spline::contact::{Contact, ContactSolver, ContactTube};
+    for model in MODELS {
+        let mut m = Scene::new(model).build().unwrap();
+        let l = m.config().params.length;
+        let past = l * (1.0 + 2e-16) + 2e-16;
+        assert!(past > l);
+        m.add_point_force(past, Vector3::new(0.0, 1.0, 0.0))
+            .unwrap();
+        assert!(m.position_at(past).is_ok());
+        assert!(
+            m.add_point_force(l * (1.0 + 1e-9), Vector3::zeros())
+                .is_err()
+        );
+        m.step().unwrap();
+        let contact = Contact::new(past, Vector3::new(0.0, 0.9999986, 0.0), 1e-4);
+        let mut solver = ContactSolver::default();
+        let mut tubes = [ContactTube::new(&mut *m)];
+        solver
+            .resolve_many(&mut tubes, &mut [], &[contact])
+            .unwrap_or_else(|e| panic!("{model}: {e}"));
+        let far = Contact::new(0.5, Vector3::new(0.0, 0.275, 0.0), 1e-4);
+        assert!(solver.resolve_many(&mut tubes, &mut [], &[far]).is_err());
     }
 }

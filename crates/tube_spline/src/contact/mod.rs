@@ -455,6 +455,9 @@ fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
     }
 }
 
+/// How far a contact normal's norm may be from 1 (it is normalised).
+const NORMAL_TOLERANCE: f64 = 1e-3;
+
 /// Check one contact against the tubes and bodies it names.
 fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Result<()> {
     check_finite("contact", &[c.s, c.depth, c.friction, c.restitution])?;
@@ -468,8 +471,14 @@ fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Resul
         ));
     };
     own.model.config().locate(c.s)?;
-    if (c.normal.norm() - 1.0).abs() > 1e-6 {
-        return Err(invalid("contact", c.normal.norm(), "needs a unit normal"));
+    // A normal computed in f32 (a collision engine's) is unit to about
+    // 1e-6; it is used normalised. Far from unit it is a wrong normal.
+    if (c.normal.norm() - 1.0).abs() > NORMAL_TOLERANCE {
+        return Err(invalid(
+            "contact",
+            c.normal.norm(),
+            "needs a unit normal (norm within 1e-3 of 1)",
+        ));
     }
     if c.friction < 0.0 {
         return Err(invalid(
@@ -744,15 +753,16 @@ impl ContactSolver {
         self.rows.clear();
         for &i in island {
             let c = &contacts[i];
+            let unit = c.normal.normalize();
             let normal = self.rows.len();
             self.rows.push(Row {
                 contact: i,
-                dir: c.normal,
+                dir: unit,
                 is_normal: true,
                 normal,
             });
             if c.friction > 0.0 {
-                for t in tangents(c.normal) {
+                for t in tangents(unit) {
                     self.rows.push(Row {
                         contact: i,
                         dir: t,
@@ -802,8 +812,8 @@ impl ContactSolver {
                 // twist) in the models whose corrections turn it.
                 let c = &contacts[row.contact];
                 let arm = match (side, c.other) {
-                    (1, Obstacle::Tube { radius, .. }) => c.normal * radius,
-                    _ => -c.normal * model.config().params.outer_radius,
+                    (1, Obstacle::Tube { radius, .. }) => c.normal.normalize() * radius,
+                    _ => -c.normal.normalize() * model.config().params.outer_radius,
                 };
                 let turn = if row.is_normal || !model.corrects_rotation() {
                     Vector3::zeros()

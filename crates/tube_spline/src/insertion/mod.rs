@@ -98,6 +98,7 @@ impl Insertion {
             caught: vec![None; elements + 1],
         };
         feed.check(inserted, twist)?;
+        let inserted = inserted.min(length);
         let (shift, turn) = (-(length - inserted) * tangent, twist * tangent);
         let mut x = DofVector::zeros(elements);
         for j in 0..=elements {
@@ -135,6 +136,8 @@ impl Insertion {
     /// element length per step (the model takes it as prescribed motion).
     pub fn set(&mut self, model: &mut dyn TubeModel, inserted: f64, twist: f64) -> Result<()> {
         self.check(inserted, twist)?;
+        // Within rounding of L means all of it.
+        let inserted = inserted.min(self.length);
         let outside = self.outside_for(inserted);
         if outside != self.outside {
             // Pulling back: catch the nodes that go out where they are.
@@ -168,7 +171,8 @@ impl Insertion {
 
     fn check(&self, inserted: f64, twist: f64) -> Result<()> {
         crate::error::check_finite("twist", &[twist])?;
-        if !(inserted > 0.0 && inserted <= self.length) {
+        let slack = crate::model::ARC_LENGTH_ROUNDING * self.length;
+        if !(inserted > 0.0 && inserted <= self.length + slack) {
             return Err(TubeError::InvalidParameter {
                 field: "inserted",
                 value: inserted,

@@ -470,14 +470,7 @@ impl PaperTube {
     }
 
     fn check_s(&self, s: f64) -> Result<(usize, f64)> {
-        let l = self.config.params.length;
-        if !s.is_finite() {
-            return Err(TubeError::NonFinite { field: "s" });
-        }
-        if !(0.0..=l).contains(&s) {
-            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
-        }
-        Ok(self.locate(s))
+        self.config.locate(s)
     }
 
     fn check_node(&self, node: usize) -> Result<()> {
