@@ -225,9 +225,9 @@ impl<const W: usize> LaneFactor<W> {
     }
 }
 
-/// The arrays a step writes before they become the state.
+/// A copy of the state.
 #[derive(Clone, Debug)]
-pub(crate) struct NextState<const W: usize> {
+pub(crate) struct SavedState<const W: usize> {
     pub x: Vec<[f64; W]>,
     pub v: Vec<[f64; W]>,
     pub a: Vec<[f64; W]>,
@@ -242,9 +242,10 @@ pub(crate) struct Block<const W: usize> {
     /// scratch and `accel_valid` turns false until it is recomputed.
     pub a: Vec<[f64; W]>,
     pub accel_valid: bool,
-    /// Where a step writes its new state, swapped in when it is finite (so
-    /// a failed step changes nothing; see `kernel::prepare_block`).
-    pub next: NextState<W>,
+    /// The state before a step in acceleration form (whose predictor writes
+    /// the state before the solve), put back if the step fails (see
+    /// `kernel::prepare_block`).
+    pub saved: SavedState<W>,
     /// Point loads assembled per row: the load at the end of the coming step.
     pub load: Vec<[f64; W]>,
     /// The load of the last step, kept (copy on first change) when the load
@@ -303,7 +304,7 @@ impl<const W: usize> Block<W> {
             v: vec![[0.0; W]; n],
             a: vec![[0.0; W]; n],
             accel_valid: true,
-            next: NextState {
+            saved: SavedState {
                 x: vec![[0.0; W]; n],
                 v: vec![[0.0; W]; n],
                 a: vec![[0.0; W]; n],
@@ -714,9 +715,9 @@ impl<const W: usize> Block<W> {
         (self.x.capacity()
             + self.v.capacity()
             + self.a.capacity()
-            + self.next.x.capacity()
-            + self.next.v.capacity()
-            + self.next.a.capacity()
+            + self.saved.x.capacity()
+            + self.saved.v.capacity()
+            + self.saved.a.capacity()
             + self.load.capacity()
             + self.load_prev.capacity())
             * row

@@ -61,53 +61,94 @@ impl Kernel {
     }
 }
 
-/// Solve `blk`'s step of one `dt` with `kernel`, which must be available
-/// (checked when it was chosen), into its `next` arrays, leaving the state
-/// as it was; `dens` is the assembled `∫φ` of a unit density. Returns
-/// whether the new state is finite, all of it: then [`commit_block`] makes
-/// it the state (a swap), else it is dropped and the step changed nothing.
+/// The first half of a step of `blk` with `kernel`, which must be
+/// available (checked when it was chosen); `dens` is the assembled `∫φ` of
+/// a unit density. Returns whether the new state is finite, all of it; the
+/// state is not yet changed (see [`commit_block`], [`abandon_block`]).
+///
+/// The increment form (trapezoidal rule) solves into `a`, its scratch, and
+/// writes the state only in [`commit_block`]: one streaming pass
+/// `X += c A`, `V = c' A + c'' V`; it saves `a` only while `a` still holds
+/// a consistent acceleration (the first step after one was computed). The
+/// acceleration form's predictor writes the state before the solve, so it
+/// saves the state in `blk.saved` first (a copy: that form is not the default).
 pub(crate) fn prepare_block(
     blk: &mut Block<4>,
     k: &StepConstants,
     dens: &[f64],
     kernel: Kernel,
 ) -> bool {
-    sweep_block(blk, k, dens, kernel)
+    if !k.trapezoidal {
+        blk.saved.x.copy_from_slice(&blk.x);
+        blk.saved.v.copy_from_slice(&blk.v);
+    }
+    if !k.trapezoidal || blk.accel_valid {
+        blk.saved.a.copy_from_slice(&blk.a);
+    }
+    sweep_block(blk, k, dens, kernel, Pass::Solve)
 }
 
-/// Make the prepared step's state the block's state.
-pub(crate) fn commit_block(blk: &mut Block<4>, k: &StepConstants) {
-    std::mem::swap(&mut blk.x, &mut blk.next.x);
-    std::mem::swap(&mut blk.v, &mut blk.next.v);
-    std::mem::swap(&mut blk.a, &mut blk.next.a);
-    blk.load_changed = false;
+/// Make the prepared step the state.
+pub(crate) fn commit_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) {
     if k.trapezoidal {
+        sweep_block(blk, k, dens, kernel, Pass::Update);
         // The increment form used `a` as scratch.
         blk.accel_valid = false;
     }
+    blk.load_changed = false;
 }
 
-fn sweep_block(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], kernel: Kernel) -> bool {
+/// Drop the prepared step: the state as before it.
+pub(crate) fn abandon_block(blk: &mut Block<4>, k: &StepConstants) {
+    if !k.trapezoidal {
+        blk.x.copy_from_slice(&blk.saved.x);
+        blk.v.copy_from_slice(&blk.saved.v);
+    }
+    if !k.trapezoidal || blk.accel_valid {
+        blk.a.copy_from_slice(&blk.saved.a);
+    } else {
+        // Scratch, but the next step reads it as `0 · A` at held rows,
+        // which a non-finite leftover would make NaN.
+        blk.a.iter_mut().for_each(|r| *r = [0.0; 4]);
+    }
+}
+
+/// Which half of a step a sweep does.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    /// Solve (and, in acceleration form, update), returning finiteness.
+    Solve,
+    /// The increment form's state update from the solved `A`.
+    Update,
+}
+
+fn sweep_block(
+    blk: &mut Block<4>,
+    k: &StepConstants,
+    dens: &[f64],
+    kernel: Kernel,
+    pass: Pass,
+) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         use super::lanes::x86::F64x4;
         #[target_feature(enable = "avx2,fma")]
-        fn avx2_fma(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) -> bool {
-            dispatch::<4, F64x4>(blk, k, dens)
+        fn avx2_fma(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], pass: Pass) -> bool {
+            dispatch::<4, F64x4>(blk, k, dens, pass)
         }
         #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        fn avx512vl(blk: &mut Block<4>, k: &StepConstants, dens: &[f64]) -> bool {
-            dispatch::<4, F64x4>(blk, k, dens)
+        fn avx512vl(blk: &mut Block<4>, k: &StepConstants, dens: &[f64], pass: Pass) -> bool {
+            dispatch::<4, F64x4>(blk, k, dens, pass)
         }
         match kernel {
             // SAFETY: a kernel is only ever chosen after `is_available()`.
-            Kernel::Avx512Vl => return unsafe { avx512vl(blk, k, dens) },
-            Kernel::Avx2Fma => return unsafe { avx2_fma(blk, k, dens) },
+            Kernel::Avx512Vl => return unsafe { avx512vl(blk, k, dens, pass) },
+            Kernel::Avx2Fma => return unsafe { avx2_fma(blk, k, dens, pass) },
             Kernel::Portable => {}
         }
     }
     let _ = kernel;
-    dispatch::<4, Portable<4>>(blk, k, dens)
+    dispatch::<4, Portable<4>>(blk, k, dens, pass)
 }
 
 /// Where the factor entries of a row come from: one scalar factorisation
@@ -166,12 +207,8 @@ impl<const W: usize, L: Lane<W>> FactorRows<W, L> for LaneRows<'_, W> {
     }
 }
 
-/// The parts of a block one sweep reads and writes: the state before the
-/// step (`x0`, `v0`, `a0`) is read only, the new one written to `x`, `v`, `a`.
+/// The parts of a block one sweep reads and writes.
 struct Parts<'a, const W: usize> {
-    x0: &'a [[f64; W]],
-    v0: &'a [[f64; W]],
-    a0: &'a [[f64; W]],
     x: &'a mut [[f64; W]],
     v: &'a mut [[f64; W]],
     a: &'a mut [[f64; W]],
@@ -197,13 +234,17 @@ fn dispatch<const W: usize, L: Lane<W>>(
     blk: &mut Block<W>,
     k: &StepConstants,
     dens: &[f64],
+    pass: Pass,
 ) -> bool {
     let n = blk.x.len();
+    if pass == Pass::Update {
+        update::<W, L>(&mut blk.x[..n], &mut blk.v[..n], &blk.a[..n], k);
+        return true;
+    }
     let Block {
         x,
         v,
         a,
-        next,
         load,
         load_prev,
         density,
@@ -234,12 +275,9 @@ fn dispatch<const W: usize, L: Lane<W>>(
         (1.0, 0.0, *density, *scale_v, *scale_x)
     };
     let parts = Parts {
-        x0: &x[..n],
-        v0: &v[..n],
-        a0: &a[..n],
-        x: &mut next.x[..n],
-        v: &mut next.v[..n],
-        a: &mut next.a[..n],
+        x: &mut x[..n],
+        v: &mut v[..n],
+        a: &mut a[..n],
         load: &load[..n],
         load_prev: &load_prev[..n],
         w_load,
@@ -301,9 +339,6 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
     dens: &[f64],
 ) -> bool {
     let Parts {
-        x0,
-        v0,
-        a0,
         x,
         v,
         a,
@@ -327,7 +362,7 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
     for h in held.iter_mut() {
         let g = h.row;
         for l in 0..W {
-            let reach = x0[g][l] + k.held_xv * v0[g][l] + k.held_xa * a0[g][l];
+            let reach = x[g][l] + k.held_xv * v[g][l] + k.held_xa * a[g][l];
             h.accel[l] = (h.target[l] - reach) * k.held_scale;
         }
     }
@@ -343,15 +378,12 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
 
     let mut y = [L::zero(); 5];
     if PREDICT {
-        predict(&c, (x0, v0, a0), x, v, 0);
+        predict(&c, x, v, a, 0);
     }
     for j in 0..nodes {
         if PREDICT && j + 1 < nodes {
-            predict(&c, (x0, v0, a0), x, v, j + 1);
+            predict(&c, x, v, a, j + 1);
         }
-        // The stencil windows read the predicted state (acceleration form)
-        // or the state before the step (increment form).
-        let (xs, vs): (&[[f64; W]], &[[f64; W]]) = if PREDICT { (&*x, &*v) } else { (x0, v0) };
         // Right-hand side of node j's rows into `a` (node j's old `a` is dead:
         // its predictor ran one iteration ago).
         let rhs = Rhs {
@@ -365,14 +397,14 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
             dens,
         };
         if j == 0 {
-            rhs.rows::<6>(&mst.first, &sst.first, &xs[0..6], &vs[0..6], a, 0);
+            rhs.rows::<6>(&mst.first, &sst.first, &x[0..6], &v[0..6], a, 0);
         } else if j == nodes - 1 {
             let lo = 3 * (j - 1);
             rhs.rows::<6>(
                 &mst.last,
                 &sst.last,
-                &xs[lo..lo + 6],
-                &vs[lo..lo + 6],
+                &x[lo..lo + 6],
+                &v[lo..lo + 6],
                 a,
                 3 * j,
             );
@@ -381,8 +413,8 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
             rhs.rows::<9>(
                 &mst.interior,
                 &sst.interior,
-                &xs[lo..lo + 9],
-                &vs[lo..lo + 9],
+                &x[lo..lo + 9],
+                &v[lo..lo + 9],
                 a,
                 3 * j,
             );
@@ -401,7 +433,7 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
                 for &(row, m) in lumped.iter() {
                     if rows.contains(&row) {
                         for l in 0..W {
-                            a[row][l] += k.dt * m[l] * v0[row][l];
+                            a[row][l] += k.dt * m[l] * v[row][l];
                         }
                     }
                 }
@@ -455,20 +487,38 @@ fn sweep<const W: usize, L: Lane<W>, F: FactorRows<W, L>, const PREDICT: bool>(
         }
         acc.store(&mut a[i]);
         z = [acc, z[0], z[1], z[2], z[3]];
-        let (xi, vi) = if PREDICT {
-            (L::load(&x[i]), L::load(&v[i]))
-        } else {
-            (L::load(&x0[i]), L::load(&v0[i]))
-        };
-        let x_new = L::madd(corr_xu, acc, xi);
-        let v_new = L::madd(corr_vu, acc, L::mul(corr_vv, vi));
-        x_new.store(&mut x[i]);
-        v_new.store(&mut v[i]);
+        let x_new = L::madd(corr_xu, acc, L::load(&x[i]));
+        let v_new = L::madd(corr_vu, acc, L::mul(corr_vv, L::load(&v[i])));
+        if PREDICT {
+            x_new.store(&mut x[i]);
+            v_new.store(&mut v[i]);
+        }
         probe = L::madd(L::madd(x_new, zero, v_new), zero, probe);
     }
     let mut lanes = [0.0; W];
     probe.store(&mut lanes);
     lanes == [0.0; W]
+}
+
+/// The increment form's update from the solved `A` (the same operations
+/// the acceleration form's back substitution does per row).
+#[inline(always)]
+fn update<const W: usize, L: Lane<W>>(
+    x: &mut [[f64; W]],
+    v: &mut [[f64; W]],
+    a: &[[f64; W]],
+    k: &StepConstants,
+) {
+    let (corr_xu, corr_vv, corr_vu) = (
+        L::splat(k.corr_xu),
+        L::splat(k.corr_vv),
+        L::splat(k.corr_vu),
+    );
+    for ((x, v), a) in x.iter_mut().zip(v.iter_mut()).zip(a) {
+        let acc = L::load(a);
+        L::madd(corr_xu, acc, L::load(x)).store(x);
+        L::madd(corr_vu, acc, L::mul(corr_vv, L::load(v))).store(v);
+    }
 }
 
 /// Predictor constants as registers.
@@ -478,17 +528,17 @@ struct Coeffs<const W: usize, L: Lane<W>> {
     pred_va: L,
 }
 
-/// Predictor of one node's rows, from the state before the step into `x`, `v`.
+/// Predictor of one node's rows, in place.
 #[inline(always)]
 fn predict<const W: usize, L: Lane<W>>(
     c: &Coeffs<W, L>,
-    (x0, v0, a0): (&[[f64; W]], &[[f64; W]], &[[f64; W]]),
     x: &mut [[f64; W]],
     v: &mut [[f64; W]],
+    a: &[[f64; W]],
     node: usize,
 ) {
     for r in 3 * node..3 * node + 3 {
-        let (xr, vr, ar) = (L::load(&x0[r]), L::load(&v0[r]), L::load(&a0[r]));
+        let (xr, vr, ar) = (L::load(&x[r]), L::load(&v[r]), L::load(&a[r]));
         L::madd(c.pred_xa, ar, L::madd(c.pred_xv, vr, xr)).store(&mut x[r]);
         L::madd(c.pred_va, ar, vr).store(&mut v[r]);
     }

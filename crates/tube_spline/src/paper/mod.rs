@@ -800,23 +800,35 @@ impl TubeModel for PaperTube {
     }
 
     fn step(&mut self) -> Result<()> {
-        // Both blocks or neither: each is solved into its `next` arrays,
-        // which become the state only when both are finite.
+        // Both blocks or neither: each is solved first, and its new state
+        // written only when both are finite.
         let (pos, rot) = (self.pos.active, self.rot.active);
-        let finite = (!pos
-            || kernel::prepare_block(&mut self.pos, &self.consts, &self.dens, self.kernel))
-            && (!rot
-                || kernel::prepare_block(&mut self.rot, &self.consts, &self.dens, self.kernel));
+        let mut prepared = [false; 2];
+        let mut finite = true;
+        for (i, (active, b)) in [(pos, &mut self.pos), (rot, &mut self.rot)]
+            .into_iter()
+            .enumerate()
+        {
+            if active && finite {
+                prepared[i] = true;
+                finite = kernel::prepare_block(b, &self.consts, &self.dens, self.kernel);
+            }
+        }
+        let blocks = [(prepared[0], &mut self.pos), (prepared[1], &mut self.rot)];
         if !finite {
+            for (b, block) in blocks {
+                if b {
+                    kernel::abandon_block(block, &self.consts);
+                }
+            }
             return Err(TubeError::Diverged {
                 step: self.steps + 1,
             });
         }
-        if pos {
-            kernel::commit_block(&mut self.pos, &self.consts);
-        }
-        if rot {
-            kernel::commit_block(&mut self.rot, &self.consts);
+        for (b, block) in blocks {
+            if b {
+                kernel::commit_block(block, &self.consts, &self.dens, self.kernel);
+            }
         }
         self.stepped_last = usize::from(pos) + usize::from(rot);
         self.steps += 1;
