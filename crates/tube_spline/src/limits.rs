@@ -29,6 +29,11 @@ pub const CURVATURE: f64 = 1e9;
 /// Loads: forces \[N\], torques \[N·m\], densities \[N/m, N·m/m\].
 pub const LOAD: f64 = 1e20;
 
+/// Any vector given to a product or solve with a tube's matrices
+/// (`apply_tangent`, `solve_tangent`): magnitude at most this, so that the
+/// matrices' entries (within the ranges above) keep the result finite.
+pub const VECTOR: f64 = 1e150;
+
 /// `value` finite and within `[lo, hi]` (a positive range: `> 0` first).
 pub(crate) fn check_range(field: &'static str, value: f64, (lo, hi): (f64, f64)) -> Result<()> {
     if !value.is_finite() {

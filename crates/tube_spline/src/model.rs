@@ -228,7 +228,8 @@ pub struct DofVector {
 }
 
 impl DofVector {
-    /// Check the layout (`3 (Nelt + 1)` rows per field) and finiteness.
+    /// Check the layout (`3 (Nelt + 1)` rows per field) and finiteness (and
+    /// magnitudes at most [`crate::limits::VECTOR`]).
     pub fn check(&self, elements: usize, name: &'static str) -> Result<()> {
         let n = 3 * (elements + 1);
         for rows in [&self.position, &self.rotation] {
@@ -239,9 +240,7 @@ impl DofVector {
                     expected: n,
                 });
             }
-            if !rows.iter().flatten().all(|v| v.is_finite()) {
-                return Err(TubeError::NonFinite { field: name });
-            }
+            crate::limits::check_magnitude(name, rows.as_flattened(), crate::limits::VECTOR)?;
         }
         Ok(())
     }
@@ -307,6 +306,17 @@ pub fn state_is_finite(model: &dyn TubeModel) -> bool {
         })
     });
     fields_finite && model.total_energy().is_finite() && model.load_work().is_finite()
+}
+
+/// `Ok` if every value of `parts` is finite, with room left for the turn
+/// to global coordinates (a sum of three), else [`TubeError::Overflow`]
+/// naming `field` (an input so large its product or solve overflows).
+pub(crate) fn finite_result(field: &'static str, parts: &[&[f64]]) -> Result<()> {
+    if parts.iter().all(|p| p.iter().all(|v| v.abs() <= 1e300)) {
+        Ok(())
+    } else {
+        Err(TubeError::Overflow { field })
+    }
 }
 
 /// Run `change` on `model` and keep what it did only if it succeeded and

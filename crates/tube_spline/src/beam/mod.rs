@@ -941,6 +941,10 @@ impl TubeModel for BeamTube {
         std::mem::swap(&mut p, &mut op);
         std::mem::swap(&mut a, &mut oa);
         std::mem::swap(&mut t, &mut ot);
+        crate::model::finite_result(
+            "apply_tangent.v",
+            &[p.as_flattened(), a.as_flattened(), t.as_flattened()],
+        )?;
         self.join(&p, &a, &t, out);
         Ok(())
     }
@@ -951,6 +955,10 @@ impl TubeModel for BeamTube {
         self.pairs.factor.solve_lanes(&mut p);
         self.axial.factor.solve_lanes(&mut a);
         self.torsion.factor.solve_lanes(&mut t);
+        crate::model::finite_result(
+            "solve_tangent.b",
+            &[p.as_flattened(), a.as_flattened(), t.as_flattened()],
+        )?;
         self.join(&p, &a, &t, b);
         Ok(())
     }

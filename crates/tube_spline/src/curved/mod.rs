@@ -588,6 +588,7 @@ impl TubeModel for CurvedTube {
         let x = self.to_lanes(v);
         let mut y = x.clone();
         self.system.tangent.mul_lanes(&x, &mut y);
+        crate::model::finite_result("apply_tangent.v", &[y.as_flattened()])?;
         self.write_lanes(&y, out);
         Ok(())
     }
@@ -596,6 +597,7 @@ impl TubeModel for CurvedTube {
         b.check(self.config().elements, "solve_tangent.b")?;
         let mut x = self.to_lanes(b);
         self.system.factor.solve_lanes(&mut x);
+        crate::model::finite_result("solve_tangent.b", &[x.as_flattened()])?;
         self.write_lanes(&x, b);
         Ok(())
     }

@@ -970,6 +970,7 @@ impl TubeModel for PaperTube {
         let (mut op, mut or) = (p.clone(), r.clone());
         self.pos.apply_tangent(&self.consts, &p, &mut op);
         self.rot.apply_tangent(&self.consts, &r, &mut or);
+        crate::model::finite_result("apply_tangent.v", &[op.as_flattened(), or.as_flattened()])?;
         lanes_to_global(&self.frame, &op, &or, out);
         Ok(())
     }
@@ -979,6 +980,7 @@ impl TubeModel for PaperTube {
         let (mut p, mut r) = global_to_lanes(&self.frame, b);
         self.pos.factor.solve(&mut p);
         self.rot.factor.solve(&mut r);
+        crate::model::finite_result("solve_tangent.b", &[p.as_flattened(), r.as_flattened()])?;
         lanes_to_global(&self.frame, &p, &r, b);
         Ok(())
     }

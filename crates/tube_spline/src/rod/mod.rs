@@ -1582,6 +1582,7 @@ impl TubeModel for RodTube {
         rows.as_flattened_mut().copy_from_slice(&y);
         let mut o = vec![[0.0]; tw.len()];
         self.twist.tangent.mul_lanes(&tw, &mut o);
+        crate::model::finite_result("apply_tangent.v", &[rows.as_flattened(), o.as_flattened()])?;
         *out = DofVector::zeros(self.beam.elements);
         self.to_dofs(&rows, &o, false, out);
         Ok(())
@@ -1594,6 +1595,7 @@ impl TubeModel for RodTube {
             self.solve_work(rows.as_flattened_mut());
         }
         self.twist.factor.solve_lanes(&mut tw);
+        crate::model::finite_result("solve_tangent.b", &[rows.as_flattened(), tw.as_flattened()])?;
         self.to_dofs(&rows, &tw, false, b);
         Ok(())
     }

@@ -1,5 +1,7 @@
 //! Helpers for tests: a seeded RNG so every random test is reproducible.
 
+pub mod fuzz;
+
 /// SplitMix64: tiny, seeded, good enough to draw test matrices.
 #[derive(Clone, Debug)]
 pub struct SplitMix64(u64);
