@@ -5,7 +5,7 @@
 
 use super::{
     FileError, GivenSpec, HoldsSpec, InitialSpec, KindSpec, LoadSpec, ModelSpec, NodeSpec,
-    RestSpec, TubeFile, V3, invalid,
+    RestSpec, Seg, TubeFile, V3, invalid,
 };
 use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
 use crate::{
@@ -26,108 +26,386 @@ fn v(t: V3) -> Vector3<f64> {
     Vector3::new(t.0, t.1, t.2)
 }
 
-/// The field a core error is about, as the file names it.
-fn field_of(e: &TubeError) -> &'static str {
-    match e {
+/// Where an error is in the file and what it says.
+#[derive(Debug)]
+struct Blame {
+    at: Vec<Seg>,
+    message: String,
+}
+
+fn blame(at: &[Seg], message: impl Into<String>) -> Blame {
+    Blame {
+        at: at.to_vec(),
+        message: message.into(),
+    }
+}
+
+/// The two kinds of parameter set (they name their fields differently).
+#[derive(Clone, Copy, PartialEq)]
+enum Family {
+    Paper,
+    Beam,
+}
+
+/// Field names of the core's errors ([`TubeError::InvalidParameter`],
+/// [`TubeError::NonFinite`]) and the file key each comes from, for every
+/// model. A new core name slots in as a row; a name in no table is blamed
+/// on the key of the step that failed (the model, the loads, the initial
+/// state).
+const KEYS: &[(&str, &[&str])] = &[
+    ("elements", &["elements"]),
+    ("length", &["model", "length"]),
+    ("inner_radius", &["model", "inner_radius"]),
+    ("outer_radius", &["model", "outer_radius"]),
+    ("density", &["model", "density"]),
+    ("dt", &["integrator", "dt"]),
+    ("beta1", &["integrator", "beta1"]),
+    ("beta2", &["integrator", "beta2"]),
+    ("origin", &["rest", "origin"]),
+    ("rest.origin", &["rest", "origin"]),
+    ("tangent", &["rest", "tangent"]),
+    ("rest.frame", &["rest", "tangent"]),
+    ("normal", &["rest", "normal"]),
+    ("rest.normal", &["rest", "normal"]),
+    ("radius", &["rest", "radius"]),
+    ("rest.curvature", &["rest", "radius"]),
+    ("pitch", &["rest", "pitch"]),
+    ("rest.torsion", &["rest", "pitch"]),
+    ("points", &["rest", "points"]),
+    ("rest.points", &["rest", "points"]),
+    ("rest", &["rest"]),
+    ("supports", &["supports"]),
+    ("prescribed", &["supports"]),
+    ("state", &["initial"]),
+];
+
+/// The paper's parameters: their own names.
+const PAPER_KEYS: &[(&str, &[&str])] = &[
+    ("stiffness", &["model", "stiffness"]),
+    ("twist_stiffness", &["model", "twist_stiffness"]),
+    ("damping", &["model", "damping"]),
+];
+
+/// A beam's material: the core derives the paper's parameters and the
+/// rigidities from it, and names those.
+const BEAM_KEYS: &[(&str, &[&str])] = &[
+    ("youngs_modulus", &["model", "youngs_modulus"]),
+    ("poisson", &["model", "poisson"]),
+    ("shear_modulus", &["model", "poisson"]),
+    ("stiffness", &["model", "youngs_modulus"]),
+    ("twist_stiffness", &["model", "youngs_modulus"]),
+    ("ea", &["model", "youngs_modulus"]),
+    ("ei", &["model", "youngs_modulus"]),
+    ("gj", &["model", "youngs_modulus"]),
+    ("kga", &["model", "youngs_modulus"]),
+    ("damping", &["model", "mass_damping"]),
+    ("mass_damping", &["model", "mass_damping"]),
+    ("stiffness_damping", &["model", "stiffness_damping"]),
+];
+
+fn keys(path: &[&'static str]) -> Vec<Seg> {
+    path.iter().map(|k| Seg::Key(k)).collect()
+}
+
+/// The file key a core field name comes from, if a table has it.
+fn key_of(field: &str, family: Family, file: &TubeFile) -> Option<Vec<Seg>> {
+    // A fitted curve fixes the length: `model.length` is not used.
+    if field == "length" && matches!(file.rest, RestSpec::Points { .. }) {
+        return Some(keys(&["rest", "points"]));
+    }
+    let own = match family {
+        Family::Paper => PAPER_KEYS,
+        Family::Beam => BEAM_KEYS,
+    };
+    own.iter()
+        .chain(KEYS)
+        .find(|(f, _)| *f == field)
+        .map(|(_, p)| keys(p))
+}
+
+/// Which step of the build failed: what an unnamed error is blamed on.
+#[derive(Clone, Copy, PartialEq)]
+enum Step {
+    Model,
+    Static,
+    Acceleration,
+    State,
+}
+
+impl Step {
+    fn key(self) -> Vec<Seg> {
+        match self {
+            Step::Model | Step::Acceleration => keys(&["model"]),
+            Step::Static | Step::State => keys(&["initial"]),
+        }
+    }
+}
+
+/// A core error of `step` as a place in the file.
+fn blame_core(e: &TubeError, step: Step, family: Family, file: &TubeFile) -> Blame {
+    let msg = e.to_string();
+    let at = match e {
         TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field } => {
-            match *field {
-                "shear_modulus" => "poisson",
-                "force" | "torque" => "value",
-                "rest.frame" | "rest.origin" => "origin",
-                "rest.curvature" => "radius",
-                "rest.points" => "points",
-                "rest.normal" => "normal",
-                f => f,
+            key_of(field, family, file).unwrap_or_else(|| step.key())
+        }
+        TubeError::InvalidElementCount { .. } => keys(&["elements"]),
+        TubeError::NodeOutOfRange { node, .. } | TubeError::DuplicateSupport { node } => {
+            // The last support naming the node (a duplicate is the second).
+            match file.supports.iter().rposition(|s| s.node == *node) {
+                Some(k) => vec![Seg::Key("supports"), Seg::Index(k), Seg::Key("node")],
+                None => keys(&["supports"]),
             }
         }
-        TubeError::InvalidElementCount { .. } => "elements",
-        TubeError::NodeOutOfRange { .. } | TubeError::DuplicateSupport { .. } => "node",
-        TubeError::ArcLengthOutOfRange { .. } => "s",
-        TubeError::DofNotHeld { .. }
-        | TubeError::NodeNotHeld { .. }
-        | TubeError::Unconstrained { .. } => "supports",
-        TubeError::UnsupportedRestShape { .. } => "rest",
-        TubeError::NotPositiveDefinite { .. } | TubeError::IllConditioned { .. } => "model",
-        _ => "model",
+        TubeError::DofNotHeld { node, .. } | TubeError::NodeNotHeld { node, .. } => {
+            match file.supports.iter().position(|s| s.node == *node) {
+                Some(k) => vec![Seg::Key("supports"), Seg::Index(k), Seg::Key("kind")],
+                None => keys(&["supports"]),
+            }
+        }
+        TubeError::Unconstrained { .. } => {
+            if file.supports.is_empty() {
+                // `initial: Static(..)` asked for a static solve of a free tube.
+                return blame(
+                    &step.key(),
+                    format!("{msg}: a static initial state needs supports"),
+                );
+            }
+            keys(&["supports"])
+        }
+        TubeError::UnsupportedRestShape { .. } => keys(&["rest"]),
+        _ => step.key(),
+    };
+    Blame { at, message: msg }
+}
+
+fn finite(v: V3) -> bool {
+    v.0.is_finite() && v.1.is_finite() && v.2.is_finite()
+}
+
+/// `t / |t|` without overflow or underflow (scaled by its largest
+/// component first), or `None` for a zero or non-finite vector.
+fn unit(t: V3) -> Option<Vector3<f64>> {
+    let t = v(t);
+    let big = t.amax();
+    if !(big.is_finite() && big > 0.0) {
+        return None;
     }
+    let t = t / big;
+    Some(t / t.norm())
 }
 
 /// The rest frame from a tangent and an optional normal (its x axis).
-fn frame(tangent: V3, normal: Option<V3>) -> Result<Rotation3<f64>, (&'static str, String)> {
-    let t = v(tangent);
-    if !(t.iter().all(|x| x.is_finite()) && t.norm() > 1e-12) {
-        return Err(("tangent", "must be finite and non-zero".into()));
-    }
-    let t = t.normalize();
-    if let Some(n) = normal {
-        let n = v(n);
-        if !n.iter().all(|x| x.is_finite()) {
-            return Err(("normal", "must be finite".into()));
+fn frame(tangent: V3, normal: Option<V3>) -> Result<Rotation3<f64>, Blame> {
+    let t = unit(tangent)
+        .ok_or_else(|| blame(&keys(&["rest", "tangent"]), "must be finite and non-zero"))?;
+    let normal = match normal {
+        None => None,
+        Some(n) => {
+            let at = keys(&["rest", "normal"]);
+            if !finite(n) {
+                return Err(blame(&at, "must be finite"));
+            }
+            let n = unit(n).ok_or_else(|| blame(&at, "must be non-zero"))?;
+            if (n - t * n.dot(&t)).norm() < 1e-9 {
+                return Err(blame(&at, "must not be parallel to the tangent"));
+            }
+            Some(n)
         }
-        if n.norm() == 0.0 || (n - t * n.dot(&t)).norm() < 1e-9 * n.norm() {
-            return Err(("normal", "must not be parallel to the tangent".into()));
-        }
-    }
-    Ok(crate::geometry::frame_from_tangent(t, normal.map(v)))
+    };
+    Ok(crate::geometry::frame_from_tangent(t, normal))
 }
 
-fn rest(spec: &RestSpec) -> Result<RestShape, (&'static str, String)> {
+fn origin(o: V3) -> Result<Vector3<f64>, Blame> {
+    if finite(o) {
+        Ok(v(o))
+    } else {
+        Err(blame(&keys(&["rest", "origin"]), "must be finite"))
+    }
+}
+
+fn rest(spec: &RestSpec) -> Result<RestShape, Blame> {
+    let radius_at = keys(&["rest", "radius"]);
+    let positive = |r: f64| {
+        if r.is_finite() && r > 0.0 {
+            Ok(())
+        } else {
+            Err(blame(&radius_at, format!("{r:?}: must be > 0")))
+        }
+    };
     Ok(match spec {
         RestSpec::Straight {
-            origin,
+            origin: o,
             tangent,
             normal,
-        } => RestShape::straight(v(*origin), frame(*tangent, *normal)?),
+        } => RestShape::straight(origin(*o)?, frame(*tangent, *normal)?),
         RestSpec::Arc {
-            origin,
+            origin: o,
             tangent,
             normal,
             radius,
         } => {
-            if !(radius.is_finite() && *radius > 0.0) {
-                return Err(("radius", format!("{radius}: must be > 0")));
+            positive(*radius)?;
+            if !(1.0 / radius).is_finite() {
+                return Err(blame(
+                    &radius_at,
+                    format!("{radius:?}: its curvature 1/r overflows"),
+                ));
             }
-            RestShape::arc(v(*origin), frame(*tangent, *normal)?, *radius)
+            RestShape::arc(origin(*o)?, frame(*tangent, *normal)?, *radius)
         }
         RestSpec::Helix {
-            origin,
+            origin: o,
             tangent,
             normal,
             radius,
             pitch,
         } => {
-            if !(radius.is_finite() && *radius > 0.0) {
-                return Err(("radius", format!("{radius}: must be > 0")));
-            }
+            positive(*radius)?;
             if !pitch.is_finite() {
-                return Err(("pitch", "must be finite".into()));
+                return Err(blame(&keys(&["rest", "pitch"]), "must be finite"));
             }
-            RestShape::helix(v(*origin), frame(*tangent, *normal)?, *radius, *pitch)
+            let shape = RestShape::helix(origin(*o)?, frame(*tangent, *normal)?, *radius, *pitch);
+            if let RestShape::Helix {
+                curvature, torsion, ..
+            } = shape
+                && !(curvature.is_finite() && torsion.is_finite())
+            {
+                // r² + c² underflowed (both tiny) or overflowed.
+                return Err(blame(
+                    &radius_at,
+                    format!(
+                        "{radius:?} with pitch {pitch:?}: the curvature and torsion \
+                         r/(r² + c²), c/(r² + c²) are not finite"
+                    ),
+                ));
+            }
+            shape
         }
         RestSpec::Points { points, normal } => {
+            if let Some(j) = points.iter().position(|p| !finite(*p)) {
+                return Err(blame(
+                    &[Seg::Key("rest"), Seg::Key("points"), Seg::Index(j)],
+                    format!("point {j} must be finite"),
+                ));
+            }
             let pts: Vec<_> = points.iter().map(|p| v(*p)).collect();
-            RestShape::fit(&pts, normal.map(v)).map_err(|e| ("points", e.to_string()))?
+            RestShape::fit(&pts, normal.map(v)).map_err(|e| {
+                let at = match &e {
+                    TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field }
+                        if field.contains("normal") =>
+                    {
+                        keys(&["rest", "normal"])
+                    }
+                    _ => keys(&["rest", "points"]),
+                };
+                Blame {
+                    at,
+                    message: e.to_string(),
+                }
+            })?
         }
     })
 }
 
-fn apply(model: &mut dyn TubeModel, l: &LoadSpec) -> Result<(), TubeError> {
+/// Apply loads `l`, found under `base` in the file (`loads` or `initial`).
+fn apply(model: &mut dyn TubeModel, l: &LoadSpec, base: &'static str) -> Result<(), Blame> {
+    let at = |tail: &[Seg]| {
+        let mut p = vec![Seg::Key(base)];
+        p.extend_from_slice(tail);
+        p
+    };
+    let key = |k: &'static str| at(&[Seg::Key(k)]);
+    let err = |p: Vec<Seg>| {
+        move |e: TubeError| Blame {
+            at: p,
+            message: e.to_string(),
+        }
+    };
     model.clear_loads();
     let mut q = Vector3::zeros();
     if let Some(g) = l.gravity {
-        crate::error::check_finite("gravity", v(g).as_slice())?;
-        q += v(g) * model.config().params.mass_per_length();
+        if !finite(g) {
+            return Err(blame(&key("gravity"), "must be finite"));
+        }
+        let m = model.config().params.mass_per_length();
+        q = v(g) * m;
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(blame(
+                &key("gravity"),
+                format!("its weight, gravity × {m:e} kg/m (the tube's mass a metre), overflows"),
+            ));
+        }
     }
     if let Some(d) = l.force_density {
+        if !finite(d) {
+            return Err(blame(&key("force_density"), "must be finite"));
+        }
         q += v(d);
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(blame(
+                &key("force_density"),
+                "with the gravity's weight it overflows",
+            ));
+        }
     }
-    model.set_force_density(q)?;
-    model.set_torque_density(l.torque_density.map_or(Vector3::zeros(), v))?;
-    for f in &l.forces {
-        model.add_point_force(f.s, v(f.value))?;
+    let q_key = if l.force_density.is_some() || l.gravity.is_none() {
+        key("force_density")
+    } else {
+        key("gravity")
+    };
+    model.set_force_density(q).map_err(err(q_key))?;
+    if let Some(d) = l.torque_density
+        && !finite(d)
+    {
+        return Err(blame(&key("torque_density"), "must be finite"));
     }
-    for t in &l.torques {
-        model.add_point_torque(t.s, v(t.value))?;
+    model
+        .set_torque_density(l.torque_density.map_or(Vector3::zeros(), v))
+        .map_err(err(key("torque_density")))?;
+    for (list, loads) in [("forces", &l.forces), ("torques", &l.torques)] {
+        for (i, p) in loads.iter().enumerate() {
+            let item = |k| at(&[Seg::Key(list), Seg::Index(i), Seg::Key(k)]);
+            let r = if list == "forces" {
+                model.add_point_force(p.s, v(p.value))
+            } else {
+                model.add_point_torque(p.s, v(p.value))
+            };
+            r.map_err(|e| {
+                let k = match &e {
+                    TubeError::ArcLengthOutOfRange { .. } => "s",
+                    TubeError::InvalidParameter { field: "s", .. }
+                    | TubeError::NonFinite { field: "s" } => "s",
+                    _ => "value",
+                };
+                err(item(k))(e)
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// A given state's rows, checked: every entry finite, also once scaled by
+/// the element length (`h f'`, `h² f''`).
+fn check_given(g: &GivenSpec, h: f64) -> Result<(), Blame> {
+    for (field, rows) in [
+        ("position", Some(&g.position)),
+        ("rotation", Some(&g.rotation)),
+        ("velocity", g.velocity.as_ref()),
+        ("angular_velocity", g.angular_velocity.as_ref()),
+    ] {
+        for (j, (a, b, c)) in rows.into_iter().flatten().enumerate() {
+            let scaled = [a.0, a.1, a.2, b.0 * h, b.1 * h, b.2 * h]
+                .into_iter()
+                .chain([c.0, c.1, c.2].map(|x| x * h * h));
+            if !(finite(*a) && finite(*b) && finite(*c) && scaled.clone().all(f64::is_finite)) {
+                return Err(blame(
+                    &[Seg::Key("initial"), Seg::Key(field), Seg::Index(j)],
+                    format!(
+                        "node {j}: value, d/ds and d²/ds² must be finite (also times h = {h:e} m)"
+                    ),
+                ));
+            }
+        }
     }
     Ok(())
 }
@@ -157,10 +435,286 @@ fn given_state(g: &GivenSpec, elements: usize, h: f64) -> (DofVector, DofVector)
     )
 }
 
-/// Build the file's model, initial state and loads (`text`, `path` locate errors).
+/// A time step whose powers the step matrices use (`dt²`, `dt³` and their
+/// inverses) are finite normal numbers: about `1e-102 < dt < 1e102` s.
+/// (A dt that is not finite or not positive is the core's to refuse.)
+pub fn check_time_step(dt: f64) -> Result<(), String> {
+    if !dt.is_finite() || dt <= 0.0 || (dt.powi(3).is_normal() && dt.powi(-3).is_normal()) {
+        Ok(())
+    } else {
+        Err("dt³ and 1/dt³ must be finite normal numbers".into())
+    }
+}
+
+/// Build the file's model, initial state and loads (`text`, `path` locate
+/// errors: pass the text the file was parsed from).
+///
+/// Every error is located at the key the user wrote: core errors name
+/// their field as the core knows it, mapped to the file's key by a table
+/// (`KEYS` and one per parameter family), and the loads and node rows by
+/// their place in their list. A failure derived from several inputs (a
+/// matrix that is not positive definite, a static solve that does not
+/// converge) is blamed on the first of the suspects (dt, the damping, the
+/// loads) whose tame value lets the build through; else on the step's key.
 pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileError> {
-    let at = |e: TubeError| invalid(text, path, field_of(&e), e.to_string());
-    let shape = rest(&file.rest).map_err(|(f, m)| invalid(text, path, f, m))?;
+    let family = match file.model {
+        ModelSpec::Paper(_) => Family::Paper,
+        _ => Family::Beam,
+    };
+    match try_build(file) {
+        Ok(model) => Ok(BuiltTube {
+            model,
+            file: file.clone(),
+        }),
+        Err(Failure::Blamed(b)) => Err(invalid(text, path, &b.at, b.message)),
+        Err(Failure::Core(e, step)) => {
+            let b = diagnose(file, family, &e, step)
+                .unwrap_or_else(|| blame_core(&e, step, family, file));
+            Err(invalid(text, path, &b.at, b.message))
+        }
+    }
+}
+
+/// What went wrong: already placed, or a core error of a step.
+enum Failure {
+    Blamed(Blame),
+    Core(TubeError, Step),
+}
+
+impl From<Blame> for Failure {
+    fn from(b: Blame) -> Self {
+        Failure::Blamed(b)
+    }
+}
+
+/// Errors the core derives from several inputs, whose field says nothing
+/// about which of them: a matrix, a solve, or a beam's quantity derived
+/// from its material and section ([`BEAM_DERIVED`]).
+fn derived(e: &TubeError, family: Family) -> bool {
+    match e {
+        TubeError::NotPositiveDefinite { .. }
+        | TubeError::IllConditioned { .. }
+        | TubeError::NotConverged { .. }
+        | TubeError::Diverged { .. }
+        | TubeError::EnergyGrew { .. } => true,
+        TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field } => {
+            family == Family::Beam && BEAM_DERIVED.contains(field)
+        }
+        _ => false,
+    }
+}
+
+/// A beam's quantities the core derives from several of the file's keys
+/// (E, ν, the radii): diagnosed first, the table's key otherwise.
+const BEAM_DERIVED: &[&str] = &[
+    "stiffness",
+    "twist_stiffness",
+    "ea",
+    "ei",
+    "gj",
+    "kga",
+    "damping",
+];
+
+/// For a derived failure: the first suspect whose tame value lets the
+/// build through, as a [`Blame`]. The suspects, in order: a dt above the
+/// time a wave takes to cross an element; the model's parameters, the
+/// farthest from a reference tube's first (the paper's benchmark, or the
+/// 1 m soft cantilever), each set to the reference's value; then each load.
+fn diagnose(file: &TubeFile, family: Family, e: &TubeError, step: Step) -> Option<Blame> {
+    if !derived(e, family) {
+        return None;
+    }
+    let mut suspects: Vec<(Vec<Seg>, TubeFile)> = Vec::new();
+    let tame_dt = tame_dt(file);
+    if file.integrator.dt > tame_dt {
+        let mut f = file.clone();
+        f.integrator.dt = tame_dt;
+        suspects.push((keys(&["integrator", "dt"]), f));
+    }
+    let mut params: Vec<(f64, &'static str, TubeFile)> = Vec::new();
+    for (key, reference) in reference_params(&file.model) {
+        let mut f = file.clone();
+        let Some(slot) = param_mut(&mut f.model, key) else {
+            continue;
+        };
+        let value = *slot;
+        if value == reference {
+            continue;
+        }
+        *slot = reference;
+        let far = if reference == 0.0 || value == 0.0 {
+            (1.0 + value.abs()).log10()
+        } else {
+            (value / reference).abs().log10().abs()
+        };
+        params.push((if far.is_nan() { f64::INFINITY } else { far }, key, f));
+    }
+    params.sort_by(|a, b| b.0.total_cmp(&a.0));
+    suspects.extend(
+        params
+            .into_iter()
+            .map(|(_, key, f)| (vec![Seg::Key("model"), Seg::Key(key)], f)),
+    );
+    let mut loads = |base: &'static str, l: &LoadSpec, put: &dyn Fn(&mut TubeFile, LoadSpec)| {
+        // Each point load (the first few) on its own.
+        for (list, items) in [("forces", &l.forces), ("torques", &l.torques)] {
+            for i in 0..items.len().min(8) {
+                let mut cleared = l.clone();
+                let v = if list == "forces" {
+                    &mut cleared.forces
+                } else {
+                    &mut cleared.torques
+                };
+                v.remove(i);
+                let mut f = file.clone();
+                put(&mut f, cleared);
+                suspects.push((
+                    vec![
+                        Seg::Key(base),
+                        Seg::Key(list),
+                        Seg::Index(i),
+                        Seg::Key("value"),
+                    ],
+                    f,
+                ));
+            }
+        }
+        // Then each kind of load (a single point load's place first: it is
+        // more precise than its list's).
+        for (key, clear) in load_suspects(l) {
+            let mut cleared = l.clone();
+            clear(&mut cleared);
+            let mut f = file.clone();
+            put(&mut f, cleared);
+            suspects.push((vec![Seg::Key(base), Seg::Key(key)], f));
+        }
+    };
+    if let InitialSpec::Static(l) = &file.initial {
+        loads("initial", l, &|f, l| f.initial = InitialSpec::Static(l));
+    }
+    loads("loads", &file.loads, &|f, l| f.loads = l);
+    suspects.into_iter().find_map(|(at, f)| {
+        try_build(&f).ok().map(|_| Blame {
+            at,
+            message: format!(
+                "{e} (refused at {}; accepted with a tamer value of this key)",
+                step_name(step)
+            ),
+        })
+    })
+}
+
+/// A reference tube's parameters, by the file's keys.
+fn reference_params(m: &ModelSpec) -> Vec<(&'static str, f64)> {
+    match m {
+        ModelSpec::Paper(_) => {
+            let p = TubeParams::paper_benchmark();
+            vec![
+                ("length", p.length),
+                ("inner_radius", p.inner_radius),
+                ("outer_radius", p.outer_radius),
+                ("stiffness", p.stiffness),
+                ("twist_stiffness", p.twist_stiffness),
+                ("density", p.density),
+                ("damping", p.damping),
+            ]
+        }
+        // The peer benchmark's soft rod (assets/soft_rod.tube.ron).
+        _ => vec![
+            ("length", 1.0),
+            ("inner_radius", 0.0),
+            ("outer_radius", 0.01),
+            ("youngs_modulus", 1e6),
+            ("poisson", 0.3),
+            ("density", 1000.0),
+            ("mass_damping", 0.0),
+            ("stiffness_damping", 0.0),
+        ],
+    }
+}
+
+/// The model parameter a file key names.
+fn param_mut<'m>(m: &'m mut ModelSpec, key: &str) -> Option<&'m mut f64> {
+    match m {
+        ModelSpec::Paper(p) => match key {
+            "length" => Some(&mut p.length),
+            "inner_radius" => Some(&mut p.inner_radius),
+            "outer_radius" => Some(&mut p.outer_radius),
+            "stiffness" => Some(&mut p.stiffness),
+            "twist_stiffness" => Some(&mut p.twist_stiffness),
+            "density" => Some(&mut p.density),
+            "damping" => Some(&mut p.damping),
+            _ => None,
+        },
+        ModelSpec::Timoshenko(b)
+        | ModelSpec::EulerBernoulli(b)
+        | ModelSpec::Rod(b)
+        | ModelSpec::KirchhoffRod(b)
+        | ModelSpec::Cable(b) => match key {
+            "length" => Some(&mut b.length),
+            "inner_radius" => Some(&mut b.inner_radius),
+            "outer_radius" => Some(&mut b.outer_radius),
+            "youngs_modulus" => Some(&mut b.youngs_modulus),
+            "poisson" => Some(&mut b.poisson),
+            "density" => Some(&mut b.density),
+            "mass_damping" => Some(&mut b.mass_damping),
+            "stiffness_damping" => Some(&mut b.stiffness_damping),
+            _ => None,
+        },
+    }
+}
+
+fn step_name(step: Step) -> &'static str {
+    match step {
+        Step::Model => "the model's construction",
+        Step::Acceleration => "the initial acceleration",
+        Step::Static => "the static initial state",
+        Step::State => "the given initial state",
+    }
+}
+
+type Clear = fn(&mut LoadSpec);
+
+/// The loads of `l`, each with what removes it.
+fn load_suspects(l: &LoadSpec) -> Vec<(&'static str, Clear)> {
+    let mut out: Vec<(&'static str, Clear)> = Vec::new();
+    if l.gravity.is_some() {
+        out.push(("gravity", |l| l.gravity = None));
+    }
+    if l.force_density.is_some() {
+        out.push(("force_density", |l| l.force_density = None));
+    }
+    if l.torque_density.is_some() {
+        out.push(("torque_density", |l| l.torque_density = None));
+    }
+    if !l.forces.is_empty() {
+        out.push(("forces", |l| l.forces.clear()));
+    }
+    if !l.torques.is_empty() {
+        out.push(("torques", |l| l.torques.clear()));
+    }
+    out
+}
+
+/// The time an axial wave takes to cross an element, `h / c` (1 ms when
+/// that is not a positive number).
+fn tame_dt(file: &TubeFile) -> f64 {
+    let (length, c) = match file.model {
+        ModelSpec::Paper(p) => (p.length, (p.stiffness / (p.density * p.area())).sqrt()),
+        ModelSpec::Timoshenko(b)
+        | ModelSpec::EulerBernoulli(b)
+        | ModelSpec::Rod(b)
+        | ModelSpec::KirchhoffRod(b)
+        | ModelSpec::Cable(b) => (b.length, (b.youngs_modulus / b.density).sqrt()),
+    };
+    let t = length / file.elements.max(1) as f64 / c;
+    if t.is_finite() && t > 0.0 { t } else { 1e-3 }
+}
+
+fn try_build(file: &TubeFile) -> Result<Box<dyn TubeModel>, Failure> {
+    let model_err = |e: TubeError| Failure::Core(e, Step::Model);
+    let shape = rest(&file.rest)?;
     let supports: Vec<Support> = file
         .supports
         .iter()
@@ -183,6 +737,10 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
         beta1: i.beta1,
         beta2: i.beta2,
     };
+    if i.dt.is_finite() && i.dt > 0.0 {
+        check_time_step(i.dt)
+            .map_err(|m| blame(&keys(&["integrator", "dt"]), format!("{:e} s: {m}", i.dt)))?;
+    }
     let straight = shape.is_straight();
     let fixed_length = shape.fixed_length();
     let mut model: Box<dyn TubeModel> = match file.model {
@@ -199,9 +757,9 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
                 newmark,
             };
             if straight {
-                Box::new(PaperTube::new(cfg).map_err(at)?)
+                Box::new(PaperTube::new(cfg).map_err(model_err)?)
             } else {
-                Box::new(CurvedTube::paper(cfg).map_err(at)?)
+                Box::new(CurvedTube::paper(cfg).map_err(model_err)?)
             }
         }
         ModelSpec::Timoshenko(b)
@@ -209,8 +767,8 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
         | ModelSpec::Rod(b)
         | ModelSpec::KirchhoffRod(b)
         | ModelSpec::Cable(b) => {
-            let mut material =
-                BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density).map_err(at)?;
+            let mut material = BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density)
+                .map_err(model_err)?;
             material.mass_damping = b.mass_damping;
             material.stiffness_damping = b.stiffness_damping;
             let beam = BeamConfig {
@@ -232,31 +790,36 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
                 },
             };
             if matches!(file.model, ModelSpec::Cable(_)) {
-                Box::new(RodTube::with_options(beam, RodOptions::real_time()).map_err(at)?)
+                Box::new(RodTube::with_options(beam, RodOptions::real_time()).map_err(model_err)?)
             } else if matches!(file.model, ModelSpec::Rod(_) | ModelSpec::KirchhoffRod(_)) {
-                Box::new(RodTube::new(beam).map_err(at)?)
+                Box::new(RodTube::new(beam).map_err(model_err)?)
             } else if straight {
-                Box::new(BeamTube::new(beam).map_err(at)?)
+                Box::new(BeamTube::new(beam).map_err(model_err)?)
             } else {
-                Box::new(CurvedTube::beam(beam).map_err(at)?)
+                Box::new(CurvedTube::beam(beam).map_err(model_err)?)
             }
         }
     };
     if let InitialSpec::Static(l) = &file.initial {
-        apply(model.as_mut(), l).map_err(at)?;
-        model.solve_static().map_err(at)?;
+        apply(model.as_mut(), l, "initial")?;
+        model
+            .solve_static()
+            .map_err(|e| Failure::Core(e, Step::Static))?;
     }
-    apply(model.as_mut(), &file.loads).map_err(at)?;
+    apply(model.as_mut(), &file.loads, "loads")?;
     match &file.initial {
         // set_state makes the acceleration consistent with the run's loads.
         InitialSpec::Given(g) => {
-            let (x, v) = given_state(g, file.elements, model.config().element_length());
-            model.set_state(&x, &v).map_err(at)?;
+            let h = model.config().element_length();
+            check_given(g, h)?;
+            let (x, v) = given_state(g, file.elements, h);
+            model
+                .set_state(&x, &v)
+                .map_err(|e| Failure::Core(e, Step::State))?;
         }
-        InitialSpec::Static(_) | InitialSpec::Rest => model.recompute_acceleration().map_err(at)?,
+        InitialSpec::Static(_) | InitialSpec::Rest => model
+            .recompute_acceleration()
+            .map_err(|e| Failure::Core(e, Step::Acceleration))?,
     }
-    Ok(BuiltTube {
-        model,
-        file: file.clone(),
-    })
+    Ok(model)
 }

@@ -44,9 +44,11 @@
 //! values from the position of the field's key in the text.
 
 mod build;
+mod locate;
 
-pub use build::{BuiltTube, build};
+pub use build::{BuiltTube, build, check_time_step};
 
+use locate::Seg;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -365,18 +367,46 @@ pub enum FileError {
     },
 }
 
+/// A file's text as read, with the name its errors give it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Source {
+    /// The path as given, or `<stdin>` for `-`.
+    pub name: String,
+    /// The whole text (at most [`MAX_FILE_BYTES`] bytes).
+    pub text: String,
+}
+
+/// Whether `path` names the process's standard input (`-`, `/dev/stdin`
+/// or `/dev/fd/0`): read from it directly, once.
+fn is_stdin(path: &std::path::Path) -> bool {
+    ["-", "/dev/stdin", "/dev/fd/0", "/proc/self/fd/0"]
+        .iter()
+        .any(|s| path.as_os_str() == *s)
+}
+
+/// Whether `path` names a descriptor this process already holds open
+/// (`/dev/fd/N`, as a shell's process substitution `<(generate)` passes):
+/// its other end is already there, so it is read (capped) whatever it is.
+fn is_descriptor(path: &std::path::Path) -> bool {
+    path.starts_with("/dev/fd") || path.starts_with("/proc/self/fd")
+}
+
 impl TubeFile {
     /// Parse `text` (`path` names it in errors). Checks the syntax, the
-    /// schema and the caps; [`build`] checks the physics.
+    /// schema and the caps; [`build`] checks the physics. A UTF-8
+    /// byte-order mark at the start is skipped (columns on line 1 count
+    /// from the character after it, as editors show them).
     pub fn parse(text: &str, path: &str) -> Result<Self, FileError> {
         if text.len() > MAX_FILE_BYTES {
-            return Err(invalid(
-                text,
-                path,
-                "file",
-                format!("{} bytes: at most {MAX_FILE_BYTES}", text.len()),
-            ));
+            return Err(FileError::Invalid {
+                path: path.into(),
+                line: 1,
+                column: 1,
+                field: "file".into(),
+                message: format!("{} bytes: at most {MAX_FILE_BYTES}", text.len()),
+            });
         }
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let file: TubeFile = ron::Options::default()
             .with_recursion_limit(64)
             .from_str(text)
@@ -390,43 +420,115 @@ impl TubeFile {
         Ok(file)
     }
 
-    /// Read and parse a file.
-    pub fn read(path: &std::path::Path) -> Result<Self, FileError> {
-        let name = path.display().to_string();
-        let meta = std::fs::metadata(path).map_err(|e| FileError::Io {
+    /// Read a file's text, once: at most [`MAX_FILE_BYTES`] bytes are read
+    /// whatever the file claims (`/dev/zero` is an error, not an exhausted
+    /// machine), and the text must be UTF-8 (else a syntax error at the
+    /// first bad byte).
+    ///
+    /// `-` (and `/dev/stdin`, `/dev/fd/0`) is the standard input, read
+    /// directly; `/dev/fd/N` (a shell's `<(generate)`) is read whatever it
+    /// is, since this process holds it open already. Any other path must
+    /// be a regular file: a named FIFO, a device, a socket or a directory
+    /// is refused before it is opened, because opening a FIFO with no
+    /// writer blocks forever and a device may never end. Such a stream can
+    /// be piped in as `-` instead; what it sends is still capped.
+    pub fn read_source(path: &std::path::Path) -> Result<Source, FileError> {
+        use std::io::Read;
+        let stdin = is_stdin(path);
+        let name = if path.as_os_str() == "-" {
+            "<stdin>".to_string()
+        } else {
+            path.display().to_string()
+        };
+        let io = |e: std::io::Error| FileError::Io {
             path: name.clone(),
             message: e.to_string(),
-        })?;
-        if meta.len() > MAX_FILE_BYTES as u64 {
-            return Err(FileError::Io {
-                path: name,
-                message: format!("{} bytes: at most {MAX_FILE_BYTES}", meta.len()),
-            });
+        };
+        let too_long = |n: u64| FileError::Io {
+            path: name.clone(),
+            message: format!("{n} bytes or more: at most {MAX_FILE_BYTES}"),
+        };
+        let not_regular = || FileError::Io {
+            path: name.clone(),
+            message: "not a regular file (a FIFO, a device, a socket or a directory): \
+                      pipe its content to `-` (stdin) instead"
+                .into(),
+        };
+        let cap = MAX_FILE_BYTES as u64;
+        let mut bytes = Vec::new();
+        if stdin {
+            std::io::stdin()
+                .lock()
+                .take(cap + 1)
+                .read_to_end(&mut bytes)
+                .map_err(io)?;
+        } else if is_descriptor(path) {
+            std::fs::File::open(path)
+                .map_err(io)?
+                .take(cap + 1)
+                .read_to_end(&mut bytes)
+                .map_err(io)?;
+        } else {
+            let meta = std::fs::metadata(path).map_err(io)?;
+            if !meta.is_file() {
+                return Err(not_regular());
+            }
+            if meta.len() > cap {
+                return Err(too_long(meta.len()));
+            }
+            let file = std::fs::File::open(path).map_err(io)?;
+            // Replaced by something else between the two looks: refuse it too.
+            if !file.metadata().map_err(io)?.is_file() {
+                return Err(not_regular());
+            }
+            file.take(cap + 1).read_to_end(&mut bytes).map_err(io)?;
         }
-        let text = std::fs::read_to_string(path).map_err(|e| FileError::Io {
-            path: name.clone(),
-            message: e.to_string(),
+        if bytes.len() as u64 > cap {
+            return Err(too_long(bytes.len() as u64));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            // Valid up to there: count lines and characters.
+            let good = std::str::from_utf8(good).unwrap_or_default();
+            let line = good.matches('\n').count() + 1;
+            let column = good.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+            FileError::Syntax {
+                path: name.clone(),
+                line,
+                column,
+                message: "not UTF-8 text".into(),
+            }
         })?;
-        Self::parse(&text, &name)
+        Ok(Source { name, text })
+    }
+
+    /// Read and parse a file (see [`TubeFile::read_source`]; to build it,
+    /// pass the same [`Source`] text to [`build`], which locates its errors
+    /// in it).
+    pub fn read(path: &std::path::Path) -> Result<Self, FileError> {
+        let src = Self::read_source(path)?;
+        Self::parse(&src.text, &src.name)
     }
 
     fn check_caps(&self, text: &str, path: &str) -> Result<(), FileError> {
-        let fail = |field: &str, msg: String| Err(invalid(text, path, field, msg));
+        use Seg::{Index, Key};
+        let fail = |at: &[Seg], msg: String| Err(invalid(text, path, at, msg));
         if self.elements == 0 || self.elements > MAX_FILE_ELEMENTS {
             return fail(
-                "elements",
+                &[Key("elements")],
                 format!("{} not in 1..={MAX_FILE_ELEMENTS}", self.elements),
             );
         }
+        let steps = [Key("output"), Key("steps")];
         if self.output.steps > MAX_FILE_STEPS {
             return fail(
-                "steps",
+                &steps,
                 format!("{} above the cap {MAX_FILE_STEPS}", self.output.steps),
             );
         }
         if self.output.steps.saturating_mul(self.elements as u64) > MAX_FILE_WORK {
             return fail(
-                "steps",
+                &steps,
                 format!(
                     "elements × steps = {} above the cap {MAX_FILE_WORK}",
                     self.output.steps as u128 * self.elements as u128
@@ -434,16 +536,17 @@ impl TubeFile {
             );
         }
         if self.output.every == 0 {
-            return fail("every", "must be >= 1".into());
+            return fail(&[Key("output"), Key("every")], "must be >= 1".into());
         }
-        if let Some(q) = self
+        if let Some((i, q)) = self
             .output
             .csv
             .iter()
-            .find(|q| !CSV_QUANTITIES.contains(&q.as_str()))
+            .enumerate()
+            .find(|(_, q)| !CSV_QUANTITIES.contains(&q.as_str()))
         {
             return fail(
-                "csv",
+                &[Key("output"), Key("csv"), Index(i)],
                 format!("unknown quantity `{q}`: one of {CSV_QUANTITIES:?}"),
             );
         }
@@ -464,48 +567,50 @@ impl TubeFile {
                     && rows.len() != n
                 {
                     return fail(
-                        field,
+                        &[Key("initial"), Key(field)],
                         format!("{} nodes given, the tube has {n} (Nelt + 1)", rows.len()),
                     );
                 }
             }
         }
         if loads(&self.loads) + initial > MAX_FILE_LOADS {
-            return fail("forces", format!("more than {MAX_FILE_LOADS} point loads"));
+            let at = if loads(&self.loads) > 0 {
+                [Key("loads"), Key("forces")]
+            } else {
+                [Key("initial"), Key("forces")]
+            };
+            return fail(&at, format!("more than {MAX_FILE_LOADS} point loads"));
         }
         Ok(())
     }
 }
 
-/// Line and column (1-based) of the first `key:` in `text`, or `(0, 0)`.
-pub(crate) fn locate_key(text: &str, key: &str) -> (usize, usize) {
-    let key = key.rsplit('.').next().unwrap_or(key);
-    for (ln, line) in text.lines().enumerate() {
-        let code = line.split("//").next().unwrap_or("");
-        let mut from = 0;
-        while let Some(i) = code[from..].find(key) {
-            let at = from + i;
-            let before_ok = at == 0
-                || !code[..at]
-                    .chars()
-                    .next_back()
-                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
-            let after = code[at + key.len()..].trim_start();
-            if before_ok && after.starts_with(':') {
-                return (ln + 1, code[..at].chars().count() + 1);
-            }
-            from = at + key.len();
-        }
-    }
-    (0, 0)
-}
-
-pub(crate) fn invalid(text: &str, path: &str, field: &str, message: String) -> FileError {
-    let (line, column) = locate_key(text, field);
+/// A [`FileError::Invalid`] at `at` in `text`: the place of the key (or
+/// list element) `at` names, the field named by its last key. A key the
+/// file leaves to its default is located at the nearest enclosing key the
+/// file has (and the message says so); a file with none of them, at its
+/// first value. Never `0:0`.
+pub(crate) fn invalid(text: &str, path: &str, at: &[Seg], message: String) -> FileError {
+    let field = at
+        .iter()
+        .rev()
+        .find_map(|s| match s {
+            Seg::Key(k) => Some(*k),
+            Seg::Index(_) => None,
+        })
+        .unwrap_or("file");
+    let (pos, message) = match locate::locate(text, at) {
+        Some((pos, true)) => (pos, message),
+        Some((pos, false)) => (
+            pos,
+            format!("{message} (`{field}` is not in the file: its default)"),
+        ),
+        None => (locate::start(text), message),
+    };
     FileError::Invalid {
         path: path.into(),
-        line,
-        column,
+        line: pos.line,
+        column: pos.column,
         field: field.into(),
         message,
     }
