@@ -247,14 +247,27 @@ struct Run {
 }
 
 fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, seconds: f64) -> Run {
+    try_release(kind, n, dt, solver, dissipation, seconds).expect("a valid rod")
+}
+
+/// [`release`], its set-up's errors returned (the CLI's `cable` passes
+/// the user's Nelt and dt).
+fn try_release(
+    kind: Rod,
+    n: usize,
+    dt: f64,
+    solver: RodSolver,
+    dissipation: f64,
+    seconds: f64,
+) -> tube_spline::Result<Run> {
     let options = kind.options(solver, dissipation);
-    let mut rod = RodTube::with_options(soft(kind, n, dt), options).expect("valid rod");
-    rod.set_gravity(nalgebra::Vector3::new(0.0, 0.0, -G))
-        .expect("finite");
-    rod.recompute_acceleration().expect("factorable");
+    let mut rod = RodTube::with_options(soft(kind, n, dt), options)?;
+    rod.set_gravity(nalgebra::Vector3::new(0.0, 0.0, -G))?;
+    rod.recompute_acceleration()?;
     let h0 = rod.total_energy() - rod.load_work();
     let steps = (seconds / dt).round() as usize;
-    let every = (0.1 / dt).round() as usize;
+    // A sample every 0.1 s (every step when dt is longer).
+    let every = ((0.1 / dt).round() as usize).max(1);
     let (mut samples, mut rise, mut failure) = (Vec::new(), f64::NEG_INFINITY, None);
     let mut wall = 0.0;
     for k in 1..=steps {
@@ -271,7 +284,7 @@ fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, se
         }
     }
     let st = rod.stats();
-    Run {
+    Ok(Run {
         samples,
         wall,
         steps: rod.steps(),
@@ -280,7 +293,7 @@ fn release(kind: Rod, n: usize, dt: f64, solver: RodSolver, dissipation: f64, se
         change: rod.total_energy() - rod.load_work() - h0,
         rise,
         failure,
-    }
+    })
 }
 
 /// The reference trajectory: the Cosserat rod, Nelt 16, dt = 2.5e-4 s,
@@ -329,30 +342,31 @@ pub struct RealTimeRelease {
 /// The Isotropic rod with `RodOptions::real_time` released `runs` times
 /// (20 s each) at `dt`: its step time against a peer measured in the same
 /// minutes (`baselines/cable_vs_mujoco.py`).
-pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> RealTimeRelease {
+pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> Result<RealTimeRelease, String> {
     let chi = RodOptions::real_time().dissipation;
     let reference = reference_run();
     let mut times = Vec::new();
     let mut last = None;
     for _ in 0..runs {
-        let run = release(
+        let run = try_release(
             Rod::Isotropic,
             elements,
             dt,
             RodSolver::SingleSolve,
             chi,
             20.0,
-        );
+        )
+        .map_err(|e| format!("the real-time rod at --elements {elements} --dt {dt}: {e}"))?;
         times.push(run.wall / run.steps.max(1) as f64 * 1e6);
         last = Some(run);
     }
-    let run = last.expect("one run");
+    let run = last.ok_or("--runs 0: at least one run")?;
     let trajectory_error = trajectory_error(&run, &reference);
     let (min_us, max_us) = times.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &t| {
         (lo.min(t), hi.max(t))
     });
     let median_us = median(times);
-    RealTimeRelease {
+    Ok(RealTimeRelease {
         elements,
         dt,
         runs,
@@ -361,7 +375,7 @@ pub fn real_time_release(elements: usize, dt: f64, runs: usize) -> RealTimeRelea
         max_us,
         sim_per_wall: dt / (median_us * 1e-6),
         trajectory_error,
-    }
+    })
 }
 
 fn solver_name(s: RodSolver) -> &'static str {

@@ -3,11 +3,13 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use nalgebra::Vector3;
+use std::io::Write;
 use std::process::ExitCode;
 use tube_bench::alloc::CountingAllocator;
 use tube_bench::{cond, orders, release, report, table};
+use tube_spline::file::{MAX_FILE_ELEMENTS, MAX_FILE_STEPS, MAX_FILE_WORK, check_time_step};
 use tube_spline::scenario::{Release, ReleaseBc};
-use tube_spline::{Newmark, TubeParams};
+use tube_spline::{MAX_ELEMENTS, Newmark, TubeParams};
 
 #[global_allocator]
 static ALLOC: CountingAllocator = CountingAllocator;
@@ -180,29 +182,163 @@ fn parse_vec3(s: &str) -> Result<Vector3<f64>, String> {
     Ok(Vector3::from(v))
 }
 
-fn print_json<T: serde::Serialize>(v: &T) -> Result<(), String> {
-    println!("{}", serde_json::to_string(v).map_err(|e| e.to_string())?);
+/// Why the CLI stops before the end.
+enum Failure {
+    /// A message for stderr; exit code 1.
+    Message(String),
+    /// stdout's reader has gone (EPIPE, e.g. `tube-bench … | head -c 10`).
+    BrokenPipe,
+}
+
+impl From<String> for Failure {
+    fn from(m: String) -> Self {
+        Failure::Message(m)
+    }
+}
+
+/// Write `text` to stdout, flushed: every io error (a full disk, a closed
+/// pipe) becomes a [`Failure`], never a panic (`print!` panics on them).
+fn out(text: &str) -> Result<(), Failure> {
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes())
+        .and_then(|()| o.flush())
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::BrokenPipe => Failure::BrokenPipe,
+            _ => Failure::Message(format!("writing to stdout: {e}")),
+        })
+}
+
+/// A line on stderr; if stderr itself fails there is nobody to tell.
+fn note(text: &str) {
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
+
+fn print_json<T: serde::Serialize>(v: &T) -> Result<(), Failure> {
+    out(&(serde_json::to_string(v).map_err(|e| e.to_string())? + "\n"))
+}
+
+/// Most threads `soak` runs at once.
+const MAX_THREADS: usize = 64;
+/// Most runs `cable` times.
+const MAX_RUNS: usize = 1000;
+/// `cable`'s time step range \[s\] (a 20 s release in 20 to 2·10⁶ steps).
+const CABLE_DT: (f64, f64) = (1e-5, 1.0);
+/// Most power iterations `cond` runs per matrix.
+const MAX_ITERATIONS: usize = 1_000_000;
+
+/// `value` within `lo..=hi`, else a message naming `flag`.
+fn within<T: PartialOrd + std::fmt::Display>(
+    flag: &str,
+    value: T,
+    lo: T,
+    hi: T,
+) -> Result<(), String> {
+    if lo <= value && value <= hi {
+        Ok(())
+    } else {
+        Err(format!("--{flag} {value}: must be in {lo}..={hi}"))
+    }
+}
+
+/// `a × b` of two flags within the work cap (the tube files' cap, a few
+/// minutes), else a message naming `flag`.
+fn work(flag: &str, what: &str, a: u128, b: u128) -> Result<(), String> {
+    let w = a.saturating_mul(b);
+    if w <= MAX_FILE_WORK as u128 {
+        Ok(())
+    } else {
+        Err(format!(
+            "--{flag}: {what} = {w} above the cap {MAX_FILE_WORK}"
+        ))
+    }
+}
+
+/// Check every numeric flag up front, naming the flag: nothing later may
+/// panic, abort or allocate by an unchecked number.
+fn check(command: &Command) -> Result<(), String> {
+    match command {
+        Command::Release {
+            elements, steps, ..
+        } => {
+            within("elements", *elements, 1, MAX_ELEMENTS)?;
+            if let Command::Release { dt, .. } = command {
+                check_time_step(*dt).map_err(|m| format!("--dt {dt:?}: {m}"))?;
+            }
+            within("steps", *steps as u64, 0, MAX_FILE_STEPS)?;
+            work(
+                "steps",
+                "elements × steps",
+                *elements as u128,
+                *steps as u128,
+            )?;
+        }
+        Command::Soak { steps, threads, .. } => {
+            within("steps", *steps as u64, 0, MAX_FILE_STEPS)?;
+            within("threads", *threads, 1, MAX_THREADS)?;
+        }
+        Command::Cable { elements, dt, runs } => {
+            within("elements", *elements, 2, MAX_FILE_ELEMENTS)?;
+            if !(dt.is_finite() && CABLE_DT.0 <= *dt && *dt <= CABLE_DT.1) {
+                return Err(format!(
+                    "--dt {dt:?}: must be in [{:e}, {}] s",
+                    CABLE_DT.0, CABLE_DT.1
+                ));
+            }
+            within("runs", *runs, 1, MAX_RUNS)?;
+            let steps = (20.0 / dt).round() as u128;
+            work(
+                "elements",
+                "elements × 20 s / dt × runs",
+                *elements as u128 * steps,
+                *runs as u128,
+            )?;
+        }
+        Command::Cond {
+            elements,
+            iterations,
+            ..
+        } => {
+            if elements.is_empty() || elements.len() > 64 {
+                return Err(format!(
+                    "--elements: {} values, must be 1 to 64",
+                    elements.len()
+                ));
+            }
+            for &n in elements {
+                within("elements", n, 1, MAX_FILE_ELEMENTS)?;
+            }
+            within("iterations", *iterations, 1, MAX_ITERATIONS)?;
+            work(
+                "iterations",
+                "Σ elements × iterations",
+                elements.iter().map(|&n| n as u128).sum(),
+                *iterations as u128,
+            )?;
+        }
+        Command::Table { .. }
+        | Command::Report { .. }
+        | Command::Run { .. }
+        | Command::Large { .. }
+        | Command::Orders { .. } => {}
+    }
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), Failure> {
+    check(&cli.command)?;
     match cli.command {
         Command::Table { json } => {
             let t = table::run().map_err(|e| e.to_string())?;
             if json {
                 print_json(&t)?;
             } else {
-                println!(
-                    "Table 1 of the paper reproduced: release scenario, PaperClamp at node 0, dt = 0.005,"
-                );
-                println!(
-                    "errors after {} steps against the 128-element run at shared nodes.",
-                    table::STEPS
-                );
-                println!(
-                    "The paper's times are a Pentium 4 at 1.8 GHz (2006); ours are this machine, one core.\n"
-                );
-                print!("{}", table::markdown(&t));
+                out(&format!(
+                    "Table 1 of the paper reproduced: release scenario, PaperClamp at node 0, dt = 0.005,\n\
+                     errors after {} steps against the 128-element run at shared nodes.\n\
+                     The paper's times are a Pentium 4 at 1.8 GHz (2006); ours are this machine, one core.\n\n{}",
+                    table::STEPS,
+                    table::markdown(&t)
+                ))?;
             }
         }
         Command::Release {
@@ -253,25 +389,25 @@ fn run(cli: Cli) -> Result<(), String> {
             if json {
                 print_json(&r)?;
             } else {
-                print!("{}", report::markdown(&r));
-                eprintln!(
+                self::out(&report::markdown(&r))?;
+                note(&format!(
                     "tube-bench: wrote {}/benchmarks.md and its charts",
                     out.display()
-                );
+                ));
             }
         }
         Command::Run { file, json: _, csv } => {
             let (report, table) = tube_bench::run_file::run(&file, csv)?;
             match table {
-                Some(t) => print!("{t}"),
+                Some(t) => out(&t)?,
                 None => print_json(&report)?,
             }
         }
         Command::Soak { steps, threads, .. } => {
-            let r = tube_bench::soak::run(steps, threads.max(1)).map_err(|e| e.to_string())?;
+            let r = tube_bench::soak::run(steps, threads)?;
             print_json(&r)?;
             if !(r.identical && r.finite) {
-                return Err("the soak runs differ or diverged".into());
+                return Err(Failure::Message("the soak runs differ or diverged".into()));
             }
         }
         Command::Large { quick, json } => {
@@ -279,22 +415,18 @@ fn run(cli: Cli) -> Result<(), String> {
             if json {
                 print_json(&r)?;
             } else {
-                print!("{}", tube_bench::large::markdown(&r));
+                out(&tube_bench::large::markdown(&r))?;
             }
         }
         Command::Cable { elements, dt, runs } => {
-            print_json(&tube_bench::large::real_time_release(
-                elements,
-                dt,
-                runs.max(1),
-            ))?;
+            print_json(&tube_bench::large::real_time_release(elements, dt, runs)?)?;
         }
         Command::Orders { json } => {
             let o = orders::run().map_err(|e| e.to_string())?;
             if json {
                 print_json(&o)?;
             } else {
-                print!("{}", orders::markdown(&o));
+                out(&orders::markdown(&o))?;
             }
         }
         Command::Cond {
@@ -306,7 +438,7 @@ fn run(cli: Cli) -> Result<(), String> {
             if json {
                 print_json(&rows)?;
             } else {
-                print!("{}", cond::markdown(&rows));
+                out(&cond::markdown(&rows))?;
             }
         }
     }
@@ -314,10 +446,36 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // `--help` and `--version` to stdout (exit 0), misuse to stderr
+        // (exit 2), as clap does, but through `out`: a closed or full
+        // stdout is reported, not ignored.
+        Err(e) if !e.use_stderr() => {
+            return match out(&e.render().to_string()) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(Failure::BrokenPipe) => ExitCode::from(141),
+                Err(Failure::Message(m)) => {
+                    note(&format!("tube-bench: error: {m}"));
+                    ExitCode::FAILURE
+                }
+            };
+        }
         Err(e) => {
-            eprintln!("tube-bench: error: {e}");
+            note(e.render().to_string().trim_end());
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        // The reader of our output has gone (`tube-bench … | head`): stop
+        // quietly, as a Unix tool killed by SIGPIPE does (Rust ignores the
+        // signal, so we see EPIPE instead), and with the status a shell
+        // shows for that, 128 + SIGPIPE (13) = 141: non-zero, so
+        // `set -o pipefail` still sees that the output was cut short.
+        Err(Failure::BrokenPipe) => ExitCode::from(141),
+        Err(Failure::Message(e)) => {
+            note(&format!("tube-bench: error: {e}"));
             ExitCode::FAILURE
         }
     }

@@ -50,13 +50,20 @@ pub fn build_measured(r: &Release) -> TubeResult<(PaperTube, f64, usize)> {
     Ok((tube, setup_us, memory))
 }
 
-/// Step `steps` times, each timed; the median \[µs\].
+/// Most step times kept for the median (the first ones): memory bounded
+/// whatever `steps` is.
+pub const MAX_TIMED: usize = 1 << 20;
+
+/// Step `steps` times, each timed; the median \[µs\] of the first
+/// [`MAX_TIMED`].
 pub fn run_timed(tube: &mut PaperTube, steps: usize) -> TubeResult<Option<f64>> {
-    let mut times = Vec::with_capacity(steps);
+    let mut times = Vec::with_capacity(steps.min(MAX_TIMED));
     for _ in 0..steps {
         let (t, r) = time_us(|| tube.step());
         r?;
-        times.push(t);
+        if times.len() < MAX_TIMED {
+            times.push(t);
+        }
     }
     Ok(if steps == 0 {
         None

@@ -62,9 +62,11 @@ fn quantity(m: &dyn TubeModel, name: &str) -> tube_spline::Result<f64> {
 
 /// Run a file. With `csv`, returns the CSV text too.
 pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<String>), String> {
-    let file = TubeFile::read(path).map_err(|e| e.to_string())?;
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    // Read once (stdin cannot be read twice): the text parsed is the text
+    // errors are located in.
+    let src = TubeFile::read_source(path).map_err(|e| e.to_string())?;
+    let (name, text) = (src.name, src.text);
+    let file = TubeFile::parse(&text, &name).map_err(|e| e.to_string())?;
     let (setup_us, built) = time_us(|| build(&file, &text, &name));
     let mut model = built.map_err(|e| e.to_string())?.model;
     let out = &file.output;
@@ -82,11 +84,11 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
         Ok(())
     };
     row(model.as_ref(), &mut table)?;
-    let mut times = Vec::with_capacity(out.steps.min(1 << 20) as usize);
+    let mut times = Vec::with_capacity((out.steps as usize).min(crate::release::MAX_TIMED));
     for k in 1..=out.steps {
         let (t, r) = time_us(|| model.step());
         r.map_err(|e| format!("{name}: step {k}: {e}"))?;
-        if times.len() < 1 << 20 {
+        if times.len() < crate::release::MAX_TIMED {
             times.push(t);
         }
         if k % out.every == 0 {

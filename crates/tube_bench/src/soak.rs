@@ -24,20 +24,28 @@ fn fnv(bits: &[u64]) -> String {
     format!("{:016x}", crate::hash::fnv1a(bits.iter().copied()))
 }
 
-pub fn run(steps: usize, threads: usize) -> tube_spline::Result<SoakReport> {
+/// Run the soak on one thread, then on `threads` at once. A thread the
+/// system cannot start, or one that panics, is an error, not a panic.
+pub fn run(steps: usize, threads: usize) -> Result<SoakReport, String> {
     let soak = Soak::default();
-    let single = soak.run(steps)?;
-    let parallel: Vec<_> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads).map(|_| s.spawn(|| soak.run(steps))).collect();
+    let single = soak.run(steps).map_err(|e| e.to_string())?;
+    let parallel: Result<Vec<_>, String> = std::thread::scope(|s| {
+        let mut handles = Vec::new();
+        for k in 0..threads {
+            let h = std::thread::Builder::new()
+                .spawn_scoped(s, || soak.run(steps))
+                .map_err(|e| format!("cannot start soak thread {k} of {threads}: {e}"))?;
+            handles.push(h);
+        }
         handles
             .into_iter()
-            .map(|h| h.join().expect("a soak thread panicked"))
+            .map(|h| h.join().map_err(|_| "a soak thread panicked".to_string()))
             .collect()
     });
     let mut hashes = vec![fnv(&single.bits)];
     let mut largest = single.largest_tip;
-    for p in parallel {
-        let p = p?;
+    for p in parallel? {
+        let p = p.map_err(|e| e.to_string())?;
         largest = largest.max(p.largest_tip);
         hashes.push(fnv(&p.bits));
     }
