@@ -265,3 +265,453 @@ fn shear_rigid_file_runs_the_core_rod(model: &str, options: crate::RodOptions) {
         );
     }
 }
+
+/// A Timoshenko cable, one key a line (line numbers in the comments).
+const BEAM: &str = "(
+    model: Timoshenko((
+        length: 1.0,
+        inner_radius: 0.0,
+        outer_radius: 0.01,
+        youngs_modulus: 1e6,
+        poisson: 0.5,
+        density: 1000.0,
+        mass_damping: 1.0,
+    )),
+    elements: 10,
+    rest: Straight(
+        origin: (0.0, 0.0, 0.0),
+        tangent: (1.0, 0.0, 0.0),
+    ),
+    supports: [(node: 0)],
+    loads: (gravity: Some((0.0, -0.00981, 0.0))),
+    integrator: (dt: 0.001),
+    output: (steps: 10),
+)";
+// Lines of BEAM: 3 length, 4 inner_radius, 5 outer_radius, 6
+// youngs_modulus, 7 poisson, 8 density, 9 mass_damping, 11 elements, 12
+// rest, 13 origin, 14 tangent, 16 supports, 17 loads, 18 integrator.
+
+/// `text`'s error is an invalid value of `field` at exactly `line:column`,
+/// and the text there starts with `there` (the key the user wrote, or the
+/// list element).
+fn assert_at(text: &str, field: &str, line: usize, column: usize, there: &str) -> String {
+    match error_of(text) {
+        FileError::Invalid {
+            field: f,
+            line: l,
+            column: c,
+            message,
+            ..
+        } => {
+            assert_eq!(
+                (f.as_str(), l, c),
+                (field, line, column),
+                "{message}\n{text}"
+            );
+            let at: String = text
+                .trim_start_matches('\u{feff}')
+                .lines()
+                .nth(l - 1)
+                .unwrap()
+                .chars()
+                .skip(c - 1)
+                .collect();
+            assert!(at.starts_with(there), "{l}:{c} is {at:?}\n{text}");
+            message
+        }
+        e => panic!("{e}\n{text}"),
+    }
+}
+
+/// `base` with each `(from, to)` replaced (each must be there).
+fn with(base: &str, edits: &[(&str, &str)]) -> String {
+    let mut t = base.to_string();
+    for (from, to) in edits {
+        assert!(t.contains(from), "{from}");
+        t = t.replacen(from, to, 1);
+    }
+    t
+}
+
+#[test]
+fn the_beam_base_builds() {
+    let f = TubeFile::parse(BEAM, "b.ron").unwrap();
+    build(&f, BEAM, "b.ron").unwrap();
+}
+
+#[test]
+fn parameters_that_overflow_inside_the_core_are_blamed_on_their_key() {
+    // The audit's 0:0 cases and their neighbours: each at the user's key,
+    // named as the file names it (not `damping`, `stiffness`, `rest.torsion`).
+    let rod = ("Timoshenko((", "Rod((");
+    for (edits, field, line, column) in [
+        (
+            vec![("mass_damping: 1.0", "mass_damping: 1e307")],
+            "mass_damping",
+            9,
+            9,
+        ),
+        (
+            vec![rod, ("mass_damping: 1.0", "mass_damping: 1e307")],
+            "mass_damping",
+            9,
+            9,
+        ),
+        (
+            vec![
+                ("outer_radius: 0.01", "outer_radius: 1.0"),
+                ("youngs_modulus: 1e6", "youngs_modulus: 1e308"),
+            ],
+            "youngs_modulus",
+            6,
+            9,
+        ),
+        (
+            vec![("outer_radius: 0.01", "outer_radius: 1e-100")],
+            "outer_radius",
+            5,
+            9,
+        ),
+        (
+            vec![("outer_radius: 0.01", "outer_radius: 1e100")],
+            "outer_radius",
+            5,
+            9,
+        ),
+        (
+            vec![rod, ("density: 1000.0", "density: 1e-300")],
+            "density",
+            8,
+            9,
+        ),
+        (vec![rod, ("length: 1.0", "length: 1e-300")], "length", 3, 9),
+        (vec![("dt: 0.001", "dt: 1e200")], "dt", 18, 18),
+        (vec![rod, ("dt: 0.001", "dt: 1e200")], "dt", 18, 18),
+        (vec![("dt: 0.001", "dt: 1e-120")], "dt", 18, 18),
+    ] {
+        let text = with(BEAM, &edits);
+        let there = field;
+        assert_at(&text, field, line, column, there);
+    }
+}
+
+#[test]
+fn the_papers_parameters_are_blamed_on_their_key() {
+    let (paper, _) = asset("paper_release.tube.ron");
+    for (from, to, field, line, column) in [
+        ("stiffness: 1.2,", "stiffness: 1e308,", "stiffness", 9, 9),
+        ("density: 0.8,", "density: 1e-308,", "density", 11, 9),
+        ("dt: 0.005", "dt: 1e200", "dt", 22, 18),
+    ] {
+        assert_at(&with(&paper, &[(from, to)]), field, line, column, field);
+    }
+    // GOOD's line 3: a twist stiffness whose static solve overflows.
+    assert_at(
+        &with(
+            GOOD,
+            &[
+                ("twist_stiffness: 1.0", "twist_stiffness: 1e308"),
+                (
+                    "    integrator:",
+                    "    initial: Static(()),\n    integrator:",
+                ),
+            ],
+        ),
+        "twist_stiffness",
+        3,
+        35,
+        "twist_stiffness",
+    );
+}
+
+#[test]
+fn rest_shapes_are_blamed_on_their_key() {
+    let curve = |tail: &str| {
+        with(
+            BEAM,
+            &[(
+                "    rest: Straight(\n        origin: (0.0, 0.0, 0.0),\n        tangent: (1.0, 0.0, 0.0),\n    ),",
+                &format!(
+                    "    rest: {}\n        origin: (0.0, 0.0, 0.0),\n        tangent: (1.0, 0.0, 0.0),\n        {tail}),",
+                    if tail.contains("pitch") {
+                        "Helix("
+                    } else {
+                        "Arc("
+                    }
+                ),
+            )],
+        )
+    };
+    // r² + c² underflows: κ and τ not finite (the core said `rest.torsion` at 0:0).
+    assert_at(
+        &curve("radius: 1e-170, pitch: 0.0"),
+        "radius",
+        15,
+        9,
+        "radius",
+    );
+    // 1/r overflows.
+    assert_at(&curve("radius: 1e-320"), "radius", 15, 9, "radius");
+    assert_at(
+        &with(
+            BEAM,
+            &[("origin: (0.0, 0.0, 0.0)", "origin: (NaN, 0.0, 0.0)")],
+        ),
+        "origin",
+        13,
+        9,
+        "origin",
+    );
+    // |t| overflows: the tangent's fault, not the origin's.
+    assert_at(
+        &with(
+            BEAM,
+            &[("tangent: (1.0, 0.0, 0.0)", "tangent: (1e308, 1e308, inf)")],
+        ),
+        "tangent",
+        14,
+        9,
+        "tangent",
+    );
+    // ... and a huge but finite tangent is just a direction.
+    let text = with(
+        BEAM,
+        &[("tangent: (1.0, 0.0, 0.0)", "tangent: (1e308, 1e308, 0.0)")],
+    );
+    let built = build(&TubeFile::parse(&text, "t").unwrap(), &text, "t").unwrap();
+    let t = built.model.config().rest.tangent(0.0);
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    assert!(
+        (t - nalgebra::Vector3::new(h, h, 0.0)).norm() < 1e-15,
+        "{t}"
+    );
+    // A point of a fitted curve.
+    let points = with(
+        BEAM,
+        &[(
+            "    rest: Straight(\n        origin: (0.0, 0.0, 0.0),\n        tangent: (1.0, 0.0, 0.0),\n    ),",
+            "    rest: Points(points: [\n        (0.0, 0.0, 0.0),\n        (0.5, NaN, 0.0),\n        (1.0, 0.0, 0.0)]),",
+        )],
+    );
+    assert_at(&points, "points", 14, 9, "(0.5");
+}
+
+#[test]
+fn a_static_solve_without_support_is_blamed_on_initial() {
+    let text = with(
+        BEAM,
+        &[
+            ("Timoshenko((", "Rod(("),
+            ("    supports: [(node: 0)],", "    initial: Static(()),"),
+        ],
+    );
+    let m = assert_at(&text, "initial", 16, 5, "initial");
+    assert!(m.contains("support"), "{m}");
+}
+
+#[test]
+fn loads_are_blamed_on_their_own_entry() {
+    // Gravity whose weight overflows (the core said `force_density`).
+    let text = with(
+        BEAM,
+        &[
+            ("outer_radius: 0.01", "outer_radius: 1.0"),
+            ("(0.0, -0.00981, 0.0)", "(0.0, -1e308, 0.0)"),
+        ],
+    );
+    assert_at(&text, "gravity", 17, 13, "gravity");
+    // A static force that drives the rod's state to inf: its value.
+    let text = with(
+        BEAM,
+        &[
+            ("Timoshenko((", "Rod(("),
+            (
+                "    supports: [(node: 0)],",
+                "    supports: [(node: 0)],\n    initial: Static((forces: [\n        (s: 0.5, value: (0.0, 0.0, 1.0)),\n        (s: 1.0, value: (0.0, 1e200, 0.0)),\n    ])),",
+            ),
+        ],
+    );
+    assert_at(&text, "value", 19, 18, "value");
+    // The run's second load, not the initial state's first `s`, nor line 18.
+    let (paper, _) = asset("paper_release.tube.ron");
+    let run_loads = |second: &str| {
+        with(
+            &paper,
+            &[(
+                "    loads: (),",
+                &format!(
+                    "    loads: (\n        forces: [\n            (s: 1.0, value: (0.0, 1.0, 0.0)),\n            {second},\n        ],\n    ),"
+                ),
+            )],
+        )
+    };
+    let m = assert_at(
+        &run_loads("(s: 13.0, value: (0.0, 1.0, 0.0))"),
+        "s",
+        24,
+        14,
+        "s: 13.0",
+    );
+    assert!(m.contains("out of range"), "{m}");
+    assert_at(
+        &run_loads("(s: 2.0, value: (0.0, NaN, 0.0))"),
+        "value",
+        24,
+        22,
+        "value",
+    );
+    // A torque of the initial state.
+    assert_at(
+        &with(
+            &paper,
+            &[("value: (0.0, 0.0, 0.05)", "value: (0.0, 0.0, inf)")],
+        ),
+        "value",
+        19,
+        29,
+        "value",
+    );
+}
+
+#[test]
+fn a_given_state_is_blamed_on_its_node() {
+    let row = "            ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),\n";
+    let rows = row.repeat(5);
+    let given = |position: &str, velocity: &str| {
+        with(
+            GOOD,
+            &[(
+                "    integrator:",
+                &format!(
+                    "    initial: Given((\n        position: [\n{position}        ],\n        rotation: [\n{rows}        ],\n        velocity: Some([\n{velocity}        ]),\n    )),\n    integrator:"
+                ),
+            )],
+        )
+    };
+    // Lines: 7 initial, 8 position, 9-13 its nodes, 16-20 rotation's, 23-27 velocity's.
+    let bad = row.replace("(0.0, 0.0, 0.0)),", "(0.0, NaN, 0.0)),");
+    let position = format!("{}{bad}{}", row.repeat(2), row.repeat(2));
+    let m = assert_at(&given(&position, &rows), "position", 11, 13, "((0.0");
+    assert!(m.contains("node 2"), "{m}");
+    let velocity = format!(
+        "{}{}",
+        row.repeat(4),
+        row.replace("(0.0, 0.0, 0.0),", "(inf, 0.0, 0.0),")
+    );
+    assert_at(&given(&rows, &velocity), "velocity", 27, 13, "((inf");
+    assert!(TubeFile::parse(&given(&rows, &rows), "g").is_ok());
+    build(
+        &TubeFile::parse(&given(&rows, &rows), "g").unwrap(),
+        &given(&rows, &rows),
+        "g",
+    )
+    .unwrap();
+}
+
+#[test]
+fn keys_in_comments_and_strings_do_not_move_the_error() {
+    // A line comment and a block comment naming the key before it.
+    let text = with(
+        GOOD,
+        &[(
+            "    integrator: (dt: 0.01),",
+            "    // dt: 1.0 was too long\n    /* integrator: (dt: 2.0), */ integrator: (dt: 0.0),",
+        )],
+    );
+    assert_at(&text, "dt", 8, 47, "dt");
+    let text = with(
+        GOOD,
+        &[
+            ("elements: 4", "elements: 0"),
+            (
+                "outer_radius: 0.2,",
+                "outer_radius: 0.2, /* elements: 4, */",
+            ),
+        ],
+    );
+    assert_at(&text, "elements", 4, 5, "elements");
+    // A string holding a key, and the bad entry of a list.
+    let text = with(
+        GOOD,
+        &[(
+            "output: (steps: 10)",
+            "output: (steps: 10, csv: [\"time\", \"every: 2\"])",
+        )],
+    );
+    assert_at(&text, "csv", 8, 39, "\"every");
+    // A support by its place in the list.
+    let text = with(GOOD, &[("[(node: 0)]", "[(node: 0), (node: 9)]")]);
+    assert_at(&text, "node", 6, 28, "node: 9");
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    let text = format!("\u{feff}{GOOD}");
+    let f = TubeFile::parse(&text, "bom.ron").unwrap();
+    build(&f, &text, "bom.ron").unwrap();
+    // Positions as an editor shows them (the mark is no column).
+    let text = format!(
+        "\u{feff}(elements: 0,{}",
+        with(&GOOD[1..], &[("    elements: 4,\n", "")])
+    );
+    assert_at(&text, "elements", 1, 2, "elements");
+}
+
+/// A fresh directory for one test's files.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("tube-file-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn reading_refuses_what_is_not_a_regular_file_without_blocking() {
+    for path in ["/dev/zero", "/dev/null", "/"] {
+        match TubeFile::read_source(std::path::Path::new(path)) {
+            Err(FileError::Io { message, .. }) => {
+                assert!(message.contains("not a regular file"), "{path}: {message}")
+            }
+            r => panic!("{path}: {r:?}"),
+        }
+    }
+    // A FIFO with no writer: opening it would block forever.
+    let dir = scratch("fifo");
+    let fifo = dir.join("f.tube.ron");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        assert!(matches!(
+            TubeFile::read(&fifo),
+            Err(FileError::Io { message, .. }) if message.contains("not a regular file")
+        ));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn reading_caps_checks_utf8_and_keeps_the_text() {
+    let dir = scratch("read");
+    let big = dir.join("big.tube.ron");
+    std::fs::write(&big, vec![b' '; MAX_FILE_BYTES + 1]).unwrap();
+    assert!(matches!(
+        TubeFile::read(&big),
+        Err(FileError::Io { message, .. }) if message.contains("at most")
+    ));
+    let bad = dir.join("bad.tube.ron");
+    std::fs::write(&bad, b"(\n  elements: 4,\n  x\xffy\n)").unwrap();
+    assert_eq!(
+        TubeFile::read(&bad),
+        Err(FileError::Syntax {
+            path: bad.display().to_string(),
+            line: 3,
+            column: 4,
+            message: "not UTF-8 text".into()
+        })
+    );
+    let good = dir.join("good.tube.ron");
+    std::fs::write(&good, format!("\u{feff}{GOOD}")).unwrap();
+    let src = TubeFile::read_source(&good).unwrap();
+    assert_eq!(src.text, format!("\u{feff}{GOOD}"));
+    assert_eq!(src.name, good.display().to_string());
+    TubeFile::read(&good).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}
