@@ -42,7 +42,7 @@ fn blame(at: &[Seg], message: impl Into<String>) -> Blame {
 
 /// The two kinds of parameter set (they name their fields differently).
 #[derive(Clone, Copy, PartialEq)]
-enum Family {
+pub(crate) enum Family {
     Paper,
     Beam,
 }
@@ -52,7 +52,7 @@ enum Family {
 /// model. A new core name slots in as a row; a name in no table is blamed
 /// on the key of the step that failed (the model, the loads, the initial
 /// state).
-const KEYS: &[(&str, &[&str])] = &[
+pub(crate) const KEYS: &[(&str, &[&str])] = &[
     ("elements", &["elements"]),
     ("length", &["model", "length"]),
     ("inner_radius", &["model", "inner_radius"]),
@@ -80,7 +80,7 @@ const KEYS: &[(&str, &[&str])] = &[
 ];
 
 /// The paper's parameters: their own names.
-const PAPER_KEYS: &[(&str, &[&str])] = &[
+pub(crate) const PAPER_KEYS: &[(&str, &[&str])] = &[
     ("stiffness", &["model", "stiffness"]),
     ("twist_stiffness", &["model", "twist_stiffness"]),
     ("damping", &["model", "damping"]),
@@ -88,7 +88,7 @@ const PAPER_KEYS: &[(&str, &[&str])] = &[
 
 /// A beam's material: the core derives the paper's parameters and the
 /// rigidities from it, and names those.
-const BEAM_KEYS: &[(&str, &[&str])] = &[
+pub(crate) const BEAM_KEYS: &[(&str, &[&str])] = &[
     ("youngs_modulus", &["model", "youngs_modulus"]),
     ("poisson", &["model", "poisson"]),
     ("shear_modulus", &["model", "poisson"]),
@@ -103,12 +103,57 @@ const BEAM_KEYS: &[(&str, &[&str])] = &[
     ("stiffness_damping", &["model", "stiffness_damping"]),
 ];
 
+/// The loads' fields: under `initial` for the static solve's loads,
+/// under `loads` for the run's.
+pub(crate) const LOAD_KEYS: &[(&str, &str)] = &[
+    ("gravity", "gravity"),
+    ("force_density", "force_density"),
+    ("torque_density", "torque_density"),
+    ("force", "forces"),
+    ("torque", "torques"),
+];
+
+/// Core field names no file key stands for (the API's own inputs: lumped
+/// bodies, contacts, insertion, the rod's solver options the file
+/// leaves to their defaults, a time or step count set by a call), or
+/// placed by their caller (a point load's `s`, by its index): blamed on
+/// the step's key. Listed so that the test that every core name is placed
+/// knows them.
+#[cfg(test)]
+pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
+    "mass",
+    "transverse",
+    "axial",
+    "contact",
+    "contact body",
+    "contact multipliers",
+    "inserted",
+    "bending",
+    "tolerance",
+    "dissipation",
+    "max_iterations",
+    "refactor_after",
+    "time",
+    "steps",
+    "twist",
+    "s",
+];
+
 fn keys(path: &[&'static str]) -> Vec<Seg> {
     path.iter().map(|k| Seg::Key(k)).collect()
 }
 
-/// The file key a core field name comes from, if a table has it.
-fn key_of(field: &str, family: Family, file: &TubeFile) -> Option<Vec<Seg>> {
+/// The file key a core field name comes from, if a table has it (`step`:
+/// the loads of the static solve are `initial`'s, the others `loads`').
+pub(crate) fn key_of(field: &str, family: Family, step: Step, file: &TubeFile) -> Option<Vec<Seg>> {
+    if let Some((_, key)) = LOAD_KEYS.iter().find(|(f, _)| *f == field) {
+        let base = if step == Step::Static {
+            "initial"
+        } else {
+            "loads"
+        };
+        return Some(vec![Seg::Key(base), Seg::Key(key)]);
+    }
     // A fitted curve fixes the length: `model.length` is not used.
     if field == "length" && matches!(file.rest, RestSpec::Points { .. }) {
         return Some(keys(&["rest", "points"]));
@@ -125,7 +170,7 @@ fn key_of(field: &str, family: Family, file: &TubeFile) -> Option<Vec<Seg>> {
 
 /// Which step of the build failed: what an unnamed error is blamed on.
 #[derive(Clone, Copy, PartialEq)]
-enum Step {
+pub(crate) enum Step {
     Model,
     Static,
     Acceleration,
@@ -146,7 +191,7 @@ fn blame_core(e: &TubeError, step: Step, family: Family, file: &TubeFile) -> Bla
     let msg = e.to_string();
     let at = match e {
         TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field } => {
-            key_of(field, family, file).unwrap_or_else(|| step.key())
+            key_of(field, family, step, file).unwrap_or_else(|| step.key())
         }
         TubeError::InvalidElementCount { .. } => keys(&["elements"]),
         TubeError::NodeOutOfRange { node, .. } | TubeError::DuplicateSupport { node } => {
@@ -557,9 +602,9 @@ fn diagnose(file: &TubeFile, family: Family, e: &TubeError, step: Step) -> Optio
             .map(|(_, key, f)| (vec![Seg::Key("model"), Seg::Key(key)], f)),
     );
     let mut loads = |base: &'static str, l: &LoadSpec, put: &dyn Fn(&mut TubeFile, LoadSpec)| {
-        // Each point load (the first few) on its own.
+        // Each point load (the first four) on its own.
         for (list, items) in [("forces", &l.forces), ("torques", &l.torques)] {
-            for i in 0..items.len().min(8) {
+            for i in 0..items.len().min(4) {
                 let mut cleared = l.clone();
                 let v = if list == "forces" {
                     &mut cleared.forces
@@ -594,7 +639,8 @@ fn diagnose(file: &TubeFile, family: Family, e: &TubeError, step: Step) -> Optio
         loads("initial", l, &|f, l| f.initial = InitialSpec::Static(l));
     }
     loads("loads", &file.loads, &|f, l| f.loads = l);
-    suspects.into_iter().find_map(|(at, f)| {
+    // Each suspect is a build (a static solve too): a bounded number.
+    suspects.into_iter().take(MAX_SUSPECTS).find_map(|(at, f)| {
         try_build(&f).ok().map(|_| Blame {
             at,
             message: format!(
@@ -664,6 +710,9 @@ fn param_mut<'m>(m: &'m mut ModelSpec, key: &str) -> Option<&'m mut f64> {
         },
     }
 }
+
+/// Most builds a diagnosis tries.
+const MAX_SUSPECTS: usize = 24;
 
 fn step_name(step: Step) -> &'static str {
     match step {

@@ -715,3 +715,55 @@ fn reading_caps_checks_utf8_and_keeps_the_text() {
     TubeFile::read(&good).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_field_name_the_core_gives_has_a_place_in_the_file() {
+    // The names the core's errors give (`field: "x"`, `check_finite("x"`,
+    // `check_positive("x"`), read from its source: each must be a row of
+    // build.rs's tables (or be listed as no file key's), so a name the core
+    // adds is placed at the user's key, not at the model's.
+    use super::build::{BEAM_KEYS, KEYS, LOAD_KEYS, NOT_FROM_A_FILE, PAPER_KEYS};
+    let placed = |name: &str| {
+        KEYS.iter()
+            .chain(PAPER_KEYS)
+            .chain(BEAM_KEYS)
+            .any(|(f, _)| *f == name)
+            || LOAD_KEYS.iter().any(|(f, _)| *f == name)
+            || NOT_FROM_A_FILE.contains(&name)
+    };
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut dirs = vec![src.clone()];
+    let (mut seen, mut unplaced) = (0, Vec::new());
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                if path != src.join("file") {
+                    dirs.push(path);
+                }
+                continue;
+            }
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if !name.ends_with(".rs") || name.starts_with("tests") || name == "testing.rs" {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            for pat in ["field: \"", "check_finite(\"", "check_positive(\""] {
+                for (i, _) in text.match_indices(pat) {
+                    let rest = &text[i + pat.len()..];
+                    let field = &rest[..rest.find('"').unwrap()];
+                    seen += 1;
+                    if !placed(field) {
+                        unplaced.push(format!("`{field}` ({})", path.display()));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        unplaced.is_empty(),
+        "core field names with no place in a tube file: add a row to a table \
+         of file/build.rs (or to NOT_FROM_A_FILE): {unplaced:#?}"
+    );
+    assert!(seen > 50, "{seen} names");
+}
