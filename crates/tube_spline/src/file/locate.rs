@@ -455,3 +455,91 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod asset_tests {
+    use super::*;
+    use Seg::Key;
+
+    fn assets() -> Vec<String> {
+        let dir = format!("{}/../../assets", env!("CARGO_MANIFEST_DIR"));
+        let mut out = Vec::new();
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.to_string_lossy().ends_with(".tube.ron") {
+                out.push(std::fs::read_to_string(path).unwrap());
+            }
+        }
+        assert!(out.len() >= 3);
+        out
+    }
+
+    #[test]
+    fn every_assets_keys_are_where_the_text_has_them() {
+        for text in assets() {
+            for path in [
+                &[Key("model"), Key("length")][..],
+                &[Key("model"), Key("density")],
+                &[Key("elements")],
+                &[Key("rest")],
+                &[Key("supports"), Seg::Index(0), Key("node")],
+                &[Key("integrator"), Key("dt")],
+                &[Key("output"), Key("steps")],
+                &[Key("output"), Key("csv"), Seg::Index(1)],
+            ] {
+                let (p, exact) = locate(&text, path).expect("located");
+                assert!(exact, "{path:?}");
+                let at: String = text
+                    .lines()
+                    .nth(p.line - 1)
+                    .unwrap()
+                    .chars()
+                    .skip(p.column - 1)
+                    .collect();
+                let want = match path.last() {
+                    Some(Key(k)) => k.to_string(),
+                    _ => "\"".into(),
+                };
+                assert!(at.starts_with(&want), "{path:?} at {p:?}: {at}");
+            }
+        }
+    }
+
+    #[test]
+    fn mangled_texts_never_panic_or_hang() {
+        // Deterministic mutations of the assets with RON's structural
+        // characters: the scanner ends on every one (it moves on at least
+        // one character a step).
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let marks = [
+            '(', ')', '[', ']', '{', '}', ':', ',', '"', '\'', '/', '*', 'r', '#', '\\', '\n',
+        ];
+        for text in assets() {
+            for _ in 0..300 {
+                let mut chars: Vec<char> = text.chars().collect();
+                for _ in 0..1 + next() % 8 {
+                    let at = (next() % chars.len() as u64) as usize;
+                    match next() % 3 {
+                        0 => {
+                            chars.remove(at);
+                        }
+                        1 => chars.insert(at, marks[(next() % marks.len() as u64) as usize]),
+                        _ => chars[at] = marks[(next() % marks.len() as u64) as usize],
+                    }
+                }
+                let mangled: String = chars.into_iter().collect();
+                let _ = locate(
+                    &mangled,
+                    &[Key("loads"), Key("forces"), Seg::Index(0), Key("s")],
+                );
+                let _ = start(&mangled);
+            }
+        }
+    }
+}

@@ -41,7 +41,26 @@
 //!
 //! [`FileError`] names the file, the line and column, the field and the
 //! accepted range: syntax errors from the RON parser's position, invalid
-//! values from the position of the field's key in the text.
+//! values at the key the user wrote (or the list element: the third
+//! force, the node of a given state). Keys are found by their path in the
+//! file's structure (`loads.forces[2].value`), so a word in a comment or
+//! a string, or a key of the same name elsewhere, is never blamed. The
+//! core's errors name their field as the core knows it (`damping`,
+//! `stiffness`, `rest.frame`); a table maps each to the file's key (a
+//! beam's `damping` is its `mass_damping`). A failure derived from several
+//! inputs (a matrix that is not positive definite, a static solve that
+//! diverges, a beam's rigidity that underflows) is blamed on the first
+//! suspect key whose typical value lets the file build (dt, the model's
+//! parameters from the most extreme, the loads). A UTF-8 byte-order mark
+//! at the start is skipped.
+//!
+//! # Reading
+//!
+//! [`TubeFile::read_source`] reads at most [`MAX_FILE_BYTES`] bytes
+//! whatever the file claims, once: `-` (or `/dev/stdin`) is the standard
+//! input, `/dev/fd/N` (a shell's `<(generate)`) is read as it is, and any
+//! other path must be a regular file: a named FIFO (whose open would block
+//! until a writer comes), a device or a directory is refused up front.
 
 mod build;
 mod locate;
@@ -330,7 +349,8 @@ pub struct OutputSpec {
 /// What can go wrong with a file.
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum FileError {
-    /// The file could not be read.
+    /// The file could not be read, is longer than [`MAX_FILE_BYTES`] or is
+    /// not a regular file (see [`TubeFile::read_source`]).
     #[error("{path}: {message}")]
     Io {
         /// The file.
@@ -351,7 +371,8 @@ pub enum FileError {
         message: String,
     },
     /// A value out of its range. `line`/`column` point at the field's key
-    /// (0 when the field is implicit, e.g. a default).
+    /// in the file (for a key left to its default, at the nearest enclosing
+    /// key, the message says so; never 0).
     #[error("{path}:{line}:{column}: field `{field}`: {message}")]
     Invalid {
         /// The file.

@@ -767,3 +767,12 @@ fn every_field_name_the_core_gives_has_a_place_in_the_file() {
     );
     assert!(seen > 50, "{seen} names");
 }
+
+#[test]
+fn a_key_left_to_its_default_is_blamed_at_its_section() {
+    // beta1 0.7 against the default beta2 0.5: `beta2` is not in the file,
+    // its section `integrator` is (GOOD's line 7, column 5).
+    let text = with(GOOD, &[("(dt: 0.01)", "(dt: 0.01, beta1: 0.7)")]);
+    let m = assert_at(&text, "beta2", 7, 5, "integrator");
+    assert!(m.contains("its default"), "{m}");
+}
