@@ -514,6 +514,7 @@ pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileE
         Err(Failure::Blamed(b)) => Err(invalid(text, path, &b.at, b.message)),
         Err(Failure::Core(e, step)) => {
             let b = diagnose(file, family, &e, step)
+                .or_else(|| outlying_point(file, &e, family))
                 .unwrap_or_else(|| blame_core(&e, step, family, file));
             Err(invalid(text, path, &b.at, b.message))
         }
@@ -566,10 +567,29 @@ const BEAM_DERIVED: &[&str] = &[
 /// time a wave takes to cross an element; the model's parameters, the
 /// farthest from a reference tube's first (the paper's benchmark, or the
 /// 1 m soft cantilever), each set to the reference's value; then each load.
+///
+/// Each suspect is a build, a static solve too: a file of more than
+/// [`DIAGNOSE_AT_FULL`] elements is diagnosed as the same file at
+/// [`DIAGNOSE_ELEMENTS`] (supports at the same place along it), if that
+/// fails the same way; else not at all.
 fn diagnose(file: &TubeFile, family: Family, e: &TubeError, step: Step) -> Option<Blame> {
     if !derived(e, family) {
         return None;
     }
+    let small;
+    let file = if file.elements <= DIAGNOSE_AT_FULL {
+        file
+    } else {
+        small = reduced(file)?;
+        match try_build(&small) {
+            Err(Failure::Core(e2, _))
+                if std::mem::discriminant(&e2) == std::mem::discriminant(e) =>
+            {
+                &small
+            }
+            _ => return None,
+        }
+    };
     let mut suspects: Vec<(Vec<Seg>, TubeFile)> = Vec::new();
     let tame_dt = tame_dt(file);
     if file.integrator.dt > tame_dt {
@@ -709,6 +729,57 @@ fn param_mut<'m>(m: &'m mut ModelSpec, key: &str) -> Option<&'m mut f64> {
             _ => None,
         },
     }
+}
+
+/// For a derived failure of a fitted curve that no key's typical value
+/// cures: the point whose removal shortens the polyline the most (an
+/// outlier makes the curve's scale extreme).
+fn outlying_point(file: &TubeFile, e: &TubeError, family: Family) -> Option<Blame> {
+    let RestSpec::Points { points, .. } = &file.rest else {
+        return None;
+    };
+    if !derived(e, family) || points.len() < 2 {
+        return None;
+    }
+    let d = |a: V3, b: V3| (v(a) - v(b)).norm();
+    let n = points.len();
+    let saving = |j: usize| -> f64 {
+        let p = points;
+        match j {
+            0 => d(p[0], p[1]),
+            j if j == n - 1 => d(p[n - 2], p[n - 1]),
+            j => d(p[j - 1], p[j]) + d(p[j], p[j + 1]) - d(p[j - 1], p[j + 1]),
+        }
+    };
+    let j = (0..n).max_by(|&a, &b| saving(a).total_cmp(&saving(b)))?;
+    Some(blame(
+        &[Seg::Key("rest"), Seg::Key("points"), Seg::Index(j)],
+        format!("{e} (the curve fitted through point {j}, the farthest out)"),
+    ))
+}
+
+/// Largest file diagnosed at its own element count.
+const DIAGNOSE_AT_FULL: usize = 64;
+/// The element count a larger file is diagnosed at.
+const DIAGNOSE_ELEMENTS: usize = 8;
+
+/// `file` at [`DIAGNOSE_ELEMENTS`] elements, its supports at the nodes
+/// nearest their place (`None` for a given state, whose rows are per node,
+/// or supports that would merge).
+fn reduced(file: &TubeFile) -> Option<TubeFile> {
+    if matches!(file.initial, InitialSpec::Given(_)) {
+        return None;
+    }
+    let (n, m) = (file.elements, DIAGNOSE_ELEMENTS);
+    let mut f = file.clone();
+    f.elements = m;
+    for s in &mut f.supports {
+        s.node = ((s.node as f64 * m as f64 / n as f64).round() as usize).min(m);
+    }
+    let mut nodes: Vec<usize> = f.supports.iter().map(|s| s.node).collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    (nodes.len() == f.supports.len()).then_some(f)
 }
 
 /// Most builds a diagnosis tries.

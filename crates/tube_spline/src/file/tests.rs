@@ -388,6 +388,17 @@ fn parameters_that_overflow_inside_the_core_are_blamed_on_their_key() {
         (vec![("dt: 0.001", "dt: 1e200")], "dt", 18, 18),
         (vec![rod, ("dt: 0.001", "dt: 1e200")], "dt", 18, 18),
         (vec![("dt: 0.001", "dt: 1e-120")], "dt", 18, 18),
+        // Diagnosed at a few elements (supports at the same places).
+        (
+            vec![
+                ("elements: 10", "elements: 1000"),
+                ("[(node: 0)]", "[(node: 0), (node: 1000, holds: Position)]"),
+                ("outer_radius: 0.01", "outer_radius: 1e-100"),
+            ],
+            "outer_radius",
+            5,
+            9,
+        ),
     ] {
         let text = with(BEAM, &edits);
         let there = field;
@@ -775,4 +786,93 @@ fn a_key_left_to_its_default_is_blamed_at_its_section() {
     let text = with(GOOD, &[("(dt: 0.01)", "(dt: 0.01, beta1: 0.7)")]);
     let m = assert_at(&text, "beta2", 7, 5, "integrator");
     assert!(m.contains("its default"), "{m}");
+}
+
+#[test]
+fn extreme_values_are_blamed_on_a_key_the_file_has() {
+    // Every number of every asset and of BEAM (as each model, and with a
+    // static initial state) set in turn to an extreme: whenever the file
+    // is refused, it is at a key the file has, named as it is written (or
+    // at the list element), never at `model` or the file.
+    let dir = format!("{}/../../assets", env!("CARGO_MANIFEST_DIR"));
+    let mut bases: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".tube.ron"))
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect();
+    for model in ["Timoshenko((", "Rod((", "Cable((", "EulerBernoulli(("] {
+        let beam = BEAM
+            .replace("Timoshenko((", model)
+            .replace("elements: 10", "elements: 3");
+        bases.push(with(
+            &beam,
+            &[(
+                "    supports: [(node: 0)],",
+                "    supports: [(node: 0)],\n    initial: Static((forces: [(s: 1.0, value: (0.0, 1.0, 0.0))])),",
+            )],
+        ));
+        bases.push(beam);
+    }
+    bases.push(GOOD.to_string());
+    let (mut refused, mut tried) = (0, 0);
+    for base in &bases {
+        let b = base.as_bytes();
+        let mut i = 0;
+        while i < b.len() {
+            let starts = b[i].is_ascii_digit()
+                && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b"_.".contains(&b[i - 1])));
+            if !starts {
+                i += 1;
+                continue;
+            }
+            let s = i;
+            while i < b.len() && (b[i].is_ascii_alphanumeric() || b".-".contains(&b[i])) {
+                i += 1;
+            }
+            let line_start = base[..s].rfind('\n').map_or(0, |k| k + 1);
+            if base[line_start..s].contains("//") {
+                continue;
+            }
+            for val in [
+                "1e308", "1e-308", "1e200", "1e-200", "1e100", "1e-100", "NaN", "inf", "0.0",
+                "-1.0",
+            ] {
+                let text = format!("{}{val}{}", &base[..s], &base[i..]);
+                let Ok(f) = TubeFile::parse(&text, "t") else {
+                    continue;
+                };
+                tried += 1;
+                let Err(FileError::Invalid {
+                    field,
+                    line,
+                    column,
+                    message,
+                    ..
+                }) = build(&f, &text, "t")
+                else {
+                    continue;
+                };
+                refused += 1;
+                let at: String = text
+                    .lines()
+                    .nth(line - 1)
+                    .unwrap()
+                    .chars()
+                    .skip(column - 1)
+                    .collect();
+                let was = &base[s..i];
+                assert!(
+                    field != "model"
+                        && field != "file"
+                        && (at.starts_with(&field) || at.starts_with('(')),
+                    "{was} -> {val}: `{field}` at {line}:{column} ({at:.20}): {message}"
+                );
+            }
+        }
+    }
+    assert!(
+        tried > 500 && refused > 100,
+        "{tried} tried, {refused} refused"
+    );
 }
