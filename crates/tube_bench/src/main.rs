@@ -253,6 +253,38 @@ fn work(flag: &str, what: &str, a: u128, b: u128) -> Result<(), String> {
     }
 }
 
+/// The `release` flag each core field name comes from.
+const RELEASE_FLAGS: &[(&str, &str)] = &[
+    ("elements", "--elements"),
+    ("length", "--length"),
+    ("inner_radius", "--a"),
+    ("outer_radius", "--b"),
+    ("stiffness", "--k"),
+    ("twist_stiffness", "--ell"),
+    ("density", "--mu"),
+    ("damping", "--m"),
+    ("dt", "--dt"),
+    ("beta1", "--beta1"),
+    ("beta2", "--beta2"),
+    ("force", "--force"),
+    ("torque", "--torque"),
+];
+
+/// A core error of `release`, naming the flag the user wrote when the
+/// error names a field.
+fn release_error(e: tube_spline::TubeError) -> String {
+    use tube_spline::TubeError::{InvalidElementCount, InvalidParameter, NonFinite};
+    let field = match &e {
+        InvalidParameter { field, .. } | NonFinite { field } => Some(*field),
+        InvalidElementCount { .. } => Some("elements"),
+        _ => None,
+    };
+    match field.and_then(|f| RELEASE_FLAGS.iter().find(|(c, _)| *c == f)) {
+        Some((_, flag)) => format!("{flag}: {e}"),
+        None => e.to_string(),
+    }
+}
+
 /// Check every numeric flag up front, naming the flag: nothing later may
 /// panic, abort or allocate by an unchecked number.
 fn check(command: &Command) -> Result<(), String> {
@@ -380,7 +412,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             r.newmark = Newmark { dt, beta1, beta2 };
             r.tip_force = force;
             r.tip_torque = torque;
-            let report = release::run(&r, steps, dofs, hash).map_err(|e| e.to_string())?;
+            let report = release::run(&r, steps, dofs, hash).map_err(release_error)?;
             print_json(&report)?;
         }
         Command::Report { json, quick, out } => {
