@@ -117,6 +117,24 @@ fn out_of_range_flags_are_refused_up_front_naming_the_flag() {
         let out = bin().args(*args).output().expect("runs");
         assert_refused(&out, args, flag);
     }
+    // The core's refusals of `release`, named by the flag the user wrote.
+    for (extra, flag) in [
+        (&["--dt=-1"][..], "--dt: "),
+        (&["--a", "0.5"], "--a: "),
+        (&["--b", "nan"], "--b: "),
+        (&["--k", "0"], "--k: "),
+        (&["--ell=-1"], "--ell: "),
+        (&["--mu", "inf"], "--mu: "),
+        (&["--m=-1"], "--m: "),
+        (&["--length", "0"], "--length: "),
+        (&["--beta1", "0.4"], "--beta1: "),
+        (&["--beta2", "0.4"], "--beta2: "),
+    ] {
+        let mut args = vec!["release", "--elements", "4", "--steps", "1"];
+        args.extend_from_slice(extra);
+        let out = bin().args(&args).output().expect("runs");
+        assert_refused(&out, &args, flag);
+    }
 }
 
 #[test]
