@@ -416,6 +416,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print_json(&report)?;
         }
         Command::Report { json, quick, out } => {
+            // Before minutes of measuring: the directory must be there to write to.
+            std::fs::create_dir_all(&out).map_err(|e| format!("--out {}: {e}", out.display()))?;
             let r = report::run(quick).map_err(|e| e.to_string())?;
             report::write(&r, &out)?;
             if json {

@@ -117,6 +117,10 @@ fn out_of_range_flags_are_refused_up_front_naming_the_flag() {
         let out = bin().args(*args).output().expect("runs");
         assert_refused(&out, args, flag);
     }
+    // A report directory that cannot be made: refused before measuring.
+    let args = ["report", "--quick", "--out", "/dev/null/docs"];
+    let out = bin().args(args).output().expect("runs");
+    assert_refused(&out, &args, "--out /dev/null/docs");
     // The core's refusals of `release`, named by the flag the user wrote.
     for (extra, flag) in [
         (&["--dt=-1"][..], "--dt: "),

@@ -499,8 +499,9 @@ pub fn check_time_step(dt: f64) -> Result<(), String> {
 /// (`KEYS` and one per parameter family), and the loads and node rows by
 /// their place in their list. A failure derived from several inputs (a
 /// matrix that is not positive definite, a static solve that does not
-/// converge) is blamed on the first of the suspects (dt, the damping, the
-/// loads) whose tame value lets the build through; else on the step's key.
+/// converge) is blamed on the first of the suspects (dt, the model's
+/// parameters, the loads) whose typical value lets the build through (see
+/// `diagnose`); else on the step's key.
 pub fn build(file: &TubeFile, text: &str, path: &str) -> Result<BuiltTube, FileError> {
     let family = match file.model {
         ModelSpec::Paper(_) => Family::Paper,
@@ -664,7 +665,7 @@ fn diagnose(file: &TubeFile, family: Family, e: &TubeError, step: Step) -> Optio
         try_build(&f).ok().map(|_| Blame {
             at,
             message: format!(
-                "{e} (refused at {}; accepted with a tamer value of this key)",
+                "{e} (at {}; the file builds with a typical value of this key)",
                 step_name(step)
             ),
         })
