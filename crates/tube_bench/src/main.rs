@@ -431,10 +431,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
         }
         Command::Run { file, json: _, csv } => {
-            let (report, table) = tube_bench::run_file::run(&file, csv)?;
-            match table {
-                Some(t) => out(&t)?,
-                None => print_json(&report)?,
+            let report = tube_bench::run_file::run(&file, csv, &mut |t: &str| out(t))?;
+            if !csv {
+                print_json(&report)?;
             }
         }
         Command::Soak { steps, threads, .. } => {

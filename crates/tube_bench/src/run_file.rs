@@ -60,8 +60,17 @@ fn quantity(m: &dyn TubeModel, name: &str) -> tube_spline::Result<f64> {
     })
 }
 
-/// Run a file. With `csv`, returns the CSV text too.
-pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<String>), String> {
+/// CSV text held before it is handed to `emit` \[bytes\].
+const CSV_CHUNK: usize = 1 << 16;
+
+/// Run a file. With `csv`, its CSV text is handed to `emit` as it is made
+/// (a chunk at a time: a run of millions of rows holds none of them, and
+/// stops at the first write that fails).
+pub fn run<E: From<String>>(
+    path: &std::path::Path,
+    csv: bool,
+    emit: &mut dyn FnMut(&str) -> Result<(), E>,
+) -> Result<RunReport, E> {
     // Read once (stdin cannot be read twice): the text parsed is the text
     // errors are located in.
     let src = TubeFile::read_source(path).map_err(|e| e.to_string())?;
@@ -70,16 +79,23 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
     let (setup_us, built) = time_us(|| build(&file, &text, &name));
     let mut model = built.map_err(|e| e.to_string())?.model;
     let out = &file.output;
-    let mut table = csv.then(|| out.csv.join(",") + "\n");
-    let row = |m: &dyn TubeModel, table: &mut Option<String>| -> Result<(), String> {
-        if let Some(t) = table {
+    let mut table = String::new();
+    if csv {
+        table = out.csv.join(",") + "\n";
+    }
+    let mut row = |m: &dyn TubeModel, table: &mut String| -> Result<(), E> {
+        if csv {
             let vals: Result<Vec<String>, _> = out
                 .csv
                 .iter()
                 .map(|q| quantity(m, q).map(|v| format!("{v:e}")))
                 .collect();
-            *t += &vals.map_err(|e| e.to_string())?.join(",");
-            *t += "\n";
+            *table += &vals.map_err(|e| e.to_string())?.join(",");
+            *table += "\n";
+            if table.len() >= CSV_CHUNK {
+                emit(table)?;
+                table.clear();
+            }
         }
         Ok(())
     };
@@ -87,13 +103,22 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
     let mut times = Vec::with_capacity((out.steps as usize).min(crate::release::MAX_TIMED));
     for k in 1..=out.steps {
         let (t, r) = time_us(|| model.step());
-        r.map_err(|e| format!("{name}: step {k}: {e}"))?;
+        if let Err(e) = r {
+            // The rows before the failure are out, then the error.
+            if !table.is_empty() {
+                emit(&table)?;
+            }
+            return Err(format!("{name}: step {k}: {e}").into());
+        }
         if times.len() < crate::release::MAX_TIMED {
             times.push(t);
         }
         if k % out.every == 0 {
             row(model.as_ref(), &mut table)?;
         }
+    }
+    if !table.is_empty() {
+        emit(&table)?;
     }
     let m = model.as_ref();
     let n = m.config().elements;
@@ -109,5 +134,5 @@ pub fn run(path: &std::path::Path, csv: bool) -> Result<(RunReport, Option<Strin
         setup_us,
         state_hash: format!("{:016x}", state_hash(m).map_err(e)?),
     };
-    Ok((report, table))
+    Ok(report)
 }

@@ -303,3 +303,35 @@ fn a_cable_step_longer_than_its_sampling_period_runs() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["runs"], 1);
 }
+
+#[test]
+fn run_csv_streams_and_stops_quietly_at_a_broken_pipe() {
+    // A long CSV (far more than a pipe holds) cut after 10 bytes: the
+    // rows are written as they are made, so the first chunk after the cut
+    // meets EPIPE and the run stops there, quietly.
+    let dir = scratch("csv");
+    let release = std::fs::read_to_string(asset("paper_release.tube.ron")).unwrap();
+    let long = dir.join("long.tube.ron");
+    std::fs::write(
+        &long,
+        release
+            .replace("elements: 32,", "elements: 2,")
+            .replace("steps: 1000, every: 20", "steps: 1000000, every: 1"),
+    )
+    .unwrap();
+    let mut child = bin()
+        .arg("run")
+        .arg(&long)
+        .arg("--csv")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut head = [0u8; 10];
+    child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+    assert_eq!(&head, b"time,tip_x");
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(141), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stderr), "");
+    let _ = std::fs::remove_dir_all(&dir);
+}
