@@ -290,12 +290,13 @@ fn release_error(e: tube_spline::TubeError) -> String {
 fn check(command: &Command) -> Result<(), String> {
     match command {
         Command::Release {
-            elements, steps, ..
+            elements,
+            steps,
+            dt,
+            ..
         } => {
             within("elements", *elements, 1, MAX_ELEMENTS)?;
-            if let Command::Release { dt, .. } = command {
-                check_time_step(*dt).map_err(|m| format!("--dt {dt:?}: {m}"))?;
-            }
+            check_time_step(*dt).map_err(|m| format!("--dt {dt:?}: {m}"))?;
             within("steps", *steps as u64, 0, MAX_FILE_STEPS)?;
             work(
                 "steps",
