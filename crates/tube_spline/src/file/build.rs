@@ -190,7 +190,10 @@ impl Step {
 fn blame_core(e: &TubeError, step: Step, family: Family, file: &TubeFile) -> Blame {
     let msg = e.to_string();
     let at = match e {
-        TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field } => {
+        TubeError::InvalidParameter { field, .. }
+        | TubeError::NonFinite { field }
+        | TubeError::OutOfRange { field, .. }
+        | TubeError::Overflow { field } => {
             key_of(field, family, step, file).unwrap_or_else(|| step.key())
         }
         TubeError::InvalidElementCount { .. } => keys(&["elements"]),
@@ -336,7 +339,9 @@ fn rest(spec: &RestSpec) -> Result<RestShape, Blame> {
             let pts: Vec<_> = points.iter().map(|p| v(*p)).collect();
             RestShape::fit(&pts, normal.map(v)).map_err(|e| {
                 let at = match &e {
-                    TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field }
+                    TubeError::InvalidParameter { field, .. }
+                    | TubeError::NonFinite { field }
+                    | TubeError::OutOfRange { field, .. }
                         if field.contains("normal") =>
                     {
                         keys(&["rest", "normal"])
@@ -543,8 +548,11 @@ fn derived(e: &TubeError, family: Family) -> bool {
         | TubeError::IllConditioned { .. }
         | TubeError::NotConverged { .. }
         | TubeError::Diverged { .. }
-        | TubeError::EnergyGrew { .. } => true,
-        TubeError::InvalidParameter { field, .. } | TubeError::NonFinite { field } => {
+        | TubeError::EnergyGrew { .. }
+        | TubeError::Overflow { .. } => true,
+        TubeError::InvalidParameter { field, .. }
+        | TubeError::NonFinite { field }
+        | TubeError::OutOfRange { field, .. } => {
             family == Family::Beam && BEAM_DERIVED.contains(field)
         }
         _ => false,
