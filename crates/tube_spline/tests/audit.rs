@@ -3,9 +3,10 @@
 //! NaN. Each test names the class it comes from; every model is built from
 //! the same file text so that all six (and the curved form) are covered.
 
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::Vector3;
 use tube_spline::file::{TubeFile, build};
 use tube_spline::testing::SplitMix64;
+use tube_spline::testing::fuzz::{all_finite, snapshot};
 use tube_spline::{DofVector, Field, Newmark, NodeDofs, Support, TubeConfig, TubeModel};
 
 const MODELS: [&str; 6] = [
@@ -74,39 +75,6 @@ impl<'a> Scene<'a> {
     }
 }
 
-/// Every observable of a model, as bits: state, velocities, queries,
-/// energies, time, configuration.
-fn snapshot(m: &dyn TubeModel) -> Vec<u64> {
-    let mut out = Vec::new();
-    let n = m.config().elements;
-    for field in [Field::Position, Field::Rotation] {
-        for j in 0..=n {
-            for d in [m.node_dofs(field, j), m.node_velocity(field, j)] {
-                let d = d.expect("node in range");
-                for v in [d.value, d.d1, d.d2] {
-                    out.extend(v.iter().map(|x| x.to_bits()));
-                }
-            }
-        }
-    }
-    let e = m.energies();
-    out.extend(
-        [
-            e.kinetic_position,
-            e.kinetic_rotation,
-            e.elastic_position,
-            e.elastic_rotation,
-            m.time(),
-            m.total_energy(),
-            m.load_work(),
-        ]
-        .map(f64::to_bits),
-    );
-    out.push(m.steps());
-    out.extend(format!("{:?}", m.config()).bytes().map(u64::from));
-    out
-}
-
 /// The first place two snapshots differ (to keep failure messages short).
 fn first_difference(a: &[u64], b: &[u64]) -> Option<usize> {
     (0..a.len().max(b.len())).find(|&i| a.get(i) != b.get(i))
@@ -119,38 +87,6 @@ macro_rules! assert_unchanged {
             panic!("{}: changed at snapshot entry {i} of {}", format!($($msg)+), before.len());
         }
     }};
-}
-
-/// Whether every state row, query and energy is finite.
-fn all_finite(m: &dyn TubeModel) -> bool {
-    let n = m.config().elements;
-    let l = m.config().params.length;
-    let mut ok = m.energies().total().is_finite() && m.load_work().is_finite();
-    for field in [Field::Position, Field::Rotation] {
-        for j in 0..=n {
-            for d in [m.node_dofs(field, j), m.node_velocity(field, j)] {
-                let Ok(d) = d else { return false };
-                ok &= [d.value, d.d1, d.d2]
-                    .iter()
-                    .all(|v| v.iter().all(|x| x.is_finite()));
-            }
-        }
-        let mut r = DofVector::default();
-        m.residual(&mut r);
-        ok &= r
-            .position
-            .iter()
-            .chain(&r.rotation)
-            .flatten()
-            .all(|x| x.is_finite());
-    }
-    for i in 0..=4 {
-        let s = l * i as f64 / 4.0;
-        let f = m.frame_at(s).expect("s in range");
-        let p = m.position_at(s).expect("s in range");
-        ok &= f.matrix().iter().all(|x| x.is_finite()) && p.iter().all(|x| x.is_finite());
-    }
-    ok
 }
 
 /// The state rows as a `DofVector` pair (for `set_state`).
@@ -423,12 +359,14 @@ fn steps_under_huge_loads_are_finite_or_refused_and_change_nothing() {
     }
 }
 
+/// One change to a scene.
+type Case = Box<dyn Fn(&mut Scene)>;
+
 // Class 5: finite inputs that would give a non-finite state are refused.
 #[test]
 fn finite_inputs_that_overflow_are_refused_at_build() {
-    let mut rng = SplitMix64::new(2505);
     for model in MODELS {
-        let cases: Vec<Box<dyn Fn(&mut Scene)>> = vec![
+        let cases: Vec<Case> = vec![
             Box::new(|s| s.dt = 5e-324),
             Box::new(|s| s.dt = 1e18),
             Box::new(|s| s.dt = 1e200),
@@ -478,7 +416,6 @@ fn finite_inputs_that_overflow_are_refused_at_build() {
                 assert!(all_finite(&*b.model), "{model}, length {length:e}");
             }
         }
-        let _ = rng.next_u64();
     }
 }
 
@@ -501,7 +438,6 @@ fn huge_prescriptions_are_refused_or_stay_finite() {
                 }
             }
         }
-        let _ = Rotation3::<f64>::identity();
     }
 }
 

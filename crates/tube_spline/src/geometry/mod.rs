@@ -297,7 +297,7 @@ pub fn rotation_vector(r: &Rotation3<f64>) -> Vector3<f64> {
     // q and -q are the same rotation: take the one with w ≥ 0 (angle ≤ π).
     let (w, v) = if w < 0.0 { (-w, -v) } else { (w, v) };
     let n = v.norm();
-    if !(n > 0.0) {
+    if n.is_nan() || n <= 0.0 {
         return Vector3::zeros();
     }
     v * (2.0 * n.atan2(w) / n)

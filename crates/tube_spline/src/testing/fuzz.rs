@@ -74,7 +74,7 @@ impl<'a> Bytes<'a> {
                 let m = self.u8();
                 let exp = (tag as f64 - 16.0) / 239.0 * 6.0 - 3.0;
                 let v = typical * 10f64.powf(exp) * (1.0 + m as f64 / 512.0);
-                if m % 32 == 0 { -v } else { v }
+                if m.is_multiple_of(32) { -v } else { v }
             }
         }
     }
@@ -293,7 +293,7 @@ fn dof_vector(b: &mut Bytes, elements: usize, typical: f64) -> DofVector {
     let mut v = DofVector::zeros(n);
     for _ in 0..(b.u8() % 4) {
         let row = (b.u8() as usize) % v.position.len();
-        let field = if b.u8() % 2 == 0 {
+        let field = if b.u8().is_multiple_of(2) {
             Field::Position
         } else {
             Field::Rotation
@@ -336,14 +336,14 @@ pub fn builder(data: &[u8]) -> Reached {
                 m.set_gravity(b.vector(10.0)).is_ok()
             }),
             6 => {
-                let field = if b.u8() % 2 == 0 {
+                let field = if b.u8().is_multiple_of(2) {
                     Field::Position
                 } else {
                     Field::Rotation
                 };
                 let dofs = NodeDofs {
                     value: b.vector(0.01),
-                    d1: if b.u8() % 2 == 0 {
+                    d1: if b.u8().is_multiple_of(2) {
                         Vector3::zeros()
                     } else {
                         b.vector(0.01)
