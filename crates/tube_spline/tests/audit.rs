@@ -313,24 +313,36 @@ fn failed_static_solves_change_nothing() {
 
 // Class 2: a step that returns Ok has a finite state, all of it; one that
 // fails leaves the state as it was.
+/// One step, checked: `Ok` with every value finite, or `Err` with the tube
+/// bit for bit as before. Whether it succeeded.
+fn checked_step(m: &mut dyn TubeModel, what: &str) -> bool {
+    let before = snapshot(m);
+    match m.step() {
+        Ok(()) => {
+            assert!(all_finite(m), "{what}: an Ok step left a non-finite value");
+            true
+        }
+        Err(_) => {
+            assert_unchanged!(
+                snapshot(m),
+                before,
+                "{what}: a failed step changed the tube"
+            );
+            false
+        }
+    }
+}
+
 #[test]
 fn steps_under_huge_loads_are_finite_or_refused_and_change_nothing() {
     for model in MODELS {
         let mut m = Scene::new(model).build().unwrap();
-        let torque = m.add_point_torque(1.0, Vector3::new(1e305, 0.0, 0.0));
-        if torque.is_ok() {
+        if m.add_point_torque(1.0, Vector3::new(1e305, 0.0, 0.0))
+            .is_ok()
+        {
             for _ in 0..20 {
-                let before = snapshot(&*m);
-                match m.step() {
-                    Ok(()) => assert!(all_finite(&*m), "{model}: torque 1e305"),
-                    Err(_) => {
-                        assert_unchanged!(
-                            snapshot(&*m),
-                            before,
-                            "{model}: a failed step changed the tube"
-                        );
-                        break;
-                    }
+                if !checked_step(&mut *m, &format!("{model}: torque 1e305")) {
+                    break;
                 }
             }
         }
@@ -339,20 +351,10 @@ fn steps_under_huge_loads_are_finite_or_refused_and_change_nothing() {
         let mut f = 1.0;
         for _ in 0..1100 {
             m.clear_loads();
-            if m.add_point_force(1.0, Vector3::new(0.0, f, 0.0)).is_err() {
+            if m.add_point_force(1.0, Vector3::new(0.0, f, 0.0)).is_err()
+                || !checked_step(&mut *m, &format!("{model}: tip force {f:e}"))
+            {
                 break;
-            }
-            let before = snapshot(&*m);
-            match m.step() {
-                Ok(()) => assert!(all_finite(&*m), "{model}: tip force {f:e}"),
-                Err(_) => {
-                    assert_unchanged!(
-                        snapshot(&*m),
-                        before,
-                        "{model}: a failed step changed the tube"
-                    );
-                    break;
-                }
             }
             f *= 2.0;
         }
