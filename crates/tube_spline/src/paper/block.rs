@@ -305,9 +305,9 @@ impl<const W: usize> Block<W> {
             a: vec![[0.0; W]; n],
             accel_valid: true,
             saved: SavedState {
-                x: vec![[0.0; W]; n],
-                v: vec![[0.0; W]; n],
-                a: vec![[0.0; W]; n],
+                x: Vec::new(),
+                v: Vec::new(),
+                a: Vec::new(),
             },
             load: vec![[0.0; W]; n],
             load_prev: vec![[0.0; W]; n],
@@ -343,12 +343,23 @@ impl<const W: usize> Block<W> {
     }
 
     /// Rebuild everything that depends on parameters, `dt` or held rows.
+    /// The copy of the state the acceleration form needs to undo a failed
+    /// step (see `kernel::prepare_block`); none for the increment form.
+    fn size_saved(&mut self, k: &StepConstants) {
+        let n = if k.trapezoidal { 0 } else { self.x.len() };
+        for v in [&mut self.saved.x, &mut self.saved.v, &mut self.saved.a] {
+            v.resize(n, [0.0; W]);
+            v.shrink_to_fit();
+        }
+    }
+
     pub fn refactor(
         &mut self,
         nelt: usize,
         coef: [Coefficients; W],
         k: &StepConstants,
     ) -> Result<()> {
+        self.size_saved(k);
         self.coef = coef;
         self.scale_v = coef.map(|c| -c.damping);
         self.scale_x = coef.map(|c| -c.stiffness);

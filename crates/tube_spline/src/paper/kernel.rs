@@ -68,10 +68,11 @@ impl Kernel {
 ///
 /// The increment form (trapezoidal rule) solves into `a`, its scratch, and
 /// writes the state only in [`commit_block`]: one streaming pass
-/// `X += c A`, `V = c' A + c'' V`; it saves `a` only while `a` still holds
-/// a consistent acceleration (the first step after one was computed). The
+/// `X += c A`, `V = c' A + c'' V`. Its acceleration is derived (recomputed
+/// from the state and loads when asked), so a failed step drops it. The
 /// acceleration form's predictor writes the state before the solve, so it
-/// saves the state in `blk.saved` first (a copy: that form is not the default).
+/// saves the state in `blk.saved` first (a copy, and memory that only that
+/// form, not the default, holds: see `Block::size_saved`).
 pub(crate) fn prepare_block(
     blk: &mut Block<4>,
     k: &StepConstants,
@@ -81,8 +82,6 @@ pub(crate) fn prepare_block(
     if !k.trapezoidal {
         blk.saved.x.copy_from_slice(&blk.x);
         blk.saved.v.copy_from_slice(&blk.v);
-    }
-    if !k.trapezoidal || blk.accel_valid {
         blk.saved.a.copy_from_slice(&blk.a);
     }
     sweep_block(blk, k, dens, kernel, Pass::Solve)
@@ -103,13 +102,13 @@ pub(crate) fn abandon_block(blk: &mut Block<4>, k: &StepConstants) {
     if !k.trapezoidal {
         blk.x.copy_from_slice(&blk.saved.x);
         blk.v.copy_from_slice(&blk.saved.v);
-    }
-    if !k.trapezoidal || blk.accel_valid {
         blk.a.copy_from_slice(&blk.saved.a);
     } else {
-        // Scratch, but the next step reads it as `0 · A` at held rows,
-        // which a non-finite leftover would make NaN.
+        // The solve used `a` as scratch: the acceleration is recomputed
+        // when asked, and the leftover cleared (the next step reads it as
+        // `0 · A` at held rows, which a non-finite one would make NaN).
         blk.a.iter_mut().for_each(|r| *r = [0.0; 4]);
+        blk.accel_valid = false;
     }
 }
 
