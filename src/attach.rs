@@ -57,8 +57,8 @@ use bevy::prelude::*;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use tube_spline::{Field, NodeDofs, TubeError};
 
-use crate::body::{TubeBody, to_vec3, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, placement_error, to_vec3, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings, TubeSleep};
 
 /// A node of a tube.
@@ -234,35 +234,48 @@ pub(crate) fn drive_attachments(
         &GlobalTransform,
         &mut TubeSleep,
         &mut AttachmentState,
+        &mut TubeReports,
     )>,
     targets: Query<TargetPose>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, attachments, mut body, tube_global, mut sleep, state) in &mut tubes {
+    for (entity, attachments, mut body, tube_global, mut sleep, state, mut reports) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (refused by the plugin's placement check)
+        }
         let slots = &mut state.into_inner().0;
         slots.resize_with(attachments.0.len(), AttachmentSlot::default);
         let to_local = tube_global.affine().inverse();
         let mut failed = None;
-        for (a, slot) in attachments.0.iter().zip(slots.iter_mut()) {
+        for (index, (a, slot)) in attachments.0.iter().zip(slots.iter_mut()).enumerate() {
             if slot.is_carried() {
                 continue;
             }
             let prev = &mut slot.unwrapped;
+            // (The target is named by `TubeRejected::target`, as Bevy prints
+            // entities; the error's value is the attachment's index.)
             let Some(target) = current_pose(&targets, a.target) else {
-                failed = Some(TubeError::InvalidParameter {
-                    field: "attachment.target",
-                    value: a.target.to_bits() as f64,
-                    reason: "has no GlobalTransform",
-                });
+                failed = Some((Some(a.target), missing_target(index)));
                 break;
             };
+            if !placed(&target) {
+                failed = Some((
+                    Some(a.target),
+                    placement_error(&target, "attachment.target"),
+                ));
+                break;
+            }
             let world = target.mul_transform(a.offset);
+            if !placed(&world) {
+                failed = Some((Some(a.target), placement_error(&world, "attachment.offset")));
+                break;
+            }
             let local = to_local * world.affine();
             let (_, rot, pos) = local.to_scale_rotation_translation();
             let cfg = body.model().config();
             let j = node_index(a.node, cfg.elements);
             if let Err(e) = cfg.check_node(j) {
-                failed = Some(e);
+                failed = Some((Some(a.target), e));
                 break;
             }
             let s = (j as f64 * cfg.element_length()).min(cfg.params.length);
@@ -305,7 +318,7 @@ pub(crate) fn drive_attachments(
                     }
                 });
             if let Err(e) = r {
-                failed = Some(e);
+                failed = Some((Some(a.target), e));
                 break;
             }
             if moved {
@@ -313,10 +326,23 @@ pub(crate) fn drive_attachments(
                 sleep.still_for = 0.0;
             }
         }
-        if let Some(error) = failed {
-            tracing::error!(?entity, %error, "bevy_tube: attachment rejected");
-            rejected.write(TubeRejected { entity, error });
+        match failed {
+            Some((target, error)) => {
+                reports.reject(&mut rejected, entity, Check::Attachments, target, error);
+            }
+            None => reports.clear(Check::Attachments),
         }
+    }
+}
+
+/// The error for attachment `index` whose target has no `GlobalTransform`
+/// (despawned, or never given one).
+pub(crate) fn missing_target(index: usize) -> TubeError {
+    TubeError::InvalidParameter {
+        field: "attachment.target",
+        value: index as f64,
+        reason: "the attachment at this index in TubeAttachments names an entity with no \
+                 GlobalTransform (despawned?); TubeRejected::target is that entity",
     }
 }
 
@@ -329,6 +355,9 @@ pub(crate) fn read_reactions(
     )>,
 ) {
     for (attachments, body, tube_global, mut reactions) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (paused: the last reactions stand)
+        }
         let model = body.model();
         let elements = model.config().elements;
         let (_, rot, _) = tube_global.to_scale_rotation_translation();

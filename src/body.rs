@@ -178,12 +178,7 @@ impl TubeBody {
 
     /// `s` in f64: `L` written as an f32 (which may round above `L`) is `L`.
     fn arc_length(&self, s: f32) -> f64 {
-        let l = self.model().config().params.length;
-        if s as f64 > l && s == l as f32 {
-            l
-        } else {
-            s as f64
-        }
+        snap_to_length(s as f64, self.model().config().params.length)
     }
 
     /// Axis position at `s` in world space.
@@ -214,4 +209,41 @@ pub(crate) fn to_quat(r: Rotation3<f64>) -> Quat {
 
 pub(crate) fn to_vector3(v: Vec3) -> Vector3<f64> {
     Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+/// `s` \[m\] up to one f32 step (2⁻²³ `l`) above the length `l` is `l`:
+/// the ECS's f32 inputs may name the tube's end, and `l as f32` rounds up
+/// to half a step above it. Anything else is returned as it is, for the
+/// core to check.
+pub(crate) fn snap_to_length(s: f64, l: f64) -> f64 {
+    if s > l && s - l <= l * f32::EPSILON as f64 {
+        l
+    } else {
+        s
+    }
+}
+
+/// A tube or target can be placed by this `GlobalTransform`: finite and
+/// invertible (its inverse takes world-space loads and poses into the
+/// tube's frame).
+pub(crate) fn placed(global: &GlobalTransform) -> bool {
+    let a = global.affine();
+    a.is_finite() && a.matrix3.determinant().abs() > 0.0 && a.inverse().is_finite()
+}
+
+/// Why `global` cannot place a tube (see [`placed`]), naming `field`.
+pub(crate) fn placement_error(
+    global: &GlobalTransform,
+    field: &'static str,
+) -> tube_spline::TubeError {
+    let a = global.affine();
+    if a.is_finite() {
+        tube_spline::TubeError::InvalidParameter {
+            field,
+            value: a.matrix3.determinant() as f64,
+            reason: "(its determinant) must be invertible: no zero or vanishing scale",
+        }
+    } else {
+        tube_spline::TubeError::NonFinite { field }
+    }
 }

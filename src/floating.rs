@@ -20,8 +20,8 @@ use bevy::prelude::*;
 use nalgebra::Vector3;
 use tube_spline::{Field, TubeError};
 
-use crate::body::{TubeBody, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings};
 
 /// Opt-in: add the inertial forces of the entity's motion (see the module docs).
@@ -92,12 +92,19 @@ fn inertial_loads(
         &mut TubeFloatingFrame,
         &mut TubeBody,
         &GlobalTransform,
+        &mut TubeReports,
     )>,
     time: Res<Time<Fixed>>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     let dt = time.timestep().as_secs_f32();
-    for (entity, mut frame, mut body, global) in &mut tubes {
+    for (entity, mut frame, mut body, global, mut reports) in &mut tubes {
+        if !placed(global) {
+            // (Refused by the plugin's placement check.) Measured afresh
+            // once placed again: a jump back is no acceleration.
+            frame.state = None;
+            continue;
+        }
         let (_, rotation, translation) = global.to_scale_rotation_translation();
         let state = match frame.state {
             None => FrameState {
@@ -148,6 +155,7 @@ fn inertial_loads(
         let w = to_vector3(to_local * state.angular_velocity);
         let al = to_vector3(to_local * state.angular_acceleration);
         if a == Vector3::zeros() && w == Vector3::zeros() && al == Vector3::zeros() {
+            reports.clear(Check::Inertial);
             continue;
         }
         let model = body.model_mut();
@@ -169,9 +177,11 @@ fn inertial_loads(
             }
             Ok(())
         };
-        if let Err(error) = add() {
-            tracing::error!(?entity, %error, "bevy_tube: inertial loads rejected");
-            rejected.write(TubeRejected { entity, error });
+        match add() {
+            Ok(()) => reports.clear(Check::Inertial),
+            Err(error) => {
+                reports.reject(&mut rejected, entity, Check::Inertial, None, error);
+            }
         }
     }
 }

@@ -44,7 +44,7 @@ use tube_spline::TubeError;
 use tube_spline::insertion::Insertion;
 
 use crate::body::TubeBody;
-use crate::messages::{TubeRejected, TubeReset};
+use crate::messages::{Check, TubeRejected, TubeReports, TubeReset};
 use crate::{TubeSet, TubeSettings, TubeSleep};
 
 /// Feed a tube through an entry point at its entity's origin (see the
@@ -120,7 +120,8 @@ impl Plugin for TubeInsertionPlugin {
     }
 }
 
-fn check(f: &TubeInsertion, length: f64) -> Result<(), TubeError> {
+/// Check `f` against a tube of `length` \[m\]; its target \[m\] in f64.
+fn check(f: &TubeInsertion, length: f64) -> Result<f64, TubeError> {
     for (field, v) in [("speed", f.speed), ("twist_speed", f.twist_speed)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(TubeError::InvalidParameter {
@@ -133,14 +134,15 @@ fn check(f: &TubeInsertion, length: f64) -> Result<(), TubeError> {
     if !f.twist.is_finite() {
         return Err(TubeError::NonFinite { field: "twist" });
     }
-    if !(f.target > 0.0 && f.target as f64 <= length) {
+    let target = f.target as f64;
+    if !(target > 0.0 && target <= length) {
         return Err(TubeError::InvalidParameter {
             field: "target",
             value: f.target as f64,
             reason: "must be in (0, L]: some of the tube past the entry, no more than all of it",
         });
     }
-    Ok(())
+    Ok(target)
 }
 
 /// Move `now` towards `target` by at most `step`.
@@ -155,6 +157,7 @@ fn feed_tubes(
         &mut InsertionState,
         &mut TubeBody,
         &mut TubeSleep,
+        &mut TubeReports,
     )>,
     time: Res<Time<Fixed>>,
     mut resets: MessageReader<TubeReset>,
@@ -163,18 +166,14 @@ fn feed_tubes(
     let dt = time.timestep().as_secs_f64();
     // A reset tube is back at its rest shape: place it at its feed again.
     let reset: Vec<Entity> = resets.read().map(|r| r.entity).collect();
-    for (entity, wanted, mut state, mut body, mut sleep) in &mut tubes {
+    for (entity, wanted, mut state, mut body, mut sleep, mut reports) in &mut tubes {
         let rebuilt = body.is_added() || reset.contains(&entity);
         let length = body.model().config().params.length;
-        let result = check(wanted, length).and_then(|()| {
+        let result = check(wanted, length).and_then(|target| {
             let model = body.model_mut();
             match state.feed.as_mut() {
                 Some(feed) if !rebuilt => {
-                    let inserted = towards(
-                        feed.inserted(),
-                        wanted.target as f64,
-                        wanted.speed as f64 * dt,
-                    );
+                    let inserted = towards(feed.inserted(), target, wanted.speed as f64 * dt);
                     let twist = towards(
                         feed.twist(),
                         wanted.twist as f64,
@@ -191,23 +190,22 @@ fn feed_tubes(
                     let (inserted, twist) = state
                         .feed
                         .as_ref()
-                        .map_or((wanted.target as f64, wanted.twist as f64), |f| {
-                            (f.inserted(), f.twist())
-                        });
+                        .map_or((target, wanted.twist as f64), |f| (f.inserted(), f.twist()));
                     state.feed = Some(Insertion::new(model, inserted, twist)?);
                     Ok(true)
                 }
             }
         });
         match result {
-            Ok(true) => {
-                sleep.sleeping = false;
-                sleep.still_for = 0.0;
+            Ok(moved) => {
+                reports.clear(Check::Insertion);
+                if moved {
+                    sleep.sleeping = false;
+                    sleep.still_for = 0.0;
+                }
             }
-            Ok(false) => {}
             Err(error) => {
-                tracing::error!(?entity, %error, "bevy_tube: insertion rejected");
-                rejected.write(TubeRejected { entity, error });
+                reports.reject(&mut rejected, entity, Check::Insertion, None, error);
             }
         }
     }

@@ -182,9 +182,12 @@
 //! ```
 //!
 //! **Bad input?** Nothing panics on it: every check is in `docs/checks.md`;
-//! a rejected tube or load writes [`TubeRejected`] and logs, a diverged tube
-//! (non-finite state, or energy appearing from nowhere) resets to rest and
-//! writes [`TubeDiverged`].
+//! a rejected tube, load, feed, attachment, collision setting or transform
+//! writes [`TubeRejected`] and logs, once per cause (not every fixed step
+//! while it stays); a diverged tube (non-finite state, or energy appearing
+//! from nowhere) resets to rest and writes [`TubeDiverged`]. A tube whose
+//! `GlobalTransform` is not finite or not invertible pauses: nothing NaN
+//! reaches its samples, its mesh or the bodies it carries.
 
 // Every public item says what it is, with its units.
 #![warn(missing_docs)]

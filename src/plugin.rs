@@ -9,8 +9,10 @@ use tube_spline::{CurvedTube, Newmark, PaperTube, RodOptions, RodTube, TubeConfi
 use crate::body::BodyModel;
 use crate::tube::TubeModelKind;
 
-use crate::body::{TubeBody, to_quat, to_vec3, to_vector3};
-use crate::messages::{TubeDiverged, TubeRejected, TubeReset};
+use crate::body::{
+    TubeBody, placed, placement_error, snap_to_length, to_quat, to_vec3, to_vector3,
+};
+use crate::messages::{Check, TubeDiverged, TubeRejected, TubeReports, TubeReset};
 use crate::{Tube, TubeFrame, TubeGravity, TubeLoads, TubeSamples, TubeSleep};
 
 /// The phases of a tube step, in order, in the plugin's schedule.
@@ -103,7 +105,7 @@ impl Plugin for TubePlugin {
             )
             .add_systems(
                 self.schedule,
-                (build_bodies, follow_timestep, apply_loads)
+                (build_bodies, check_placement, follow_timestep, apply_loads)
                     .chain()
                     .in_set(TubeSet::Prepare),
             )
@@ -161,6 +163,7 @@ pub(crate) fn build_bodies(
             Option<&mut TubeBody>,
             &mut TubeSleep,
             &mut TubeSamples,
+            &mut TubeReports,
         ),
         Changed<Tube>,
     >,
@@ -169,14 +172,10 @@ pub(crate) fn build_bodies(
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
-    for (entity, tube, body, mut sleep, mut samples) in &mut tubes {
-        let built = if !(2..=crate::tube::MAX_SAMPLES).contains(&tube.samples) {
-            Err(TubeError::InvalidParameter {
-                field: "samples",
-                value: tube.samples as f64,
-                reason: "must be in 2..=1048576",
-            })
-        } else {
+    for (entity, tube, body, mut sleep, mut samples, mut reports) in &mut tubes {
+        // The model's own checks first (elements among them: `Tube::new(_, 0)`
+        // asks for 1 sample, but what the user wrote is 0 elements).
+        let built = {
             let cfg = config(tube, dt);
             let curved = !cfg.rest.is_straight();
             match tube.model {
@@ -224,9 +223,21 @@ pub(crate) fn build_bodies(
                     }
                 }
             }
-        };
+        }
+        .and_then(|model| {
+            if (2..=crate::tube::MAX_SAMPLES).contains(&tube.samples) {
+                Ok(model)
+            } else {
+                Err(TubeError::InvalidParameter {
+                    field: "samples",
+                    value: tube.samples as f64,
+                    reason: "must be in 2..=1048576",
+                })
+            }
+        });
         match built {
             Ok(model) => {
+                reports.clear(Check::Build);
                 let fresh = TubeBody::new(model, dt, settings.substeps, tube.samples);
                 match body {
                     Some(mut b) => *b = fresh,
@@ -240,28 +251,40 @@ pub(crate) fn build_bodies(
                 samples.previous.clear();
             }
             Err(error) => {
-                reject(&mut rejected, entity, error);
+                reports.reject(&mut rejected, entity, Check::Build, None, error);
             }
         }
     }
 }
 
-/// Log a rejection (through `tracing`, which Bevy's `LogPlugin` shows) and
-/// write its message. Each rejection happens once per change of the input.
-fn reject(writer: &mut MessageWriter<TubeRejected>, entity: Entity, error: TubeError) {
-    tracing::error!(?entity, %error, "bevy_tube: rejected");
-    writer.write(TubeRejected { entity, error });
+/// A tube whose `GlobalTransform` is not finite or not invertible is
+/// refused (once) and pauses: it is not stepped, loaded, driven, sampled
+/// or collided until its transform places it again, and nothing it would
+/// compute from that transform (samples, meshes, reactions, bodies' poses)
+/// is written.
+fn check_placement(
+    mut tubes: Query<(Entity, &GlobalTransform, &mut TubeReports), With<Tube>>,
+    mut rejected: MessageWriter<TubeRejected>,
+) {
+    for (entity, global, mut reports) in &mut tubes {
+        if placed(global) {
+            reports.clear(Check::Placement);
+        } else {
+            let error = placement_error(global, "GlobalTransform");
+            reports.reject(&mut rejected, entity, Check::Placement, None, error);
+        }
+    }
 }
 
 /// A change of the fixed timestep (or substeps) refactors each body once.
 fn follow_timestep(
-    mut bodies: Query<(Entity, &mut TubeBody)>,
+    mut bodies: Query<(Entity, &mut TubeBody, &mut TubeReports)>,
     time: Res<Time<Fixed>>,
     settings: Res<TubeSettings>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
-    for (entity, mut body) in &mut bodies {
+    for (entity, mut body, mut reports) in &mut bodies {
         if body.dt != dt || body.substeps != settings.substeps {
             let newmark = Newmark {
                 dt,
@@ -269,12 +292,13 @@ fn follow_timestep(
             };
             match body.model_mut().set_newmark(newmark) {
                 Ok(()) => {
+                    reports.clear(Check::Timestep);
                     body.guard.inputs_changed();
                     body.dt = dt;
                     body.substeps = settings.substeps;
                 }
                 Err(error) => {
-                    reject(&mut rejected, entity, error);
+                    reports.reject(&mut rejected, entity, Check::Timestep, None, error);
                 }
             }
         }
@@ -290,13 +314,19 @@ pub(crate) fn apply_loads(
         Ref<TubeLoads>,
         Ref<GlobalTransform>,
         &mut TubeSleep,
+        &mut TubeReports,
     )>,
     gravity: Res<TubeGravity>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, mut body, loads, global, mut sleep) in &mut bodies {
+    for (entity, mut body, loads, global, mut sleep, mut reports) in &mut bodies {
         if !(body.loads_dirty || loads.is_changed() || global.is_changed() || gravity.is_changed())
         {
+            continue;
+        }
+        if !placed(&global) {
+            // (Refused by `check_placement`; loaded once it is placed again.)
+            body.loads_dirty = true;
             continue;
         }
         body.loads_dirty = false;
@@ -304,21 +334,28 @@ pub(crate) fn apply_loads(
         let to_local = global.rotation().inverse();
         let model = body.model_mut();
         model.clear_loads();
+        let length = model.config().params.length;
         let mut apply = || -> Result<(), TubeError> {
+            // (An f32 `s` of `L` may round above it: it is the end.)
             for &(s, f) in &loads.forces {
-                model.add_point_force(s as f64, to_vector3(to_local * f))?;
+                model
+                    .add_point_force(snap_to_length(s as f64, length), to_vector3(to_local * f))?;
             }
             for &(s, t) in &loads.torques {
-                model.add_point_torque(s as f64, to_vector3(to_local * t))?;
+                model
+                    .add_point_torque(snap_to_length(s as f64, length), to_vector3(to_local * t))?;
             }
             let mass = model.config().params.mass_per_length();
             let q = to_vector3(to_local * loads.force_density)
                 + to_vector3(to_local * gravity.0) * (mass * loads.gravity_scale as f64);
             model.set_force_density(q)
         };
-        if let Err(error) = apply() {
-            model.clear_loads();
-            reject(&mut rejected, entity, error);
+        match apply() {
+            Ok(()) => reports.clear(Check::Loads),
+            Err(error) => {
+                model.clear_loads();
+                reports.reject(&mut rejected, entity, Check::Loads, None, error);
+            }
         }
         sleep.sleeping = false;
         sleep.still_for = 0.0;
@@ -342,7 +379,7 @@ pub(crate) fn step_bodies(
     bodies
         .par_iter_mut()
         .for_each(|(mut body, global, mut samples, mut sleep)| {
-            if sleep.sleeping && sleep.enabled {
+            if (sleep.sleeping && sleep.enabled) || !placed(global) {
                 return;
             }
             let body = &mut *body;
@@ -417,7 +454,7 @@ fn sample_for_frame(mut bodies: Query<(&mut TubeBody, &GlobalTransform, &mut Tub
     bodies
         .par_iter_mut()
         .for_each(|(mut body, global, mut samples)| {
-            if body.unsampled {
+            if body.unsampled && placed(global) {
                 sample(&mut body, global, &mut samples);
                 let samples = &mut *samples;
                 samples.previous.clone_from(&samples.current);

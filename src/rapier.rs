@@ -68,8 +68,8 @@ use crate::attach::{
     AttachmentSlot, AttachmentState, TargetPose, TubeAttachments, TubeReaction, TubeReactions,
     current_pose, node_index,
 };
-use crate::body::{TubeBody, to_quat, to_vec3, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, placement_error, to_quat, to_vec3, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings};
 
 /// Couples attachments to rapier bodies (added by `TubePlugin` with the
@@ -294,15 +294,17 @@ fn lump_carried_bodies(
         &TubeAttachments,
         &mut TubeBody,
         &mut AttachmentState,
+        &mut TubeReports,
     )>,
     bodies: Query<(&RigidBody, &ReadMassProperties)>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, attachments, mut body, state) in &mut tubes {
+    for (entity, attachments, mut body, state, mut reports) in &mut tubes {
         let rebuilt = body.is_added();
         let slots = &mut state.into_inner().0;
         slots.resize_with(attachments.0.len(), AttachmentSlot::default);
         let mut carries = false;
+        let mut failed = None;
         for (a, slot) in attachments.0.iter().zip(slots.iter_mut()) {
             if rebuilt && let Some(c) = slot.carried.as_mut() {
                 c.lumped = [0.0; 3]; // a new model starts with none
@@ -333,8 +335,7 @@ fn lump_carried_bodies(
                         }
                     }
                     Err(error) => {
-                        tracing::error!(?entity, %error, "bevy_tube: carried body rejected");
-                        rejected.write(TubeRejected { entity, error });
+                        failed = Some((Some(a.target), error));
                         slot.carried = None;
                         continue;
                     }
@@ -345,6 +346,12 @@ fn lump_carried_bodies(
         if carries {
             // The carried loads change every step: rebuild the tube's loads.
             body.loads_dirty = true;
+        }
+        match failed {
+            Some((target, error)) => {
+                reports.reject(&mut rejected, entity, Check::Carried, target, error);
+            }
+            None => reports.clear(Check::Carried),
         }
     }
 }
@@ -384,6 +391,7 @@ fn carried_loads(
         &mut TubeBody,
         &GlobalTransform,
         &mut AttachmentState,
+        &mut TubeReports,
     )>,
     bodies: Query<(
         &Velocity,
@@ -401,8 +409,12 @@ fn carried_loads(
         Some(TimestepMode::Fixed { substeps, .. }) => *substeps,
         _ => 1,
     };
-    for (entity, attachments, mut body, tube_global, mut state) in &mut tubes {
+    for (entity, attachments, mut body, tube_global, mut state, mut reports) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (refused by the plugin's placement check)
+        }
         let to_local = tube_global.rotation().inverse();
+        let mut failed = None;
         for (a, slot) in attachments.0.iter().zip(state.0.iter_mut()) {
             let Some(carried) = slot.carried.as_mut() else {
                 continue;
@@ -412,6 +424,18 @@ fn carried_loads(
             else {
                 continue;
             };
+            let finite = velocity.linear.is_finite() && velocity.angular.is_finite();
+            if !(placed(&pose) && finite) {
+                let error = if finite {
+                    placement_error(&pose, "attachment.target")
+                } else {
+                    TubeError::NonFinite {
+                        field: "attachment.target's Velocity",
+                    }
+                };
+                failed = Some((Some(a.target), error));
+                continue;
+            }
             let inner = link
                 .and_then(|l| contexts.get(l.0).ok())
                 .map_or(1, |c| c.integration_parameters.num_solver_iterations);
@@ -458,9 +482,14 @@ fn carried_loads(
                 .add_point_force(s, to_vector3(to_local * force))
                 .and_then(|()| model.add_point_torque(s, to_vector3(to_local * torque)));
             if let Err(error) = r {
-                tracing::error!(?entity, %error, "bevy_tube: carried body's load rejected");
-                rejected.write(TubeRejected { entity, error });
+                failed = Some((Some(a.target), error));
             }
+        }
+        match failed {
+            Some((target, error)) => {
+                reports.reject(&mut rejected, entity, Check::CarriedLoads, target, error);
+            }
+            None => reports.clear(Check::CarriedLoads),
         }
     }
 }
@@ -490,6 +519,9 @@ fn write_carried_bodies(
 ) {
     let dt = time.timestep().as_secs_f32();
     for (attachments, body, tube_global, mut state, mut reactions) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (paused: the bodies keep what rapier gives them)
+        }
         let model = body.model();
         let cfg = model.config();
         let (_, tube_rotation, _) = tube_global.to_scale_rotation_translation();

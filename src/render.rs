@@ -99,15 +99,21 @@ fn update_tube_meshes(
                     value: spec.segments as f64,
                     reason: "must be in 3..=1024",
                 };
-                tracing::error!(?entity, %error, "bevy_tube: rejected");
-                rejected.write(crate::TubeRejected { entity, error });
+                tracing::error!(%entity, %error, "bevy_tube: rejected");
+                rejected.write(crate::TubeRejected {
+                    entity,
+                    target: None,
+                    error,
+                });
                 state.rejected = true;
             }
             continue;
         }
         state.rejected = false;
         let rings = samples.current.len();
-        if rings < 2 {
+        // (A transform that cannot place the tube is refused by the plugin:
+        // no NaN reaches the mesh.)
+        if rings < 2 || !crate::body::placed(global) {
             continue;
         }
         if mesh3d.is_some() && state.hidden_last_frame {

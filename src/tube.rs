@@ -52,7 +52,13 @@ pub const MAX_SAMPLES: usize = 1 << 20;
 /// Changing any field rebuilds the simulation (one factorisation) and
 /// restarts it at rest.
 #[derive(Component, Clone, Debug, PartialEq)]
-#[require(Transform, TubeLoads, TubeSleep, TubeSamples)]
+#[require(
+    Transform,
+    TubeLoads,
+    TubeSleep,
+    TubeSamples,
+    crate::messages::TubeReports
+)]
 pub struct Tube {
     /// Material and geometry (SI units, see [`TubeParams`]).
     pub params: TubeParams,

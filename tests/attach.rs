@@ -298,3 +298,76 @@ fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
     let e = body.model().energies();
     assert!(e.total() < 1e-12, "{e:?}");
 }
+
+#[test]
+fn a_despawned_or_non_finite_target_is_refused_once_per_cause_naming_it() {
+    // A tube held by a handle that is despawned: one TubeRejected in 20
+    // steps (not one a step), naming the target as Bevy prints entities.
+    // Held by a new handle, the cause clears; that handle's NaN pose is a
+    // new cause, told once, and the tube writes no NaN; despawned, it is
+    // told again.
+    let mut app = app();
+    let spawn_handle = |app: &mut App| app.world_mut().spawn(Transform::default()).id();
+    let handle = spawn_handle(&mut app);
+    let tube = app
+        .world_mut()
+        .spawn((
+            Tube::new(geometry(), 4),
+            TubeAttachments(vec![TubeAttachment::ball(
+                handle,
+                TubeNode::First,
+                Transform::default(),
+            )]),
+        ))
+        .id();
+    let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
+        for _ in 0..steps {
+            app.update();
+            told.extend(drain_rejected(app));
+            let samples = app.world().get::<TubeSamples>(tube).unwrap();
+            assert!(
+                samples.current.iter().all(|f| f.position.is_finite()),
+                "{samples:?}"
+            );
+        }
+    };
+    let mut told = Vec::new();
+    run(&mut app, &mut told, 3);
+    assert!(told.is_empty(), "{told:?}");
+    app.world_mut().despawn(handle);
+    run(&mut app, &mut told, 20);
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert_eq!((told[0].entity, told[0].target), (tube, Some(handle)));
+    let text = told[0].to_string();
+    assert!(
+        text.contains(&format!("target {handle}"))
+            && text.contains(&format!("tube {tube}"))
+            && !text.contains(&handle.to_bits().to_string()),
+        "{text}"
+    );
+    let second = spawn_handle(&mut app);
+    app.world_mut().get_mut::<TubeAttachments>(tube).unwrap().0[0].target = second;
+    run(&mut app, &mut told, 5);
+    assert_eq!(told.len(), 1, "{told:?}");
+    app.world_mut()
+        .get_mut::<Transform>(second)
+        .unwrap()
+        .translation
+        .x = f32::NAN;
+    run(&mut app, &mut told, 20);
+    assert_eq!(told.len(), 2, "{told:?}");
+    assert_eq!(told[1].target, Some(second));
+    assert!(
+        matches!(
+            told[1].error,
+            bevy_tube::tube_spline::TubeError::NonFinite {
+                field: "attachment.target"
+            }
+        ),
+        "{}",
+        told[1]
+    );
+    app.world_mut().despawn(second);
+    run(&mut app, &mut told, 5);
+    assert_eq!(told.len(), 3, "{told:?}");
+}

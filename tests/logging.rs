@@ -1,5 +1,5 @@
 //! Rejections and divergences reach the log (through `tracing`, which
-//! Bevy's `LogPlugin` forwards), once per bad input, besides their messages.
+//! Bevy's `LogPlugin` forwards), once per cause, besides their messages.
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -45,8 +45,19 @@ fn a_bad_tube_is_logged_once() {
     app.world_mut().spawn(Tube::new(bad, 4));
     app.world_mut()
         .spawn(Tube::new(TubeParams::paper_benchmark(), 4));
+    // An attachment whose target is gone: logged once, not every step.
+    let gone = app.world_mut().spawn_empty().id();
+    app.world_mut().despawn(gone);
+    app.world_mut().spawn((
+        Tube::new(TubeParams::paper_benchmark(), 4),
+        TubeAttachments(vec![TubeAttachment::ball(
+            gone,
+            TubeNode::First,
+            Transform::default(),
+        )]),
+    ));
     for _ in 0..10 {
         app.update();
     }
-    assert_eq!(ERRORS.load(Ordering::SeqCst), 1);
+    assert_eq!(ERRORS.load(Ordering::SeqCst), 2);
 }

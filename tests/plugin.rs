@@ -800,3 +800,83 @@ fn samples_taken_once_per_frame_are_the_state_after_the_frames_last_fixed_step()
     );
     assert!(per_frame.last().unwrap().3 > 100, "16 steps a frame");
 }
+
+fn drain_rejected(app: &mut App) -> Vec<TubeRejected> {
+    app.world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect()
+}
+
+#[test]
+fn a_tube_whose_transform_cannot_place_it_is_refused_once_and_writes_no_nan() {
+    // A NaN `Transform`: one TubeRejected naming `GlobalTransform` in 20
+    // steps, the tube pauses and its samples stay finite. Placed
+    // again it steps and samples; a zero scale (no inverse) is told once
+    // more. `Tube::new(_, 0)` is refused for its elements (what the user
+    // wrote), not for the one sample it implies.
+    let mut app = app();
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::new(stiff(), 4),
+            Transform::from_xyz(f32::NAN, 1.0, 0.0),
+            TubeSleep {
+                enabled: false,
+                ..default()
+            },
+        ))
+        .id();
+    let zero = app.world_mut().spawn(Tube::new(stiff(), 0)).id();
+    let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
+        for _ in 0..steps {
+            app.update();
+            told.extend(drain_rejected(app));
+            let samples = app.world().get::<TubeSamples>(e).unwrap();
+            assert!(
+                samples
+                    .current
+                    .iter()
+                    .chain(&samples.previous)
+                    .all(|f| f.position.is_finite() && f.rotation.is_finite()),
+                "{samples:?}"
+            );
+        }
+    };
+    let mut told = Vec::new();
+    run(&mut app, &mut told, 20);
+    let (placement, elements): (Vec<_>, Vec<_>) = told.drain(..).partition(|r| r.entity == e);
+    assert_eq!(placement.len(), 1, "{placement:?}");
+    assert!(matches!(
+        placement[0].error,
+        TubeError::NonFinite {
+            field: "GlobalTransform"
+        }
+    ));
+    assert_eq!(elements.len(), 1, "{elements:?}");
+    assert!(
+        matches!(
+            elements[0].error,
+            TubeError::InvalidElementCount { elements: 0, .. }
+        ),
+        "{}",
+        elements[0]
+    );
+    assert_eq!(elements[0].entity, zero);
+    *app.world_mut().get_mut::<Transform>(e).unwrap() = Transform::from_xyz(0.0, 1.0, 0.0);
+    run(&mut app, &mut told, 5);
+    assert!(told.is_empty(), "{told:?}");
+    let samples = app.world().get::<TubeSamples>(e).unwrap();
+    assert_eq!(samples.current.len(), 17);
+    assert!(samples.current[16].position.y < 1.0, "it hangs");
+    *app.world_mut().get_mut::<Transform>(e).unwrap() = Transform::from_scale(Vec3::ZERO);
+    run(&mut app, &mut told, 10);
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert!(matches!(
+        told[0].error,
+        TubeError::InvalidParameter {
+            field: "GlobalTransform",
+            ..
+        }
+    ));
+}

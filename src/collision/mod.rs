@@ -57,8 +57,8 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use tube_spline::TubeError;
 use tube_spline::contact::{Contact, ContactBody, ContactSolver, ContactTube, Obstacle};
 
-use crate::body::{TubeBody, to_vec3, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, to_vec3, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSamples, TubeSet, TubeSettings};
 use tubes::Sections;
 
@@ -69,8 +69,8 @@ use tubes::Sections;
 pub struct TubeCollision {
     /// Cross-sections tested along the tube (≥ 2; default 64).
     pub sections: usize,
-    /// The tube's Coulomb friction coefficient (≥ 0; default 0.5), averaged
-    /// with the collider's or the other tube's.
+    /// The tube's Coulomb friction coefficient (≥ 0; default 0.5),
+    /// averaged with the collider's or the other tube's.
     pub friction: f32,
     /// The tube's coefficient of restitution (`0..=1`; default 0),
     /// averaged with the collider's or the other tube's.
@@ -127,7 +127,6 @@ pub struct TubeContacts {
     previous: Vec<Vec3>,
     previous_local: Vec<nalgebra::Vector3<f64>>,
     previous_turn: Vec<nalgebra::Vector3<f64>>,
-    lumen_rejected: bool,
 }
 
 /// Resolves [`TubeCollision`] tubes against rapier and each other (added
@@ -161,8 +160,8 @@ struct CollisionScratch {
     between: Vec<tubes::Found>,
     bodies: Vec<ContactBody>,
     body_entities: Vec<Entity>,
-    /// Tubes told this step that they do not fit the lumen they name.
-    lumen_rejected: Vec<Entity>,
+    /// Tube slots whose lumen was checked this step, and whether they fit it.
+    lumens: Vec<(usize, bool)>,
     /// Colliders near the tube being tested.
     near: Vec<Entity>,
     /// For each tube slot: its index in the solve (`usize::MAX`: not in it).
@@ -202,6 +201,7 @@ type Colliding<'w, 's> = Query<
         &'static GlobalTransform,
         &'static mut TubeSamples,
         Option<&'static crate::TubeAttachments>,
+        &'static mut TubeReports,
     ),
 >;
 
@@ -231,12 +231,9 @@ fn collide(
     scratch.body_entities.clear();
     // 1. Sections of every colliding tube (slot k: the k-th tube here).
     let mut count = 0;
-    for (entity, settings, mut contacts, body, global, _, _) in &mut tubes {
+    for (entity, settings, mut contacts, body, global, _, _, _) in &mut tubes {
         contacts.points.clear();
         contacts.active = 0;
-        if scratch.lumen_rejected.contains(&entity) {
-            contacts.lumen_rejected = true;
-        }
         if scratch.tubes.len() <= count {
             scratch.tubes.push(Sections::default());
         }
@@ -246,7 +243,9 @@ fn collide(
         view.now.clear();
         view.local.clear();
         view.turn.clear();
-        if body.diverged.is_some() || settings.sections < 2 {
+        // (A tube whose transform cannot place it is paused: refused by the
+        // plugin's placement check.)
+        if body.diverged.is_some() || settings.sections < 2 || !placed(global) {
             continue;
         }
         let cfg = body.model().config();
@@ -291,10 +290,8 @@ fn collide(
         view.groups = settings.groups;
         view.self_collision = settings.self_collision;
         view.inside = settings.inside;
-        view.lumen_rejected = contacts.lumen_rejected;
     }
     scratch.tubes.truncate(count);
-    scratch.lumen_rejected.clear();
     // Rapier refits its BVH at the start of its step, so a moving
     // collider's box there may lag its pose by the step: widen the query
     // by the fastest awake body's step (nothing when all is still).
@@ -306,7 +303,7 @@ fn collide(
         .map(|rb| rb.linvel().length() * dt)
         .fold(0.0_f32, f32::max);
     // 2-3. Contacts with rapier's colliders, then between tubes.
-    for (k, (_, settings, _, _, _, _, attachments)) in tubes.iter().enumerate() {
+    for (k, (_, settings, _, _, _, _, attachments, _)) in tubes.iter().enumerate() {
         let view = &scratch.tubes[k];
         if view.entity.is_none() {
             continue;
@@ -404,7 +401,23 @@ fn collide(
         }
         scratch.near = near;
     }
-    tube_pairs(scratch, &mut rejected);
+    tube_pairs(scratch);
+    // Lumens that do not fit: told once, no lumen contact.
+    for &(k, fits) in &scratch.lumens {
+        let Some((entity, settings, .., mut reports)) = tubes.iter_mut().nth(k) else {
+            continue;
+        };
+        if fits {
+            reports.clear(Check::Lumen);
+        } else {
+            let error = TubeError::InvalidParameter {
+                field: "TubeCollision::inside",
+                value: scratch.tubes[k].outer as f64,
+                reason: "the inner tube's outer radius must be below the outer tube's inner radius",
+            };
+            reports.reject(&mut rejected, entity, Check::Lumen, settings.inside, error);
+        }
+    }
     if scratch.found.is_empty() {
         for (k, (_, _, mut contacts, ..)) in tubes.iter_mut().enumerate() {
             if scratch.tubes[k].entity.is_some() {
@@ -458,14 +471,13 @@ fn collide(
         .solver
         .resolve_many(&mut models, &mut scratch.bodies, &scratch.found);
     drop(models);
-    if let Err(error) = result {
-        for &k in slots {
-            let entity = rows[k].0;
-            tracing::error!(?entity, %error, "bevy_tube: contacts rejected");
-            rejected.write(TubeRejected {
-                entity,
-                error: error.clone(),
-            });
+    for &k in slots {
+        let (entity, reports) = (rows[k].0, &mut rows[k].7);
+        match &result {
+            Ok(_) => reports.clear(Check::Contacts),
+            Err(error) => {
+                reports.reject(&mut rejected, entity, Check::Contacts, None, error.clone());
+            }
         }
     }
     // The bodies pushed: pose about the centre of mass, velocity, awake.
@@ -631,7 +643,8 @@ fn contact_body(rb: &bevy_rapier3d::rapier::dynamics::RigidBody) -> ContactBody 
 
 /// Contacts between tubes (outer walls, self-contact, lumens) into the
 /// scratch's contacts and points.
-fn tube_pairs(scratch: &mut CollisionScratch, rejected: &mut MessageWriter<TubeRejected>) {
+fn tube_pairs(scratch: &mut CollisionScratch) {
+    scratch.lumens.clear();
     let colliding = scratch.tubes.iter().filter(|v| v.entity.is_some());
     if colliding.clone().count() < 2 && !colliding.clone().any(|v| v.self_collision) {
         return;
@@ -654,18 +667,9 @@ fn tube_pairs(scratch: &mut CollisionScratch, rejected: &mut MessageWriter<TubeR
             }
             let sb = &views[b];
             if sa.inside == Some(eb) {
-                if sa.outer >= sb.inner {
-                    if !sa.lumen_rejected {
-                        scratch.lumen_rejected.push(ea);
-                        rejected.write(TubeRejected {
-                            entity: ea,
-                            error: TubeError::InvalidParameter {
-                                field: "TubeCollision::inside",
-                                value: views[a].outer as f64,
-                                reason: "the inner tube's outer radius must be below the outer tube's inner radius",
-                            },
-                        });
-                    }
+                let fits = sa.outer < sb.inner;
+                scratch.lumens.push((a, fits));
+                if !fits {
                     continue;
                 }
                 tubes::inside(a, &views[a], b, &views[b], &mut scratch.between);

@@ -43,8 +43,6 @@ pub(super) struct Sections {
     pub self_collision: bool,
     /// See `groups`.
     pub inside: Option<Entity>,
-    /// The tube was told it does not fit the lumen it names.
-    pub lumen_rejected: bool,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].
