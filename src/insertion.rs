@@ -43,7 +43,7 @@ use bevy::prelude::*;
 use tube_spline::TubeError;
 use tube_spline::insertion::Insertion;
 
-use crate::body::TubeBody;
+use crate::body::{TubeBody, snap_to_length};
 use crate::messages::{Check, TubeRejected, TubeReports, TubeReset};
 use crate::{TubeSet, TubeSettings, TubeSleep};
 
@@ -52,7 +52,9 @@ use crate::{TubeSet, TubeSettings, TubeSleep};
 #[derive(Component, Clone, Debug, PartialEq)]
 #[require(InsertionState)]
 pub struct TubeInsertion {
-    /// Length past the entry to feed to \[m\], in `(0, L]`.
+    /// Length past the entry to feed to \[m\], in `(0, L]` (`L` written as
+    /// an f32, which may round above the tube's f64 length, is `L`: up to
+    /// one f32 step above it is taken as the whole tube).
     pub target: f32,
     /// Feed speed limit \[m/s\], > 0.
     pub speed: f32,
@@ -120,7 +122,8 @@ impl Plugin for TubeInsertionPlugin {
     }
 }
 
-/// Check `f` against a tube of `length` \[m\]; its target \[m\] in f64.
+/// Check `f` against a tube of `length` \[m\]; its target \[m\] in f64
+/// (within f32 rounding of `length`, `length` itself).
 fn check(f: &TubeInsertion, length: f64) -> Result<f64, TubeError> {
     for (field, v) in [("speed", f.speed), ("twist_speed", f.twist_speed)] {
         if !(v.is_finite() && v > 0.0) {
@@ -134,7 +137,7 @@ fn check(f: &TubeInsertion, length: f64) -> Result<f64, TubeError> {
     if !f.twist.is_finite() {
         return Err(TubeError::NonFinite { field: "twist" });
     }
-    let target = f.target as f64;
+    let target = snap_to_length(f.target as f64, length);
     if !(target > 0.0 && target <= length) {
         return Err(TubeError::InvalidParameter {
             field: "target",

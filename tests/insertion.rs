@@ -227,3 +227,58 @@ fn a_reset_tube_is_placed_at_its_feed_again() {
         "{far_end}"
     );
 }
+
+#[test]
+fn the_whole_length_written_in_f32_is_the_end_and_a_bad_target_is_told_once() {
+    // A 1.2 m tube: `target = 1.2_f32` (1.2000000476837158 in f64) is the
+    // whole tube, fed to its end with no rejection; so is a point force at
+    // `s = 1.2_f32`. A target beyond the tube is told once in 20 steps, not
+    // every step, and the feed holds where it was.
+    let mut app = app();
+    let length = 1.2;
+    assert!(
+        length as f32 as f64 > length,
+        "the rounding this test is about"
+    );
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::new(
+                TubeParams {
+                    length,
+                    ..TubeParams::paper_benchmark()
+                },
+                8,
+            ),
+            TubeInsertion::new(0.3).with_speed(10.0),
+            TubeLoads {
+                forces: vec![(length as f32, Vec3::new(0.0, 1e-3, 0.0))],
+                ..default()
+            },
+        ))
+        .id();
+    built(&mut app, e);
+    app.world_mut().get_mut::<TubeInsertion>(e).unwrap().target = length as f32;
+    let run = |app: &mut App, steps: usize| -> Vec<TubeRejected> {
+        let mut told = Vec::new();
+        for _ in 0..steps {
+            app.update();
+            told.extend(
+                app.world_mut()
+                    .resource_mut::<Messages<TubeRejected>>()
+                    .drain(),
+            );
+        }
+        told
+    };
+    let told = run(&mut app, 20);
+    assert!(told.is_empty(), "{told:?}");
+    let state = app.world().get::<InsertionState>(e).unwrap();
+    assert_eq!(state.inserted(), Some(length));
+    app.world_mut().get_mut::<TubeInsertion>(e).unwrap().target = 1.3;
+    let told = run(&mut app, 20);
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert!(told[0].error.to_string().contains("target"), "{}", told[0]);
+    let state = app.world().get::<InsertionState>(e).unwrap();
+    assert_eq!(state.inserted(), Some(length));
+}
