@@ -77,6 +77,9 @@ pub(crate) enum Check {
     CarriedLoads,
     /// `TubeFloatingFrame`'s inertial loads.
     Inertial,
+    /// `TubeCollision`'s settings.
+    #[cfg(feature = "collision")]
+    Collision,
     /// `TubeCollision::inside`.
     #[cfg(feature = "collision")]
     Lumen,

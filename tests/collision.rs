@@ -592,3 +592,101 @@ fn a_tube_across_a_rapier_slope_rolls_down_it() {
         "{along} vs {expected}"
     );
 }
+
+/// The `TubeRejected` messages waiting (drained).
+fn drain_rejected(app: &mut App) -> Vec<TubeRejected> {
+    app.world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect()
+}
+
+#[test]
+fn bad_collision_settings_are_refused_once_and_the_last_section_touches_at_l() {
+    // Tube A asks for 0, then 1 section, then a NaN restitution: each is a
+    // `TubeRejected` naming the field, once (not every step), and A touches
+    // nothing. Tube B, 0.9 m with 8 sections (7 (0.9 / 7) rounds to 0.9 +
+    // 1e-16), dropped on a box, rests on it with its last section's contact
+    // at exactly s = L: the contact solve takes it, nothing is refused.
+    let mut app = app(1.0 / 64.0, Vec3::new(0.0, -9.81, 0.0));
+    let b = 0.01;
+    for z in [0.0, 1.0] {
+        app.world_mut().spawn((
+            RigidBody::Fixed,
+            Collider::cuboid(1.0, 0.1, 0.2),
+            Transform::from_xyz(0.5, -0.1, z),
+        ));
+    }
+    let spawn = |app: &mut App, length: f64, sections: usize, z: f32| {
+        app.world_mut()
+            .spawn((
+                free_tube(length, 0.0, b, 1e9),
+                TubeCollision {
+                    sections,
+                    ..default()
+                },
+                Transform::from_xyz(0.0, b as f32 + 0.005, z),
+            ))
+            .id()
+    };
+    let a = spawn(&mut app, 1.0, 0, 0.0);
+    let (length, n) = (0.9_f64, 8);
+    assert!(
+        (n - 1) as f64 * (length / (n - 1) as f64) > length,
+        "the rounding this test is about"
+    );
+    let tube_b = spawn(&mut app, length, n, 1.0);
+    let mut told = Vec::new();
+    let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
+        for _ in 0..steps {
+            app.update();
+            told.extend(drain_rejected(app));
+        }
+    };
+    run(&mut app, &mut told, 20);
+    let fields = |told: &[TubeRejected]| -> Vec<String> {
+        told.iter()
+            .map(|r| {
+                assert_eq!(r.entity, a, "{r}");
+                r.error.to_string()
+            })
+            .collect()
+    };
+    let got = fields(&told);
+    assert_eq!(got.len(), 1, "{got:?}");
+    assert!(got[0].contains("TubeCollision::sections") && got[0].contains("= 0"));
+    assert!(
+        app.world()
+            .get::<TubeContacts>(a)
+            .unwrap()
+            .points
+            .is_empty()
+    );
+    app.world_mut()
+        .get_mut::<TubeCollision>(a)
+        .unwrap()
+        .sections = 1;
+    run(&mut app, &mut told, 5);
+    *app.world_mut().get_mut::<TubeCollision>(a).unwrap() = TubeCollision {
+        sections: 8,
+        restitution: f32::NAN,
+        ..default()
+    };
+    run(&mut app, &mut told, 5);
+    let got = fields(&told);
+    assert_eq!(got.len(), 3, "{got:?}");
+    assert!(got[1].contains("TubeCollision::sections") && got[1].contains("= 1"));
+    assert!(got[2].contains("TubeCollision::restitution"), "{}", got[2]);
+    // B rests on its box, touching it at its very end.
+    let lowest = sections(&app, tube_b, 8)
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::MAX, f32::min);
+    assert!(lowest > 0.9 * b as f32, "through the box: {lowest}");
+    let contacts = app.world().get::<TubeContacts>(tube_b).unwrap();
+    assert!(
+        contacts.points.iter().any(|p| p.s == 0.9_f32),
+        "{:?}",
+        contacts.points
+    );
+}

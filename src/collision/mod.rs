@@ -67,9 +67,10 @@ use tubes::Sections;
 #[derive(Component, Clone, Debug, PartialEq)]
 #[require(TubeContacts)]
 pub struct TubeCollision {
-    /// Cross-sections tested along the tube (≥ 2; default 64).
+    /// Cross-sections tested along the tube (`2..=`[`MAX_SECTIONS`];
+    /// default 64), the first at `s = 0`, the last at `s = L`.
     pub sections: usize,
-    /// The tube's Coulomb friction coefficient (≥ 0; default 0.5),
+    /// The tube's Coulomb friction coefficient (finite, ≥ 0; default 0.5),
     /// averaged with the collider's or the other tube's.
     pub friction: f32,
     /// The tube's coefficient of restitution (`0..=1`; default 0),
@@ -86,6 +87,39 @@ pub struct TubeCollision {
     /// this tube's outer radius `b`) where it lies along it, and never
     /// pushed by that tube's outside.
     pub inside: Option<Entity>,
+}
+
+/// Most cross-sections a [`TubeCollision`] may test (a larger request is
+/// refused, not allocated).
+pub const MAX_SECTIONS: usize = crate::MAX_SAMPLES;
+
+impl TubeCollision {
+    /// What is wrong with these settings, naming the field (a tube with
+    /// bad settings touches nothing and is told once).
+    fn check(&self) -> Result<(), TubeError> {
+        if !(2..=MAX_SECTIONS).contains(&self.sections) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::sections",
+                value: self.sections as f64,
+                reason: "must be in 2..=1048576: a section at each end of the tube at least",
+            });
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::friction",
+                value: self.friction as f64,
+                reason: "must be finite and >= 0",
+            });
+        }
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::restitution",
+                value: self.restitution as f64,
+                reason: "must be in 0..=1",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for TubeCollision {
@@ -231,7 +265,7 @@ fn collide(
     scratch.body_entities.clear();
     // 1. Sections of every colliding tube (slot k: the k-th tube here).
     let mut count = 0;
-    for (entity, settings, mut contacts, body, global, _, _, _) in &mut tubes {
+    for (entity, settings, mut contacts, body, global, _, _, mut reports) in &mut tubes {
         contacts.points.clear();
         contacts.active = 0;
         if scratch.tubes.len() <= count {
@@ -243,17 +277,25 @@ fn collide(
         view.now.clear();
         view.local.clear();
         view.turn.clear();
+        match settings.check() {
+            Ok(()) => reports.clear(Check::Collision),
+            Err(error) => {
+                reports.reject(&mut rejected, entity, Check::Collision, None, error);
+                continue;
+            }
+        }
         // (A tube whose transform cannot place it is paused: refused by the
         // plugin's placement check.)
-        if body.diverged.is_some() || settings.sections < 2 || !placed(global) {
+        if body.diverged.is_some() || !placed(global) {
             continue;
         }
         let cfg = body.model().config();
         let n = settings.sections;
         let turns = body.model().corrects_rotation();
+        view.length = cfg.params.length;
         view.spacing = cfg.params.length / (n - 1) as f64;
         for i in 0..n {
-            let s = (i as f64 * view.spacing).min(cfg.params.length);
+            let s = tubes::section_s(i, n, view.length);
             match body.model().position_at(s) {
                 Ok(p) => {
                     view.local.push(p);
@@ -530,8 +572,9 @@ fn collide(
         }
         if remap[k] != usize::MAX {
             let (body, global, samples) = (&mut *row.3, row.4, &mut *row.5);
+            let n = view.now.len();
             for (i, (p, l)) in view.now.iter_mut().zip(&mut view.local).enumerate() {
-                let s = (i as f64 * view.spacing).min(body.model().config().params.length);
+                let s = tubes::section_s(i, n, view.length);
                 if let Ok(q) = body.model().position_at(s) {
                     *p = global.transform_point(to_vec3(q));
                     *l = q;
@@ -562,9 +605,9 @@ fn collide(
     }
 }
 
-/// Arc length of section `i` \[m\].
+/// Arc length of section `i` \[m\] (the last is exactly `L`).
 fn view_s(view: &Sections, i: usize) -> f64 {
-    (i as f64 * view.spacing).min(view.spacing * (view.now.len() - 1) as f64)
+    tubes::section_s(i, view.now.len(), view.length)
 }
 
 /// The box around a tube's sections now and a step ago \[m\].

@@ -43,6 +43,8 @@ pub(super) struct Sections {
     pub self_collision: bool,
     /// See `groups`.
     pub inside: Option<Entity>,
+    /// The tube's length \[m\].
+    pub length: f64,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].
@@ -97,12 +99,20 @@ impl Sections {
     }
 
     fn s(&self, i: usize) -> f64 {
-        i as f64 * self.spacing
+        section_s(i, self.now.len(), self.length)
     }
 
-    /// Arc length a fraction `w` along the segment from section `i` \[m\].
+    /// Arc length a fraction `w` along the segment from section `i` \[m\]
+    /// (`L` at most: the core refuses a contact past the tube's end).
     fn s_at(&self, i: usize, w: f32) -> f64 {
-        ((i as f64 + w as f64) * self.spacing).min(self.spacing * (self.now.len() - 1) as f64)
+        let n = self.now.len();
+        if w <= 0.0 {
+            return self.s(i);
+        }
+        if w >= 1.0 {
+            return self.s(i + 1);
+        }
+        (self.length * (i as f64 + w as f64) / (n - 1) as f64).min(self.length)
     }
 
     /// Section `i`'s displacement over the step (world, f64) \[m\].
@@ -119,6 +129,17 @@ impl Sections {
             _ => Vector3::zeros(),
         };
         self.motion(i) + turn
+    }
+}
+
+/// Arc length of section `i` of `n` (`n ≥ 2`) on a tube of `length` \[m\]:
+/// `L i / (n - 1)`, the last exactly `L` (`i (L / (n - 1))` may round past
+/// it, and the core refuses a contact beyond the tube's end).
+pub(super) fn section_s(i: usize, n: usize, length: f64) -> f64 {
+    if i + 1 >= n {
+        length
+    } else {
+        length * i as f64 / (n - 1) as f64
     }
 }
 
@@ -360,7 +381,7 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
             let q_motion = sb
                 .surface_motion(at, wall)
                 .lerp(&sb.surface_motion(at + 1, wall), t_at as f64);
-            let s = ((at as f64 + t_at as f64) * sb.spacing).min(sb.spacing * (n - 1) as f64);
+            let s = sb.s_at(at, t_at);
             let slip = sa.surface_motion(i, -nrm * sa.outer as f64) - q_motion;
             let other = OtherSection {
                 tube: b,
@@ -399,6 +420,7 @@ mod tests {
             now,
             local_previous: local.clone(),
             local,
+            length: length as f64,
             spacing: length as f64 / (n - 1) as f64,
             outer,
             inner,
