@@ -108,6 +108,10 @@ impl Plugin for TubeRapierPlugin {
 
 /// One carried body, as the tube last saw it.
 pub(crate) struct Carried {
+    /// The body.
+    target: Entity,
+    /// The node it is lumped into.
+    node: usize,
     /// `[mass, transverse, axial]` now lumped into the node.
     lumped: [f64; 3],
     /// What was last written to the body (`None` before the first write:
@@ -286,12 +290,16 @@ fn load_at_node(
 }
 
 /// Decide which attachments carry a dynamic body and keep their mass in the
-/// node (a refactorisation when it changes, never otherwise).
+/// node (a refactorisation when it changes, never otherwise). A body no
+/// longer carried (despawned, no longer dynamic or massive, its attachment
+/// removed or moved to another node or target, the tube's `TubeAttachments`
+/// removed) is taken off its node again, and the tube's loads are rebuilt
+/// without its last load.
 #[allow(clippy::type_complexity)]
 fn lump_carried_bodies(
     mut tubes: Query<(
         Entity,
-        &TubeAttachments,
+        Option<&TubeAttachments>,
         &mut TubeBody,
         &mut AttachmentState,
         &mut TubeReports,
@@ -299,15 +307,42 @@ fn lump_carried_bodies(
     bodies: Query<(&RigidBody, &ReadMassProperties)>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, attachments, mut body, state, mut reports) in &mut tubes {
+    for (entity, attachments, mut body, mut state, mut reports) in &mut tubes {
+        let list = attachments.map_or(&[][..], |a| &a.0[..]);
+        if list.is_empty() && state.0.is_empty() {
+            continue;
+        }
         let rebuilt = body.is_added();
-        let slots = &mut state.into_inner().0;
-        slots.resize_with(attachments.0.len(), AttachmentSlot::default);
-        let mut carries = false;
+        let slots = &mut state.0;
+        let mut changed = false;
         let mut failed = None;
-        for (a, slot) in attachments.0.iter().zip(slots.iter_mut()) {
+        // Attachments removed: their bodies are no longer carried.
+        for slot in slots.drain(list.len().min(slots.len())..) {
+            if let Some(c) = slot.carried {
+                changed = true;
+                if let Err(error) = take_off(&mut body, &c, rebuilt) {
+                    failed = Some((Some(c.target), error));
+                }
+            }
+        }
+        slots.resize_with(list.len(), AttachmentSlot::default);
+        let elements = body.model().config().elements;
+        let mut carries = false;
+        for (a, slot) in list.iter().zip(slots.iter_mut()) {
+            let j = node_index(a.node, elements);
             if rebuilt && let Some(c) = slot.carried.as_mut() {
-                c.lumped = [0.0; 3]; // a new model starts with none
+                // A new model starts with none (lumped again below).
+                (c.lumped, c.node) = ([0.0; 3], j);
+            }
+            // Carried elsewhere (another node or target): off where it was first.
+            if let Some(c) = slot
+                .carried
+                .take_if(|c| c.node != j || c.target != a.target)
+            {
+                changed = true;
+                if let Err(error) = take_off(&mut body, &c, rebuilt) {
+                    failed = Some((Some(c.target), error));
+                }
             }
             let want = match bodies.get(a.target) {
                 Ok((RigidBody::Dynamic, props)) if props.mass > 0.0 => {
@@ -318,12 +353,13 @@ fn lump_carried_bodies(
             let had = slot.carried.as_ref().map_or([0.0; 3], |c| c.lumped);
             let target = want.unwrap_or([0.0; 3]);
             if target != had {
-                let j = node_index(a.node, body.model().config().elements);
                 match lump(&mut body, j, had, target) {
                     Ok(lumped) => {
                         if want.is_some() {
                             slot.carried
                                 .get_or_insert(Carried {
+                                    target: a.target,
+                                    node: j,
                                     lumped,
                                     written: None,
                                     node_rotation: None,
@@ -332,19 +368,25 @@ fn lump_carried_bodies(
                                 .lumped = lumped;
                         } else {
                             slot.carried = None;
+                            changed = true;
                         }
                     }
                     Err(error) => {
                         failed = Some((Some(a.target), error));
-                        slot.carried = None;
+                        // (The failed call left `had` on the node: off with it.)
+                        if let Some(c) = slot.carried.take() {
+                            changed = true;
+                            let _ = take_off(&mut body, &c, rebuilt);
+                        }
                         continue;
                     }
                 }
             }
             carries |= slot.carried.is_some();
         }
-        if carries {
-            // The carried loads change every step: rebuild the tube's loads.
+        if carries || changed {
+            // The carried loads change every step (and a body no longer
+            // carried leaves none): rebuild the tube's loads.
             body.loads_dirty = true;
         }
         match failed {
@@ -354,6 +396,15 @@ fn lump_carried_bodies(
             None => reports.clear(Check::Carried),
         }
     }
+}
+
+/// Take a carried body's inertia off its node (a new model, `rebuilt`, has
+/// none on it).
+fn take_off(body: &mut TubeBody, c: &Carried, rebuilt: bool) -> Result<(), TubeError> {
+    if rebuilt || c.lumped == [0.0; 3] {
+        return Ok(());
+    }
+    lump(body, c.node, c.lumped, [0.0; 3]).map(|_| ())
 }
 
 /// Move the node's lumped inertia from `had` to `target`; the

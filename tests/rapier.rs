@@ -453,3 +453,87 @@ fn a_kinematic_rapier_instrument_and_its_node_agree_after_every_fixed_step() {
         assert!((p - want).length() < 1e-5, "node {j}: {p:?} vs {want:?}");
     }
 }
+
+#[test]
+fn a_carried_body_despawned_or_let_go_leaves_neither_its_mass_nor_its_weight() {
+    // Three paper cantilevers under gravity: A carries a welded ball that is
+    // then despawned, C one whose attachment is removed, B never carries
+    // one. Reset to rest together, A and C then move exactly as B (the
+    // ball's inertia is off the node, its last load gone), and A's missing
+    // target is told once, not every step.
+    let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
+    let spawn = |app: &mut App, z: f32, attachments: Option<Entity>| {
+        let mut e = app.world_mut().spawn((
+            Tube::new(cantilever(), 8),
+            Transform::from_xyz(0.0, 0.0, z),
+            TubeSleep {
+                enabled: false,
+                ..default()
+            },
+        ));
+        if let Some(body) = attachments {
+            e.insert(TubeAttachments(vec![TubeAttachment::weld(
+                body,
+                TubeNode::Last,
+                along_x(),
+            )]));
+        }
+        e.id()
+    };
+    let ball_a = ball(&mut app, 0.05, Vec3::X);
+    let ball_c = ball(&mut app, 0.05, Vec3::new(1.0, 0.0, 1.0));
+    let a = spawn(&mut app, 0.0, Some(ball_a));
+    let b = spawn(&mut app, -1.0, None);
+    let c = spawn(&mut app, 1.0, Some(ball_c));
+    let mut told = Vec::new();
+    let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
+        for _ in 0..steps {
+            app.update();
+            told.extend(
+                app.world_mut()
+                    .resource_mut::<Messages<TubeRejected>>()
+                    .drain(),
+            );
+        }
+    };
+    run(&mut app, &mut told, 20);
+    let tip = |app: &App, e: Entity| {
+        let body = app.world().get::<TubeBody>(e).unwrap();
+        body.node_dofs(Field::Position, 8).unwrap().value
+    };
+    assert!(
+        (tip(&app, a) - tip(&app, b)).norm() > 1e-6,
+        "the ball weighs on A"
+    );
+    app.world_mut().despawn(ball_a);
+    app.world_mut().entity_mut(c).remove::<TubeAttachments>();
+    run(&mut app, &mut told, 1);
+    for e in [a, b, c] {
+        app.world_mut()
+            .get_mut::<TubeBody>(e)
+            .unwrap()
+            .request_reset();
+    }
+    run(&mut app, &mut told, 30);
+    let world = app.world();
+    let body = |e: Entity| world.get::<TubeBody>(e).unwrap();
+    assert!(body(b).node_dofs(Field::Position, 8).unwrap().value.y < -1e-6);
+    for e in [a, c] {
+        for field in [Field::Position, Field::Rotation] {
+            for j in 0..=8 {
+                let (got, want) = (
+                    body(e).node_dofs(field, j).unwrap(),
+                    body(b).node_dofs(field, j).unwrap(),
+                );
+                assert!(
+                    (got.value - want.value).norm() < 1e-12,
+                    "{field:?} of node {j}: {:?} vs {:?}",
+                    got.value,
+                    want.value
+                );
+            }
+        }
+    }
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert_eq!((told[0].entity, told[0].target), (a, Some(ball_a)));
+}
