@@ -630,13 +630,19 @@ fn write_carried_bodies(
                 rotation: body_rotation,
                 scale: transform.scale,
             };
-            *transform = match parent.and_then(|c| parents.get(c.parent()).ok()) {
+            let local = match parent.and_then(|c| parents.get(c.parent()).ok()) {
                 Some(g) => {
                     let local = g.affine().inverse() * world.compute_affine();
                     Transform::from_matrix(local.into()).with_scale(transform.scale)
                 }
                 None => world,
             };
+            if !local.is_finite() {
+                // (A parent whose transform cannot place the body: the
+                // body keeps its pose, never a NaN one.)
+                continue;
+            }
+            *transform = local;
             velocity.linear = v_com;
             velocity.angular = omega;
             // What the tube did: the change from rapier's velocity to the node's.
