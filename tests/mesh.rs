@@ -216,3 +216,41 @@ fn a_rod_renders_through_the_same_mesh_and_its_rings_stay_round() {
         }
     }
 }
+
+#[test]
+fn a_tube_whose_transform_becomes_nan_keeps_a_finite_mesh() {
+    // A drawn tube whose entity's `Transform` turns NaN: the tube is refused
+    // once (`GlobalTransform`) and pauses; its mesh keeps its last finite
+    // vertices instead of NaN ones.
+    let mut app = app();
+    let e = app
+        .world_mut()
+        .spawn((
+            tube(),
+            TubeMesh::default(),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+        ))
+        .id();
+    for _ in 0..3 {
+        app.update();
+    }
+    let before = positions(&mut app, e);
+    app.world_mut()
+        .get_mut::<Transform>(e)
+        .unwrap()
+        .translation
+        .x = f32::NAN;
+    let mut told = Vec::new();
+    for _ in 0..5 {
+        app.update();
+        told.extend(
+            app.world_mut()
+                .resource_mut::<Messages<TubeRejected>>()
+                .drain(),
+        );
+        let now = positions(&mut app, e);
+        assert_eq!(now.len(), before.len());
+        assert!(now.iter().flatten().all(|x| x.is_finite()));
+    }
+    assert_eq!(told.len(), 1, "{told:?}");
+}
