@@ -420,7 +420,7 @@ fn collide(
                     },
                 };
                 scratch.found.push(
-                    Contact::new(view_s(view, i), to_vector3(normal), depth as f64)
+                    Contact::new(view_s(view, i), tubes::unit(normal), depth as f64)
                         .on_tube(k)
                         .with_friction(mu.max(0.0) as f64, slip)
                         .with_restitution(e.clamp(0.0, 1.0) as f64)

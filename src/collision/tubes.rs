@@ -132,6 +132,15 @@ impl Sections {
     }
 }
 
+/// `normal` in f64, of norm 1 to f64 rounding: an f32 normal (parry's,
+/// or a difference over its length) is unit only to some 1e-6, which the
+/// core's contact check may refuse.
+pub(super) fn unit(normal: Vec3) -> Vector3<f64> {
+    let n = to_vector3(normal);
+    let length = n.norm();
+    if length > 0.0 { n / length } else { n }
+}
+
 /// Arc length of section `i` of `n` (`n ≥ 2`) on a tube of `length` \[m\]:
 /// `L i / (n - 1)`, the last exactly `L` (`i (L / (n - 1))` may round past
 /// it, and the core refuses a contact beyond the tube's end).
@@ -177,7 +186,7 @@ fn found(
     e: f32,
 ) -> Found {
     Found {
-        contact: Contact::new(s, to_vector3(normal), depth as f64)
+        contact: Contact::new(s, unit(normal), depth as f64)
             .on_tube(a)
             .with_friction(mu.max(0.0) as f64, slip)
             .with_restitution(e.clamp(0.0, 1.0) as f64)
@@ -430,6 +439,21 @@ mod tests {
         };
         s.index();
         s
+    }
+
+    #[test]
+    fn contact_normals_and_the_last_arc_length_are_within_the_cores_bounds() {
+        // An f32 normal 1.4e-6 short of unit is handed to the core at unit
+        // length; the last of 8 sections on 0.9 m is at exactly L (7 (0.9 / 7)
+        // is 0.9 + 1e-16).
+        let n = unit(Vec3::new(0.0, 0.999_998_6, 0.0));
+        assert!((n.norm() - 1.0).abs() <= f64::EPSILON, "{}", n.norm());
+        assert_eq!(section_s(7, 8, 0.9), 0.9);
+        assert_eq!(section_s(0, 8, 0.9), 0.0);
+        let mut s = straight(Vec3::ZERO, Vec3::X, 8, 0.9, 0.01, 0.0);
+        (s.length, s.spacing) = (0.9, 0.9 / 7.0);
+        assert_eq!(s.s_at(6, 1.0), 0.9);
+        assert!(s.s_at(6, 0.999_999_9) <= 0.9);
     }
 
     #[test]
