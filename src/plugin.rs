@@ -261,9 +261,14 @@ pub(crate) fn build_bodies(
 /// refused (once) and pauses: it is not stepped, loaded, driven, sampled
 /// or collided until its transform places it again, and nothing it would
 /// compute from that transform (samples, meshes, reactions, bodies' poses)
-/// is written.
+/// is written. (Checked when the transform changes: a sleeping tube costs
+/// nothing here.)
+#[allow(clippy::type_complexity)]
 fn check_placement(
-    mut tubes: Query<(Entity, &GlobalTransform, &mut TubeReports), With<Tube>>,
+    mut tubes: Query<
+        (Entity, &GlobalTransform, &mut TubeReports),
+        (With<Tube>, Changed<GlobalTransform>),
+    >,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     for (entity, global, mut reports) in &mut tubes {
