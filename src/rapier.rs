@@ -68,8 +68,8 @@ use crate::attach::{
     AttachmentSlot, AttachmentState, TargetPose, TubeAttachments, TubeReaction, TubeReactions,
     current_pose, node_index,
 };
-use crate::body::{TubeBody, to_quat, to_vec3, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, placement_error, to_quat, to_vec3, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings};
 
 /// Couples attachments to rapier bodies (added by `TubePlugin` with the
@@ -108,6 +108,10 @@ impl Plugin for TubeRapierPlugin {
 
 /// One carried body, as the tube last saw it.
 pub(crate) struct Carried {
+    /// The body.
+    target: Entity,
+    /// The node it is lumped into.
+    node: usize,
     /// `[mass, transverse, axial]` now lumped into the node.
     lumped: [f64; 3],
     /// What was last written to the body (`None` before the first write:
@@ -286,26 +290,59 @@ fn load_at_node(
 }
 
 /// Decide which attachments carry a dynamic body and keep their mass in the
-/// node (a refactorisation when it changes, never otherwise).
+/// node (a refactorisation when it changes, never otherwise). A body no
+/// longer carried (despawned, no longer dynamic or massive, its attachment
+/// removed or moved to another node or target, the tube's `TubeAttachments`
+/// removed) is taken off its node again, and the tube's loads are rebuilt
+/// without its last load.
 #[allow(clippy::type_complexity)]
 fn lump_carried_bodies(
     mut tubes: Query<(
         Entity,
-        &TubeAttachments,
+        Option<&TubeAttachments>,
         &mut TubeBody,
         &mut AttachmentState,
+        &mut TubeReports,
     )>,
     bodies: Query<(&RigidBody, &ReadMassProperties)>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
-    for (entity, attachments, mut body, state) in &mut tubes {
+    for (entity, attachments, mut body, mut state, mut reports) in &mut tubes {
+        let list = attachments.map_or(&[][..], |a| &a.0[..]);
+        if list.is_empty() && state.0.is_empty() {
+            continue;
+        }
         let rebuilt = body.is_added();
-        let slots = &mut state.into_inner().0;
-        slots.resize_with(attachments.0.len(), AttachmentSlot::default);
+        let slots = &mut state.0;
+        let mut changed = false;
+        let mut failed = None;
+        // Attachments removed: their bodies are no longer carried.
+        for slot in slots.drain(list.len().min(slots.len())..) {
+            if let Some(c) = slot.carried {
+                changed = true;
+                if let Err(error) = take_off(&mut body, &c, rebuilt) {
+                    failed = Some((Some(c.target), error));
+                }
+            }
+        }
+        slots.resize_with(list.len(), AttachmentSlot::default);
+        let elements = body.model().config().elements;
         let mut carries = false;
-        for (a, slot) in attachments.0.iter().zip(slots.iter_mut()) {
+        for (a, slot) in list.iter().zip(slots.iter_mut()) {
+            let j = node_index(a.node, elements);
             if rebuilt && let Some(c) = slot.carried.as_mut() {
-                c.lumped = [0.0; 3]; // a new model starts with none
+                // A new model starts with none (lumped again below).
+                (c.lumped, c.node) = ([0.0; 3], j);
+            }
+            // Carried elsewhere (another node or target): off where it was first.
+            if let Some(c) = slot
+                .carried
+                .take_if(|c| c.node != j || c.target != a.target)
+            {
+                changed = true;
+                if let Err(error) = take_off(&mut body, &c, rebuilt) {
+                    failed = Some((Some(c.target), error));
+                }
             }
             let want = match bodies.get(a.target) {
                 Ok((RigidBody::Dynamic, props)) if props.mass > 0.0 => {
@@ -316,12 +353,13 @@ fn lump_carried_bodies(
             let had = slot.carried.as_ref().map_or([0.0; 3], |c| c.lumped);
             let target = want.unwrap_or([0.0; 3]);
             if target != had {
-                let j = node_index(a.node, body.model().config().elements);
                 match lump(&mut body, j, had, target) {
                     Ok(lumped) => {
                         if want.is_some() {
                             slot.carried
                                 .get_or_insert(Carried {
+                                    target: a.target,
+                                    node: j,
                                     lumped,
                                     written: None,
                                     node_rotation: None,
@@ -330,23 +368,43 @@ fn lump_carried_bodies(
                                 .lumped = lumped;
                         } else {
                             slot.carried = None;
+                            changed = true;
                         }
                     }
                     Err(error) => {
-                        tracing::error!(?entity, %error, "bevy_tube: carried body rejected");
-                        rejected.write(TubeRejected { entity, error });
-                        slot.carried = None;
+                        failed = Some((Some(a.target), error));
+                        // (The failed call left `had` on the node: off with it.)
+                        if let Some(c) = slot.carried.take() {
+                            changed = true;
+                            let _ = take_off(&mut body, &c, rebuilt);
+                        }
                         continue;
                     }
                 }
             }
             carries |= slot.carried.is_some();
         }
-        if carries {
-            // The carried loads change every step: rebuild the tube's loads.
+        if carries || changed {
+            // The carried loads change every step (and a body no longer
+            // carried leaves none): rebuild the tube's loads.
             body.loads_dirty = true;
         }
+        match failed {
+            Some((target, error)) => {
+                reports.reject(&mut rejected, entity, Check::Carried, target, error);
+            }
+            None => reports.clear(Check::Carried),
+        }
     }
+}
+
+/// Take a carried body's inertia off its node (a new model, `rebuilt`, has
+/// none on it).
+fn take_off(body: &mut TubeBody, c: &Carried, rebuilt: bool) -> Result<(), TubeError> {
+    if rebuilt || c.lumped == [0.0; 3] {
+        return Ok(());
+    }
+    lump(body, c.node, c.lumped, [0.0; 3]).map(|_| ())
 }
 
 /// Move the node's lumped inertia from `had` to `target`; the
@@ -384,6 +442,7 @@ fn carried_loads(
         &mut TubeBody,
         &GlobalTransform,
         &mut AttachmentState,
+        &mut TubeReports,
     )>,
     bodies: Query<(
         &Velocity,
@@ -401,8 +460,12 @@ fn carried_loads(
         Some(TimestepMode::Fixed { substeps, .. }) => *substeps,
         _ => 1,
     };
-    for (entity, attachments, mut body, tube_global, mut state) in &mut tubes {
+    for (entity, attachments, mut body, tube_global, mut state, mut reports) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (refused by the plugin's placement check)
+        }
         let to_local = tube_global.rotation().inverse();
+        let mut failed = None;
         for (a, slot) in attachments.0.iter().zip(state.0.iter_mut()) {
             let Some(carried) = slot.carried.as_mut() else {
                 continue;
@@ -412,6 +475,18 @@ fn carried_loads(
             else {
                 continue;
             };
+            let finite = velocity.linear.is_finite() && velocity.angular.is_finite();
+            if !(placed(&pose) && finite) {
+                let error = if finite {
+                    placement_error(&pose, "attachment.target")
+                } else {
+                    TubeError::NonFinite {
+                        field: "attachment.target's Velocity",
+                    }
+                };
+                failed = Some((Some(a.target), error));
+                continue;
+            }
             let inner = link
                 .and_then(|l| contexts.get(l.0).ok())
                 .map_or(1, |c| c.integration_parameters.num_solver_iterations);
@@ -458,9 +533,14 @@ fn carried_loads(
                 .add_point_force(s, to_vector3(to_local * force))
                 .and_then(|()| model.add_point_torque(s, to_vector3(to_local * torque)));
             if let Err(error) = r {
-                tracing::error!(?entity, %error, "bevy_tube: carried body's load rejected");
-                rejected.write(TubeRejected { entity, error });
+                failed = Some((Some(a.target), error));
             }
+        }
+        match failed {
+            Some((target, error)) => {
+                reports.reject(&mut rejected, entity, Check::CarriedLoads, target, error);
+            }
+            None => reports.clear(Check::CarriedLoads),
         }
     }
 }
@@ -490,6 +570,9 @@ fn write_carried_bodies(
 ) {
     let dt = time.timestep().as_secs_f32();
     for (attachments, body, tube_global, mut state, mut reactions) in &mut tubes {
+        if !placed(tube_global) {
+            continue; // (paused: the bodies keep what rapier gives them)
+        }
         let model = body.model();
         let cfg = model.config();
         let (_, tube_rotation, _) = tube_global.to_scale_rotation_translation();
@@ -547,13 +630,19 @@ fn write_carried_bodies(
                 rotation: body_rotation,
                 scale: transform.scale,
             };
-            *transform = match parent.and_then(|c| parents.get(c.parent()).ok()) {
+            let local = match parent.and_then(|c| parents.get(c.parent()).ok()) {
                 Some(g) => {
                     let local = g.affine().inverse() * world.compute_affine();
                     Transform::from_matrix(local.into()).with_scale(transform.scale)
                 }
                 None => world,
             };
+            if !local.is_finite() {
+                // (A parent whose transform cannot place the body: the
+                // body keeps its pose, never a NaN one.)
+                continue;
+            }
+            *transform = local;
             velocity.linear = v_com;
             velocity.angular = omega;
             // What the tube did: the change from rapier's velocity to the node's.

@@ -57,8 +57,8 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use tube_spline::TubeError;
 use tube_spline::contact::{Contact, ContactBody, ContactSolver, ContactTube, Obstacle};
 
-use crate::body::{TubeBody, to_vec3, to_vector3};
-use crate::messages::TubeRejected;
+use crate::body::{TubeBody, placed, to_vec3, to_vector3};
+use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSamples, TubeSet, TubeSettings};
 use tubes::Sections;
 
@@ -67,10 +67,11 @@ use tubes::Sections;
 #[derive(Component, Clone, Debug, PartialEq)]
 #[require(TubeContacts)]
 pub struct TubeCollision {
-    /// Cross-sections tested along the tube (≥ 2; default 64).
+    /// Cross-sections tested along the tube (`2..=`[`MAX_SECTIONS`];
+    /// default 64), the first at `s = 0`, the last at `s = L`.
     pub sections: usize,
-    /// The tube's Coulomb friction coefficient (≥ 0; default 0.5), averaged
-    /// with the collider's or the other tube's.
+    /// The tube's Coulomb friction coefficient (finite, ≥ 0; default 0.5),
+    /// averaged with the collider's or the other tube's.
     pub friction: f32,
     /// The tube's coefficient of restitution (`0..=1`; default 0),
     /// averaged with the collider's or the other tube's.
@@ -86,6 +87,39 @@ pub struct TubeCollision {
     /// this tube's outer radius `b`) where it lies along it, and never
     /// pushed by that tube's outside.
     pub inside: Option<Entity>,
+}
+
+/// Most cross-sections a [`TubeCollision`] may test (a larger request is
+/// refused, not allocated).
+pub const MAX_SECTIONS: usize = crate::MAX_SAMPLES;
+
+impl TubeCollision {
+    /// What is wrong with these settings, naming the field (a tube with
+    /// bad settings touches nothing and is told once).
+    fn check(&self) -> Result<(), TubeError> {
+        if !(2..=MAX_SECTIONS).contains(&self.sections) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::sections",
+                value: self.sections as f64,
+                reason: "must be in 2..=1048576: a section at each end of the tube at least",
+            });
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::friction",
+                value: self.friction as f64,
+                reason: "must be finite and >= 0",
+            });
+        }
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err(TubeError::InvalidParameter {
+                field: "TubeCollision::restitution",
+                value: self.restitution as f64,
+                reason: "must be in 0..=1",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for TubeCollision {
@@ -127,7 +161,6 @@ pub struct TubeContacts {
     previous: Vec<Vec3>,
     previous_local: Vec<nalgebra::Vector3<f64>>,
     previous_turn: Vec<nalgebra::Vector3<f64>>,
-    lumen_rejected: bool,
 }
 
 /// Resolves [`TubeCollision`] tubes against rapier and each other (added
@@ -161,8 +194,8 @@ struct CollisionScratch {
     between: Vec<tubes::Found>,
     bodies: Vec<ContactBody>,
     body_entities: Vec<Entity>,
-    /// Tubes told this step that they do not fit the lumen they name.
-    lumen_rejected: Vec<Entity>,
+    /// Tube slots whose lumen was checked this step, and whether they fit it.
+    lumens: Vec<(usize, bool)>,
     /// Colliders near the tube being tested.
     near: Vec<Entity>,
     /// For each tube slot: its index in the solve (`usize::MAX`: not in it).
@@ -202,6 +235,7 @@ type Colliding<'w, 's> = Query<
         &'static GlobalTransform,
         &'static mut TubeSamples,
         Option<&'static crate::TubeAttachments>,
+        &'static mut TubeReports,
     ),
 >;
 
@@ -231,12 +265,9 @@ fn collide(
     scratch.body_entities.clear();
     // 1. Sections of every colliding tube (slot k: the k-th tube here).
     let mut count = 0;
-    for (entity, settings, mut contacts, body, global, _, _) in &mut tubes {
+    for (entity, settings, mut contacts, body, global, _, _, mut reports) in &mut tubes {
         contacts.points.clear();
         contacts.active = 0;
-        if scratch.lumen_rejected.contains(&entity) {
-            contacts.lumen_rejected = true;
-        }
         if scratch.tubes.len() <= count {
             scratch.tubes.push(Sections::default());
         }
@@ -246,15 +277,25 @@ fn collide(
         view.now.clear();
         view.local.clear();
         view.turn.clear();
-        if body.diverged.is_some() || settings.sections < 2 {
+        match settings.check() {
+            Ok(()) => reports.clear(Check::Collision),
+            Err(error) => {
+                reports.reject(&mut rejected, entity, Check::Collision, None, error);
+                continue;
+            }
+        }
+        // (A tube whose transform cannot place it is paused: refused by the
+        // plugin's placement check.)
+        if body.diverged.is_some() || !placed(global) {
             continue;
         }
         let cfg = body.model().config();
         let n = settings.sections;
         let turns = body.model().corrects_rotation();
+        view.length = cfg.params.length;
         view.spacing = cfg.params.length / (n - 1) as f64;
         for i in 0..n {
-            let s = (i as f64 * view.spacing).min(cfg.params.length);
+            let s = tubes::section_s(i, n, view.length);
             match body.model().position_at(s) {
                 Ok(p) => {
                     view.local.push(p);
@@ -291,10 +332,8 @@ fn collide(
         view.groups = settings.groups;
         view.self_collision = settings.self_collision;
         view.inside = settings.inside;
-        view.lumen_rejected = contacts.lumen_rejected;
     }
     scratch.tubes.truncate(count);
-    scratch.lumen_rejected.clear();
     // Rapier refits its BVH at the start of its step, so a moving
     // collider's box there may lag its pose by the step: widen the query
     // by the fastest awake body's step (nothing when all is still).
@@ -306,7 +345,7 @@ fn collide(
         .map(|rb| rb.linvel().length() * dt)
         .fold(0.0_f32, f32::max);
     // 2-3. Contacts with rapier's colliders, then between tubes.
-    for (k, (_, settings, _, _, _, _, attachments)) in tubes.iter().enumerate() {
+    for (k, (_, settings, _, _, _, _, attachments, _)) in tubes.iter().enumerate() {
         let view = &scratch.tubes[k];
         if view.entity.is_none() {
             continue;
@@ -381,7 +420,7 @@ fn collide(
                     },
                 };
                 scratch.found.push(
-                    Contact::new(view_s(view, i), to_vector3(normal), depth as f64)
+                    Contact::new(view_s(view, i), tubes::unit(normal), depth as f64)
                         .on_tube(k)
                         .with_friction(mu.max(0.0) as f64, slip)
                         .with_restitution(e.clamp(0.0, 1.0) as f64)
@@ -404,7 +443,23 @@ fn collide(
         }
         scratch.near = near;
     }
-    tube_pairs(scratch, &mut rejected);
+    tube_pairs(scratch);
+    // Lumens that do not fit: told once, no lumen contact.
+    for &(k, fits) in &scratch.lumens {
+        let Some((entity, settings, .., mut reports)) = tubes.iter_mut().nth(k) else {
+            continue;
+        };
+        if fits {
+            reports.clear(Check::Lumen);
+        } else {
+            let error = TubeError::InvalidParameter {
+                field: "TubeCollision::inside",
+                value: scratch.tubes[k].outer as f64,
+                reason: "the inner tube's outer radius must be below the outer tube's inner radius",
+            };
+            reports.reject(&mut rejected, entity, Check::Lumen, settings.inside, error);
+        }
+    }
     if scratch.found.is_empty() {
         for (k, (_, _, mut contacts, ..)) in tubes.iter_mut().enumerate() {
             if scratch.tubes[k].entity.is_some() {
@@ -458,14 +513,13 @@ fn collide(
         .solver
         .resolve_many(&mut models, &mut scratch.bodies, &scratch.found);
     drop(models);
-    if let Err(error) = result {
-        for &k in slots {
-            let entity = rows[k].0;
-            tracing::error!(?entity, %error, "bevy_tube: contacts rejected");
-            rejected.write(TubeRejected {
-                entity,
-                error: error.clone(),
-            });
+    for &k in slots {
+        let (entity, reports) = (rows[k].0, &mut rows[k].7);
+        match &result {
+            Ok(_) => reports.clear(Check::Contacts),
+            Err(error) => {
+                reports.reject(&mut rejected, entity, Check::Contacts, None, error.clone());
+            }
         }
     }
     // The bodies pushed: pose about the centre of mass, velocity, awake.
@@ -518,8 +572,9 @@ fn collide(
         }
         if remap[k] != usize::MAX {
             let (body, global, samples) = (&mut *row.3, row.4, &mut *row.5);
+            let n = view.now.len();
             for (i, (p, l)) in view.now.iter_mut().zip(&mut view.local).enumerate() {
-                let s = (i as f64 * view.spacing).min(body.model().config().params.length);
+                let s = tubes::section_s(i, n, view.length);
                 if let Ok(q) = body.model().position_at(s) {
                     *p = global.transform_point(to_vec3(q));
                     *l = q;
@@ -550,9 +605,9 @@ fn collide(
     }
 }
 
-/// Arc length of section `i` \[m\].
+/// Arc length of section `i` \[m\] (the last is exactly `L`).
 fn view_s(view: &Sections, i: usize) -> f64 {
-    (i as f64 * view.spacing).min(view.spacing * (view.now.len() - 1) as f64)
+    tubes::section_s(i, view.now.len(), view.length)
 }
 
 /// The box around a tube's sections now and a step ago \[m\].
@@ -631,7 +686,8 @@ fn contact_body(rb: &bevy_rapier3d::rapier::dynamics::RigidBody) -> ContactBody 
 
 /// Contacts between tubes (outer walls, self-contact, lumens) into the
 /// scratch's contacts and points.
-fn tube_pairs(scratch: &mut CollisionScratch, rejected: &mut MessageWriter<TubeRejected>) {
+fn tube_pairs(scratch: &mut CollisionScratch) {
+    scratch.lumens.clear();
     let colliding = scratch.tubes.iter().filter(|v| v.entity.is_some());
     if colliding.clone().count() < 2 && !colliding.clone().any(|v| v.self_collision) {
         return;
@@ -654,18 +710,9 @@ fn tube_pairs(scratch: &mut CollisionScratch, rejected: &mut MessageWriter<TubeR
             }
             let sb = &views[b];
             if sa.inside == Some(eb) {
-                if sa.outer >= sb.inner {
-                    if !sa.lumen_rejected {
-                        scratch.lumen_rejected.push(ea);
-                        rejected.write(TubeRejected {
-                            entity: ea,
-                            error: TubeError::InvalidParameter {
-                                field: "TubeCollision::inside",
-                                value: views[a].outer as f64,
-                                reason: "the inner tube's outer radius must be below the outer tube's inner radius",
-                            },
-                        });
-                    }
+                let fits = sa.outer < sb.inner;
+                scratch.lumens.push((a, fits));
+                if !fits {
                     continue;
                 }
                 tubes::inside(a, &views[a], b, &views[b], &mut scratch.between);

@@ -43,8 +43,8 @@ pub(super) struct Sections {
     pub self_collision: bool,
     /// See `groups`.
     pub inside: Option<Entity>,
-    /// The tube was told it does not fit the lumen it names.
-    pub lumen_rejected: bool,
+    /// The tube's length \[m\].
+    pub length: f64,
     /// Arc length between sections \[m\].
     pub spacing: f64,
     /// Outer and inner radius \[m\].
@@ -99,12 +99,20 @@ impl Sections {
     }
 
     fn s(&self, i: usize) -> f64 {
-        i as f64 * self.spacing
+        section_s(i, self.now.len(), self.length)
     }
 
-    /// Arc length a fraction `w` along the segment from section `i` \[m\].
+    /// Arc length a fraction `w` along the segment from section `i` \[m\]
+    /// (`L` at most: the core refuses a contact past the tube's end).
     fn s_at(&self, i: usize, w: f32) -> f64 {
-        ((i as f64 + w as f64) * self.spacing).min(self.spacing * (self.now.len() - 1) as f64)
+        let n = self.now.len();
+        if w <= 0.0 {
+            return self.s(i);
+        }
+        if w >= 1.0 {
+            return self.s(i + 1);
+        }
+        (self.length * (i as f64 + w as f64) / (n - 1) as f64).min(self.length)
     }
 
     /// Section `i`'s displacement over the step (world, f64) \[m\].
@@ -121,6 +129,26 @@ impl Sections {
             _ => Vector3::zeros(),
         };
         self.motion(i) + turn
+    }
+}
+
+/// `normal` in f64, of norm 1 to f64 rounding: an f32 normal (parry's,
+/// or a difference over its length) is unit only to some 1e-6, which the
+/// core's contact check may refuse.
+pub(super) fn unit(normal: Vec3) -> Vector3<f64> {
+    let n = to_vector3(normal);
+    let length = n.norm();
+    if length > 0.0 { n / length } else { n }
+}
+
+/// Arc length of section `i` of `n` (`n ≥ 2`) on a tube of `length` \[m\]:
+/// `L i / (n - 1)`, the last exactly `L` (`i (L / (n - 1))` may round past
+/// it, and the core refuses a contact beyond the tube's end).
+pub(super) fn section_s(i: usize, n: usize, length: f64) -> f64 {
+    if i + 1 >= n {
+        length
+    } else {
+        length * i as f64 / (n - 1) as f64
     }
 }
 
@@ -158,7 +186,7 @@ fn found(
     e: f32,
 ) -> Found {
     Found {
-        contact: Contact::new(s, to_vector3(normal), depth as f64)
+        contact: Contact::new(s, unit(normal), depth as f64)
             .on_tube(a)
             .with_friction(mu.max(0.0) as f64, slip)
             .with_restitution(e.clamp(0.0, 1.0) as f64)
@@ -362,7 +390,7 @@ pub(super) fn inside(a: usize, sa: &Sections, b: usize, sb: &Sections, out: &mut
             let q_motion = sb
                 .surface_motion(at, wall)
                 .lerp(&sb.surface_motion(at + 1, wall), t_at as f64);
-            let s = ((at as f64 + t_at as f64) * sb.spacing).min(sb.spacing * (n - 1) as f64);
+            let s = sb.s_at(at, t_at);
             let slip = sa.surface_motion(i, -nrm * sa.outer as f64) - q_motion;
             let other = OtherSection {
                 tube: b,
@@ -401,6 +429,7 @@ mod tests {
             now,
             local_previous: local.clone(),
             local,
+            length: length as f64,
             spacing: length as f64 / (n - 1) as f64,
             outer,
             inner,
@@ -410,6 +439,21 @@ mod tests {
         };
         s.index();
         s
+    }
+
+    #[test]
+    fn contact_normals_and_the_last_arc_length_are_within_the_cores_bounds() {
+        // An f32 normal 1.4e-6 short of unit is handed to the core at unit
+        // length; the last of 8 sections on 0.9 m is at exactly L (7 (0.9 / 7)
+        // is 0.9 + 1e-16).
+        let n = unit(Vec3::new(0.0, 0.999_998_6, 0.0));
+        assert!((n.norm() - 1.0).abs() <= f64::EPSILON, "{}", n.norm());
+        assert_eq!(section_s(7, 8, 0.9), 0.9);
+        assert_eq!(section_s(0, 8, 0.9), 0.0);
+        let mut s = straight(Vec3::ZERO, Vec3::X, 8, 0.9, 0.01, 0.0);
+        (s.length, s.spacing) = (0.9, 0.9 / 7.0);
+        assert_eq!(s.s_at(6, 1.0), 0.9);
+        assert!(s.s_at(6, 0.999_999_9) <= 0.9);
     }
 
     #[test]
