@@ -203,7 +203,8 @@ pub(crate) fn node_index(node: TubeNode, elements: usize) -> usize {
 /// about its axis), so a target turning past half a turn keeps a continuous
 /// rotation field value.
 fn unwrap_near(r: Rotation3<f64>, previous: Vector3<f64>) -> Vector3<f64> {
-    let theta = r.scaled_axis();
+    // Without `acos`: nalgebra's `scaled_axis` is NaN near the identity.
+    let theta = tube_spline::geometry::rotation_vector(&r);
     let angle = theta.norm();
     if angle == 0.0 {
         return theta;
