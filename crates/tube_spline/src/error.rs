@@ -163,18 +163,23 @@ pub(crate) fn check_positive(field: &'static str, value: f64) -> Result<()> {
     Ok(())
 }
 
-/// A lumped body's `(mass, transverse, axial)` inertias: finite, and what
-/// the node holds now plus them (`after`) never negative.
+/// A lumped body's `(mass, transverse, axial)` inertias: each within
+/// [`crate::limits::INERTIA`], and what the node's bodies hold now plus
+/// them (`after`) never negative (the field named is the one that would be).
 pub(crate) fn check_node_inertia(values: [f64; 3], after: [f64; 3]) -> Result<()> {
-    for (field, v) in ["mass", "transverse", "axial"].into_iter().zip(values) {
-        check_finite(field, &[v])?;
+    let fields = ["mass", "transverse", "axial"];
+    for (field, v) in fields.into_iter().zip(values) {
+        crate::limits::check_magnitude(field, &[v], crate::limits::INERTIA)?;
     }
-    if after.iter().any(|&m| m < 0.0) {
-        return Err(TubeError::InvalidParameter {
-            field: "mass",
-            value: values[0],
-            reason: "would leave the node with a negative mass or inertia",
-        });
+    for ((field, v), a) in fields.into_iter().zip(values).zip(after) {
+        if a < 0.0 {
+            return Err(TubeError::InvalidParameter {
+                field,
+                value: v,
+                reason: "would leave the node's bodies with a negative mass or inertia",
+            });
+        }
+        crate::limits::check_magnitude(field, &[a], crate::limits::INERTIA)?;
     }
     Ok(())
 }

@@ -26,6 +26,8 @@ pub const DT: (f64, f64) = (1e-9, 1e3);
 pub const STATE: f64 = 1e9;
 /// Rest curvature and torsion \[1/m\], magnitude at most this.
 pub const CURVATURE: f64 = 1e9;
+/// Lumped bodies' masses \[kg\] and moments of inertia \[kg·m²\]: magnitude at most this.
+pub const INERTIA: f64 = 1e15;
 /// Loads: forces \[N\], torques \[N·m\], densities \[N/m, N·m/m\].
 pub const LOAD: f64 = 1e20;
 

@@ -343,6 +343,43 @@ pub(crate) fn all_or_nothing<M: TubeModel + Clone>(
     result
 }
 
+/// What the bodies lumped into each node hold, `(mass [kg], transverse,
+/// axial [kg·m²])`, for the models whose matrices do not keep them apart
+/// from the tube's own: a removal is checked against these, not against the
+/// tube's mass.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct LumpedBodies(Vec<(usize, [f64; 3])>);
+
+impl LumpedBodies {
+    /// What `node`'s bodies hold after adding `add`, checked (a sum within
+    /// rounding of zero is zero: taking off what was put on).
+    pub fn after(&self, node: usize, add: [f64; 3]) -> Result<[f64; 3]> {
+        let had = self
+            .0
+            .iter()
+            .find(|(n, _)| *n == node)
+            .map_or([0.0; 3], |(_, m)| *m);
+        let after: [f64; 3] = std::array::from_fn(|k| {
+            let a = had[k] + add[k];
+            if a < 0.0 && -a <= 1e-12 * had[k].abs().max(add[k].abs()) {
+                0.0
+            } else {
+                a
+            }
+        });
+        crate::error::check_node_inertia(add, after)?;
+        Ok(after)
+    }
+
+    /// Record what `node`'s bodies hold.
+    pub fn set(&mut self, node: usize, m: [f64; 3]) {
+        self.0.retain(|(n, _)| *n != node);
+        if m != [0.0; 3] {
+            self.0.push((node, m));
+        }
+    }
+}
+
 /// The stepping interface of a tube model (see the module docs).
 pub trait TubeModel: Send + Sync {
     /// The configuration the model was built with (updated by setters).

@@ -346,12 +346,15 @@ fn steps_under_huge_loads_are_finite_or_refused_and_change_nothing() {
                 }
             }
         }
-        // A tip force doubling every step until it is refused or the step fails.
-        let mut m = Scene::new(model).build().unwrap();
+        // A tip force doubling every step until it is refused or the step
+        // fails (for the rods, Newton's failure at a game time step).
+        let mut scene = Scene::new(model);
+        scene.dt = 1.0 / 60.0;
+        let mut m = scene.build().unwrap();
         let mut f = 1.0;
         for _ in 0..1100 {
             m.clear_loads();
-            if m.add_point_force(1.0, Vector3::new(0.0, f, 0.0)).is_err()
+            if m.add_point_force(1.0, Vector3::new(0.0, f, f)).is_err()
                 || !checked_step(&mut *m, &format!("{model}: tip force {f:e}"))
             {
                 break;
@@ -513,4 +516,61 @@ fn values_within_rounding_of_their_bounds_are_accepted() {
         let far = Contact::new(0.5, Vector3::new(0.0, 0.275, 0.0), 1e-4);
         assert!(solver.resolve_many(&mut tubes, &mut [], &[far]).is_err());
     }
+}
+
+// Class 4: lumped bodies are checked against what the node's bodies hold
+// (a body cannot take off the tube's own mass), within range, naming the
+// field that would go negative; a failed lump changes nothing.
+#[test]
+fn lumped_bodies_are_checked_against_what_was_lumped() {
+    use tube_spline::TubeError;
+    for model in MODELS {
+        let mut m = Scene::new(model).build().unwrap();
+        m.step().unwrap();
+        let transverse = if model == "EulerBernoulli" { 0.0 } else { 1e-4 };
+        for (what, args, field) in [
+            (
+                "a negative mass on an empty node",
+                (-1e-3, 0.0, 0.0),
+                "mass",
+            ),
+            ("a negative axial inertia", (0.0, 0.0, -1e-6), "axial"),
+            ("a mass beyond range", (1e300, 0.0, 0.0), "mass"),
+        ] {
+            let before = snapshot(&*m);
+            let e = m.add_node_inertia(4, args.0, args.1, args.2).unwrap_err();
+            let named = match e {
+                TubeError::InvalidParameter { field, .. } | TubeError::OutOfRange { field, .. } => {
+                    field
+                }
+                other => panic!("{model}, {what}: {other:?}"),
+            };
+            assert_eq!(named, field, "{model}, {what}");
+            assert_unchanged!(snapshot(&*m), before, "{model}, {what}");
+        }
+        // On and off again, then nothing more to take off.
+        let alone = snapshot(&*m);
+        m.add_node_inertia(4, 0.1, transverse, 1e-4).unwrap();
+        assert_ne!(snapshot(&*m), alone);
+        m.add_node_inertia(4, -0.1, -transverse, -1e-4).unwrap();
+        assert!(m.add_node_inertia(4, -1e-9, 0.0, 0.0).is_err(), "{model}");
+    }
+}
+
+// Class 4: an interpolated state that fails midway writes nothing.
+#[test]
+fn a_failed_interpolate_state_writes_nothing() {
+    let mut tube = tube_spline::PaperTube::new(TubeConfig::paper_benchmark(12)).unwrap();
+    tube.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    tube.step().unwrap();
+    let before = snapshot(&tube);
+    let bad = |s: f64| NodeDofs {
+        value: Vector3::new(0.0, if s > 6.0 { f64::NAN } else { 0.01 * s }, 0.0),
+        ..Default::default()
+    };
+    assert!(
+        tube.interpolate_state(Field::Position, bad, |_| NodeDofs::default())
+            .is_err()
+    );
+    assert_unchanged!(snapshot(&tube), before, "interpolate_state");
 }

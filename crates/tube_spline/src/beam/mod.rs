@@ -182,6 +182,8 @@ pub struct BeamTube {
     time: f64,
     steps: u64,
     epoch: u64,
+    /// What the bodies lumped into each node hold (`add_node_inertia`).
+    bodies: crate::model::LumpedBodies,
 }
 
 /// Section rigidities \[N, N·m²\] and inertias per length \[kg/m, kg·m\].
@@ -371,6 +373,7 @@ impl BeamTube {
             time: 0.0,
             steps: 0,
             epoch: 0,
+            bodies: crate::model::LumpedBodies::default(),
         })
     }
 
@@ -414,37 +417,36 @@ impl BeamTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
-        self.config.check_node(node)?;
-        if self.eb && transverse != 0.0 {
-            return Err(TubeError::InvalidParameter {
-                field: "transverse",
-                value: transverse,
-                reason: "an Euler-Bernoulli beam has no rotational DOF for it: must be 0",
-            });
-        }
-        let (pair_u, pair_phi) = if self.eb {
-            (3 * node, None)
-        } else {
-            (6 * node, Some(6 * node + 3))
-        };
-        let after = [
-            self.pairs.mass.get(pair_u, pair_u) + mass,
-            pair_phi.map_or(0.0, |r| self.pairs.mass.get(r, r) + transverse),
-            self.torsion.mass.get(3 * node, 3 * node) + axial,
-        ];
-        crate::error::check_node_inertia([mass, transverse, axial], after)?;
-        let newmark = self.beam.newmark;
-        self.pairs.mass.add(pair_u, pair_u, mass);
-        if let Some(r) = pair_phi {
-            self.pairs.mass.add(r, r, transverse);
-        }
-        self.axial.mass.add(3 * node, 3 * node, mass);
-        self.torsion.mass.add(3 * node, 3 * node, axial);
-        self.pairs.refactor(newmark, "G_bending")?;
-        self.axial.refactor(newmark, "F_axial")?;
-        self.torsion.refactor(newmark, "G_torsion")?;
-        self.epoch += 1;
-        Ok(())
+        crate::model::all_or_nothing(self, "mass", |this| {
+            this.config.check_node(node)?;
+            // Checked against what the node's bodies hold, not the tube's own mass.
+            let bodies = this.bodies.after(node, [mass, transverse, axial])?;
+            this.bodies.set(node, bodies);
+            if this.eb && transverse != 0.0 {
+                return Err(TubeError::InvalidParameter {
+                    field: "transverse",
+                    value: transverse,
+                    reason: "an Euler-Bernoulli beam has no rotational DOF for it: must be 0",
+                });
+            }
+            let (pair_u, pair_phi) = if this.eb {
+                (3 * node, None)
+            } else {
+                (6 * node, Some(6 * node + 3))
+            };
+            let newmark = this.beam.newmark;
+            this.pairs.mass.add(pair_u, pair_u, mass);
+            if let Some(r) = pair_phi {
+                this.pairs.mass.add(r, r, transverse);
+            }
+            this.axial.mass.add(3 * node, 3 * node, mass);
+            this.torsion.mass.add(3 * node, 3 * node, axial);
+            this.pairs.refactor(newmark, "G_bending")?;
+            this.axial.refactor(newmark, "F_axial")?;
+            this.torsion.refactor(newmark, "G_torsion")?;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// Static equilibrium under the current loads, at rest.

@@ -86,6 +86,8 @@ pub struct CurvedTube {
     time: f64,
     steps: u64,
     epoch: u64,
+    /// What the bodies lumped into each node hold (`add_node_inertia`).
+    bodies: crate::model::LumpedBodies,
 }
 
 fn row(node: usize, k: usize, c: usize) -> usize {
@@ -240,6 +242,7 @@ impl CurvedTube {
             time: 0.0,
             steps: 0,
             epoch: 0,
+            bodies: crate::model::LumpedBodies::default(),
         })
     }
 
@@ -279,30 +282,28 @@ impl CurvedTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
-        self.config.check_node(node)?;
-        let m = &self.system.mass;
-        let diagonal = |c: usize| m.get(row(node, 0, c), row(node, 0, c));
-        let after = [
-            diagonal(0) + mass,
-            diagonal(3) + transverse,
-            diagonal(5) + axial,
-        ];
-        crate::error::check_node_inertia([mass, transverse, axial], after)?;
-        let s = (node as f64 * self.h).min(self.config.params.length);
-        let t = self.config.rest.tangent(s);
-        let tensor = Matrix3::identity() * transverse + t * t.transpose() * (axial - transverse);
-        for i in 0..3 {
-            self.system.mass.add(row(node, 0, i), row(node, 0, i), mass);
-            for j in 0..3 {
-                let (a, b) = (row(node, 0, 3 + i), row(node, 0, 3 + j));
-                if a <= b {
-                    self.system.mass.add(a, b, tensor[(i, j)]);
+        crate::model::all_or_nothing(self, "mass", |this| {
+            this.config.check_node(node)?;
+            // Checked against what the node's bodies hold, not the tube's own mass.
+            let bodies = this.bodies.after(node, [mass, transverse, axial])?;
+            this.bodies.set(node, bodies);
+            let s = (node as f64 * this.h).min(this.config.params.length);
+            let t = this.config.rest.tangent(s);
+            let tensor =
+                Matrix3::identity() * transverse + t * t.transpose() * (axial - transverse);
+            for i in 0..3 {
+                this.system.mass.add(row(node, 0, i), row(node, 0, i), mass);
+                for j in 0..3 {
+                    let (a, b) = (row(node, 0, 3 + i), row(node, 0, 3 + j));
+                    if a <= b {
+                        this.system.mass.add(a, b, tensor[(i, j)]);
+                    }
                 }
             }
-        }
-        self.system.refactor(self.config.newmark, "F_curved")?;
-        self.epoch += 1;
-        Ok(())
+            this.system.refactor(this.config.newmark, "F_curved")?;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// Static equilibrium `K X = S` under the current loads and supports.

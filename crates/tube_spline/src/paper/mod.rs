@@ -252,26 +252,28 @@ impl PaperTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
-        self.config.check_node(node)?;
-        let row = 3 * node;
-        let at = |b: &Block<4>| {
-            b.lumped
-                .iter()
-                .find(|(r, _)| *r == row)
-                .map_or([0.0; 4], |(_, m)| *m)
-        };
-        let (p, r) = (at(&self.pos), at(&self.rot));
-        let after = [p[0] + mass, r[0] + transverse, r[1] + axial];
-        crate::error::check_node_inertia([mass, transverse, axial], after)?;
-        let set = |b: &mut Block<4>, m: [f64; 4]| {
-            b.lumped.retain(|(r, _)| *r != row);
-            if m.iter().any(|&x| x != 0.0) {
-                b.lumped.push((row, m));
-            }
-        };
-        set(&mut self.pos, [after[0]; 4]);
-        set(&mut self.rot, [after[1], after[2], after[1], after[2]]);
-        self.refactor()
+        crate::model::all_or_nothing(self, "mass", |this| {
+            this.config.check_node(node)?;
+            let row = 3 * node;
+            let at = |b: &Block<4>| {
+                b.lumped
+                    .iter()
+                    .find(|(r, _)| *r == row)
+                    .map_or([0.0; 4], |(_, m)| *m)
+            };
+            let (p, r) = (at(&this.pos), at(&this.rot));
+            let after = [p[0] + mass, r[0] + transverse, r[1] + axial];
+            crate::error::check_node_inertia([mass, transverse, axial], after)?;
+            let set = |b: &mut Block<4>, m: [f64; 4]| {
+                b.lumped.retain(|(r, _)| *r != row);
+                if m.iter().any(|&x| x != 0.0) {
+                    b.lumped.push((row, m));
+                }
+            };
+            set(&mut this.pos, [after[0]; 4]);
+            set(&mut this.rot, [after[1], after[2], after[1], after[2]]);
+            this.refactor()
+        })
     }
 
     /// Element length `h` \[m\].
@@ -432,29 +434,35 @@ impl PaperTube {
         displacement: impl Fn(f64) -> NodeDofs,
         velocity: impl Fn(f64) -> NodeDofs,
     ) -> Result<()> {
-        let h = self.h;
-        for j in 0..=self.config.elements {
-            let s = j as f64 * h;
-            let d = displacement(s);
-            let v = velocity(s);
-            for (k, (dv, vv)) in [
-                (d.value, v.value),
-                (d.d1 * h, v.d1 * h),
-                (d.d2 * h * h, v.d2 * h * h),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                crate::limits::check_magnitude("state", dv.as_slice(), crate::limits::STATE)?;
-                crate::limits::check_magnitude("velocity", vv.as_slice(), crate::limits::STATE)?;
-                let row = 3 * j + k;
-                self.write_row(field, Slot::X, row, dv);
-                self.write_row(field, Slot::V, row, vv);
+        crate::model::all_or_nothing(self, "state", |this| {
+            let h = this.h;
+            for j in 0..=this.config.elements {
+                let s = j as f64 * h;
+                let d = displacement(s);
+                let v = velocity(s);
+                for (k, (dv, vv)) in [
+                    (d.value, v.value),
+                    (d.d1 * h, v.d1 * h),
+                    (d.d2 * h * h, v.d2 * h * h),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    crate::limits::check_magnitude("state", dv.as_slice(), crate::limits::STATE)?;
+                    crate::limits::check_magnitude(
+                        "velocity",
+                        vv.as_slice(),
+                        crate::limits::STATE,
+                    )?;
+                    let row = 3 * j + k;
+                    this.write_row(field, Slot::X, row, dv);
+                    this.write_row(field, Slot::V, row, vv);
+                }
             }
-        }
-        self.steps = 0;
-        self.time = 0.0;
-        self.recompute_acceleration()
+            this.steps = 0;
+            this.time = 0.0;
+            this.recompute_acceleration()
+        })
     }
 
     /// Set the simulated time \[s\] (e.g. to resume a scenario).

@@ -526,6 +526,9 @@ pub struct RodTube {
     /// isotropic-bending rod's discrete gradient).
     stretch: Vec<f64>,
     trial_stretch: Vec<f64>,
+    /// `strain`, `psi`, `stretch` before a step, put back if it fails (a
+    /// recomputation may differ from them in the last bit).
+    strains_saved: (Vec<Strain>, Vec<f64>, Vec<f64>),
     mass: SymBand,
     /// `h M̂` per scalar row of one field (half-bandwidth 5): the mass is
     /// `ρA` times it on the axis and `ρI` on the director, each component
@@ -575,6 +578,8 @@ pub struct RodTube {
     time: f64,
     steps: u64,
     epoch: u64,
+    /// What the bodies lumped into each node hold (`add_node_inertia`).
+    bodies: crate::model::LumpedBodies,
 }
 
 /// The density of a rod of layout `lay` (element length `h` \[m\]).
@@ -809,6 +814,11 @@ impl RodTube {
             trial_psi: vec![0.0; nq],
             stretch: vec![0.0; nq],
             trial_stretch: vec![0.0; nq],
+            strains_saved: (
+                vec![[Vector3::zeros(); 3]; nq],
+                vec![0.0; nq],
+                vec![0.0; nq],
+            ),
             tangent: SymBand::zeros(n, kd),
             work: SymBand::zeros(n, kd),
             factor: factor::RodFactor::new(lay.kirchhoff),
@@ -841,6 +851,7 @@ impl RodTube {
             time: 0.0,
             steps: 0,
             epoch: 0,
+            bodies: crate::model::LumpedBodies::default(),
             beam,
             config,
             section,
@@ -1157,49 +1168,48 @@ impl RodTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
-        self.normals.invalidate();
-        self.config.check_node(node)?;
-        let rows = |k: usize| (0..3).map(move |c| 3 * k + c);
-        // The Kirchhoff rod turns its node by `h p'` (`n = p'`): `½ I |ṅ|²`
-        // is `½ (I/h²) |d(h p')/dt|²`.
-        let (pa, pd, transverse) = if self.lay.kirchhoff {
-            let h2 = self.h * self.h;
-            (
-                self.lay.axis(node, 0),
-                self.lay.axis(node, 1),
-                transverse / h2,
-            )
-        } else {
-            (
-                self.lay.axis(node, 0),
-                self.lay.director(node, 0),
-                transverse,
-            )
-        };
-        let after = [
-            self.mass.get(3 * pa, 3 * pa) + mass,
-            self.mass.get(3 * pd, 3 * pd) + transverse,
-            self.twist.mass.get(3 * node, 3 * node) + axial,
-        ];
-        crate::error::check_node_inertia([mass, transverse, axial], after)?;
-        for (k, m) in [(pa, mass), (pd, transverse)] {
-            if m != 0.0 {
-                for i in rows(k) {
-                    self.mass.add(i, i, m);
-                    self.lumped.push((i, m));
-                    if let Some(b) = self.bending.as_mut() {
-                        b.invalidate(true);
+        crate::model::all_or_nothing(self, "mass", |this| {
+            this.normals.invalidate();
+            this.config.check_node(node)?;
+            // Checked against what the node's bodies hold, not the tube's own mass.
+            let bodies = this.bodies.after(node, [mass, transverse, axial])?;
+            this.bodies.set(node, bodies);
+            let rows = |k: usize| (0..3).map(move |c| 3 * k + c);
+            // The Kirchhoff rod turns its node by `h p'` (`n = p'`): `½ I |ṅ|²`
+            // is `½ (I/h²) |d(h p')/dt|²`.
+            let (pa, pd, transverse) = if this.lay.kirchhoff {
+                let h2 = this.h * this.h;
+                (
+                    this.lay.axis(node, 0),
+                    this.lay.axis(node, 1),
+                    transverse / h2,
+                )
+            } else {
+                (
+                    this.lay.axis(node, 0),
+                    this.lay.director(node, 0),
+                    transverse,
+                )
+            };
+            for (k, m) in [(pa, mass), (pd, transverse)] {
+                if m != 0.0 {
+                    for i in rows(k) {
+                        this.mass.add(i, i, m);
+                        this.lumped.push((i, m));
+                        if let Some(b) = this.bending.as_mut() {
+                            b.invalidate(true);
+                        }
                     }
                 }
             }
-        }
-        if axial != 0.0 {
-            self.twist.mass.add(3 * node, 3 * node, axial);
-            self.twist.refactor(self.beam.newmark, "G_twist")?;
-        }
-        self.factor_valid = false;
-        self.epoch += 1;
-        Ok(())
+            if axial != 0.0 {
+                this.twist.mass.add(3 * node, 3 * node, axial);
+                this.twist.refactor(this.beam.newmark, "G_twist")?;
+            }
+            this.factor_valid = false;
+            this.epoch += 1;
+            Ok(())
+        })
     }
 
     /// Row `i` of the twist system's residual `S - M A - C V - K X` \[N·m\],
@@ -1352,7 +1362,6 @@ impl TubeModel for RodTube {
         transverse: f64,
         axial: f64,
     ) -> Result<()> {
-        self.normals.invalidate();
         RodTube::add_node_inertia(self, node, mass, transverse, axial)
     }
 

@@ -668,6 +668,9 @@ impl RodTube {
         self.x_saved.copy_from_slice(&self.x);
         self.v_saved.copy_from_slice(&self.v);
         self.v_mid_saved.copy_from_slice(&self.v_mid);
+        self.strains_saved.0.copy_from_slice(&self.strain);
+        self.strains_saved.1.copy_from_slice(&self.psi);
+        self.strains_saved.2.copy_from_slice(&self.stretch);
         // Whether the step's energy may only fall, decided before any
         // halving (a halved step holds its supports where they are, which
         // reads as driven).
@@ -710,7 +713,9 @@ impl RodTube {
             self.v.copy_from_slice(&self.v_saved);
             self.v_mid.copy_from_slice(&self.v_mid_saved);
             self.factor_valid = false;
-            self.refresh_strain();
+            self.strain.copy_from_slice(&self.strains_saved.0);
+            self.psi.copy_from_slice(&self.strains_saved.1);
+            self.stretch.copy_from_slice(&self.strains_saved.2);
             return Err(e);
         }
         self.store_residual();
