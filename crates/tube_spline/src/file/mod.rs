@@ -31,8 +31,10 @@
 //!
 //! # Caps
 //!
-//! A file cannot ask for more than [`MAX_FILE_ELEMENTS`] elements,
-//! [`MAX_FILE_STEPS`] steps, [`MAX_FILE_WORK`] element-steps in all,
+//! A file cannot ask for more than [`MAX_FILE_ELEMENTS`] elements
+//! ([`MAX_FILE_ROD_ELEMENTS`] for the large-deformation rods),
+//! [`MAX_FILE_STEPS`] steps, [`MAX_FILE_WORK`] element-steps in all, each
+//! weighed by its model's cost ([`TubeFile::work_weight`]),
 //! [`MAX_FILE_LOADS`] point loads or [`crate::geometry::MAX_REST_POINTS`]
 //! points, nor be longer than [`MAX_FILE_BYTES`]: a hostile file is an error,
 //! not an exhausted machine.
@@ -75,8 +77,13 @@ use thiserror::Error;
 pub const MAX_FILE_ELEMENTS: usize = 1 << 16;
 /// Most steps a file may ask for.
 pub const MAX_FILE_STEPS: u64 = 10_000_000;
-/// Most `elements × steps` a file may ask for (a few minutes of work).
+/// Most `elements × steps × weight` a file may ask for (a few minutes of
+/// work), the weight an element-step's cost against the straight paper
+/// model's ([`TubeFile::work_weight`]).
 pub const MAX_FILE_WORK: u64 = 2_000_000_000;
+/// Most elements a file may ask of a large-deformation rod (its set-up holds
+/// about 40 kB an element, and a step costs hundreds of the paper model's).
+pub const MAX_FILE_ROD_ELEMENTS: usize = 1 << 12;
 /// Most point forces plus point torques.
 pub const MAX_FILE_LOADS: usize = 4096;
 /// Largest file accepted \[bytes\].
@@ -531,13 +538,38 @@ impl TubeFile {
         Self::parse(&src.text, &src.name)
     }
 
+    /// The cost of one element-step of this file's model against the
+    /// straight paper model's, rounded up from the criterion medians in
+    /// README (paper 0.06 µs, straight beams 0.4, curved 1, the real-time
+    /// rod about 3, the Kirchhoff rod 10, the Cosserat rod 30-40).
+    pub fn work_weight(&self) -> u64 {
+        let straight = matches!(self.rest, RestSpec::Straight { .. });
+        match &self.model {
+            ModelSpec::Paper(_) if straight => 1,
+            ModelSpec::Timoshenko(_) | ModelSpec::EulerBernoulli(_) if straight => 8,
+            ModelSpec::Paper(_) | ModelSpec::Timoshenko(_) | ModelSpec::EulerBernoulli(_) => 20,
+            ModelSpec::Cable(_) => 60,
+            ModelSpec::KirchhoffRod(_) => 200,
+            ModelSpec::Rod(_) => 700,
+        }
+    }
+
     fn check_caps(&self, text: &str, path: &str) -> Result<(), FileError> {
         use Seg::{Index, Key};
         let fail = |at: &[Seg], msg: String| Err(invalid(text, path, at, msg));
-        if self.elements == 0 || self.elements > MAX_FILE_ELEMENTS {
+        let rod = matches!(
+            self.model,
+            ModelSpec::Rod(_) | ModelSpec::KirchhoffRod(_) | ModelSpec::Cable(_)
+        );
+        let max_elements = if rod {
+            MAX_FILE_ROD_ELEMENTS
+        } else {
+            MAX_FILE_ELEMENTS
+        };
+        if self.elements == 0 || self.elements > max_elements {
             return fail(
                 &[Key("elements")],
-                format!("{} not in 1..={MAX_FILE_ELEMENTS}", self.elements),
+                format!("{} not in 1..={max_elements}", self.elements),
             );
         }
         let steps = [Key("output"), Key("steps")];
@@ -547,12 +579,13 @@ impl TubeFile {
                 format!("{} above the cap {MAX_FILE_STEPS}", self.output.steps),
             );
         }
-        if self.output.steps.saturating_mul(self.elements as u64) > MAX_FILE_WORK {
+        let weight = self.work_weight();
+        let work = self.output.steps as u128 * self.elements as u128 * weight as u128;
+        if work > MAX_FILE_WORK as u128 {
             return fail(
                 &steps,
                 format!(
-                    "elements × steps = {} above the cap {MAX_FILE_WORK}",
-                    self.output.steps as u128 * self.elements as u128
+                    "elements × steps × {weight} (this model's cost of an element-step against the straight paper model's) = {work} above the cap {MAX_FILE_WORK}"
                 ),
             );
         }

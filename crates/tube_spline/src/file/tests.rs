@@ -876,3 +876,24 @@ fn extreme_values_are_blamed_on_a_key_the_file_has() {
         "{tried} tried, {refused} refused"
     );
 }
+
+#[test]
+fn a_rods_work_is_capped_by_its_cost_not_the_paper_models() {
+    // The outside audit's file: a rod of 65536 elements for 30517 steps was
+    // inside the old cap (2e9 element-steps) and about 78 hours of work.
+    let (text, path) = asset("soft_rod.tube.ron");
+    for (from, to, field) in [
+        ("elements: 8,", "elements: 65536,", "elements"),
+        ("steps: 1200,", "steps: 1000000,", "steps"),
+    ] {
+        let bad = text.replace(from, to);
+        assert_ne!(bad, text);
+        match TubeFile::parse(&bad, &path) {
+            Err(FileError::Invalid { field: f, .. }) => assert_eq!(f, field, "{to}"),
+            other => panic!("{to}: {other:?}"),
+        }
+    }
+    // The same counts stay allowed for the paper model's cheap steps.
+    let file = TubeFile::parse(&text, &path).unwrap();
+    assert_eq!(file.work_weight(), 700);
+}
