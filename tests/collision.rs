@@ -593,14 +593,6 @@ fn a_tube_across_a_rapier_slope_rolls_down_it() {
     );
 }
 
-/// The `TubeRejected` messages waiting (drained).
-fn drain_rejected(app: &mut App) -> Vec<TubeRejected> {
-    app.world_mut()
-        .resource_mut::<Messages<TubeRejected>>()
-        .drain()
-        .collect()
-}
-
 #[test]
 fn bad_collision_settings_are_refused_once_and_the_last_section_touches_at_l() {
     // Tube A asks for 0, then 1 section, then a NaN restitution: each is a
@@ -640,7 +632,7 @@ fn bad_collision_settings_are_refused_once_and_the_last_section_touches_at_l() {
     let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
         for _ in 0..steps {
             app.update();
-            told.extend(drain_rejected(app));
+            told.extend(common::drain_rejected(app));
         }
     };
     run(&mut app, &mut told, 20);

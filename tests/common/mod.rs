@@ -53,3 +53,11 @@ pub fn diverged(app: &mut App) -> usize {
         .drain()
         .count()
 }
+
+/// The `TubeRejected` messages waiting (drained).
+pub fn drain_rejected(app: &mut App) -> Vec<TubeRejected> {
+    app.world_mut()
+        .resource_mut::<Messages<TubeRejected>>()
+        .drain()
+        .collect()
+}

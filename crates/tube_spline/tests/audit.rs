@@ -574,3 +574,31 @@ fn a_failed_interpolate_state_writes_nothing() {
     );
     assert_unchanged!(snapshot(&tube), before, "interpolate_state");
 }
+
+// Class 4: a rod's state that collapses a section (a zero tangent) is
+// refused and leaves the rod as it was, not reset to rest (or, where the
+// rod can carry it, accepted finite).
+#[test]
+fn a_rods_refused_set_state_leaves_it_as_it_was() {
+    for model in ["Rod", "KirchhoffRod", "Cable"] {
+        let mut m = Scene::new(model).build().unwrap();
+        for _ in 0..3 {
+            m.step().unwrap();
+        }
+        let n = m.config().elements;
+        let h = m.config().element_length();
+        let before = snapshot(&*m);
+        let mut x = DofVector::zeros(n);
+        // The rest tangent is +x: X' = -x at node 4 makes p' = 0 there.
+        x.position[3 * 4 + 1] = [-h, 0.0, 0.0];
+        // The Kirchhoff rods' director is p' itself: a zero one is refused.
+        // The Cosserat rod carries its own director: a sheared but finite state.
+        match m.set_state(&x, &DofVector::zeros(n)) {
+            Err(_) => assert_unchanged!(snapshot(&*m), before, "{model}: refused set_state"),
+            Ok(()) => {
+                assert_eq!(model, "Rod", "a zero director was accepted");
+                assert!(all_finite(&*m), "{model}");
+            }
+        }
+    }
+}

@@ -81,8 +81,8 @@ pub const MAX_FILE_STEPS: u64 = 10_000_000;
 /// work), the weight an element-step's cost against the straight paper
 /// model's ([`TubeFile::work_weight`]).
 pub const MAX_FILE_WORK: u64 = 2_000_000_000;
-/// Most elements a file may ask of a large-deformation rod (its set-up holds
-/// about 40 kB an element, and a step costs hundreds of the paper model's).
+/// Most elements a file may ask of a large-deformation rod (its set-up's
+/// memory and its step's cost an element are far above the linear models').
 pub const MAX_FILE_ROD_ELEMENTS: usize = 1 << 12;
 /// Most point forces plus point torques.
 pub const MAX_FILE_LOADS: usize = 4096;
@@ -539,9 +539,9 @@ impl TubeFile {
     }
 
     /// The cost of one element-step of this file's model against the
-    /// straight paper model's, rounded up from the criterion medians in
-    /// README (paper 0.06 µs, straight beams 0.4, curved 1, the real-time
-    /// rod about 3, the Kirchhoff rod 10, the Cosserat rod 30-40).
+    /// straight paper model's, rounded up from the step benchmarks
+    /// (`cargo bench -p tube_bench --bench step`, `tube-bench cable`; the
+    /// figures are in README and docs/benchmarks.md).
     pub fn work_weight(&self) -> u64 {
         let straight = matches!(self.rest, RestSpec::Straight { .. });
         match &self.model {

@@ -1679,7 +1679,6 @@ impl TubeModel for RodTube {
             this.twist.v.copy_from_slice(&vtw);
             this.refresh_strain();
             if this.psi.iter().any(|p| !p.is_finite()) {
-                this.reset_state();
                 return Err(TubeError::InvalidParameter {
                     field: "state",
                     value: 0.0,
