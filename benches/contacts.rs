@@ -50,7 +50,7 @@ fn scene(distant: usize, collide: bool) -> App {
     }
     let mut material = BeamMaterial::from_poisson(1e9, 0.3, 1000.0).unwrap();
     material.stiffness_damping = 1e-4;
-    let tube = Tube::new(
+    let tube = Tube::paper(
         TubeParams {
             length: 1.0,
             inner_radius: 0.0,

@@ -48,7 +48,9 @@ pub fn catheter() -> Tube {
         outer_radius: 0.0015,
         ..TubeParams::paper_benchmark()
     };
-    Tube::new(geometry, 24).with_rod(material).with_samples(129)
+    Tube::paper(geometry, 24)
+        .with_rod(material)
+        .with_samples(129)
 }
 
 fn setup(
@@ -111,7 +113,7 @@ fn feed_with_keys(
     let feed = pressed(KeyCode::ArrowUp, KeyCode::KeyW) as i32
         - pressed(KeyCode::ArrowDown, KeyCode::KeyS) as i32;
     // Keep the target where the tube can follow: (0, L].
-    f.target = (f.target + feed as f32 * f.speed * dt).clamp(0.05, catheter().params.length as f32);
+    f.target = (f.target + feed as f32 * f.speed * dt).clamp(0.05, catheter().spec.length() as f32);
     let turn = keys.pressed(KeyCode::ArrowLeft) as i32 - keys.pressed(KeyCode::ArrowRight) as i32;
     f.twist += turn as f32 * f.twist_speed * dt;
 }

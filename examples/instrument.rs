@@ -99,7 +99,9 @@ fn setup(
         .id();
     commands.spawn((
         Dragged,
-        Tube::new(geometry, 12).with_rod(material).with_samples(97),
+        Tube::paper(geometry, 12)
+            .with_rod(material)
+            .with_samples(97),
         TubeMesh { segments: 12 },
         MeshMaterial3d(materials.add(StandardMaterial {
             base_color: Color::srgb(0.9, 0.8, 0.3),

@@ -41,10 +41,10 @@ pub struct Unreleased(pub usize);
 fn setup(mut commands: Commands, mut materials: ResMut<Assets<StandardMaterial>>) {
     for (k, (n, c)) in RUNS.into_iter().enumerate() {
         let r = Release::new(n, ReleaseBc::Clamped);
-        let mut tube = Tube::new(r.params, n)
+        let mut tube = Tube::paper(r.params, n)
             .with_supports(r.config().supports)
             .with_samples(129);
-        tube.rest = r.config().rest;
+        tube.spec.rest = r.config().rest;
         commands.spawn((
             tube,
             Unreleased(n),

@@ -22,22 +22,19 @@ pub fn scene(app: &mut App) {
         .add_systems(Update, orbit_camera);
 }
 
-/// A soft 1.5 m hose, 20 mm outer and 16 mm inner radius, clamped at its
-/// left end: it sags about 25 cm (the paper's model is linear: large sags
-/// stretch rather than swing).
+/// A 1.5 m silicone hose (Shore 50A), 20 mm outer and 16 mm inner radius,
+/// clamped horizontally at its left end: a large-deformation cable, so it
+/// droops on the elastica (its weight is some 90 times what its bending
+/// stiffness could hold straight). Mass damping `α = 2/s` settles it in a
+/// few seconds.
 pub fn hose() -> Tube {
-    Tube::new(
-        TubeParams {
-            length: 1.5,
-            inner_radius: 0.016,
-            outer_radius: 0.02,
-            stiffness: 24.0,
-            twist_stiffness: 0.05,
-            density: 1200.0,
-            damping: 2400.0,
-        },
+    Tube::cable(
+        1.5,
+        0.02,
+        TubeMaterial::SILICONE_RUBBER.with_damping(2.0, 0.0),
         24,
     )
+    .with_inner_radius(0.016)
     .with_samples(97)
 }
 

@@ -74,23 +74,23 @@ fn setup(
     };
     let rods = [
         cable(
-            Tube::new(geometry(), 12).with_rod(material()),
+            Tube::paper(geometry(), 12).with_rod(material()),
             [0.9, 0.45, 0.1],
             -0.5,
         ),
         cable(
-            Tube::new(geometry(), 12).with_kirchhoff_rod(material()),
+            Tube::paper(geometry(), 12).with_kirchhoff_rod(material()),
             [0.3, 0.75, 0.35],
             0.3,
         ),
         cable(
-            Tube::new(geometry(), 12).with_cable(material()),
+            Tube::paper(geometry(), 12).with_cable(material()),
             [0.65, 0.35, 0.85],
             1.1,
         ),
     ];
     cable(
-        Tube::new(geometry(), 12).with_beam(material()),
+        Tube::paper(geometry(), 12).with_beam(material()),
         [0.2, 0.45, 0.9],
         -1.3,
     );

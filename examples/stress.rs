@@ -101,7 +101,7 @@ fn params() -> TubeParams {
 fn spawn(app: &mut App, a: &Args) {
     for i in 0..a.tubes {
         app.world_mut().spawn((
-            Tube::new(params(), a.elements).with_samples(a.elements + 1),
+            Tube::paper(params(), a.elements).with_samples(a.elements + 1),
             Transform::from_xyz((i % 10) as f32 * 0.3, 0.0, (i / 10) as f32 * 0.3),
             TubeSleep {
                 enabled: false,

@@ -81,7 +81,7 @@ pub fn vessel_wall() -> (Vec<Vec3>, Vec<[u32; 3]>) {
 pub fn catheter() -> Tube {
     let mut material = BeamMaterial::from_poisson(5e7, 0.4, 1100.0).expect("valid material");
     material.mass_damping = 5.0;
-    Tube::new(
+    Tube::paper(
         TubeParams {
             length: 1.0,
             inner_radius: 0.0007,

@@ -14,10 +14,9 @@
 use bevy::asset::{AssetLoader, LoadContext, io::Reader};
 use bevy::prelude::*;
 use thiserror::Error;
-use tube_spline::beam::BeamMaterial;
-use tube_spline::file::{FileError, ModelSpec, TubeFile, build};
+use tube_spline::file::{FileError, TubeFile, build};
 
-use crate::{Tube, TubeLoads, TubeModelKind};
+use crate::{Tube, TubeLoads};
 
 /// A loaded `.tube.ron` file.
 #[derive(Asset, TypePath, Clone, Debug)]
@@ -84,40 +83,13 @@ impl TubeAsset {
     pub fn from_text(text: &str, path: &str) -> Result<Self, FileError> {
         let file = TubeFile::parse(text, path)?;
         let built = build(&file, text, path)?;
-        let cfg = built.model.config();
-        let model = match file.model {
-            ModelSpec::Paper(_) => TubeModelKind::Paper,
-            ModelSpec::Timoshenko(b)
-            | ModelSpec::EulerBernoulli(b)
-            | ModelSpec::Rod(b)
-            | ModelSpec::KirchhoffRod(b)
-            | ModelSpec::Cable(b) => {
-                let mut m = BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density)
-                    .expect("checked by build");
-                m.mass_damping = b.mass_damping;
-                m.stiffness_damping = b.stiffness_damping;
-                match file.model {
-                    ModelSpec::Timoshenko(_) => TubeModelKind::Timoshenko(m),
-                    ModelSpec::Rod(_) => TubeModelKind::Rod(m),
-                    ModelSpec::KirchhoffRod(_) => TubeModelKind::KirchhoffRod(m),
-                    ModelSpec::Cable(_) => TubeModelKind::Cable(m),
-                    _ => TubeModelKind::EulerBernoulli(m),
-                }
-            }
-        };
-        let tube = Tube {
-            params: cfg.params,
-            model,
-            elements: cfg.elements,
-            supports: cfg.supports.clone(),
-            rest: cfg.rest.clone(),
-            betas: (cfg.newmark.beta1, cfg.newmark.beta2),
-            samples: 4 * cfg.elements + 1,
-        };
+        // The built model's spec: the file's, with a fitted rest shape's length.
+        let cfg = built.model.spec();
+        let tube = Tube::from_spec(cfg.clone());
         let l = &file.loads;
         let mut force_density = l.force_density.map_or(Vec3::ZERO, v3);
         if let Some(g) = l.gravity {
-            force_density += v3(g) * cfg.params.mass_per_length() as f32;
+            force_density += v3(g) * cfg.mass_per_length() as f32;
         }
         let loads = TubeLoads {
             forces: l.forces.iter().map(|p| (p.s as f32, v3(p.value))).collect(),

@@ -20,7 +20,7 @@
 //!     // The tube's rest frame at node 0: section axes y, z; tangent +x.
 //!     let along_x = Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)));
 //!     commands.spawn((
-//!         Tube::new(TubeParams::paper_benchmark(), 16),
+//!         Tube::paper(TubeParams::paper_benchmark(), 16),
 //!         TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, along_x)]),
 //!         Transform::from_xyz(0.0, 1.0, 0.0), // where the weld holds it
 //!     ));
@@ -45,7 +45,7 @@
 //! `Update` drives the tube from the next frame's fixed steps on). With the
 //! `rapier` feature, a dynamic rapier body as target is carried by the node
 //! instead of driving it (see `bevy_tube::rapier`). Large rotations of the held node are exact with the rod model
-//! ([`crate::TubeModelKind::Rod`], [`crate::TubeModelKind::KirchhoffRod`]);
+//! ([`tube_spline::Model::Rod`], [`tube_spline::Model::KirchhoffRod`]);
 //! the paper's model and the linear beams
 //! take the prescribed rotation as their rotation field's value, right for
 //! small rotations only: for an instrument that turns them far, make the
@@ -273,13 +273,13 @@ pub(crate) fn drive_attachments(
             }
             let local = to_local * world.affine();
             let (_, rot, pos) = local.to_scale_rotation_translation();
-            let cfg = body.model().config();
+            let cfg = body.model().spec();
             let j = node_index(a.node, cfg.elements);
             if let Err(e) = cfg.check_node(j) {
                 failed = Some((Some(a.target), e));
                 break;
             }
-            let s = (j as f64 * cfg.element_length()).min(cfg.params.length);
+            let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let displacement = to_vector3(pos) - cfg.rest.position(s);
             let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
                 rot.w as f64,
@@ -360,7 +360,7 @@ pub(crate) fn read_reactions(
             continue; // (paused: the last reactions stand)
         }
         let model = body.model();
-        let elements = model.config().elements;
+        let elements = model.spec().elements;
         let (_, rot, _) = tube_global.to_scale_rotation_translation();
         reactions
             .0

@@ -6,29 +6,6 @@ use tube_spline::beam::BeamTube;
 use tube_spline::guard::EnergyGuard;
 use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, RodTube, TubeModel};
 
-/// The model behind a body (one of the core's [`TubeModel`]s).
-pub enum BodyModel {
-    /// The paper's model ([`TubeModelKind::Paper`](crate::TubeModelKind::Paper)).
-    Paper(Box<PaperTube>),
-    /// A straight linear beam (Timoshenko or Euler-Bernoulli).
-    Timoshenko(Box<BeamTube>),
-    /// Any model on a curved rest shape.
-    Curved(Box<CurvedTube>),
-    /// The large-deformation rod.
-    Rod(Box<RodTube>),
-}
-
-impl BodyModel {
-    fn as_dyn_mut(&mut self) -> &mut dyn TubeModel {
-        match self {
-            BodyModel::Paper(m) => m.as_mut(),
-            BodyModel::Timoshenko(m) => m.as_mut(),
-            BodyModel::Curved(m) => m.as_mut(),
-            BodyModel::Rod(m) => m.as_mut(),
-        }
-    }
-}
-
 /// The simulation of a [`Tube`](crate::Tube): the factored model and its
 /// state. Inserted by [`TubePlugin`](crate::TubePlugin); read it for
 /// positions and frames at any arc length, or take the model for what the
@@ -38,7 +15,7 @@ impl BodyModel {
 /// entity's `GlobalTransform`, which makes it world space.
 #[derive(Component)]
 pub struct TubeBody {
-    pub(crate) model: BodyModel,
+    pub(crate) model: Box<dyn TubeModel>,
     pub(crate) dt: f64,
     pub(crate) substeps: u32,
     pub(crate) loads_dirty: bool,
@@ -59,7 +36,7 @@ pub struct TubeBody {
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl TubeBody {
-    pub(crate) fn new(model: BodyModel, dt: f64, substeps: u32, samples: usize) -> Self {
+    pub(crate) fn new(model: Box<dyn TubeModel>, dt: f64, substeps: u32, samples: usize) -> Self {
         Self {
             model,
             dt,
@@ -76,12 +53,7 @@ impl TubeBody {
 
     /// The model, through the stepping interface all models share.
     pub fn model(&self) -> &dyn TubeModel {
-        match &self.model {
-            BodyModel::Paper(m) => m.as_ref(),
-            BodyModel::Timoshenko(m) => m.as_ref(),
-            BodyModel::Curved(m) => m.as_ref(),
-            BodyModel::Rod(m) => m.as_ref(),
-        }
+        self.model.as_ref()
     }
 
     /// The model, mutable: prescribe held DOFs, change parameters. Loads set
@@ -89,12 +61,12 @@ impl TubeBody {
     pub fn model_mut(&mut self) -> &mut dyn TubeModel {
         // Whatever the caller changes, the energy guard takes a new reference.
         self.guard.inputs_changed();
-        self.model.as_dyn_mut()
+        self.model.as_mut()
     }
 
     /// Step the model once and run the energy guard after it.
     pub(crate) fn step_checked(&mut self) -> tube_spline::Result<()> {
-        let model = self.model.as_dyn_mut();
+        let model = self.model.as_mut();
         model.step()?;
         self.guard.after_step(model)
     }
@@ -102,47 +74,37 @@ impl TubeBody {
     /// The paper's model, if this tube runs it (for what only it offers:
     /// static solves, the release scenario, its kernel choice).
     pub fn paper_mut(&mut self) -> Option<&mut PaperTube> {
-        self.guard.inputs_changed();
-        match &mut self.model {
-            BodyModel::Paper(m) => Some(m.as_mut()),
-            _ => None,
-        }
+        self.model_as_mut()
     }
 
     /// The paper's model, read-only.
     pub fn paper(&self) -> Option<&PaperTube> {
-        match &self.model {
-            BodyModel::Paper(m) => Some(m.as_ref()),
-            _ => None,
-        }
+        let any: &dyn std::any::Any = self.model.as_ref();
+        any.downcast_ref()
     }
 
-    /// The Timoshenko beam, if this tube runs it.
+    /// The linear beam (Timoshenko or Euler-Bernoulli, straight), if this
+    /// tube runs it.
     pub fn beam_mut(&mut self) -> Option<&mut BeamTube> {
-        self.guard.inputs_changed();
-        match &mut self.model {
-            BodyModel::Timoshenko(m) => Some(m.as_mut()),
-            _ => None,
-        }
+        self.model_as_mut()
     }
 
     /// The curved-rest-shape model, if this tube runs it.
     pub fn curved_mut(&mut self) -> Option<&mut CurvedTube> {
-        self.guard.inputs_changed();
-        match &mut self.model {
-            BodyModel::Curved(m) => Some(m.as_mut()),
-            _ => None,
-        }
+        self.model_as_mut()
     }
 
-    /// The large-deformation rod, if this tube runs it (Newton settings,
-    /// twist, director, work counters).
+    /// The large-deformation rod (also the cable), if this tube runs it
+    /// (Newton settings, twist, director, work counters).
     pub fn rod_mut(&mut self) -> Option<&mut RodTube> {
+        self.model_as_mut()
+    }
+
+    /// The model as its own type `M`, if it is one.
+    fn model_as_mut<M: TubeModel>(&mut self) -> Option<&mut M> {
         self.guard.inputs_changed();
-        match &mut self.model {
-            BodyModel::Rod(m) => Some(m.as_mut()),
-            _ => None,
-        }
+        let any: &mut dyn std::any::Any = self.model.as_mut();
+        any.downcast_mut()
     }
 
     /// The energy guard's reference `T + U - Sᵀ X` \[J\] (model frame), once
@@ -178,7 +140,7 @@ impl TubeBody {
 
     /// `s` in f64: `L` written as an f32 (which may round above `L`) is `L`.
     fn arc_length(&self, s: f32) -> f64 {
-        snap_to_length(s as f64, self.model().config().params.length)
+        snap_to_length(s as f64, self.model().spec().length())
     }
 
     /// Axis position at `s` in world space.

@@ -47,18 +47,18 @@ fn draw_tubes(
 ) {
     for (body, global) in &tubes {
         let model = body.model();
-        let cfg = model.config();
+        let cfg = model.spec();
         let h = cfg.element_length();
         let axis = if settings.axis_length > 0.0 {
             settings.axis_length
         } else {
             0.3 * (h as f32).max(1e-3)
         };
-        let radius = cfg.params.outer_radius as f32;
+        let radius = cfg.outer_radius() as f32;
         let mut prev_rest: Option<Vec3> = None;
         for j in 0..=cfg.elements {
             // (In f64: `j h` in f32 may round past `L`.)
-            let s = (j as f64 * h).min(cfg.params.length);
+            let s = (j as f64 * h).min(cfg.length());
             if settings.rest_shape {
                 let p = global.transform_point(to_vec3(cfg.rest.position(s)));
                 if let Some(q) = prev_rest {

@@ -159,12 +159,8 @@ fn inertial_loads(
             continue;
         }
         let model = body.model_mut();
-        let cfg = model.config();
-        let (h, n, mass) = (
-            cfg.element_length(),
-            cfg.elements,
-            cfg.params.mass_per_length(),
-        );
+        let cfg = model.spec();
+        let (h, n, mass) = (cfg.element_length(), cfg.elements, cfg.mass_per_length());
         let mut add = || -> Result<(), TubeError> {
             for e in 0..n {
                 for (xi, weight) in GAUSS4 {

@@ -24,7 +24,7 @@
 //!
 //! fn setup(mut commands: Commands) {
 //!     commands.spawn((
-//!         Tube::new(TubeParams { length: 1.2, ..TubeParams::paper_benchmark() }, 24),
+//!         Tube::paper(TubeParams { length: 1.2, ..TubeParams::paper_benchmark() }, 24),
 //!         // 0.3 m past the entry to start with, fed at up to 5 cm/s.
 //!         TubeInsertion::new(0.3).with_speed(0.05),
 //!         Transform::from_xyz(-0.5, 1.0, 0.0), // the entry
@@ -171,7 +171,7 @@ fn feed_tubes(
     let reset: Vec<Entity> = resets.read().map(|r| r.entity).collect();
     for (entity, wanted, mut state, mut body, mut sleep, mut reports) in &mut tubes {
         let rebuilt = body.is_added() || reset.contains(&entity);
-        let length = body.model().config().params.length;
+        let length = body.model().spec().length();
         let result = check(wanted, length).and_then(|target| {
             let model = body.model_mut();
             match state.feed.as_mut() {

@@ -12,9 +12,11 @@
 //!     App::new()
 //!         .add_plugins((MinimalPlugins, TubePlugin::default()))
 //!         .add_systems(Startup, |mut commands: Commands| {
-//!             // A 1 m hose clamped at its entity's origin, along local +X.
+//!             // A 1 m silicone hose (8 mm outer, 5 mm inner radius) clamped
+//!             // at its entity's origin, along local +X: a large-deformation
+//!             // cable of a real material.
 //!             commands.spawn((
-//!                 Tube::new(TubeParams { length: 1.0, ..TubeParams::paper_benchmark() }, 32),
+//!                 Tube::cable(1.0, 0.008, TubeMaterial::SILICONE_RUBBER, 32).with_inner_radius(0.005),
 //!                 Transform::from_xyz(0.0, 2.0, 0.0),
 //!             ));
 //!         })
@@ -26,7 +28,7 @@
 //!
 //! | where | what |
 //! |---|---|
-//! | [`Tube`], [`TubeModelKind`], [`TubePlugin`], [`TubeSet`] | the component, its model, the plugin and its phases (below) |
+//! | [`Tube`] (a [`TubeSpec`](tube_spline::TubeSpec)), [`TubePlugin`], [`TubeSet`] | the component and its description (model, material, shape, supports), the plugin and its phases (below) |
 //! | [`TubeLoads`], [`TubeGravity`], [`TubeSamples`], [`TubeSleep`] | loads in, world-space cross-sections out, sleeping |
 //! | [`attach`], [`insertion`], [`floating`] | nodes driven by entities, feeding a tube through an entry, the moving frame's inertial forces |
 //! | `rapier`, `collision` (features) | rapier bodies as attachment targets both ways; contacts with colliders, bodies and tubes |
@@ -95,17 +97,20 @@
 //!
 //! ## FAQ
 //!
-//! **Which model?** [`TubeModelKind::Paper`] (the default) is the paper's:
-//! the axis behaves like a string under tension `k̂` and the frames twist
-//! independently; it is the fastest (7 µs a step at 128 elements) and the
-//! reference of the paper's Table 1. Real catheters, cables and hoses resist
-//! bending: [`Tube::with_beam`] runs a linear Timoshenko beam from physical
-//! material constants ([`tube_spline::beam::BeamMaterial`]: E, ν, ρ,
-//! damping), [`TubeModelKind::EulerBernoulli`] its shear-rigid limit. A
+//! **Which model?** [`Tube::cable`] first: the large-deformation cable
+//! ([`tube_spline::Model::Cable`]) of a real material
+//! ([`tube_spline::Material`], in the prelude as `TubeMaterial`, with
+//! presets from silicone hoses to nitinol guidewires and wire ropes): it
+//! hangs, coils and swings through any rotation, one solve a step.
+//! [`Tube::rod`] is the shearable Cosserat rod, [`Tube::kirchhoff_rod`]
+//! the shear-rigid one with Newton's full convergence. For small
+//! deflections about a rest shape, [`Tube::beam`] runs a linear Timoshenko
+//! beam ([`tube_spline::Model::EulerBernoulli`]: its shear-rigid limit); a
 //! curved rest shape ([`Tube::with_rest`]: arc, helix, fitted points) runs
-//! [`tube_spline::CurvedTube`] with either energy. [`Tube::with_rod`] runs
-//! the large-deformation rod ([`TubeModelKind::Rod`]; shear-rigid:
-//! [`TubeModelKind::KirchhoffRod`]; in real time: [`TubeModelKind::Cable`]).
+//! [`tube_spline::CurvedTube`]. [`Tube::paper`] is the paper's model: the
+//! axis behaves like a string under tension `k̂` (not a bending stiffness)
+//! and the frames twist independently; the fastest (7 µs a step at 128
+//! elements) and the reference of the paper's Table 1.
 //!
 //! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
 //! stable, so `dt` is chosen for accuracy, not stability: the fixed rate you
@@ -218,7 +223,7 @@ mod tube;
 #[cfg(feature = "asset")]
 pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
 pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeReactions};
-pub use body::{BodyModel, TubeBody};
+pub use body::TubeBody;
 #[cfg(feature = "collision")]
 pub use collision::{TubeCollision, TubeCollisionPlugin, TubeContactPoint, TubeContacts};
 pub use diagnostics::TubeDiagnosticsPlugin;
@@ -233,7 +238,7 @@ pub use rapier::TubeRapierPlugin;
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
-pub use tube::{MAX_SAMPLES, Tube, TubeModelKind};
+pub use tube::{MAX_SAMPLES, Tube};
 pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
@@ -243,10 +248,14 @@ pub mod prelude {
     pub use crate::{
         InsertionState, Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin,
         TubeDiverged, TubeFloatingFrame, TubeFrame, TubeGravity, TubeInsertion, TubeLoads,
-        TubeModelKind, TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset,
-        TubeSamples, TubeSet, TubeSleep,
+        TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeSamples,
+        TubeSet, TubeSleep,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};
-    pub use tube_spline::{Holds, RestShape, Support, SupportKind, TubeParams};
+    // (As `TubeMaterial`: Bevy's prelude has a `Material` of its own.)
+    pub use tube_spline::Material as TubeMaterial;
+    pub use tube_spline::{
+        Elastic, Holds, Model, RestShape, Support, SupportKind, TubeParams, TubeSpec,
+    };
 }

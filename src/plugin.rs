@@ -3,11 +3,7 @@
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
-use tube_spline::beam::{BeamConfig, BeamTheory, BeamTube};
-use tube_spline::{CurvedTube, Newmark, PaperTube, RodOptions, RodTube, TubeConfig, TubeError};
-
-use crate::body::BodyModel;
-use crate::tube::TubeModelKind;
+use tube_spline::{Newmark, TubeError};
 
 use crate::body::{
     TubeBody, placed, placement_error, snap_to_length, to_quat, to_vec3, to_vector3,
@@ -138,20 +134,6 @@ impl Plugin for TubePlugin {
     }
 }
 
-fn config(tube: &Tube, dt: f64) -> TubeConfig {
-    TubeConfig {
-        params: tube.params,
-        elements: tube.elements,
-        rest: tube.rest.clone(),
-        supports: tube.supports.clone(),
-        newmark: Newmark {
-            dt,
-            beta1: tube.betas.0,
-            beta2: tube.betas.1,
-        },
-    }
-}
-
 /// Build a body for every new or changed `Tube` (one factorisation each).
 #[allow(clippy::type_complexity)]
 pub(crate) fn build_bodies(
@@ -173,56 +155,13 @@ pub(crate) fn build_bodies(
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
     for (entity, tube, body, mut sleep, mut samples, mut reports) in &mut tubes {
-        // The model's own checks first (elements among them: `Tube::new(_, 0)`
+        // The model's own checks first (elements among them: `Tube::paper(_, 0)`
         // asks for 1 sample, but what the user wrote is 0 elements).
         let built = {
-            let cfg = config(tube, dt);
-            let curved = !cfg.rest.is_straight();
-            match tube.model {
-                TubeModelKind::Paper if curved => {
-                    CurvedTube::paper(cfg).map(|m| BodyModel::Curved(Box::new(m)))
-                }
-                TubeModelKind::Paper => PaperTube::new(cfg).map(|m| BodyModel::Paper(Box::new(m))),
-                TubeModelKind::Timoshenko(material)
-                | TubeModelKind::EulerBernoulli(material)
-                | TubeModelKind::Rod(material)
-                | TubeModelKind::KirchhoffRod(material)
-                | TubeModelKind::Cable(material) => {
-                    let beam = BeamConfig {
-                        length: cfg.params.length,
-                        inner_radius: cfg.params.inner_radius,
-                        outer_radius: cfg.params.outer_radius,
-                        material,
-                        elements: cfg.elements,
-                        rest: cfg.rest,
-                        supports: cfg.supports,
-                        newmark: cfg.newmark,
-                        theory: if matches!(
-                            tube.model,
-                            TubeModelKind::EulerBernoulli(_)
-                                | TubeModelKind::KirchhoffRod(_)
-                                | TubeModelKind::Cable(_)
-                        ) {
-                            BeamTheory::EulerBernoulli
-                        } else {
-                            BeamTheory::Timoshenko
-                        },
-                    };
-                    if matches!(tube.model, TubeModelKind::Cable(_)) {
-                        RodTube::with_options(beam, RodOptions::real_time())
-                            .map(|m| BodyModel::Rod(Box::new(m)))
-                    } else if matches!(
-                        tube.model,
-                        TubeModelKind::Rod(_) | TubeModelKind::KirchhoffRod(_)
-                    ) {
-                        RodTube::new(beam).map(|m| BodyModel::Rod(Box::new(m)))
-                    } else if curved {
-                        CurvedTube::beam(beam).map(|m| BodyModel::Curved(Box::new(m)))
-                    } else {
-                        BeamTube::new(beam).map(|m| BodyModel::Timoshenko(Box::new(m)))
-                    }
-                }
-            }
+            // The fixed timestep is the plugin's: the spec's dt follows it.
+            let mut spec = tube.spec.clone();
+            spec.integrator.dt = dt;
+            spec.build()
         }
         .and_then(|model| {
             if (2..=crate::tube::MAX_SAMPLES).contains(&tube.samples) {
@@ -293,7 +232,7 @@ fn follow_timestep(
         if body.dt != dt || body.substeps != settings.substeps {
             let newmark = Newmark {
                 dt,
-                ..body.model().config().newmark
+                ..body.model().spec().integrator
             };
             match body.model_mut().set_newmark(newmark) {
                 Ok(()) => {
@@ -339,7 +278,7 @@ pub(crate) fn apply_loads(
         let to_local = global.rotation().inverse();
         let model = body.model_mut();
         model.clear_loads();
-        let length = model.config().params.length;
+        let length = model.spec().length();
         let mut apply = || -> Result<(), TubeError> {
             // (An f32 `s` of `L` may round above it: it is the end.)
             for &(s, f) in &loads.forces {
@@ -350,7 +289,7 @@ pub(crate) fn apply_loads(
                 model
                     .add_point_torque(snap_to_length(s as f64, length), to_vector3(to_local * t))?;
             }
-            let mass = model.config().params.mass_per_length();
+            let mass = model.spec().mass_per_length();
             let q = to_vector3(to_local * loads.force_density)
                 + to_vector3(to_local * gravity.0) * (mass * loads.gravity_scale as f64);
             model.set_force_density(q)

@@ -326,7 +326,7 @@ fn lump_carried_bodies(
             }
         }
         slots.resize_with(list.len(), AttachmentSlot::default);
-        let elements = body.model().config().elements;
+        let elements = body.model().spec().elements;
         let mut carries = false;
         for (a, slot) in list.iter().zip(slots.iter_mut()) {
             let j = node_index(a.node, elements);
@@ -526,9 +526,9 @@ fn carried_loads(
                 dt,
             );
             let model = body.model_mut();
-            let cfg = model.config();
+            let cfg = model.spec();
             let j = node_index(a.node, cfg.elements);
-            let s = (j as f64 * cfg.element_length()).min(cfg.params.length);
+            let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let r = model
                 .add_point_force(s, to_vector3(to_local * force))
                 .and_then(|()| model.add_point_torque(s, to_vector3(to_local * torque)));
@@ -574,7 +574,7 @@ fn write_carried_bodies(
             continue; // (paused: the bodies keep what rapier gives them)
         }
         let model = body.model();
-        let cfg = model.config();
+        let cfg = model.spec();
         let (_, tube_rotation, _) = tube_global.to_scale_rotation_translation();
         for (k, (a, slot)) in attachments.0.iter().zip(state.0.iter_mut()).enumerate() {
             let Some(carried) = slot.carried.as_mut() else {
@@ -585,7 +585,7 @@ fn write_carried_bodies(
             };
             let j = node_index(a.node, cfg.elements);
             // (In f64: `j h` rounded to f32 may fall past `L`.)
-            let s = (j as f64 * cfg.element_length()).min(cfg.params.length);
+            let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let (Ok(p), Ok(q), Ok(v)) = (
                 model.position_at(s),
                 model.frame_at(s),

@@ -137,8 +137,8 @@ fn update_tube_meshes(
             }
         }
         let (a, b) = (
-            tube.params.inner_radius as f32,
-            tube.params.outer_radius as f32,
+            tube.spec.inner_radius() as f32,
+            tube.spec.outer_radius() as f32,
         );
         let segments = spec.segments;
         let relayout = !state.surface.fits(rings, segments, a > 0.0);

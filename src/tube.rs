@@ -1,43 +1,8 @@
 //! The `Tube` component: what a tube is, before it moves.
 
 use bevy::prelude::*;
-use tube_spline::beam::BeamMaterial;
+use tube_spline::spec::{Material, Model, TubeSpec};
 use tube_spline::{RestShape, Support, TubeParams};
-
-/// Which model a tube runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum TubeModelKind {
-    /// The paper's oriented-spline string (the default): `params` carry its
-    /// `k̂`, `ℓ̂`, `μ̂`, `m̂`.
-    #[default]
-    Paper,
-    /// A linear Timoshenko beam of this material on the same spline: from
-    /// `params` only the length and radii are used.
-    Timoshenko(BeamMaterial),
-    /// A linear Euler-Bernoulli beam (shear-rigid, no rotary inertia): the
-    /// clamp holds the axis' value and slope.
-    EulerBernoulli(BeamMaterial),
-    /// Large deformation: the geometrically exact (Simo-Reissner) rod of
-    /// this material ([`tube_spline::RodTube`]): hangs, coils and swings
-    /// through any rotation. Straight rest shapes, 2 elements or more; some
-    /// 10-100× the linear beam's step (Newton iterations).
-    Rod(BeamMaterial),
-    /// Large deformation, shear-rigid: the Kirchhoff rod of this material
-    /// (`RodTube` with `BeamTheory::EulerBernoulli`: the director is the
-    /// axis' tangent, 9 DOFs a node instead of 18). For slender tubes, where
-    /// shear is negligible, about a third of [`TubeModelKind::Rod`]'s step;
-    /// the clamp holds the axis' slope (as the Euler-Bernoulli beam's).
-    KirchhoffRod(BeamMaterial),
-    /// Large deformation in real time: the Kirchhoff rod with
-    /// [`tube_spline::RodOptions::real_time`]: the isotropic bending
-    /// `½ EI |p''|²` (one constant bending matrix; exactly the curvature's
-    /// where the rod does not stretch), one solve a step with an energy
-    /// check, controlled dissipation 2. Several times cheaper a step than
-    /// [`TubeModelKind::KirchhoffRod`] at large steps (`tube-bench large`);
-    /// the choice for cables, hoses and catheters that must run at frame
-    /// rate or haptic rate.
-    Cable(BeamMaterial),
-}
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
 
@@ -45,9 +10,19 @@ use crate::{TubeLoads, TubeSamples, TubeSleep};
 /// allocated).
 pub const MAX_SAMPLES: usize = 1 << 20;
 
-/// A simulated tube. Spawn it with a `Transform`: the tube's rest shape is
-/// given in that entity's local frame (by default from the origin along
-/// local +X, like the paper's benchmark).
+/// A simulated tube: its description ([`TubeSpec`], the core's one type for
+/// it) and how densely to sample it. Spawn it with a `Transform`: the
+/// tube's rest shape is given in that entity's local frame (by default from
+/// the origin along local +X).
+///
+/// The first choice is [`Tube::cable`]: a large-deformation cable of a real
+/// material ([`Material`]'s presets or your own values), which hangs, coils
+/// and swings at frame rate. [`Tube::paper`] is the paper's model (a string
+/// under tension `k̂`, not a bending stiffness), for its benchmark.
+///
+/// The plugin steps at the fixed timestep: `spec.integrator.dt` is the
+/// plugin's (the fixed timestep over the substeps), set when the tube is
+/// built; the `β`s are yours.
 ///
 /// Changing any field rebuilds the simulation (one factorisation) and
 /// restarts it at rest.
@@ -60,81 +35,122 @@ pub const MAX_SAMPLES: usize = 1 << 20;
     crate::messages::TubeReports
 )]
 pub struct Tube {
-    /// Material and geometry (SI units, see [`TubeParams`]).
-    pub params: TubeParams,
-    /// The model (default: the paper's).
-    pub model: TubeModelKind,
-    /// Number of elements `Nelt` (1 ..= `tube_spline::MAX_ELEMENTS`).
-    pub elements: usize,
-    /// Supports (default: `Fixed` at node 0, the entity's origin).
-    pub supports: Vec<Support>,
-    /// Rest shape in the entity's local frame (straight, arc, helix or
-    /// fitted curve; curved ones run [`tube_spline::CurvedTube`], see
-    /// [`Tube::with_rest`]).
-    pub rest: RestShape,
-    /// Newmark `(β1, β2)`, `β2 ≥ β1 ≥ ½` (default `(½, ½)`).
-    pub betas: (f64, f64),
+    /// The model, its parameters (SI units), elements, rest shape (local
+    /// frame), supports (default: `Fixed` at node 0, the entity's origin)
+    /// and Newmark's `β`s.
+    pub spec: TubeSpec,
     /// Cross-sections sampled into [`TubeSamples`] after each fixed step
-    /// (`2..=`[`MAX_SAMPLES`]).
+    /// (`2..=`[`MAX_SAMPLES`]; default four per element).
     pub samples: usize,
 }
 
 impl Tube {
-    /// A straight tube along local +X, clamped (`Fixed`) at node 0, with
-    /// four samples per element.
-    pub fn new(params: TubeParams, elements: usize) -> Self {
+    /// A tube of this description, four samples per element.
+    pub fn from_spec(spec: TubeSpec) -> Self {
         Self {
-            params,
-            model: TubeModelKind::Paper,
+            samples: 4 * spec.elements + 1,
+            spec,
+        }
+    }
+
+    /// The real-time large-deformation cable ([`Model::Cable`]): `length`
+    /// and `outer_radius` \[m\] (a solid section; see
+    /// [`Tube::with_inner_radius`]) of `material`, straight along local +X,
+    /// clamped at node 0. The one to reach for first.
+    pub fn cable(length: f64, outer_radius: f64, material: Material, elements: usize) -> Self {
+        Self::from_spec(TubeSpec::cable(length, outer_radius, material, elements))
+    }
+
+    /// The geometrically exact (shearable) rod ([`Model::Rod`]).
+    pub fn rod(length: f64, outer_radius: f64, material: Material, elements: usize) -> Self {
+        Self::from_spec(TubeSpec::rod(length, outer_radius, material, elements))
+    }
+
+    /// The shear-rigid large-deformation rod ([`Model::KirchhoffRod`]).
+    pub fn kirchhoff_rod(
+        length: f64,
+        outer_radius: f64,
+        material: Material,
+        elements: usize,
+    ) -> Self {
+        Self::from_spec(TubeSpec::kirchhoff_rod(
+            length,
+            outer_radius,
+            material,
             elements,
-            supports: vec![Support::fixed(0)],
-            rest: RestShape::along_x(),
-            betas: (0.5, 0.5),
-            samples: 4 * elements + 1,
-        }
+        ))
     }
 
-    /// Run a Timoshenko beam of `material` instead of the paper's model.
-    pub fn with_beam(mut self, material: BeamMaterial) -> Self {
-        self.model = TubeModelKind::Timoshenko(material);
+    /// The linear Timoshenko beam ([`Model::Timoshenko`]): small
+    /// deflections about the rest shape only.
+    pub fn beam(length: f64, outer_radius: f64, material: Material, elements: usize) -> Self {
+        Self::from_spec(TubeSpec::beam(length, outer_radius, material, elements))
+    }
+
+    /// The paper's model ([`Model::Paper`]) with its coefficients: a tube
+    /// straight along local +X, clamped (`Fixed`) at node 0.
+    pub fn paper(params: TubeParams, elements: usize) -> Self {
+        Self::from_spec(TubeSpec::paper(params, elements))
+    }
+
+    /// Run another model on the same geometry and material.
+    pub fn with_model(mut self, model: Model) -> Self {
+        self.spec.model = model;
         self
     }
 
-    /// Use the large-deformation rod of this material (see [`TubeModelKind::Rod`]).
-    pub fn with_rod(mut self, material: BeamMaterial) -> Self {
-        self.model = TubeModelKind::Rod(material);
+    /// The linear Timoshenko beam of `material` on this tube's geometry.
+    pub fn with_beam(self, material: Material) -> Self {
+        self.with_kind(Model::Timoshenko, material)
+    }
+
+    /// The linear Euler-Bernoulli beam of `material` on this geometry.
+    pub fn with_euler_bernoulli(self, material: Material) -> Self {
+        self.with_kind(Model::EulerBernoulli, material)
+    }
+
+    /// The large-deformation rod of `material` on this geometry.
+    pub fn with_rod(self, material: Material) -> Self {
+        self.with_kind(Model::Rod, material)
+    }
+
+    /// The shear-rigid large-deformation rod of `material` on this geometry.
+    pub fn with_kirchhoff_rod(self, material: Material) -> Self {
+        self.with_kind(Model::KirchhoffRod, material)
+    }
+
+    /// The real-time cable of `material` on this geometry.
+    pub fn with_cable(self, material: Material) -> Self {
+        self.with_kind(Model::Cable, material)
+    }
+
+    fn with_kind(mut self, kind: fn(tube_spline::Elastic) -> Model, material: Material) -> Self {
+        let (length, inner, outer) = self.spec.model.geometry();
+        let mut e = tube_spline::Elastic::new(length, outer, material);
+        e.inner_radius = inner;
+        self.spec.model = kind(e);
         self
     }
 
-    /// Use the shear-rigid large-deformation rod of this material (see
-    /// [`TubeModelKind::KirchhoffRod`]).
-    pub fn with_kirchhoff_rod(mut self, material: BeamMaterial) -> Self {
-        self.model = TubeModelKind::KirchhoffRod(material);
+    /// A hollow section of inner radius `a` \[m\].
+    pub fn with_inner_radius(mut self, inner_radius: f64) -> Self {
+        self.spec = self.spec.with_inner_radius(inner_radius);
         self
     }
 
-    /// Use the real-time large-deformation rod of this material (see
-    /// [`TubeModelKind::Cable`]).
-    pub fn with_cable(mut self, material: BeamMaterial) -> Self {
-        self.model = TubeModelKind::Cable(material);
-        self
-    }
-
-    /// Use a rest shape (local frame). A fitted curve fixes the length:
-    /// `params.length` becomes its arc length. A curved rest shape runs the
-    /// six-field [`tube_spline::CurvedTube`] (the paper's energy or the
-    /// Timoshenko beam; not Euler-Bernoulli), some 6× the straight step's cost.
+    /// Use a rest shape (local frame). A fitted curve fixes the length (the
+    /// model's length becomes its arc length). A curved rest shape runs the
+    /// six-field [`tube_spline::CurvedTube`] for the linear models (the
+    /// paper's energy or the Timoshenko beam), some 6× the straight step's
+    /// cost; the rods take straight rest shapes.
     pub fn with_rest(mut self, rest: RestShape) -> Self {
-        if let Some(l) = rest.fixed_length() {
-            self.params.length = l;
-        }
-        self.rest = rest;
+        self.spec = self.spec.with_rest(rest);
         self
     }
 
     /// Replace the supports.
     pub fn with_supports(mut self, supports: Vec<Support>) -> Self {
-        self.supports = supports;
+        self.spec.supports = supports;
         self
     }
 
@@ -146,7 +162,15 @@ impl Tube {
 
     /// Set Newmark's `(β1, β2)`.
     pub fn with_betas(mut self, beta1: f64, beta2: f64) -> Self {
-        self.betas = (beta1, beta2);
+        self.spec.integrator.beta1 = beta1;
+        self.spec.integrator.beta2 = beta2;
+        self
+    }
+
+    /// Set the number of elements (the samples follow, four per element).
+    pub fn with_elements(mut self, elements: usize) -> Self {
+        self.spec.elements = elements;
+        self.samples = 4 * elements + 1;
         self
     }
 }

@@ -50,8 +50,8 @@ fn a_tube_file_loads_into_a_stepping_tube() {
         app.update();
     }
     let tube = app.world().get::<Tube>(e).expect("the file's tube");
-    assert_eq!(tube.elements, 10);
-    assert!(matches!(tube.model, TubeModelKind::Timoshenko(_)));
+    assert_eq!(tube.spec.elements, 10);
+    assert!(matches!(tube.spec.model, Model::Timoshenko(_)));
     let loads = app.world().get::<TubeLoads>(e).unwrap();
     assert_eq!(loads.gravity_scale, 0.0, "the file's own gravity");
     assert!(loads.force_density.y < 0.0);

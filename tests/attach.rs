@@ -43,7 +43,7 @@ fn a_beam_held_by_an_instrument_weighs_on_it() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(geometry(), 8).with_beam(material),
+            Tube::paper(geometry(), 8).with_beam(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 instrument,
                 TubeNode::First,
@@ -113,7 +113,7 @@ fn rod_follows_its_instrument(model: fn(Tube, BeamMaterial) -> Tube, reaction_bo
     let tube = app
         .world_mut()
         .spawn((
-            model(Tube::new(geometry(), 8), material),
+            model(Tube::paper(geometry(), 8), material),
             TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, offset)]),
         ))
         .id();
@@ -167,7 +167,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
     let tube = first
         .world_mut()
         .spawn((
-            Tube::new(geometry(), 4),
+            Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::ball(
                 nowhere,
                 TubeNode::First,
@@ -185,7 +185,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
     let t2 = app2
         .world_mut()
         .spawn((
-            Tube::new(geometry(), 4),
+            Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
                 TubeNode::Last,
@@ -224,7 +224,7 @@ fn the_papers_tube_follows_a_translated_instrument_rigidly() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(params, 8),
+            Tube::paper(params, 8),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
                 TubeNode::First,
@@ -269,7 +269,7 @@ fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(geometry(), 8).with_rod(material),
+            Tube::paper(geometry(), 8).with_rod(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
                 TubeNode::First,
@@ -312,7 +312,7 @@ fn a_despawned_or_non_finite_target_is_refused_once_per_cause_naming_it() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(geometry(), 4),
+            Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::ball(
                 handle,
                 TubeNode::First,

@@ -22,7 +22,7 @@ fn app(dt: f64, g: Vec3) -> App {
 fn free_tube(length: f64, a: f64, b: f64, e: f64) -> Tube {
     let mut material = BeamMaterial::from_poisson(e, 0.4, 1100.0).unwrap();
     material.stiffness_damping = 1e-4;
-    Tube::new(
+    Tube::paper(
         TubeParams {
             length,
             inner_radius: a,
@@ -110,7 +110,7 @@ fn a_soft_real_time_cable_dropped_over_a_rapier_box_edge_drapes_over_it() {
     let b = 0.01;
     let mut material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
     material.mass_damping = 2.0;
-    let cable = Tube::new(
+    let cable = Tube::paper(
         TubeParams {
             length: 1.0,
             inner_radius: 0.0,
@@ -182,7 +182,7 @@ fn a_fast_catheter_does_not_pass_a_wall_thinner_than_a_tenth_of_its_radius() {
         {
             let mut body = app.world_mut().get_mut::<TubeBody>(tube).unwrap();
             let model = body.model_mut();
-            let n = model.config().elements;
+            let n = model.spec().elements;
             let mut v = DofVector::zeros(n);
             for j in 0..=n {
                 v.position[3 * j] = [0.0, -1.0, 0.0];
@@ -231,7 +231,7 @@ fn a_tube_far_from_every_collider_finds_no_contacts() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length: 1.0,
                     ..TubeParams::paper_benchmark()
@@ -394,7 +394,7 @@ fn catheter_follows_the_bent_vessel(kirchhoff: bool) {
     let mut material = BeamMaterial::from_poisson(5e7, 0.4, 1100.0).unwrap();
     material.mass_damping = 5.0;
     let length = 1.2;
-    let catheter = Tube::new(
+    let catheter = Tube::paper(
         TubeParams {
             length,
             inner_radius: 0.0007,

@@ -31,7 +31,7 @@ fn run(threads: usize) -> Vec<u64> {
             };
             app.world_mut()
                 .spawn((
-                    Tube::new(params, 4 + i % 9).with_samples(5),
+                    Tube::paper(params, 4 + i % 9).with_samples(5),
                     Transform::from_xyz(i as f32, 0.0, 0.0)
                         .with_rotation(Quat::from_rotation_y(0.1 * i as f32)),
                     sleep,
@@ -64,7 +64,7 @@ fn run(threads: usize) -> Vec<u64> {
         }
         let b = app.world().get::<TubeBody>(e).unwrap();
         bits.push(b.model().steps());
-        let n = b.model().config().elements;
+        let n = b.model().spec().elements;
         bits.extend(
             b.node_dofs(bevy_tube::tube_spline::Field::Position, n)
                 .unwrap()

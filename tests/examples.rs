@@ -7,6 +7,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
 use bevy_tube::render::TubeMeshState;
+use bevy_tube::tube_spline::exact::elastica::Elastica;
 
 #[path = "../examples/catheter.rs"]
 mod catheter;
@@ -112,22 +113,46 @@ fn paper_release_swings_back_towards_rest() {
 
 #[test]
 fn quickstart_settles_on_the_static_sag() {
-    // The hose's static tip sag is q L² / (2 k̂) (exact in the spline space).
+    // The silicone hose, clamped horizontally, settles on the inextensible,
+    // shear-rigid elastica of its weight (an independent shooting solve).
     let mut app = headless();
     quickstart::scene(&mut app);
-    for _ in 0..600 {
+    for _ in 0..900 {
         app.update();
     }
     let world = app.world_mut();
     let mut q = world.query::<(&TubeSamples, &Tube)>();
     let (samples, tube) = q.single(world).unwrap();
-    let p = tube.params;
-    let sag = p.mass_per_length() * 9.81 * p.length * p.length / (2.0 * p.stiffness);
-    let tip = samples.current.last().unwrap().position;
-    assert!(
-        ((1.2 - tip.y) as f64 - sag).abs() < 0.05 * sag,
-        "tip {tip}, sag {sag}"
+    let spec = &tube.spec;
+    let m = spec.model.material().expect("a physical hose");
+    let (l, a, b) = spec.model.geometry();
+    let ei = m.youngs_modulus * std::f64::consts::FRAC_PI_4 * (b.powi(4) - a.powi(4));
+    let truth = Elastica {
+        length: l,
+        ei,
+        ea: None,
+        kga: None,
+        load: spec.mass_per_length() * 9.81,
+        tip_force: [0.0, 0.0],
+        tip_moment: 0.0,
+    }
+    .solve(4000, 40)
+    .unwrap();
+    let tip = samples.current.last().unwrap().position - samples.current[0].position;
+    let (dx, dz) = (
+        tip.x as f64 - truth.position[0],
+        tip.y as f64 - truth.position[1],
     );
+    // The hose stretches under its weight by about w L / (2 E A) ~ 1e-3
+    // (the elastica is inextensible) and the spline's error at 24
+    // elements is far below: 1 % of L covers both with room.
+    assert!(
+        (dx * dx + dz * dz).sqrt() < 0.01 * l,
+        "tip {tip}, elastica {:?}",
+        truth.position
+    );
+    // It droops far past the small-deflection regime.
+    assert!(truth.position[1] < -0.5 * l, "{truth:?}");
 }
 
 #[test]
@@ -206,7 +231,7 @@ fn instrument_drags_its_tube_and_feels_its_weight_and_the_balls() {
         (ball - end).length() < 1e-4,
         "ball {ball} vs the rod's end {end}"
     );
-    let weight = (tube.params.length as f32
+    let weight = (tube.spec.length() as f32
         * std::f32::consts::PI
         * (0.006f32.powi(2) - 0.003f32.powi(2))
         * 1100.0

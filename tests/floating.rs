@@ -30,7 +30,7 @@ fn string() -> TubeParams {
 fn spawn(app: &mut App) -> Entity {
     app.world_mut()
         .spawn((
-            Tube::new(string(), 16),
+            Tube::paper(string(), 16),
             TubeFloatingFrame::default(),
             TubeSleep {
                 enabled: false,

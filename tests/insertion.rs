@@ -38,7 +38,7 @@ fn a_tube_fed_through_the_ecs_equals_the_core_bit_for_bit() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(params, 16),
+            Tube::paper(params, 16),
             TubeInsertion::new(6.0).with_speed(1.0),
             TubeLoads {
                 force_density: q,
@@ -105,7 +105,7 @@ fn the_entry_is_the_entitys_origin_and_the_outside_runs_straight_behind_it() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length: 1.0,
                     ..TubeParams::paper_benchmark()
@@ -142,7 +142,7 @@ fn bad_insertions_are_rejected_with_typed_errors() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(TubeParams::paper_benchmark(), 8),
+            Tube::paper(TubeParams::paper_benchmark(), 8),
             TubeInsertion::new(6.0),
         ))
         .id();
@@ -194,7 +194,7 @@ fn a_reset_tube_is_placed_at_its_feed_again() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length: 1.0,
                     ..TubeParams::paper_benchmark()
@@ -243,7 +243,7 @@ fn the_whole_length_written_in_f32_is_the_end_and_a_bad_target_is_told_once() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length,
                     ..TubeParams::paper_benchmark()

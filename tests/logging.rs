@@ -42,14 +42,14 @@ fn a_bad_tube_is_logged_once() {
         inner_radius: 1.0,
         ..TubeParams::paper_benchmark()
     };
-    app.world_mut().spawn(Tube::new(bad, 4));
+    app.world_mut().spawn(Tube::paper(bad, 4));
     app.world_mut()
-        .spawn(Tube::new(TubeParams::paper_benchmark(), 4));
+        .spawn(Tube::paper(TubeParams::paper_benchmark(), 4));
     // An attachment whose target is gone: logged once, not every step.
     let gone = app.world_mut().spawn_empty().id();
     app.world_mut().despawn(gone);
     app.world_mut().spawn((
-        Tube::new(TubeParams::paper_benchmark(), 4),
+        Tube::paper(TubeParams::paper_benchmark(), 4),
         TubeAttachments(vec![TubeAttachment::ball(
             gone,
             TubeNode::First,

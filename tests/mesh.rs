@@ -41,7 +41,7 @@ fn app() -> App {
 }
 
 fn tube() -> Tube {
-    Tube::new(
+    Tube::paper(
         TubeParams {
             length: 1.0,
             inner_radius: 0.01,
@@ -188,7 +188,7 @@ fn a_rod_renders_through_the_same_mesh_and_its_rings_stay_round() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(geometry, 6).with_rod(material).with_samples(11),
+            Tube::paper(geometry, 6).with_rod(material).with_samples(11),
             TubeMesh { segments: 10 },
         ))
         .id();

@@ -37,7 +37,7 @@ fn a_tube_stepped_through_the_ecs_equals_the_core_bit_for_bit() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(params, 16),
+            Tube::paper(params, 16),
             TubeLoads {
                 forces: vec![(12.0, force)],
                 ..default()
@@ -85,7 +85,7 @@ fn a_tube_under_gravity_settles_on_the_exact_static_sag_and_sleeps() {
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(p, 8).with_samples(17),
+            Tube::paper(p, 8).with_samples(17),
             Transform::from_xyz(0.0, 1.0, 0.0),
         ))
         .id();
@@ -156,7 +156,7 @@ fn loads_and_samples_are_in_world_space() {
     let plain = app
         .world_mut()
         .spawn((
-            Tube::new(stiff(), 6),
+            Tube::paper(stiff(), 6),
             TubeLoads {
                 forces: vec![(2.0, f)],
                 ..default()
@@ -166,7 +166,7 @@ fn loads_and_samples_are_in_world_space() {
     let turned = app
         .world_mut()
         .spawn((
-            Tube::new(stiff(), 6),
+            Tube::paper(stiff(), 6),
             Transform::from_rotation(turn),
             TubeLoads {
                 forces: vec![(2.0, turn * f)],
@@ -205,7 +205,7 @@ fn loads_and_samples_are_in_world_space() {
 #[test]
 fn parameters_and_timestep_changes_rebuild_or_refactor_once() {
     let mut app = app();
-    let e = app.world_mut().spawn(Tube::new(stiff(), 8)).id();
+    let e = app.world_mut().spawn(Tube::paper(stiff(), 8)).id();
     for _ in 0..10 {
         app.update();
     }
@@ -221,10 +221,12 @@ fn parameters_and_timestep_changes_rebuild_or_refactor_once() {
     assert_eq!(b.model().factorisation_epoch(), epoch + 1);
     assert!((b.dt() - 1.0 / 128.0).abs() < 1e-12);
     // A changed Tube: rebuilt, restarted at rest.
-    app.world_mut().get_mut::<Tube>(e).unwrap().params.stiffness = 2000.0;
+    if let Model::Paper(p) = &mut app.world_mut().get_mut::<Tube>(e).unwrap().spec.model {
+        p.stiffness = 2000.0;
+    }
     app.update();
     let b = body(&mut app, e);
-    assert_eq!(b.model().config().params.stiffness, 2000.0);
+    assert_eq!(b.paper().unwrap().config().params.stiffness, 2000.0);
     assert!(b.model().steps() <= 1);
 }
 
@@ -233,7 +235,7 @@ fn a_hundred_tubes_step_and_despawn_cleanly() {
     let mut app = app();
     let ids: Vec<Entity> = (0..100)
         .map(|i| {
-            let mut t = Tube::new(stiff(), 1 + i % 17);
+            let mut t = Tube::paper(stiff(), 1 + i % 17);
             t.samples = 3;
             app.world_mut()
                 .spawn((t, Transform::from_xyz(i as f32, 0.0, 0.0)))
@@ -274,11 +276,11 @@ fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
     let mut app = app();
     let mut bad = stiff();
     bad.inner_radius = 1.0;
-    let e1 = app.world_mut().spawn(Tube::new(bad, 4)).id();
+    let e1 = app.world_mut().spawn(Tube::paper(bad, 4)).id();
     let e2 = app
         .world_mut()
         .spawn((
-            Tube::new(stiff(), 4),
+            Tube::paper(stiff(), 4),
             TubeLoads {
                 forces: vec![(5.0, Vec3::X)],
                 ..default()
@@ -308,7 +310,7 @@ fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
     // A hostile sample count is refused, not allocated.
     let e3 = app
         .world_mut()
-        .spawn(Tube::new(stiff(), 4).with_samples(usize::MAX))
+        .spawn(Tube::paper(stiff(), 4).with_samples(usize::MAX))
         .id();
     app.update();
     let msgs: Vec<TubeRejected> = app
@@ -339,7 +341,7 @@ fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
 #[test]
 fn a_requested_reset_puts_the_tube_at_rest_and_says_so() {
     let mut app = app();
-    let e = app.world_mut().spawn(Tube::new(stiff(), 4)).id();
+    let e = app.world_mut().spawn(Tube::paper(stiff(), 4)).id();
     for _ in 0..20 {
         app.update();
     }
@@ -383,7 +385,7 @@ fn a_timoshenko_tube_sags_by_the_beam_formula() {
     };
     let e = app
         .world_mut()
-        .spawn(Tube::new(geometry, 8).with_beam(material).with_samples(9))
+        .spawn(Tube::paper(geometry, 8).with_beam(material).with_samples(9))
         .id();
     for _ in 0..1500 {
         app.update();
@@ -391,7 +393,7 @@ fn a_timoshenko_tube_sags_by_the_beam_formula() {
     let s = Section::annulus(0.0, 0.01, 0.5);
     let (ei, kga) = (
         1e6 * s.second_moment,
-        s.shear_factor * material.shear_modulus * s.area,
+        s.shear_factor * material.shear_modulus() * s.area,
     );
     let q = 1000.0 * s.area * 9.81e-3;
     let exact = q / (8.0 * ei) + q / (2.0 * kga);
@@ -412,10 +414,11 @@ fn a_timoshenko_tube_sags_by_the_beam_formula() {
     // The same as Euler-Bernoulli: no shear term, q L⁴/(8 EI).
     let eb = app
         .world_mut()
-        .spawn(Tube {
-            model: TubeModelKind::EulerBernoulli(material),
-            ..Tube::new(geometry, 8).with_samples(9)
-        })
+        .spawn(
+            Tube::paper(geometry, 8)
+                .with_euler_bernoulli(material)
+                .with_samples(9),
+        )
         .id();
     for _ in 0..1500 {
         app.update();
@@ -457,11 +460,11 @@ fn a_curved_tube_runs_the_curved_model_bit_for_bit_with_the_core() {
         outer_radius: 0.01,
         ..TubeParams::paper_benchmark()
     };
-    let tube = Tube::new(geometry, 8)
+    let tube = Tube::paper(geometry, 8)
         .with_beam(material)
         .with_rest(rest.clone())
         .with_samples(9);
-    let l = tube.params.length;
+    let l = tube.spec.length();
     assert!((l - 0.15 * std::f64::consts::PI).abs() < 1e-6);
     let force = Vec3::new(0.0, 0.0, 1e-4);
     let e = app
@@ -566,7 +569,7 @@ fn soft_rod_falls_as_the_core_rod_with(
         outer_radius: 0.01,
         ..TubeParams::paper_benchmark()
     };
-    let tube = Tube::new(geometry, 8).with_samples(17);
+    let tube = Tube::paper(geometry, 8).with_samples(17);
     let tube = match theory {
         BeamTheory::EulerBernoulli if cable => tube.with_cable(material),
         BeamTheory::EulerBernoulli => tube.with_kirchhoff_rod(material),
@@ -648,10 +651,10 @@ fn diagnostics_count_awake_and_sleeping_tubes_and_time_the_step() {
         .insert_resource(TubeGravity(Vec3::ZERO));
     // Two tubes at rest with no load fall asleep; one pushed keeps moving.
     for _ in 0..2 {
-        app.world_mut().spawn(Tube::new(stiff(), 8));
+        app.world_mut().spawn(Tube::paper(stiff(), 8));
     }
     app.world_mut().spawn((
-        Tube::new(stiff(), 8),
+        Tube::paper(stiff(), 8),
         TubeSleep {
             enabled: false,
             ..default()
@@ -693,14 +696,14 @@ fn the_energy_guard_watches_every_model_without_false_alarms() {
         ..stiff()
     };
     let tubes = [
-        app.world_mut().spawn(Tube::new(undamped, 16)).id(),
-        app.world_mut().spawn(Tube::new(stiff(), 16)).id(),
+        app.world_mut().spawn(Tube::paper(undamped, 16)).id(),
+        app.world_mut().spawn(Tube::paper(stiff(), 16)).id(),
         app.world_mut()
-            .spawn(Tube::new(beam_geometry, 8).with_beam(material))
+            .spawn(Tube::paper(beam_geometry, 8).with_beam(material))
             .id(),
         app.world_mut()
             .spawn(
-                Tube::new(beam_geometry, 8)
+                Tube::paper(beam_geometry, 8)
                     .with_beam(material)
                     .with_rest(RestShape::arc(
                         Vector3::zeros(),
@@ -710,7 +713,7 @@ fn the_energy_guard_watches_every_model_without_false_alarms() {
             )
             .id(),
         app.world_mut()
-            .spawn(Tube::new(beam_geometry, 8).with_rod(material))
+            .spawn(Tube::paper(beam_geometry, 8).with_rod(material))
             .id(),
     ];
     for &e in &tubes {
@@ -719,7 +722,7 @@ fn the_energy_guard_watches_every_model_without_false_alarms() {
     for k in 0..1200 {
         if k % 100 == 0 {
             for &e in &tubes {
-                let l = app.world().get::<Tube>(e).unwrap().params.length as f32;
+                let l = app.world().get::<Tube>(e).unwrap().spec.length() as f32;
                 let f = Vec3::new(0.0, 1e-3 * (k as f32 / 100.0).sin(), 1e-3);
                 app.world_mut().get_mut::<TubeLoads>(e).unwrap().forces = vec![(l, f)];
             }
@@ -759,7 +762,7 @@ fn samples_taken_once_per_frame_are_the_state_after_the_frames_last_fixed_step()
                 std::time::Duration::from_millis(16),
             ))
             .insert_resource(TubeGravity(Vec3::new(0.0, -9.81, 0.0)));
-        let e = app.world_mut().spawn(Tube::new(stiff(), 8)).id();
+        let e = app.world_mut().spawn(Tube::paper(stiff(), 8)).id();
         let mut out = Vec::new();
         for _ in 0..10 {
             app.update();
@@ -813,13 +816,13 @@ fn a_tube_whose_transform_cannot_place_it_is_refused_once_and_writes_no_nan() {
     // A NaN `Transform`: one TubeRejected naming `GlobalTransform` in 20
     // steps, the tube pauses and its samples stay finite. Placed
     // again it steps and samples; a zero scale (no inverse) is told once
-    // more. `Tube::new(_, 0)` is refused for its elements (what the user
+    // more. `Tube::paper(_, 0)` is refused for its elements (what the user
     // wrote), not for the one sample it implies.
     let mut app = app();
     let e = app
         .world_mut()
         .spawn((
-            Tube::new(stiff(), 4),
+            Tube::paper(stiff(), 4),
             Transform::from_xyz(f32::NAN, 1.0, 0.0),
             TubeSleep {
                 enabled: false,
@@ -827,7 +830,7 @@ fn a_tube_whose_transform_cannot_place_it_is_refused_once_and_writes_no_nan() {
             },
         ))
         .id();
-    let zero = app.world_mut().spawn(Tube::new(stiff(), 0)).id();
+    let zero = app.world_mut().spawn(Tube::paper(stiff(), 0)).id();
     let run = |app: &mut App, told: &mut Vec<TubeRejected>, steps: usize| {
         for _ in 0..steps {
             app.update();

@@ -63,7 +63,7 @@ fn a_dynamic_body_carried_by_the_free_end_sets_the_first_axial_frequency() {
     let models = [
         (
             "Timoshenko beam",
-            Tube::new(cantilever(), 8)
+            Tube::paper(cantilever(), 8)
                 .with_beam(BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap()),
             1000.0,
             (1e6_f64 / 1000.0).sqrt(),
@@ -71,7 +71,7 @@ fn a_dynamic_body_carried_by_the_free_end_sets_the_first_axial_frequency() {
         (
             "paper",
             // The paper's string: its axis under tension k̂, fixed (not clamped) at 0.
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     damping: 0.0,
                     ..paper
@@ -185,7 +185,7 @@ fn a_ball_hanging_from_a_cantilever_bends_it_by_its_rapier_weight() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(cantilever(), 8).with_beam(material),
+            Tube::paper(cantilever(), 8).with_beam(material),
             TubeAttachments(vec![TubeAttachment::weld(body, TubeNode::Last, along_x())]),
         ))
         .id();
@@ -244,7 +244,7 @@ fn propped(app: &mut App, ball: Entity) -> (Entity, Entity) {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(cantilever(), 8).with_beam(material),
+            Tube::paper(cantilever(), 8).with_beam(material),
             TubeAttachments(vec![
                 TubeAttachment::weld(anchor, TubeNode::First, along_x()),
                 TubeAttachment::weld(ball, TubeNode::Last, along_x()),
@@ -400,7 +400,7 @@ fn a_kinematic_rapier_instrument_and_its_node_agree_after_every_fixed_step() {
     let tube = app
         .world_mut()
         .spawn((
-            Tube::new(cantilever(), 8).with_rod(material),
+            Tube::paper(cantilever(), 8).with_rod(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
                 TubeNode::First,
@@ -464,7 +464,7 @@ fn a_carried_body_despawned_or_let_go_leaves_neither_its_mass_nor_its_weight() {
     let mut app = app(1e-3, Vec3::new(0.0, -9.81, 0.0));
     let spawn = |app: &mut App, z: f32, attachments: Option<Entity>| {
         let mut e = app.world_mut().spawn((
-            Tube::new(cantilever(), 8),
+            Tube::paper(cantilever(), 8),
             Transform::from_xyz(0.0, 0.0, z),
             TubeSleep {
                 enabled: false,

@@ -20,7 +20,7 @@ fn tube(length: f64, b: f64, e: f64, alpha: f64, elements: usize) -> Tube {
     let mut material = BeamMaterial::from_poisson(e, 0.3, 1100.0).unwrap();
     material.stiffness_damping = 1e-4;
     material.mass_damping = alpha;
-    Tube::new(
+    Tube::paper(
         TubeParams {
             length,
             inner_radius: 0.0,
@@ -236,7 +236,7 @@ fn a_guidewire_in_a_clamped_catheter_stays_in_its_lumen_and_loads_it_with_its_we
     let catheter = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length,
                     inner_radius: a,
@@ -260,7 +260,7 @@ fn a_guidewire_in_a_clamped_catheter_stays_in_its_lumen_and_loads_it_with_its_we
     let wire = app
         .world_mut()
         .spawn((
-            Tube::new(
+            Tube::paper(
                 TubeParams {
                     length: wire_length,
                     inner_radius: 0.0,
@@ -351,7 +351,7 @@ fn a_guidewire_too_thick_for_the_lumen_it_names_is_rejected_once() {
     let catheter = app
         .world_mut()
         .spawn((
-            Tube::new(params(0.0007, 0.001), 8),
+            Tube::paper(params(0.0007, 0.001), 8),
             TubeCollision::default(),
             Transform::default(),
         ))
@@ -359,7 +359,7 @@ fn a_guidewire_too_thick_for_the_lumen_it_names_is_rejected_once() {
     let wire = app
         .world_mut()
         .spawn((
-            Tube::new(params(0.0, 0.0008), 8).with_supports(Vec::new()),
+            Tube::paper(params(0.0, 0.0008), 8).with_supports(Vec::new()),
             TubeCollision {
                 inside: Some(catheter),
                 ..default()
@@ -403,7 +403,7 @@ fn a_coil_wound_tighter_than_its_diameter_opens_to_it_with_self_collision() {
         let mut app = common::rapier_app(1e-3, Vec3::ZERO);
         let mut material = BeamMaterial::from_poisson(1e7, 0.3, 1100.0).unwrap();
         material.mass_damping = 20.0;
-        let coil = Tube::new(
+        let coil = Tube::paper(
             TubeParams {
                 length: 0.6,
                 inner_radius: 0.0,

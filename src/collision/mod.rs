@@ -289,11 +289,11 @@ fn collide(
         if body.diverged.is_some() || !placed(global) {
             continue;
         }
-        let cfg = body.model().config();
+        let cfg = body.model().spec();
         let n = settings.sections;
         let turns = body.model().corrects_rotation();
-        view.length = cfg.params.length;
-        view.spacing = cfg.params.length / (n - 1) as f64;
+        view.length = cfg.length();
+        view.spacing = cfg.length() / (n - 1) as f64;
         for i in 0..n {
             let s = tubes::section_s(i, n, view.length);
             match body.model().position_at(s) {
@@ -324,8 +324,8 @@ fn collide(
         view.turn_previous.clone_from(&contacts.previous_turn);
         view.rotation = to_unit_quaternion(global.rotation());
         view.entity = Some(entity);
-        view.outer = cfg.params.outer_radius as f32;
-        view.inner = cfg.params.inner_radius as f32;
+        view.outer = cfg.outer_radius() as f32;
+        view.inner = cfg.inner_radius() as f32;
         view.friction = settings.friction;
         view.restitution = settings.restitution;
         (view.lo, view.hi) = bounds(view);

@@ -37,7 +37,7 @@ pub fn rapier_app(dt: f64, g: Vec3) -> App {
 pub fn sections(app: &App, tube: Entity, n: usize) -> Vec<Vec3> {
     let body = app.world().get::<TubeBody>(tube).unwrap();
     let global = app.world().get::<GlobalTransform>(tube).unwrap();
-    let l = body.model().config().params.length;
+    let l = body.model().spec().length();
     (0..n)
         .map(|i| {
             body.position_at((l * i as f64 / (n - 1) as f64) as f32, global)

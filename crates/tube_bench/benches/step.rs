@@ -108,7 +108,7 @@ fn models(c: &mut Criterion) {
         ),
     ];
     for (name, tube) in &mut tubes {
-        let l = tube.config().params.length;
+        let l = tube.spec().length();
         tube.add_point_force(l, Vector3::new(1e-4, 2e-4, 3e-4))
             .unwrap();
         g.bench_function(BenchmarkId::new(*name, n), |b| {
@@ -178,10 +178,10 @@ fn coupling(c: &mut Criterion) {
         // Nelt, twice the tube's mass) whose contacts come in as a force that
         // changes every step, and whose pose and velocity go out — what the
         // `rapier` feature does per carried body.
-        let mass = 2.0 * tube.config().params.mass_per_length() * tube.config().params.length;
+        let mass = 2.0 * tube.spec().mass_per_length() * tube.spec().length();
         tube.add_node_inertia(n, mass, 0.0, 0.0).unwrap();
-        let length = tube.config().params.length;
-        let g_density = Vector3::new(0.0, -9.81, 0.0) * tube.config().params.mass_per_length();
+        let length = tube.spec().length();
+        let g_density = Vector3::new(0.0, -9.81, 0.0) * tube.spec().mass_per_length();
         g.bench_function(BenchmarkId::new(format!("{name}+body"), n), |b| {
             b.iter(|| {
                 k += 1;

@@ -37,7 +37,7 @@ fn apply(tube: &PaperTube, m: Matrix, physical: bool, x: &[f64], y: &mut [f64], 
             1.0
         }
     };
-    let mut v = DofVector::zeros(tube.config().elements);
+    let mut v = DofVector::zeros(tube.spec().elements);
     for (i, (row, xi)) in v.field_mut(field).iter_mut().zip(x).enumerate() {
         row[c] = if inverse { xi / t(i) } else { xi * t(i) };
     }
@@ -46,7 +46,7 @@ fn apply(tube: &PaperTube, m: Matrix, physical: bool, x: &[f64], y: &mut [f64], 
         tube.solve_tangent(&mut v)
             .expect("a finite vector of the tube's layout");
     } else {
-        let mut out = DofVector::zeros(tube.config().elements);
+        let mut out = DofVector::zeros(tube.spec().elements);
         tube.apply_tangent(&v, &mut out)
             .expect("a finite vector of the tube's layout");
         v = out;
@@ -63,7 +63,7 @@ fn apply(tube: &PaperTube, m: Matrix, physical: bool, x: &[f64], y: &mut [f64], 
 }
 
 fn power(tube: &PaperTube, m: Matrix, physical: bool, inverse: bool, iters: usize) -> f64 {
-    let n = 3 * (tube.config().elements + 1);
+    let n = 3 * (tube.spec().elements + 1);
     let mut x: Vec<f64> = (0..n)
         .map(|i| {
             if i == 0 {

@@ -75,7 +75,7 @@ pub fn run_timed(tube: &mut PaperTube, steps: usize) -> TubeResult<Option<f64>> 
 /// FNV-1a over the bits of every DOF of X, V and A of both fields.
 pub fn state_hash(tube: &PaperTube) -> TubeResult<u64> {
     let mut dofs = Vec::new();
-    for node in 0..=tube.config().elements {
+    for node in 0..=tube.spec().elements {
         for field in [Field::Position, Field::Rotation] {
             dofs.push(tube.node_dofs(field, node)?);
             dofs.push(tube.node_velocity(field, node)?);
@@ -103,8 +103,8 @@ pub struct NodeStates {
 
 impl NodeStates {
     pub fn of(m: &dyn TubeModel) -> TubeResult<Self> {
-        let cfg = m.config();
-        let (n, l, h) = (cfg.elements, cfg.params.length, cfg.element_length());
+        let cfg = m.spec();
+        let (n, l, h) = (cfg.elements, cfg.length(), cfg.element_length());
         let mut position = Vec::with_capacity(n + 1);
         let mut rotation = Vec::with_capacity(n + 1);
         for j in 0..=n {

@@ -31,7 +31,7 @@ pub struct RunReport {
 /// FNV-1a over the bits of X and V (value, d1, d2) of both fields at every node.
 pub fn state_hash(m: &dyn TubeModel) -> tube_spline::Result<u64> {
     let mut dofs = Vec::new();
-    for node in 0..=m.config().elements {
+    for node in 0..=m.spec().elements {
         for field in [Field::Position, Field::Rotation] {
             dofs.push(m.node_dofs(field, node)?);
             dofs.push(m.node_velocity(field, node)?);
@@ -41,7 +41,7 @@ pub fn state_hash(m: &dyn TubeModel) -> tube_spline::Result<u64> {
 }
 
 fn quantity(m: &dyn TubeModel, name: &str) -> tube_spline::Result<f64> {
-    let l = m.config().params.length;
+    let l = m.spec().length();
     Ok(match name {
         "time" => m.time(),
         "steps" => m.steps() as f64,
@@ -121,7 +121,7 @@ pub fn run<E: From<String>>(
         emit(&table)?;
     }
     let m = model.as_ref();
-    let n = m.config().elements;
+    let n = m.spec().elements;
     let e = |e: tube_spline::TubeError| e.to_string();
     let report = RunReport {
         file: name,

@@ -72,7 +72,7 @@ pub fn run() -> TubeResult<Table> {
         runs.push((tube, step_us, crate::timing::median(setups), memory));
     }
     let reference = &runs.last().expect("five runs").0;
-    let l = reference.config().params.length;
+    let l = reference.spec().length();
     let mut rows = Vec::new();
     for ((tube, step_us, setup_us, memory), &(n, paper_ms, paper_eps, paper_eor)) in
         runs.iter().zip(&PAPER)

@@ -67,7 +67,7 @@ impl EnergyGuard {
             return Ok(());
         }
         self.count = 0;
-        let n = model.config().newmark;
+        let n = model.spec().integrator;
         if !(n.beta1 == 0.5 && n.beta2 == 0.5) || model.is_driven() {
             self.reference = None;
             return Ok(());
@@ -125,7 +125,7 @@ mod tests {
     #[test]
     fn energy_minus_load_work_is_conserved_and_matches_energies() {
         for mut m in models() {
-            let l = m.config().params.length;
+            let l = m.spec().length();
             m.clear_loads();
             m.add_point_force(l, Vector3::new(1e-4, 2e-4, -1e-4))
                 .unwrap();

@@ -65,78 +65,38 @@ impl TubeConfig {
     pub fn validate(&self) -> Result<()> {
         self.params.validate()?;
         self.newmark.validate()?;
-        if self.elements == 0 || self.elements > MAX_ELEMENTS {
-            return Err(TubeError::InvalidElementCount {
-                elements: self.elements,
-                min: 1,
-                max: MAX_ELEMENTS,
-            });
-        }
-        self.rest.validate(self.params.length)?;
-        let mut seen = std::collections::HashSet::new();
-        for s in &self.supports {
-            if s.node > self.elements {
-                return Err(TubeError::NodeOutOfRange {
-                    node: s.node,
-                    last: self.elements,
-                });
-            }
-            if !seen.insert(s.node) {
-                return Err(TubeError::DuplicateSupport { node: s.node });
-            }
-        }
-        Ok(())
+        check_layout(
+            self.params.length,
+            self.elements,
+            &self.rest,
+            &self.supports,
+        )
     }
 
     /// Element index and local coordinate `ξ ∈ [0, 1]` of arc length `s`
     /// \[m\], in `[0, L]` or within rounding of it ([`ARC_LENGTH_ROUNDING`]
     /// `× L`: an `s` computed as `L i / n`, or from f32, lands a few ulps out).
     pub fn locate(&self, s: f64) -> Result<(usize, f64)> {
-        let l = self.params.length;
-        if !s.is_finite() {
-            return Err(TubeError::NonFinite { field: "s" });
-        }
-        let slack = ARC_LENGTH_ROUNDING * l;
-        if !(-slack..=l + slack).contains(&s) {
-            return Err(TubeError::ArcLengthOutOfRange { s, length: l });
-        }
-        let s = s.clamp(0.0, l);
-        let h = self.element_length();
-        let e = ((s / h) as usize).min(self.elements - 1);
-        Ok((e, ((s - e as f64 * h) / h).clamp(0.0, 1.0)))
+        locate(self.params.length, self.elements, s)
     }
 
     /// A node index within `0..=Nelt`.
     pub fn check_node(&self, node: usize) -> Result<()> {
-        if node > self.elements {
-            return Err(TubeError::NodeOutOfRange {
-                node,
-                last: self.elements,
-            });
-        }
-        Ok(())
+        check_node(self.elements, node)
     }
 
     /// Check a prescribed motion (see [`TubeModel::prescribe`]): a node in
     /// range, finite values, a support holding `field` there, derivatives
     /// only where the support holds them.
     pub fn check_prescription(&self, node: usize, field: Field, dofs: &NodeDofs) -> Result<()> {
-        self.check_node(node)?;
-        let h = self.element_length();
-        for v in [dofs.value, dofs.d1 * h, dofs.d2 * (h * h)] {
-            crate::limits::check_magnitude("prescribed", v.as_slice(), crate::limits::STATE)?;
-        }
-        let support = self
-            .supports
-            .iter()
-            .find(|s| s.node == node && s.holds.holds(field))
-            .ok_or(TubeError::NodeNotHeld { node, field })?;
-        if support.kind == crate::SupportKind::Fixed
-            && (dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros())
-        {
-            return Err(TubeError::DofNotHeld { node, field });
-        }
-        Ok(())
+        check_prescription(
+            self.element_length(),
+            self.elements,
+            &self.supports,
+            node,
+            field,
+            dofs,
+        )
     }
 
     /// Element length `h = L / Nelt` \[m\].
@@ -148,6 +108,91 @@ impl TubeConfig {
     pub fn ndof(&self) -> usize {
         18 * (self.elements + 1)
     }
+}
+
+/// Check the element count, the rest shape against `length` and the
+/// supports (nodes in range, at most one per node).
+pub(crate) fn check_layout(
+    length: f64,
+    elements: usize,
+    rest: &RestShape,
+    supports: &[Support],
+) -> Result<()> {
+    if elements == 0 || elements > MAX_ELEMENTS {
+        return Err(TubeError::InvalidElementCount {
+            elements,
+            min: 1,
+            max: MAX_ELEMENTS,
+        });
+    }
+    rest.validate(length)?;
+    let mut seen = std::collections::HashSet::new();
+    for s in supports {
+        if s.node > elements {
+            return Err(TubeError::NodeOutOfRange {
+                node: s.node,
+                last: elements,
+            });
+        }
+        if !seen.insert(s.node) {
+            return Err(TubeError::DuplicateSupport { node: s.node });
+        }
+    }
+    Ok(())
+}
+
+/// Element and local coordinate of `s` on a tube of `length` \[m\] in
+/// `elements` equal elements (see [`TubeConfig::locate`]).
+pub(crate) fn locate(length: f64, elements: usize, s: f64) -> Result<(usize, f64)> {
+    let l = length;
+    if !s.is_finite() {
+        return Err(TubeError::NonFinite { field: "s" });
+    }
+    let slack = ARC_LENGTH_ROUNDING * l;
+    if !(-slack..=l + slack).contains(&s) {
+        return Err(TubeError::ArcLengthOutOfRange { s, length: l });
+    }
+    let s = s.clamp(0.0, l);
+    let h = l / elements as f64;
+    let e = ((s / h) as usize).min(elements - 1);
+    Ok((e, ((s - e as f64 * h) / h).clamp(0.0, 1.0)))
+}
+
+/// A node index within `0..=elements`.
+pub(crate) fn check_node(elements: usize, node: usize) -> Result<()> {
+    if node > elements {
+        return Err(TubeError::NodeOutOfRange {
+            node,
+            last: elements,
+        });
+    }
+    Ok(())
+}
+
+/// Check a prescribed motion (see [`TubeModel::prescribe`]) on a tube of
+/// element length `h` \[m\].
+pub(crate) fn check_prescription(
+    h: f64,
+    elements: usize,
+    supports: &[Support],
+    node: usize,
+    field: Field,
+    dofs: &NodeDofs,
+) -> Result<()> {
+    check_node(elements, node)?;
+    for v in [dofs.value, dofs.d1 * h, dofs.d2 * (h * h)] {
+        crate::limits::check_magnitude("prescribed", v.as_slice(), crate::limits::STATE)?;
+    }
+    let support = supports
+        .iter()
+        .find(|s| s.node == node && s.holds.holds(field))
+        .ok_or(TubeError::NodeNotHeld { node, field })?;
+    if support.kind == crate::SupportKind::Fixed
+        && (dofs.d1 != Vector3::zeros() || dofs.d2 != Vector3::zeros())
+    {
+        return Err(TubeError::DofNotHeld { node, field });
+    }
+    Ok(())
 }
 
 /// Value and physical derivatives of one field at a node, in global
@@ -298,7 +343,7 @@ pub fn state_is_finite(model: &dyn TubeModel) -> bool {
             .iter()
             .all(|v| v.iter().all(|x| x.is_finite()))
     };
-    let nodes = model.config().elements + 1;
+    let nodes = model.spec().elements + 1;
     let fields_finite = [Field::Position, Field::Rotation].into_iter().all(|field| {
         (0..nodes).all(|j| {
             model.node_dofs(field, j).is_ok_and(|d| finite(&d))
@@ -381,9 +426,10 @@ impl LumpedBodies {
 }
 
 /// The stepping interface of a tube model (see the module docs).
-pub trait TubeModel: Send + Sync {
-    /// The configuration the model was built with (updated by setters).
-    fn config(&self) -> &TubeConfig;
+pub trait TubeModel: std::any::Any + Send + Sync {
+    /// The description the model runs (updated by setters): what
+    /// [`crate::spec::TubeSpec::build`] builds this model again from.
+    fn spec(&self) -> &crate::spec::TubeSpec;
 
     /// Simulated time \[s\].
     fn time(&self) -> f64;
@@ -474,8 +520,8 @@ pub trait TubeModel: Send + Sync {
     /// support's reaction turned around (the held rows of
     /// [`TubeModel::residual`]). Allocates (the residual); models may do better.
     fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
-        self.config().check_node(node)?;
-        let mut r = DofVector::zeros(self.config().elements);
+        self.spec().check_node(node)?;
+        let mut r = DofVector::zeros(self.spec().elements);
         self.residual(&mut r);
         Ok((
             Vector3::from(r.position[3 * node]),
@@ -548,7 +594,7 @@ pub trait TubeModel: Send + Sync {
     /// from the configuration), replacing the previous density.
     fn set_gravity(&mut self, g: Vector3<f64>) -> Result<()> {
         crate::error::check_finite("gravity", g.as_slice())?;
-        let q = g * self.config().params.mass_per_length();
+        let q = g * self.spec().mass_per_length();
         crate::limits::check_magnitude("gravity", q.as_slice(), crate::limits::LOAD)?;
         self.set_force_density(q)
     }
@@ -556,7 +602,7 @@ pub trait TubeModel: Send + Sync {
     /// Largest nodal speeds `(|Ẋ| \[m/s\], |Θ̇| \[rad/s\])` (for sleeping).
     fn max_speeds(&self) -> (f64, f64) {
         let (mut lin, mut ang): (f64, f64) = (0.0, 0.0);
-        for j in 0..=self.config().elements {
+        for j in 0..=self.spec().elements {
             if let (Ok(x), Ok(t)) = (
                 self.node_velocity(Field::Position, j),
                 self.node_velocity(Field::Rotation, j),
@@ -584,12 +630,12 @@ pub trait TubeModel: Send + Sync {
 
     /// Axis position `p(s) = p_ref(s) + X(s)` \[m\].
     fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
-        Ok(self.config().rest.position(s) + self.field_at(Field::Position, s)?.value)
+        Ok(self.spec().rest.position(s) + self.field_at(Field::Position, s)?.value)
     }
 
     /// Axis tangent `p'(s) = p_ref'(s) + X'(s)` (not normalised: its length is the stretch).
     fn tangent_at(&self, s: f64) -> Result<Vector3<f64>> {
-        Ok(self.config().rest.tangent(s) + self.field_at(Field::Position, s)?.d1)
+        Ok(self.spec().rest.tangent(s) + self.field_at(Field::Position, s)?.d1)
     }
 
     /// Rotation vector `Θ(s)` \[rad\] of the displacement.
@@ -599,14 +645,14 @@ pub trait TubeModel: Send + Sync {
 
     /// Frame `B(s) = R(Θ(s)) B_ref(s)`.
     fn frame_at(&self, s: f64) -> Result<Rotation3<f64>> {
-        Ok(rodrigues(self.rotation_at(s)?) * self.config().rest.frame(s))
+        Ok(rodrigues(self.rotation_at(s)?) * self.spec().rest.frame(s))
     }
 
     /// Fill `out` with `out.len()` cross-sections equally spaced from `s = 0`
     /// to `s = L` (one sample gives `s = 0`). No allocation.
     fn sample_frames(&self, out: &mut [FrameSample]) -> Result<()> {
         let m = out.len();
-        let l = self.config().params.length;
+        let l = self.spec().length();
         for (i, sample) in out.iter_mut().enumerate() {
             let s = if m > 1 {
                 l * i as f64 / (m - 1) as f64
@@ -624,7 +670,7 @@ pub trait TubeModel: Send + Sync {
 
     /// Position and frame at each node.
     fn node_frames(&self, out: &mut [FrameSample]) -> Result<()> {
-        let cfg = self.config();
+        let cfg = self.spec();
         let last = cfg.elements;
         if out.len() != last + 1 {
             return Err(TubeError::LengthMismatch {
@@ -635,7 +681,7 @@ pub trait TubeModel: Send + Sync {
         }
         let h = cfg.element_length();
         for (j, sample) in out.iter_mut().enumerate() {
-            let s = (j as f64 * h).min(cfg.params.length);
+            let s = (j as f64 * h).min(cfg.length());
             let x = self.node_dofs(Field::Position, j)?.value;
             let t = self.node_dofs(Field::Rotation, j)?.value;
             *sample = FrameSample {

@@ -9,7 +9,7 @@ pub const MAX_ELEMENTS: usize = 1 << 20;
 
 /// Material and geometry of the paper's tube (SI units throughout). Also
 /// the `Paper(..)` model of a tube file ([`crate::file`]).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TubeParams {
     /// Rest length `L` \[m\], > 0.
@@ -44,28 +44,8 @@ impl TubeParams {
 
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
-        use crate::limits::{DAMPING, DENSITY, LENGTH, RADIUS, STIFFNESS, check_range};
-        check_range("length", self.length, LENGTH)?;
-        if !self.inner_radius.is_finite() {
-            return Err(TubeError::NonFinite {
-                field: "inner_radius",
-            });
-        }
-        if self.inner_radius < 0.0 {
-            return Err(TubeError::InvalidParameter {
-                field: "inner_radius",
-                value: self.inner_radius,
-                reason: "must be >= 0",
-            });
-        }
-        check_range("outer_radius", self.outer_radius, RADIUS)?;
-        if self.inner_radius >= self.outer_radius {
-            return Err(TubeError::InvalidParameter {
-                field: "inner_radius",
-                value: self.inner_radius,
-                reason: "must be < outer_radius",
-            });
-        }
+        use crate::limits::{DAMPING, DENSITY, STIFFNESS, check_range};
+        check_geometry(self.length, self.inner_radius, self.outer_radius)?;
         check_range("stiffness", self.stiffness, STIFFNESS)?;
         check_range("twist_stiffness", self.twist_stiffness, STIFFNESS)?;
         check_range("density", self.density, DENSITY)?;
@@ -103,16 +83,51 @@ impl TubeParams {
     }
 }
 
+/// Check a tube's length and annulus `0 ≤ a < b` \[m\]; the error names
+/// the first bad field.
+pub(crate) fn check_geometry(length: f64, inner_radius: f64, outer_radius: f64) -> Result<()> {
+    use crate::limits::{LENGTH, RADIUS, check_range};
+    check_range("length", length, LENGTH)?;
+    if !inner_radius.is_finite() {
+        return Err(TubeError::NonFinite {
+            field: "inner_radius",
+        });
+    }
+    if inner_radius < 0.0 {
+        return Err(TubeError::InvalidParameter {
+            field: "inner_radius",
+            value: inner_radius,
+            reason: "must be >= 0",
+        });
+    }
+    check_range("outer_radius", outer_radius, RADIUS)?;
+    if inner_radius >= outer_radius {
+        return Err(TubeError::InvalidParameter {
+            field: "inner_radius",
+            value: inner_radius,
+            reason: "must be < outer_radius",
+        });
+    }
+    Ok(())
+}
+
 /// Newmark time stepping (Eq. 33-41): `β1` weights the velocity update
 /// (`γ` in the usual notation), `β2` the position update (`2β`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub struct Newmark {
     /// Time step \[s\], > 0.
     pub dt: f64,
-    /// `β1` (velocity), `½ ≤ β1 ≤ β2`.
+    /// `β1` (velocity), `½ ≤ β1 ≤ β2` (default ½).
+    #[serde(default = "half")]
     pub beta1: f64,
-    /// `β2` (position), `β2 ≥ β1`.
+    /// `β2` (position), `β2 ≥ β1` (default ½).
+    #[serde(default = "half")]
     pub beta2: f64,
+}
+
+fn half() -> f64 {
+    0.5
 }
 
 impl Newmark {
@@ -153,7 +168,7 @@ impl Newmark {
 }
 
 /// How a support holds its node.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 pub enum SupportKind {
     /// The values of the held fields are held (the physical clamp of this
     /// model: position and orientation of the cross-section). Converges at the
@@ -167,7 +182,7 @@ pub enum SupportKind {
 }
 
 /// Which fields a support holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 pub enum Holds {
     /// Position and rotation (a weld).
     #[default]
@@ -191,13 +206,16 @@ impl Holds {
 }
 
 /// A support at one node.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub struct Support {
     /// Node index, `0..=Nelt`.
     pub node: usize,
-    /// What is held of each held field.
+    /// What is held of each held field (default `Fixed`).
+    #[serde(default)]
     pub kind: SupportKind,
-    /// Which fields are held.
+    /// Which fields are held (default `Both`).
+    #[serde(default)]
     pub holds: Holds,
 }
 

@@ -91,8 +91,8 @@ macro_rules! assert_unchanged {
 
 /// The state rows as a `DofVector` pair (for `set_state`).
 fn state_of(m: &dyn TubeModel) -> (DofVector, DofVector) {
-    let n = m.config().elements;
-    let h = m.config().element_length();
+    let n = m.spec().elements;
+    let h = m.spec().element_length();
     let mut x = DofVector::zeros(n);
     let mut v = DofVector::zeros(n);
     for field in [Field::Position, Field::Rotation] {
@@ -135,7 +135,7 @@ fn rods_at_rest_report_finite_zero_rotations_in_any_rest_orientation() {
                 t.x, t.y, t.z
             );
             let m = scene.build().expect("a valid rod");
-            for j in 0..=m.config().elements {
+            for j in 0..=m.spec().elements {
                 let r = m.node_dofs(Field::Rotation, j).unwrap().value;
                 assert!(
                     r.iter().all(|x| x.is_finite()) && r.norm() < 1e-9,
@@ -152,7 +152,7 @@ fn rods_at_rest_report_finite_zero_rotations_in_any_rest_orientation() {
 fn wrong_length_buffers_are_typed_errors() {
     for model in MODELS {
         let m = Scene::new(model).build().unwrap();
-        let n = m.config().elements;
+        let n = m.spec().elements;
         let mut empty = DofVector::default();
         assert!(
             m.solve_tangent(&mut empty).is_err(),
@@ -202,7 +202,7 @@ fn failed_mutators_change_nothing() {
         for _ in 0..3 {
             m.step().unwrap();
         }
-        let n = m.config().elements;
+        let n = m.spec().elements;
         let check =
             |m: &mut Box<dyn TubeModel>, what: &str, f: &dyn Fn(&mut dyn TubeModel) -> bool| {
                 let before = snapshot(&**m);
@@ -457,7 +457,7 @@ fn rod_frames_are_the_same_queried_every_step_or_once() {
         scene.elements = 6;
         let mut watched = scene.build().unwrap();
         let mut quiet = scene.build().unwrap();
-        let n = watched.config().elements;
+        let n = watched.spec().elements;
         let mut frames = vec![tube_spline::FrameSample::default(); n + 1];
         for step in 0..12 {
             watched.node_frames(&mut frames).unwrap();
@@ -496,7 +496,7 @@ fn values_within_rounding_of_their_bounds_are_accepted() {
     use tube_spline::contact::{Contact, ContactSolver, ContactTube};
     for model in MODELS {
         let mut m = Scene::new(model).build().unwrap();
-        let l = m.config().params.length;
+        let l = m.spec().length();
         let past = l * (1.0 + 2e-16) + 2e-16;
         assert!(past > l);
         m.add_point_force(past, Vector3::new(0.0, 1.0, 0.0))
@@ -585,8 +585,8 @@ fn a_rods_refused_set_state_leaves_it_as_it_was() {
         for _ in 0..3 {
             m.step().unwrap();
         }
-        let n = m.config().elements;
-        let h = m.config().element_length();
+        let n = m.spec().elements;
+        let h = m.spec().element_length();
         let before = snapshot(&*m);
         let mut x = DofVector::zeros(n);
         // The rest tangent is +x: X' = -x at node 4 makes p' = 0 there.

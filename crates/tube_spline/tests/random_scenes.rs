@@ -129,7 +129,7 @@ fn a_thousand_random_scenes_are_refused_or_run_finite() {
         .unwrap();
         // Hold the supports where the state put them: a support that moves
         // would do work, and this test is about the scheme, not the input.
-        for sup in tube.config().supports.clone() {
+        for sup in tube.spec().supports.clone() {
             let d = tube
                 .node_dofs(tube_spline::Field::Position, sup.node)
                 .unwrap();

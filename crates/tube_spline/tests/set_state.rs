@@ -41,8 +41,8 @@ fn state(n: usize, scale: f64) -> DofVector {
 #[test]
 fn a_set_state_reads_back_and_bad_states_are_typed() {
     for mut m in models() {
-        let n = m.config().elements;
-        let h = m.config().element_length();
+        let n = m.spec().elements;
+        let h = m.spec().element_length();
         let (x, v) = (state(n, 1e-3), state(n, 2e-3));
         m.set_state(&x, &v).unwrap();
         assert_eq!(m.steps(), 0);

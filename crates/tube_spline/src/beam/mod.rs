@@ -19,107 +19,16 @@ use crate::basis;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite};
 use crate::geometry::RestShape;
-use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
-use crate::params::{Newmark, Support, SupportKind, TubeParams};
+use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeModel};
+use crate::params::{Newmark, Support, SupportKind};
+use crate::spec::{Model, TubeSpec};
 use nalgebra::{Matrix3, Vector3};
 use system::LaneSystem;
 
-/// Elastic material \[SI\]: Young's modulus `E` \[Pa\], shear modulus `G` \[Pa\],
-/// density `ρ` \[kg/m³\], Rayleigh damping `C = α M + β K` with `α` \[1/s\]
-/// (mass-proportional, the paper's kind) and `β` \[s\] (stiffness-proportional).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BeamMaterial {
-    /// Young's modulus `E` \[Pa\].
-    pub youngs_modulus: f64,
-    /// Shear modulus `G` \[Pa\].
-    pub shear_modulus: f64,
-    /// Density `ρ` \[kg/m³\].
-    pub density: f64,
-    /// Mass-proportional damping `α` \[1/s\] (it also resists rigid motion).
-    pub mass_damping: f64,
-    /// Stiffness-proportional damping `β` \[s\] (leaves rigid motion alone).
-    pub stiffness_damping: f64,
-}
+pub use crate::spec::{Material, Section};
 
-impl BeamMaterial {
-    /// From `E`, Poisson's ratio `ν` (`-1 < ν ≤ ½`) and `ρ`, undamped: `G = E / (2 (1 + ν))`.
-    pub fn from_poisson(youngs_modulus: f64, poisson: f64, density: f64) -> Result<Self> {
-        if !(poisson > -1.0 && poisson <= 0.5) {
-            return Err(TubeError::InvalidParameter {
-                field: "poisson",
-                value: poisson,
-                reason: "must be in (-1, 0.5]",
-            });
-        }
-        Ok(Self {
-            youngs_modulus,
-            shear_modulus: youngs_modulus / (2.0 * (1.0 + poisson)),
-            density,
-            mass_damping: 0.0,
-            stiffness_damping: 0.0,
-        })
-    }
-
-    /// Poisson's ratio `E/(2G) - 1`.
-    pub fn poisson(&self) -> f64 {
-        self.youngs_modulus / (2.0 * self.shear_modulus) - 1.0
-    }
-
-    fn validate(&self) -> Result<()> {
-        use crate::limits::{DAMPING, DENSITY, STIFFNESS, check_range};
-        check_range("youngs_modulus", self.youngs_modulus, STIFFNESS)?;
-        check_range("shear_modulus", self.shear_modulus, STIFFNESS)?;
-        check_range("density", self.density, DENSITY)?;
-        for (field, v) in [
-            ("mass_damping", self.mass_damping),
-            ("stiffness_damping", self.stiffness_damping),
-        ] {
-            check_finite(field, &[v])?;
-            if v > DAMPING {
-                check_range(field, v, (0.0, DAMPING))?;
-            }
-            if v < 0.0 {
-                return Err(TubeError::InvalidParameter {
-                    field,
-                    value: v,
-                    reason: "must be >= 0",
-                });
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Cross-section constants of the annulus `a ≤ r ≤ b`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Section {
-    /// `A = π (b² - a²)` \[m²\].
-    pub area: f64,
-    /// `I = (π/4)(b⁴ - a⁴)` \[m⁴\], about a transverse axis.
-    pub second_moment: f64,
-    /// `J = 2 I` \[m⁴\], polar.
-    pub polar_moment: f64,
-    /// Shear correction factor `κ` (Cowper's for a hollow circle:
-    /// `6 (1+ν)(1+m²)² / ((7+6ν)(1+m²)² + (20+12ν) m²)`, `m = a/b`).
-    pub shear_factor: f64,
-}
-
-impl Section {
-    /// The annulus with Poisson's ratio `ν`.
-    pub fn annulus(inner_radius: f64, outer_radius: f64, poisson: f64) -> Self {
-        let (a, b) = (inner_radius, outer_radius);
-        let m2 = (a / b).powi(2);
-        let q = (1.0 + m2).powi(2);
-        let i = std::f64::consts::FRAC_PI_4 * (b.powi(4) - a.powi(4));
-        Self {
-            area: std::f64::consts::PI * (b * b - a * a),
-            second_moment: i,
-            polar_moment: 2.0 * i,
-            shear_factor: 6.0 * (1.0 + poisson) * q
-                / ((7.0 + 6.0 * poisson) * q + (20.0 + 12.0 * poisson) * m2),
-        }
-    }
-}
+/// The material of a beam or rod: [`Material`], by its former name.
+pub type BeamMaterial = Material;
 
 /// Which beam theory.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -144,7 +53,7 @@ pub struct BeamConfig {
     /// (see `inner_radius`)
     pub outer_radius: f64,
     /// The material.
-    pub material: BeamMaterial,
+    pub material: Material,
     /// Number of elements `Nelt`.
     pub elements: usize,
     /// Straight rest shapes only in this version.
@@ -162,10 +71,8 @@ pub struct BeamConfig {
 #[derive(Clone, Debug)]
 pub struct BeamTube {
     beam: BeamConfig,
-    /// The shared view for [`TubeModel::config`]: geometry, supports and
-    /// stepping; its `params` carry `k̂ = EA`, `ℓ̂ = GJ` and `μ̂ = ρ` (the
-    /// beam's own constants are in [`BeamTube::beam`]).
-    config: TubeConfig,
+    /// What [`TubeModel::spec`] answers (kept with `beam`).
+    spec: TubeSpec,
     section: Section,
     h: f64,
     frame: Matrix3<f64>,
@@ -198,43 +105,45 @@ pub(crate) struct Rigidities {
     pub rho_j: f64,
 }
 
-/// Validate a beam and derive the shared [`TubeConfig`] view (its `params`
-/// carry `k̂ = EA`, `ℓ̂ = GJ`, `μ̂ = ρ`, `m̂ = α ρ`), the section and the rigidities.
-pub(crate) fn prepare(beam: &BeamConfig) -> Result<(TubeConfig, Section, Rigidities)> {
-    beam.material.validate()?;
+/// Validate a beam and derive its section and rigidities.
+pub(crate) fn prepare(beam: &BeamConfig) -> Result<(Section, Rigidities)> {
     let m = beam.material;
-    // A valid material has ν in (-1, 0.5] up to rounding.
-    let section = Section::annulus(
-        beam.inner_radius,
-        beam.outer_radius,
-        m.poisson().clamp(-0.99, 0.5),
-    );
-    let config = TubeConfig {
-        params: TubeParams {
-            length: beam.length,
-            inner_radius: beam.inner_radius,
-            outer_radius: beam.outer_radius,
-            stiffness: m.youngs_modulus * section.area,
-            twist_stiffness: m.shear_modulus * section.polar_moment,
-            density: m.density,
-            damping: m.mass_damping * m.density,
-        },
-        elements: beam.elements,
-        rest: beam.rest.clone(),
-        supports: beam.supports.clone(),
-        newmark: beam.newmark,
-    };
-    config.validate()?;
+    crate::params::check_geometry(beam.length, beam.inner_radius, beam.outer_radius)?;
+    m.validate()?;
+    beam.newmark.validate()?;
+    crate::model::check_layout(beam.length, beam.elements, &beam.rest, &beam.supports)?;
+    let section = Section::annulus(beam.inner_radius, beam.outer_radius, m.poisson);
+    let g = m.shear_modulus();
     let r = Rigidities {
         ea: m.youngs_modulus * section.area,
-        kga: section.shear_factor * m.shear_modulus * section.area,
+        kga: section.shear_factor * g * section.area,
         ei: m.youngs_modulus * section.second_moment,
-        gj: m.shear_modulus * section.polar_moment,
+        gj: g * section.polar_moment,
         rho_a: m.density * section.area,
         rho_i: m.density * section.second_moment,
         rho_j: m.density * section.polar_moment,
     };
-    Ok((config, section, r))
+    for (field, v) in [("EA", r.ea), ("EI", r.ei), ("GJ", r.gj), ("rho_a", r.rho_a)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(TubeError::Overflow { field });
+        }
+    }
+    Ok((section, r))
+}
+
+impl BeamConfig {
+    /// The spec of this beam as `kind` (a [`Model`] variant).
+    pub(crate) fn spec(&self, kind: fn(crate::spec::Elastic) -> Model) -> TubeSpec {
+        TubeSpec::from_beam(self, kind)
+    }
+
+    /// The linear beam's kind of spec.
+    fn linear_kind(&self) -> fn(crate::spec::Elastic) -> Model {
+        match self.theory {
+            BeamTheory::Timoshenko => Model::Timoshenko,
+            BeamTheory::EulerBernoulli => Model::EulerBernoulli,
+        }
+    }
 }
 
 /// Rows held by the supports in the bending system (Timoshenko: 6 DOFs per
@@ -274,10 +183,11 @@ fn held_rows(supports: &[Support], eb: bool) -> (Vec<usize>, Vec<usize>, Vec<usi
 impl BeamTube {
     /// Build, assemble and factor (straight rest shapes; [`crate::CurvedTube::beam`] takes any).
     pub fn new(beam: BeamConfig) -> Result<Self> {
-        let (config, section, r) = prepare(&beam)?;
+        let (section, r) = prepare(&beam)?;
+        let spec = beam.spec(beam.linear_kind());
         let m = beam.material;
         let nelt = beam.elements;
-        let h = config.element_length();
+        let h = spec.element_length();
         let e = ReferenceElement::new();
         let Rigidities {
             ea,
@@ -364,7 +274,7 @@ impl BeamTube {
             axial: LaneSystem::new(ma, ka, alpha, beta, &ha, beam.newmark, "F_axial")?,
             torsion: LaneSystem::new(mt, kt, alpha, beta, &ht, beam.newmark, "G_torsion")?,
             beam,
-            config,
+            spec,
             section,
             h,
             frame,
@@ -380,12 +290,13 @@ impl BeamTube {
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         crate::model::all_or_nothing(self, "supports", |this| {
-            let cfg = this.config.with_supports(supports.clone())?;
+            let cfg = this.spec.clone().with_supports(supports.clone());
+            cfg.validate()?;
             let (hp, ha, ht) = held_rows(&supports, this.eb);
             this.pairs.set_held(&hp, "G_bending")?;
             this.axial.set_held(&ha, "F_axial")?;
             this.torsion.set_held(&ht, "G_torsion")?;
-            this.config = cfg;
+            this.spec = cfg;
             this.beam.supports = supports;
             this.epoch += 1;
             Ok(())
@@ -418,7 +329,7 @@ impl BeamTube {
         axial: f64,
     ) -> Result<()> {
         crate::model::all_or_nothing(self, "mass", |this| {
-            this.config.check_node(node)?;
+            this.spec.check_node(node)?;
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
@@ -465,7 +376,7 @@ impl BeamTube {
 
     /// Value, d/ds and d²/ds² (physical) of one slot at a node, global.
     fn node_slot(&self, field: Field, slot: Slot, node: usize) -> Result<NodeDofs> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let h = self.h;
         Ok(NodeDofs {
             value: self.read(field, slot, 3 * node),
@@ -587,7 +498,7 @@ impl BeamTube {
         name: &'static str,
     ) -> Result<()> {
         crate::limits::check_magnitude(name, value.as_slice(), crate::limits::LOAD)?;
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         self.before_load_change();
         for (k, w) in basis::values(xi).iter().enumerate() {
             if *w != 0.0 {
@@ -719,8 +630,8 @@ impl TubeModel for BeamTube {
         })
     }
 
-    fn config(&self) -> &TubeConfig {
-        &self.config
+    fn spec(&self) -> &TubeSpec {
+        &self.spec
     }
 
     fn time(&self) -> f64 {
@@ -777,7 +688,7 @@ impl TubeModel for BeamTube {
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
-        self.config.check_prescription(node, field, &dofs)?;
+        self.spec.check_prescription(node, field, &dofs)?;
         let h = self.h;
         let local = |v: Vector3<f64>| self.frame.transpose() * v;
         let vals = [
@@ -829,7 +740,7 @@ impl TubeModel for BeamTube {
     }
 
     fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         let b = basis::evaluate(xi);
         let mut out = FieldSample::default();
         if self.eb && field == Field::Rotation {
@@ -923,7 +834,7 @@ impl TubeModel for BeamTube {
 
     /// The held rows of [`TubeModel::residual`] only, allocation-free.
     fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let row = 3 * node;
         let (ur, pr) = self.pair_rows(node, 0);
         let u = self.pairs.residual_row(ur);
@@ -934,7 +845,7 @@ impl TubeModel for BeamTube {
     }
 
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
-        v.check(self.config.elements, "apply_tangent.v")?;
+        v.check(self.spec.elements, "apply_tangent.v")?;
         let (mut p, mut a, mut t) = self.split(v);
         let (mut op, mut oa, mut ot) = (p.clone(), a.clone(), t.clone());
         self.pairs.tangent.mul_lanes(&p, &mut op);
@@ -952,7 +863,7 @@ impl TubeModel for BeamTube {
     }
 
     fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
-        b.check(self.config.elements, "solve_tangent.b")?;
+        b.check(self.spec.elements, "solve_tangent.b")?;
         let (mut p, mut a, mut t) = self.split(b);
         self.pairs.factor.solve_lanes(&mut p);
         self.axial.factor.solve_lanes(&mut a);
@@ -976,7 +887,7 @@ impl TubeModel for BeamTube {
             this.axial.refactor(newmark, "F_axial")?;
             this.torsion.refactor(newmark, "G_torsion")?;
             this.beam.newmark = newmark;
-            this.config.newmark = newmark;
+            this.spec.integrator = newmark;
             this.epoch += 1;
             Ok(())
         })

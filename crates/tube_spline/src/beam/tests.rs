@@ -30,9 +30,9 @@ fn constants(t: &BeamTube) -> (f64, f64, f64, f64) {
     let (m, s) = (t.beam().material, t.section());
     (
         m.youngs_modulus * s.second_moment,
-        s.shear_factor * m.shear_modulus * s.area,
+        s.shear_factor * m.shear_modulus() * s.area,
         m.youngs_modulus * s.area,
-        m.shear_modulus * s.polar_moment,
+        m.shear_modulus() * s.polar_moment,
     )
 }
 
@@ -323,7 +323,7 @@ fn torsional_frequencies_are_the_strings() {
     // GJ θ'' + ρJ ω² θ = 0, fixed-free: ω_n = (2n-1) π/(2L) √(G/ρ).
     let t = cantilever(6);
     let w = frequencies(&t.torsion);
-    let g = t.beam().material.shear_modulus;
+    let g = t.beam().material.shear_modulus();
     for n in 1..=3 {
         let exact = (2 * n - 1) as f64 * std::f64::consts::PI / 2.0 * (g / 1000.0).sqrt();
         assert!(

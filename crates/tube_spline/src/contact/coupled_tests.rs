@@ -33,7 +33,7 @@ fn s_of(i: usize, n: usize, length: f64) -> f64 {
 /// `∫ ρA Ẋ ds` \[kg·m/s\] by 3-point Gauss per element (exact: Ẋ is
 /// quintic).
 fn momentum(t: &dyn TubeModel) -> Vector3<f64> {
-    let cfg = t.config();
+    let cfg = t.spec();
     let (h, rho_a) = (cfg.element_length(), 7800.0 * std::f64::consts::PI * B * B);
     let mut p = Vector3::zeros();
     for e in 0..cfg.elements {
@@ -223,7 +223,7 @@ fn two_crossing_tubes_collide_conserving_momentum_and_neither_passes() {
     let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
     // In the common frame the upper tube crosses the lower one at x = 0.5.
     let place = |p: Vector3<f64>| turn * p + Vector3::new(0.5, 0.0, 0.0);
-    let n = upper.config().elements;
+    let n = upper.spec().elements;
     let mut v = DofVector::zeros(n);
     let down = turn.inverse_transform_vector(&Vector3::new(0.0, 0.0, -1.0));
     for node in 0..=n {
@@ -316,9 +316,9 @@ fn a_coil_squeezed_shut_stops_on_its_own_turns() {
     let axis = Vector3::new(0.0, radius, c).normalize();
     let mid = t.position_at(0.5).unwrap();
     let height = (t.position_at(1.0).unwrap() - t.position_at(0.0).unwrap()).dot(&axis);
-    let elements = t.config().elements;
+    let elements = t.spec().elements;
     let mut v = DofVector::zeros(elements);
-    let h = t.config().element_length();
+    let h = t.spec().element_length();
     for node in 0..=elements {
         let along = (t.position_at(node as f64 * h).unwrap() - mid).dot(&axis);
         let w = -0.5 * along / (0.5 * height) * axis;

@@ -470,7 +470,7 @@ fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Resul
             "names a tube that is not in the solve",
         ));
     };
-    own.model.config().locate(c.s)?;
+    own.model.spec().locate(c.s)?;
     // A normal computed in f32 (a collision engine's) is unit to about
     // 1e-6; it is used normalised. Far from unit it is a wrong normal.
     if (c.normal.norm() - 1.0).abs() > NORMAL_TOLERANCE {
@@ -516,7 +516,7 @@ fn check_contact(c: &Contact, tubes: &[ContactTube<'_>], bodies: usize) -> Resul
                     "names a tube that is not in the solve",
                 ));
             };
-            other.model.config().locate(s).map(|_| ())
+            other.model.spec().locate(s).map(|_| ())
         }
     }
 }
@@ -625,7 +625,7 @@ impl ContactSolver {
         // Held rows take no correction: position rows, then rotation rows.
         self.held.resize_with(tubes.len(), Vec::new);
         for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
-            let cfg = tube.model.config();
+            let cfg = tube.model.spec();
             let rows = 3 * (cfg.elements + 1);
             held.clear();
             held.resize(2 * rows, false);
@@ -694,10 +694,7 @@ impl ContactSolver {
         self.caches.retain(|c| c.used + CACHE_CALLS >= call);
         self.cache_of.clear();
         for tube in tubes {
-            let (epoch, elements) = (
-                tube.model.factorisation_epoch(),
-                tube.model.config().elements,
-            );
+            let (epoch, elements) = (tube.model.factorisation_epoch(), tube.model.spec().elements);
             let (index, new) = match self.caches.iter().position(|c| c.key == tube.key) {
                 Some(i) => (i, false),
                 None => {
@@ -803,7 +800,7 @@ impl ContactSolver {
                 }
                 let slot = 2 * r + side;
                 let model = &*tubes[tube].model;
-                let cfg = model.config();
+                let cfg = model.spec();
                 let (element, xi) = cfg.locate(s)?;
                 let to_local = |v: Vector3<f64>| tubes[tube].rotation.inverse_transform_vector(&v);
                 let dir = to_local(row.dir) * sign;
@@ -813,7 +810,7 @@ impl ContactSolver {
                 let c = &contacts[row.contact];
                 let arm = match (side, c.other) {
                     (1, Obstacle::Tube { radius, .. }) => c.normal.normalize() * radius,
-                    _ => -c.normal.normalize() * model.config().params.outer_radius,
+                    _ => -c.normal.normalize() * model.spec().outer_radius(),
                 };
                 let turn = if row.is_normal || !model.corrects_rotation() {
                     Vector3::zeros()
@@ -931,7 +928,7 @@ impl ContactSolver {
         let mut v = 0.0;
         for e in self.ends[r].iter().flatten() {
             let model = &*tubes[e.tube].model;
-            let h = model.config().element_length();
+            let h = model.spec().element_length();
             v += velocity_along(model, &self.jac[e.slot], e.element, h)?;
         }
         if let Some(b) = self.body_ends[r] {
@@ -1033,7 +1030,7 @@ impl ContactSolver {
         out.resize_with(tubes.len(), || DofVector::zeros(1));
         for ends in &self.ends {
             for e in ends.iter().flatten() {
-                zero_for(&mut out[e.tube], tubes[e.tube].model.config().elements);
+                zero_for(&mut out[e.tube], tubes[e.tube].model.spec().elements);
             }
         }
         for b in self.body_ends.iter().flatten() {

@@ -38,6 +38,7 @@ use crate::error::{Result, TubeError};
 use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind};
 use crate::quadrature::gauss_legendre;
+use crate::spec::TubeSpec;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
 /// Gauss-Legendre points per element for the varying coefficients.
@@ -75,7 +76,7 @@ struct Coefficients {
 /// A tube on any rest shape (see the module docs).
 #[derive(Clone, Debug)]
 pub struct CurvedTube {
-    config: TubeConfig,
+    spec: TubeSpec,
     model: CurvedModel,
     coefficients: Coefficients,
     h: f64,
@@ -119,6 +120,7 @@ impl CurvedTube {
     pub fn paper(config: TubeConfig) -> Result<Self> {
         config.validate()?;
         let p = config.params;
+        let spec = TubeSpec::from(config);
         let (lin, rot) = (p.density * p.area(), p.density * p.second_moment());
         let c = Coefficients {
             shear: p.stiffness,
@@ -131,7 +133,7 @@ impl CurvedTube {
             rot_axial: 2.0 * rot,
         };
         let alpha = p.damping / p.density;
-        Self::build(config, CurvedModel::Paper, c, alpha, 0.0)
+        Self::build(spec, CurvedModel::Paper, c, alpha, 0.0)
     }
 
     /// The linear Timoshenko beam on `beam.rest` (any shape). The
@@ -144,7 +146,8 @@ impl CurvedTube {
                 use_instead: "BeamTheory::Timoshenko",
             });
         }
-        let (config, _, r) = prepare(&beam)?;
+        let (_, r) = prepare(&beam)?;
+        let spec = beam.spec(crate::spec::Model::Timoshenko);
         let c = Coefficients {
             shear: r.kga,
             axial: r.ea,
@@ -156,11 +159,11 @@ impl CurvedTube {
             rot_axial: r.rho_j,
         };
         let (alpha, beta) = (beam.material.mass_damping, beam.material.stiffness_damping);
-        Self::build(config, CurvedModel::Beam(Box::new(beam)), c, alpha, beta)
+        Self::build(spec, CurvedModel::Beam(Box::new(beam)), c, alpha, beta)
     }
 
     fn build(
-        config: TubeConfig,
+        config: TubeSpec,
         model: CurvedModel,
         c: Coefficients,
         alpha: f64,
@@ -228,11 +231,19 @@ impl CurvedTube {
             }
         }
         let held = held_rows(&config.supports);
-        let system = LaneSystem::new(mass, stiff, alpha, beta, &held, config.newmark, "F_curved")?;
+        let system = LaneSystem::new(
+            mass,
+            stiff,
+            alpha,
+            beta,
+            &held,
+            config.integrator,
+            "F_curved",
+        )?;
         let e = ReferenceElement::new();
         let dens = e.assembled_load(nelt, h);
         Ok(Self {
-            config,
+            spec: config,
             model,
             coefficients: c,
             h,
@@ -260,9 +271,10 @@ impl CurvedTube {
     /// Replace the supports, keeping the state (see `TubeModel::set_supports`).
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         crate::model::all_or_nothing(self, "supports", |this| {
-            let cfg = this.config.with_supports(supports.clone())?;
+            let cfg = this.spec.clone().with_supports(supports.clone());
+            cfg.validate()?;
             this.system.set_held(&held_rows(&supports), "F_curved")?;
-            this.config = cfg;
+            this.spec = cfg;
             this.epoch += 1;
             Ok(())
         })
@@ -283,12 +295,12 @@ impl CurvedTube {
         axial: f64,
     ) -> Result<()> {
         crate::model::all_or_nothing(self, "mass", |this| {
-            this.config.check_node(node)?;
+            this.spec.check_node(node)?;
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
-            let s = (node as f64 * this.h).min(this.config.params.length);
-            let t = this.config.rest.tangent(s);
+            let s = (node as f64 * this.h).min(this.spec.length());
+            let t = this.spec.rest.tangent(s);
             let tensor =
                 Matrix3::identity() * transverse + t * t.transpose() * (axial - transverse);
             for i in 0..3 {
@@ -300,7 +312,7 @@ impl CurvedTube {
                     }
                 }
             }
-            this.system.refactor(this.config.newmark, "F_curved")?;
+            this.system.refactor(this.spec.integrator, "F_curved")?;
             this.epoch += 1;
             Ok(())
         })
@@ -309,7 +321,7 @@ impl CurvedTube {
     /// Static equilibrium `K X = S` under the current loads and supports.
     pub fn solve_static(&mut self) -> Result<()> {
         crate::model::all_or_nothing(self, "loads", |this| {
-            if this.config.supports.is_empty() {
+            if this.spec.supports.is_empty() {
                 return Err(TubeError::Unconstrained {
                     field: Field::Position,
                 });
@@ -353,7 +365,7 @@ impl CurvedTube {
         name: &'static str,
     ) -> Result<()> {
         crate::limits::check_magnitude(name, value.as_slice(), crate::limits::LOAD)?;
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         self.system.before_load_change();
         for (k, w) in basis::values(xi).iter().enumerate() {
             if *w != 0.0 {
@@ -375,7 +387,7 @@ impl CurvedTube {
     }
 
     fn node_slot(&self, v: &[[f64; 1]], field: Field, node: usize) -> Result<NodeDofs> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let h = self.h;
         Ok(NodeDofs {
             value: Self::get(v, field, 3 * node),
@@ -397,7 +409,7 @@ impl CurvedTube {
     }
 
     fn write_lanes(&self, v: &[[f64; 1]], out: &mut DofVector) {
-        *out = DofVector::zeros(self.config.elements);
+        *out = DofVector::zeros(self.spec.elements);
         for sr in 0..out.position.len() {
             let (p, t) = (
                 Self::get(v, Field::Position, sr),
@@ -424,7 +436,7 @@ impl CurvedTube {
 
 impl TubeModel for CurvedTube {
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
-        let n = self.config.elements;
+        let n = self.spec.elements;
         dx.check_state(n, "correction")?;
         dv.check_state(n, "correction")?;
         let (x, v) = (self.to_lanes(dx), self.to_lanes(dv));
@@ -472,7 +484,7 @@ impl TubeModel for CurvedTube {
 
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()> {
         crate::model::all_or_nothing(self, "state", |this| {
-            let n = this.config.elements;
+            let n = this.spec.elements;
             x.check_state(n, "state")?;
             v.check_state(n, "velocity")?;
             this.system.x = this.to_lanes(x);
@@ -483,8 +495,8 @@ impl TubeModel for CurvedTube {
         })
     }
 
-    fn config(&self) -> &TubeConfig {
-        &self.config
+    fn spec(&self) -> &TubeSpec {
+        &self.spec
     }
 
     fn time(&self) -> f64 {
@@ -502,7 +514,7 @@ impl TubeModel for CurvedTube {
             });
         }
         self.steps += 1;
-        self.time += self.config.newmark.dt;
+        self.time += self.spec.integrator.dt;
         Ok(())
     }
 
@@ -529,7 +541,7 @@ impl TubeModel for CurvedTube {
     }
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
-        self.config.check_prescription(node, field, &dofs)?;
+        self.spec.check_prescription(node, field, &dofs)?;
         let h = self.h;
         let vals = [dofs.value, dofs.d1 * h, dofs.d2 * (h * h)];
         for (k, v) in vals.iter().enumerate() {
@@ -552,7 +564,7 @@ impl TubeModel for CurvedTube {
     }
 
     fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         let b = basis::evaluate(xi);
         let mut out = FieldSample::default();
         for a in 0..6 {
@@ -585,7 +597,7 @@ impl TubeModel for CurvedTube {
     }
 
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
-        v.check(self.config().elements, "apply_tangent.v")?;
+        v.check(self.spec().elements, "apply_tangent.v")?;
         let x = self.to_lanes(v);
         let mut y = x.clone();
         self.system.tangent.mul_lanes(&x, &mut y);
@@ -595,7 +607,7 @@ impl TubeModel for CurvedTube {
     }
 
     fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
-        b.check(self.config().elements, "solve_tangent.b")?;
+        b.check(self.spec().elements, "solve_tangent.b")?;
         let mut x = self.to_lanes(b);
         self.system.factor.solve_lanes(&mut x);
         crate::model::finite_result("solve_tangent.b", &[x.as_flattened()])?;
@@ -611,7 +623,7 @@ impl TubeModel for CurvedTube {
         crate::model::all_or_nothing(self, "dt", |this| {
             newmark.validate()?;
             this.system.refactor(newmark, "F_curved")?;
-            this.config.newmark = newmark;
+            this.spec.integrator = newmark;
             if let CurvedModel::Beam(b) = &mut this.model {
                 b.newmark = newmark;
             }

@@ -25,7 +25,7 @@ fn beam_config(elements: usize, rest: RestShape, length: f64, radius: f64) -> Be
 
 fn max_diff(a: &dyn TubeModel, b: &dyn TubeModel, field: Field) -> (f64, f64) {
     let (mut diff, mut size) = (0.0_f64, 0.0_f64);
-    for j in 0..=a.config().elements {
+    for j in 0..=a.spec().elements {
         let (x, y) = (
             a.node_dofs(field, j).unwrap(),
             b.node_dofs(field, j).unwrap(),

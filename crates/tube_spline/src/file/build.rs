@@ -4,15 +4,12 @@
 //! [`FileError::Invalid`] at the offending field.
 
 use super::{
-    FileError, GivenSpec, HoldsSpec, InitialSpec, KindSpec, LoadSpec, ModelSpec, NodeSpec,
-    RestSpec, Seg, TubeFile, V3, invalid,
+    FileError, GivenSpec, InitialSpec, LoadSpec, ModelSpec, NodeSpec, RestSpec, Seg, TubeFile, V3,
+    invalid,
 };
-use crate::beam::{BeamConfig, BeamMaterial, BeamTheory, BeamTube};
-use crate::{
-    CurvedTube, DofVector, Holds, Newmark, PaperTube, RestShape, RodOptions, RodTube, Support,
-    SupportKind, TubeConfig, TubeError, TubeModel, TubeParams,
-};
-use nalgebra::{Rotation3, Vector3};
+use crate::spec::{RestKey, TubeSpec};
+use crate::{DofVector, RestShape, TubeError, TubeModel, TubeParams};
+use nalgebra::Vector3;
 
 /// A model built from a file, initial state and run loads applied.
 pub struct BuiltTube {
@@ -230,131 +227,50 @@ fn finite(v: V3) -> bool {
     v.0.is_finite() && v.1.is_finite() && v.2.is_finite()
 }
 
-/// `t / |t|` without overflow or underflow (scaled by its largest
-/// component first), or `None` for a zero or non-finite vector.
-fn unit(t: V3) -> Option<Vector3<f64>> {
-    let t = v(t);
-    let big = t.amax();
-    if !(big.is_finite() && big > 0.0) {
-        return None;
-    }
-    let t = t / big;
-    Some(t / t.norm())
-}
-
-/// The rest frame from a tangent and an optional normal (its x axis).
-fn frame(tangent: V3, normal: Option<V3>) -> Result<Rotation3<f64>, Blame> {
-    let t = unit(tangent)
-        .ok_or_else(|| blame(&keys(&["rest", "tangent"]), "must be finite and non-zero"))?;
-    let normal = match normal {
-        None => None,
-        Some(n) => {
-            let at = keys(&["rest", "normal"]);
-            if !finite(n) {
-                return Err(blame(&at, "must be finite"));
-            }
-            let n = unit(n).ok_or_else(|| blame(&at, "must be non-zero"))?;
-            if (n - t * n.dot(&t)).norm() < 1e-9 {
-                return Err(blame(&at, "must not be parallel to the tangent"));
-            }
-            Some(n)
-        }
-    };
-    Ok(crate::geometry::frame_from_tangent(t, normal))
-}
-
-fn origin(o: V3) -> Result<Vector3<f64>, Blame> {
-    if finite(o) {
-        Ok(v(o))
-    } else {
-        Err(blame(&keys(&["rest", "origin"]), "must be finite"))
-    }
-}
-
 fn rest(spec: &RestSpec) -> Result<RestShape, Blame> {
-    let radius_at = keys(&["rest", "radius"]);
-    let positive = |r: f64| {
-        if r.is_finite() && r > 0.0 {
-            Ok(())
-        } else {
-            Err(blame(&radius_at, format!("{r:?}: must be > 0")))
+    spec.shape().map_err(|e| {
+        let mut at = keys(&["rest", e.key.name()]);
+        if let RestKey::Point(j) = e.key {
+            at.push(Seg::Index(j));
         }
-    };
-    Ok(match spec {
-        RestSpec::Straight {
-            origin: o,
-            tangent,
-            normal,
-        } => RestShape::straight(origin(*o)?, frame(*tangent, *normal)?),
-        RestSpec::Arc {
-            origin: o,
-            tangent,
-            normal,
-            radius,
-        } => {
-            positive(*radius)?;
-            if !(1.0 / radius).is_finite() {
-                return Err(blame(
-                    &radius_at,
-                    format!("{radius:?}: its curvature 1/r overflows"),
-                ));
-            }
-            RestShape::arc(origin(*o)?, frame(*tangent, *normal)?, *radius)
-        }
-        RestSpec::Helix {
-            origin: o,
-            tangent,
-            normal,
-            radius,
-            pitch,
-        } => {
-            positive(*radius)?;
-            if !pitch.is_finite() {
-                return Err(blame(&keys(&["rest", "pitch"]), "must be finite"));
-            }
-            let shape = RestShape::helix(origin(*o)?, frame(*tangent, *normal)?, *radius, *pitch);
-            if let RestShape::Helix {
-                curvature, torsion, ..
-            } = shape
-                && !(curvature.is_finite() && torsion.is_finite())
-            {
-                // r² + c² underflowed (both tiny) or overflowed.
-                return Err(blame(
-                    &radius_at,
-                    format!(
-                        "{radius:?} with pitch {pitch:?}: the curvature and torsion \
-                         r/(r² + c²), c/(r² + c²) are not finite"
-                    ),
-                ));
-            }
-            shape
-        }
-        RestSpec::Points { points, normal } => {
-            if let Some(j) = points.iter().position(|p| !finite(*p)) {
-                return Err(blame(
-                    &[Seg::Key("rest"), Seg::Key("points"), Seg::Index(j)],
-                    format!("point {j} must be finite"),
-                ));
-            }
-            let pts: Vec<_> = points.iter().map(|p| v(*p)).collect();
-            RestShape::fit(&pts, normal.map(v)).map_err(|e| {
-                let at = match &e {
-                    TubeError::InvalidParameter { field, .. }
-                    | TubeError::NonFinite { field }
-                    | TubeError::OutOfRange { field, .. }
-                        if field.contains("normal") =>
-                    {
-                        keys(&["rest", "normal"])
-                    }
-                    _ => keys(&["rest", "points"]),
-                };
-                Blame {
-                    at,
-                    message: e.to_string(),
-                }
-            })?
+        Blame {
+            at,
+            message: e.message,
         }
     })
+}
+
+/// The file's tube as a [`TubeSpec`] (its rest shape converted, blamed at
+/// its key).
+fn spec_of(file: &TubeFile) -> Result<TubeSpec, Blame> {
+    Ok(TubeSpec {
+        model: file.model,
+        elements: file.elements,
+        rest: rest(&file.rest)?,
+        supports: file.supports.clone(),
+        integrator: file.integrator,
+    })
+}
+
+impl TubeFile {
+    /// The tube this file describes (its `initial`, `loads` and `output`
+    /// are the run's, not the tube's). A bad rest shape is an error naming
+    /// its key (`rest.tangent`); the other fields are checked when the spec
+    /// is built.
+    pub fn spec(&self) -> crate::Result<TubeSpec> {
+        Ok(TubeSpec {
+            rest: crate::spec::rest::to_shape(&self.rest)?,
+            ..spec_of(&TubeFile {
+                rest: RestSpec::Straight {
+                    origin: (0.0, 0.0, 0.0),
+                    tangent: (1.0, 0.0, 0.0),
+                    normal: None,
+                },
+                ..self.clone()
+            })
+            .expect("a straight rest shape converts")
+        })
+    }
 }
 
 /// Apply loads `l`, found under `base` in the file (`loads` or `initial`).
@@ -377,7 +293,7 @@ fn apply(model: &mut dyn TubeModel, l: &LoadSpec, base: &'static str) -> Result<
         if !finite(g) {
             return Err(blame(&key("gravity"), "must be finite"));
         }
-        let m = model.config().params.mass_per_length();
+        let m = model.spec().mass_per_length();
         q = v(g) * m;
         if !q.iter().all(|x| x.is_finite()) {
             return Err(blame(
@@ -843,92 +759,13 @@ fn tame_dt(file: &TubeFile) -> f64 {
 
 fn try_build(file: &TubeFile) -> Result<Box<dyn TubeModel>, Failure> {
     let model_err = |e: TubeError| Failure::Core(e, Step::Model);
-    let shape = rest(&file.rest)?;
-    let supports: Vec<Support> = file
-        .supports
-        .iter()
-        .map(|s| Support {
-            node: s.node,
-            kind: match s.kind {
-                KindSpec::Fixed => SupportKind::Fixed,
-                KindSpec::PaperClamp => SupportKind::PaperClamp,
-            },
-            holds: match s.holds {
-                HoldsSpec::Both => Holds::Both,
-                HoldsSpec::Position => Holds::Position,
-                HoldsSpec::Rotation => Holds::Rotation,
-            },
-        })
-        .collect();
+    let spec = spec_of(file)?;
     let i = file.integrator;
-    let newmark = Newmark {
-        dt: i.dt,
-        beta1: i.beta1,
-        beta2: i.beta2,
-    };
     if i.dt.is_finite() && i.dt > 0.0 {
         check_time_step(i.dt)
             .map_err(|m| blame(&keys(&["integrator", "dt"]), format!("{:e} s: {m}", i.dt)))?;
     }
-    let straight = shape.is_straight();
-    let fixed_length = shape.fixed_length();
-    let mut model: Box<dyn TubeModel> = match file.model {
-        ModelSpec::Paper(p) => {
-            let params = TubeParams {
-                length: fixed_length.unwrap_or(p.length),
-                ..p
-            };
-            let cfg = TubeConfig {
-                params,
-                elements: file.elements,
-                rest: shape,
-                supports,
-                newmark,
-            };
-            if straight {
-                Box::new(PaperTube::new(cfg).map_err(model_err)?)
-            } else {
-                Box::new(CurvedTube::paper(cfg).map_err(model_err)?)
-            }
-        }
-        ModelSpec::Timoshenko(b)
-        | ModelSpec::EulerBernoulli(b)
-        | ModelSpec::Rod(b)
-        | ModelSpec::KirchhoffRod(b)
-        | ModelSpec::Cable(b) => {
-            let mut material = BeamMaterial::from_poisson(b.youngs_modulus, b.poisson, b.density)
-                .map_err(model_err)?;
-            material.mass_damping = b.mass_damping;
-            material.stiffness_damping = b.stiffness_damping;
-            let beam = BeamConfig {
-                length: fixed_length.unwrap_or(b.length),
-                inner_radius: b.inner_radius,
-                outer_radius: b.outer_radius,
-                material,
-                elements: file.elements,
-                rest: shape,
-                supports,
-                newmark,
-                theory: if matches!(
-                    file.model,
-                    ModelSpec::EulerBernoulli(_) | ModelSpec::KirchhoffRod(_) | ModelSpec::Cable(_)
-                ) {
-                    BeamTheory::EulerBernoulli
-                } else {
-                    BeamTheory::Timoshenko
-                },
-            };
-            if matches!(file.model, ModelSpec::Cable(_)) {
-                Box::new(RodTube::with_options(beam, RodOptions::real_time()).map_err(model_err)?)
-            } else if matches!(file.model, ModelSpec::Rod(_) | ModelSpec::KirchhoffRod(_)) {
-                Box::new(RodTube::new(beam).map_err(model_err)?)
-            } else if straight {
-                Box::new(BeamTube::new(beam).map_err(model_err)?)
-            } else {
-                Box::new(CurvedTube::beam(beam).map_err(model_err)?)
-            }
-        }
-    };
+    let mut model = spec.build().map_err(model_err)?;
     if let InitialSpec::Static(l) = &file.initial {
         apply(model.as_mut(), l, "initial")?;
         model
@@ -939,7 +776,7 @@ fn try_build(file: &TubeFile) -> Result<Box<dyn TubeModel>, Failure> {
     match &file.initial {
         // set_state makes the acceleration consistent with the run's loads.
         InitialSpec::Given(g) => {
-            let h = model.config().element_length();
+            let h = model.spec().element_length();
             check_given(g, h)?;
             let (x, v) = given_state(g, file.elements, h);
             model

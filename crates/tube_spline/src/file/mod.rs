@@ -94,8 +94,7 @@ pub const CSV_QUANTITIES: [&str; 11] = [
     "energy", "steps",
 ];
 
-/// A 3-vector in a file.
-pub type V3 = (f64, f64, f64);
+pub use crate::spec::rest::V3;
 
 /// The whole file (see the module docs for the schema).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -109,7 +108,7 @@ pub struct TubeFile {
     pub rest: RestSpec,
     #[serde(default)]
     /// The supports (default none).
-    pub supports: Vec<SupportSpec>,
+    pub supports: Vec<crate::Support>,
     #[serde(default)]
     /// Loads during the run (default none).
     pub loads: LoadSpec,
@@ -117,142 +116,16 @@ pub struct TubeFile {
     /// The initial state (default at rest).
     pub initial: InitialSpec,
     /// Time step and Newmark parameters.
-    pub integrator: IntegratorSpec,
+    pub integrator: crate::Newmark,
     /// How long to run and what to write.
     pub output: OutputSpec,
 }
 
-/// A beam's geometry and material (SI).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct BeamSpec {
-    /// Length `L` \[m\].
-    pub length: f64,
-    /// Inner radius `a` \[m\].
-    pub inner_radius: f64,
-    /// Outer radius `b` \[m\].
-    pub outer_radius: f64,
-    /// Young's modulus `E` \[Pa\].
-    pub youngs_modulus: f64,
-    /// Poisson's ratio `ν`.
-    pub poisson: f64,
-    /// Density `ρ` \[kg/m³\].
-    pub density: f64,
-    #[serde(default)]
-    /// Mass-proportional damping `α` \[1/s\] (default 0).
-    pub mass_damping: f64,
-    #[serde(default)]
-    /// Stiffness-proportional damping `β` \[s\] (default 0).
-    pub stiffness_damping: f64,
-}
-
-/// Which energy (see the module docs).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-pub enum ModelSpec {
-    /// The paper's parameters (SI, see [`crate::TubeParams`]).
-    Paper(crate::TubeParams),
-    /// The linear Timoshenko beam.
-    Timoshenko(BeamSpec),
-    /// The linear shear-rigid beam (straight rest only).
-    EulerBernoulli(BeamSpec),
-    /// Large deformation: the geometrically exact rod ([`crate::RodTube`],
-    /// straight rest shapes, 2 elements or more, no stiffness damping).
-    Rod(BeamSpec),
-    /// Large deformation, shear-rigid: the Kirchhoff rod (`RodTube` with
-    /// [`crate::beam::BeamTheory::EulerBernoulli`]; as `Rod`, about a third
-    /// of its time a step).
-    KirchhoffRod(BeamSpec),
-    /// Large deformation in real time: the Kirchhoff rod with
-    /// [`crate::RodOptions::real_time`] (isotropic bending, one solve a
-    /// step, controlled dissipation 2).
-    Cable(BeamSpec),
-}
-
-/// The rest shape, in the tube's frame \[m\].
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub enum RestSpec {
-    /// A straight line.
-    Straight {
-        /// Where `s = 0` is \[m\].
-        origin: V3,
-        /// The direction at `s = 0`.
-        tangent: V3,
-        #[serde(default)]
-        /// The rest frame's x axis at `s = 0` (default: any normal).
-        normal: Option<V3>,
-    },
-    /// A circular arc of `radius` \[m\].
-    Arc {
-        /// Where `s = 0` is \[m\].
-        origin: V3,
-        /// The direction at `s = 0`.
-        tangent: V3,
-        #[serde(default)]
-        /// The rest frame's x axis at `s = 0` (default: any normal).
-        normal: Option<V3>,
-        /// Radius \[m\].
-        radius: f64,
-    },
-    /// A helix of `radius` and `pitch` (rise per turn) \[m\].
-    Helix {
-        /// Where `s = 0` is \[m\].
-        origin: V3,
-        /// The direction at `s = 0`.
-        tangent: V3,
-        #[serde(default)]
-        /// The rest frame's x axis at `s = 0` (default: any normal).
-        normal: Option<V3>,
-        /// Radius \[m\].
-        radius: f64,
-        /// Rise per turn \[m\].
-        pitch: f64,
-    },
-    /// A curve fitted through `points` \[m\] (it fixes the length).
-    Points {
-        /// The points, in order \[m\].
-        points: Vec<V3>,
-        #[serde(default)]
-        /// The rest frame's x axis at `s = 0` (default: any normal).
-        normal: Option<V3>,
-    },
-}
-
-/// What a support holds of a field.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
-pub enum KindSpec {
-    #[default]
-    /// Holds the values.
-    Fixed,
-    /// Holds the values and both derivatives.
-    PaperClamp,
-}
-
-/// Which fields a support holds.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
-pub enum HoldsSpec {
-    #[default]
-    /// Position and rotation.
-    Both,
-    /// Position only.
-    Position,
-    /// Rotation only.
-    Rotation,
-}
-
-/// A support at a node.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SupportSpec {
-    /// The node, `0..=Nelt`.
-    pub node: usize,
-    #[serde(default)]
-    /// What it holds of each field.
-    pub kind: KindSpec,
-    #[serde(default)]
-    /// Which fields.
-    pub holds: HoldsSpec,
-}
+/// A physical model's record in a file: [`crate::spec::Elastic`].
+pub type BeamSpec = crate::spec::Elastic;
+/// The `model` of a file: [`crate::spec::Model`].
+pub type ModelSpec = crate::spec::Model;
+pub use crate::spec::RestSpec;
 
 /// A point load at arc length `s` \[m\].
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
@@ -315,24 +188,6 @@ pub struct GivenSpec {
     #[serde(default)]
     /// Angular velocity per node (default zero).
     pub angular_velocity: Option<Vec<NodeSpec>>,
-}
-
-/// Newmark time stepping.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct IntegratorSpec {
-    /// Time step \[s\].
-    pub dt: f64,
-    #[serde(default = "half")]
-    /// Newmark `β1` (default ½).
-    pub beta1: f64,
-    #[serde(default = "half")]
-    /// Newmark `β2` (default ½).
-    pub beta2: f64,
-}
-
-fn half() -> f64 {
-    0.5
 }
 
 fn one() -> u64 {

@@ -16,7 +16,7 @@ fn the_release_file_is_the_release_scenario() {
     let mut built = build(&file, &text, &path).unwrap();
     let r = Release::new(32, ReleaseBc::Pinned);
     let (cfg, mut core) = (r.config(), r.build().unwrap());
-    assert_eq!(built.model.config(), &cfg);
+    assert_eq!(built.model.spec(), &crate::TubeSpec::from(cfg));
     for _ in 0..200 {
         built.model.step().unwrap();
         core.step().unwrap();
@@ -47,7 +47,7 @@ fn every_asset_parses_builds_and_runs_finite() {
         for _ in 0..100 {
             built.model.step().unwrap();
         }
-        let l = built.model.config().params.length;
+        let l = built.model.spec().length();
         assert!(
             built
                 .model
@@ -85,8 +85,8 @@ fn error_of(text: &str) -> FileError {
 fn a_good_file_builds() {
     let f = TubeFile::parse(GOOD, "t.ron").unwrap();
     let b = build(&f, GOOD, "t.ron").unwrap();
-    assert_eq!(b.model.config().elements, 4);
-    assert_eq!(b.model.config().rest.tangent(0.0), nalgebra::Vector3::z());
+    assert_eq!(b.model.spec().elements, 4);
+    assert_eq!(b.model.spec().rest.tangent(0.0), nalgebra::Vector3::z());
 }
 
 #[test]
@@ -195,7 +195,7 @@ fn a_given_state_starts_the_run_as_set_state_does() {
     );
     let file = TubeFile::parse(&text, "g.ron").unwrap();
     let mut built = build(&file, &text, "g.ron").unwrap();
-    let mut api = crate::PaperTube::new(built.model.config().clone()).unwrap();
+    let mut api = crate::PaperTube::new(built.model.spec().paper_config().unwrap()).unwrap();
     let mut x = crate::DofVector::zeros(4);
     for j in 0..=4 {
         let s = 0.5 * j as f64;
@@ -490,7 +490,7 @@ fn rest_shapes_are_blamed_on_their_key() {
         &[("tangent: (1.0, 0.0, 0.0)", "tangent: (1e308, 1e308, 0.0)")],
     );
     let built = build(&TubeFile::parse(&text, "t").unwrap(), &text, "t").unwrap();
-    let t = built.model.config().rest.tangent(0.0);
+    let t = built.model.spec().rest.tangent(0.0);
     let h = std::f64::consts::FRAC_1_SQRT_2;
     assert!(
         (t - nalgebra::Vector3::new(h, h, 0.0)).norm() < 1e-15,
@@ -896,4 +896,51 @@ fn a_rods_work_is_capped_by_its_cost_not_the_paper_models() {
     // The same counts stay allowed for the paper model's cheap steps.
     let file = TubeFile::parse(&text, &path).unwrap();
     assert_eq!(file.work_weight(), 700);
+}
+
+#[test]
+fn every_asset_round_trips_through_its_spec_bit_for_bit() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if !path.to_string_lossy().ends_with(".tube.ron") {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let (text, p) = asset(&name);
+        let file = TubeFile::parse(&text, &p).unwrap();
+        let built = build(&file, &text, &p).unwrap();
+        let spec = built.model.spec().clone();
+        let written = ron::to_string(&spec).unwrap();
+        let back: crate::TubeSpec = ron::from_str(&written).unwrap();
+        assert_eq!(back, spec, "{name}: {written}");
+        // The file's own spec builds the same model.
+        assert_eq!(
+            file.spec().unwrap().build().unwrap().spec(),
+            &spec,
+            "{name}"
+        );
+        // Both models step the same bits.
+        let (mut a, mut b) = (spec.build().unwrap(), back.build().unwrap());
+        for _ in 0..20 {
+            a.step().unwrap();
+            b.step().unwrap();
+        }
+        for j in 0..=spec.elements {
+            for field in [crate::Field::Position, crate::Field::Rotation] {
+                let (x, y) = (
+                    a.node_dofs(field, j).unwrap(),
+                    b.node_dofs(field, j).unwrap(),
+                );
+                assert_eq!(
+                    x.value.map(f64::to_bits),
+                    y.value.map(f64::to_bits),
+                    "{name}"
+                );
+            }
+        }
+        seen += 1;
+    }
+    assert!(seen >= 4, "{seen} assets");
 }

@@ -34,6 +34,10 @@ pub struct FittedCurve {
     d1: Vec<Vector3<f64>>,
     d2: Vec<Vector3<f64>>,
     frames: Vec<Rotation3<f64>>,
+    /// The points and normal it was fitted through (a description writes
+    /// these; fitting again gives this curve bit for bit).
+    points: Vec<Vector3<f64>>,
+    normal: Option<Vector3<f64>>,
 }
 
 impl FittedCurve {
@@ -107,7 +111,14 @@ impl FittedCurve {
             d1,
             d2,
             frames,
+            points: points.to_vec(),
+            normal,
         })
+    }
+
+    /// The points and normal this curve was fitted through.
+    pub fn source(&self) -> (&[Vector3<f64>], Option<Vector3<f64>>) {
+        (&self.points, self.normal)
     }
 
     /// Arc length of the fitted curve \[m\].

@@ -80,14 +80,14 @@ impl Insertion {
     /// rest (any previous state is dropped) and its supports the nodes
     /// outside. The rest shape must be straight (the sheath).
     pub fn new(model: &mut dyn TubeModel, inserted: f64, twist: f64) -> Result<Self> {
-        let cfg = model.config();
+        let cfg = model.spec();
         let tangent = cfg.rest.straight_frame().map(|f| f * Vector3::z()).ok_or(
             TubeError::UnsupportedRestShape {
                 model: "Insertion",
                 use_instead: "a straight rest shape (the sheath is straight)",
             },
         )?;
-        let (length, h, elements) = (cfg.params.length, cfg.element_length(), cfg.elements);
+        let (length, h, elements) = (cfg.length(), cfg.element_length(), cfg.elements);
         let mut feed = Self {
             inserted: 0.0,
             twist: 0.0,
@@ -220,7 +220,7 @@ impl Insertion {
         let line = self.line(self.inserted);
         let back = self.length - self.inserted;
         // (The step about to run ends at `now`.)
-        let now = model.time() + model.config().newmark.dt;
+        let now = model.time() + model.spec().integrator.dt;
         for j in 0..self.outside {
             // A caught node's offset fades over one element of retraction or
             // `FADE_TIME`, whichever comes first.

@@ -29,8 +29,8 @@ fn wire(length: f64, elements: usize, supports: Vec<Support>) -> BeamTube {
 /// The settled static shape of a tube clamped at the entry: positions of
 /// the nodes at `s` (reference) and of the fed tube at `offset + s`.
 fn max_position_gap(fed: &dyn TubeModel, offset: f64, reference: &dyn TubeModel) -> f64 {
-    let n = reference.config().elements;
-    let h = reference.config().element_length();
+    let n = reference.spec().elements;
+    let h = reference.spec().element_length();
     (0..=n)
         .map(|k| {
             let s = k as f64 * h;
@@ -50,9 +50,9 @@ fn feed(
     twist: f64,
     settle: f64,
 ) -> f64 {
-    let dt = tube.config().newmark.dt;
-    let n = tube.config().elements;
-    let h = tube.config().element_length();
+    let dt = tube.spec().integrator.dt;
+    let n = tube.spec().elements;
+    let h = tube.spec().element_length();
     let nodes = |t: &dyn TubeModel| -> Vec<Vector3<f64>> {
         (0..=n)
             .map(|j| t.position_at(j as f64 * h).unwrap())

@@ -18,6 +18,7 @@ use crate::error::{Result, TubeError, check_finite};
 use crate::geometry::{FrameSample, rodrigues};
 use crate::model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
 use crate::params::{Newmark, Support, SupportKind, TubeParams};
+use crate::spec::TubeSpec;
 use block::{Block, Coefficients, StepConstants, Unit};
 use nalgebra::{Matrix3, Vector3};
 use stencil::NodeStencil;
@@ -28,6 +29,8 @@ pub use kernel::Kernel;
 #[derive(Clone, Debug)]
 pub struct PaperTube {
     config: TubeConfig,
+    /// `config` as a [`TubeSpec`] (what [`TubeModel::spec`] answers).
+    spec: TubeSpec,
     h: f64,
     unit: Unit,
     /// Assembled `∫φ ds` (unit density), per scalar row.
@@ -117,6 +120,7 @@ impl PaperTube {
         Ok(Self {
             pos: Block::new("F", nelt, &hp, cp, &unit, &consts)?,
             rot: Block::new("G", nelt, &hr, cr, &unit, &consts)?,
+            spec: config.clone().into(),
             config,
             h,
             unit,
@@ -129,6 +133,11 @@ impl PaperTube {
             kernel: Kernel::best_available(),
             stepped_last: 0,
         })
+    }
+
+    /// The paper's configuration (its coefficients in `params`).
+    pub fn config(&self) -> &TubeConfig {
+        &self.config
     }
 
     /// Change material or geometry (not the length: that changes the mesh;
@@ -144,6 +153,7 @@ impl PaperTube {
                 });
             }
             this.config.params = params;
+            this.spec.model = crate::spec::Model::Paper(params);
             this.refactor()
         })
     }
@@ -153,6 +163,7 @@ impl PaperTube {
         crate::model::all_or_nothing(self, "dt", |this| {
             newmark.validate()?;
             this.config.newmark = newmark;
+            this.spec.integrator = newmark;
             this.consts = StepConstants::new(&newmark);
             this.refactor()?;
             // The acceleration form needs the acceleration the velocity form did not keep.
@@ -169,6 +180,7 @@ impl PaperTube {
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         crate::model::all_or_nothing(self, "supports", |this| {
             this.config = this.config.with_supports(supports)?;
+            this.spec.supports.clone_from(&this.config.supports);
             let nelt = this.config.elements;
             let consts = this.consts;
             let hp = held_rows(&this.config.supports, Field::Position);
@@ -795,8 +807,8 @@ impl TubeModel for PaperTube {
         })
     }
 
-    fn config(&self) -> &TubeConfig {
-        &self.config
+    fn spec(&self) -> &TubeSpec {
+        &self.spec
     }
 
     fn time(&self) -> f64 {

@@ -22,7 +22,7 @@ fn undamped() -> TubeParams {
 /// Max over nodes of |computed - exact| for the y position component.
 fn nodal_error(tube: &PaperTube, exact: impl Fn(f64) -> f64) -> f64 {
     let h = tube.element_length();
-    (0..=tube.config().elements)
+    (0..=tube.spec().elements)
         .map(|j| (tube.node_dofs(Field::Position, j).unwrap().value.y - exact(j as f64 * h)).abs())
         .fold(0.0, f64::max)
 }
@@ -136,7 +136,7 @@ fn with_a_constant_load_energy_minus_load_work_is_conserved() {
     tube.add_point_force(12.0, f).unwrap();
     tube.set_gravity(Vector3::new(0.0, 0.0, -0.5)).unwrap();
     tube.recompute_acceleration().unwrap();
-    let q = Vector3::new(0.0, 0.0, -0.5) * tube.config().params.mass_per_length();
+    let q = Vector3::new(0.0, 0.0, -0.5) * tube.spec().mass_per_length();
     let work = |t: &PaperTube| -> f64 {
         // Sᵀ X = f · X(L) + ∫ q · X ds
         let xl = t.field_at(Field::Position, 12.0).unwrap().value;

@@ -158,11 +158,13 @@ use crate::Field;
 use crate::Support;
 use crate::banded::SymBand;
 use crate::beam::system::LaneSystem;
-use crate::beam::{BeamConfig, BeamTheory, Section};
+use crate::beam::{BeamConfig, BeamTheory};
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError, check_finite, check_positive};
-use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeModel};
+use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeModel};
 use crate::params::{Holds, Newmark, SupportKind};
+use crate::spec::Section;
+use crate::spec::{Model, TubeSpec};
 use energy::{Density, Strain};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -469,8 +471,8 @@ impl Layout {
 pub struct RodTube {
     beam: BeamConfig,
     lay: Layout,
-    /// The shared view for [`TubeModel::config`] (as [`crate::beam::BeamTube`]'s).
-    config: TubeConfig,
+    /// What [`TubeModel::spec`] answers (kept with `beam` and `options`).
+    spec: TubeSpec,
     section: Section,
     rigidities: RodRigidities,
     density: Density,
@@ -610,6 +612,18 @@ fn density_of(lay: Layout, r: &RodRigidities, h: f64, bending: RodBending) -> De
     }
 }
 
+/// Which [`Model`] a rod of layout `lay` and `options` is: the real-time
+/// cable is the Kirchhoff rod with [`RodOptions::real_time`].
+fn rod_kind(lay: Layout, options: RodOptions) -> fn(crate::spec::Elastic) -> Model {
+    if !lay.kirchhoff {
+        Model::Rod
+    } else if options == RodOptions::real_time() {
+        Model::Cable
+    } else {
+        Model::KirchhoffRod
+    }
+}
+
 /// Rows of the twist system the supports hold (`Fixed`: the value;
 /// `PaperClamp`: value and both derivatives).
 fn twist_held_rows(supports: &[Support]) -> Vec<usize> {
@@ -631,7 +645,7 @@ impl RodTube {
 
     /// Build a rod with the given Newton settings.
     pub fn with_options(beam: BeamConfig, options: RodOptions) -> Result<Self> {
-        let (_, _, r) = crate::beam::prepare(&beam)?;
+        let (_, r) = crate::beam::prepare(&beam)?;
         let rig = RodRigidities {
             ea: r.ea,
             kga: r.kga,
@@ -650,7 +664,7 @@ impl RodTube {
     ) -> Result<Self> {
         options.validate()?;
         rigidities.validate()?;
-        let (config, section, r) = crate::beam::prepare(&beam)?;
+        let (section, r) = crate::beam::prepare(&beam)?;
         let rest_frame = beam
             .rest
             .straight_frame()
@@ -677,11 +691,12 @@ impl RodTube {
         }
         let origin = beam.rest.position(0.0);
         let nelt = beam.elements;
-        let h = config.element_length();
         let e = ReferenceElement::new();
         let lay = Layout {
             kirchhoff: beam.theory == BeamTheory::EulerBernoulli,
         };
+        let spec = beam.spec(rod_kind(lay, options));
+        let h = spec.element_length();
         let rows = lay.per_node() * (nelt + 1);
         let n = 3 * rows;
         let kd = lay.half_bandwidth();
@@ -853,7 +868,7 @@ impl RodTube {
             epoch: 0,
             bodies: crate::model::LumpedBodies::default(),
             beam,
-            config,
+            spec,
             section,
         };
         rod.refresh_density();
@@ -889,6 +904,8 @@ impl RodTube {
         options.fits(self.lay)?;
         let changed = options.bending != self.options.bending;
         self.options = options;
+        let elastic = *self.spec.model.elastic().expect("a rod is physical");
+        self.spec.model = rod_kind(self.lay, options)(elastic);
         if changed {
             self.density = density_of(self.lay, &self.rigidities, self.h, options.bending);
             self.refresh_density();
@@ -939,14 +956,14 @@ impl RodTube {
     /// Twist angle `φ(s)` \[rad\] of the section about the director,
     /// relative to the parallel-transported frame.
     pub fn twist_at(&self, s: f64) -> Result<f64> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         let nb = crate::basis::values(xi);
         Ok((0..6).map(|k| nb[k] * self.twist.x[3 * e + k][0]).sum())
     }
 
     /// Unit director `d(s)` (the section normal).
     pub fn director_at(&self, s: f64) -> Result<Vector3<f64>> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         Ok(self.field_rows(&self.x, 1, e, xi)[0].normalize())
     }
 
@@ -1119,7 +1136,8 @@ impl RodTube {
     pub fn set_supports(&mut self, supports: Vec<Support>) -> Result<()> {
         self.normals.invalidate();
         crate::model::all_or_nothing(self, "supports", |this| {
-            let cfg = this.config.with_supports(supports.clone())?;
+            let cfg = this.spec.clone().with_supports(supports.clone());
+            cfg.validate()?;
             let mut held = Vec::with_capacity(supports.len());
             for s in &supports {
                 let kept = this
@@ -1148,7 +1166,7 @@ impl RodTube {
             let twist_held = twist_held_rows(&supports);
             this.twist.set_held(&twist_held, "G_twist")?;
             this.supports = held;
-            this.config = cfg;
+            this.spec = cfg;
             this.beam.supports = supports;
             this.factor_valid = false;
             this.epoch += 1;
@@ -1170,7 +1188,7 @@ impl RodTube {
     ) -> Result<()> {
         crate::model::all_or_nothing(self, "mass", |this| {
             this.normals.invalidate();
-            this.config.check_node(node)?;
+            this.spec.check_node(node)?;
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
@@ -1365,8 +1383,8 @@ impl TubeModel for RodTube {
         RodTube::add_node_inertia(self, node, mass, transverse, axial)
     }
 
-    fn config(&self) -> &TubeConfig {
-        &self.config
+    fn spec(&self) -> &TubeSpec {
+        &self.spec
     }
 
     fn time(&self) -> f64 {
@@ -1397,7 +1415,7 @@ impl TubeModel for RodTube {
 
     fn add_point_force(&mut self, s: f64, f: Vector3<f64>) -> Result<()> {
         crate::limits::check_magnitude("force", f.as_slice(), crate::limits::LOAD)?;
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         self.before_load_change();
         let nb = crate::basis::values(xi);
         for k in 0..6 {
@@ -1411,7 +1429,7 @@ impl TubeModel for RodTube {
 
     fn add_point_torque(&mut self, s: f64, torque: Vector3<f64>) -> Result<()> {
         crate::limits::check_magnitude("torque", torque.as_slice(), crate::limits::LOAD)?;
-        let (element, xi) = self.config.locate(s)?;
+        let (element, xi) = self.spec.locate(s)?;
         self.torques.push(PointTorque {
             element,
             xi,
@@ -1445,7 +1463,7 @@ impl TubeModel for RodTube {
 
     fn prescribe(&mut self, node: usize, field: Field, dofs: NodeDofs) -> Result<()> {
         self.normals.invalidate();
-        self.config.check_prescription(node, field, &dofs)?;
+        self.spec.check_prescription(node, field, &dofs)?;
         let rest = self.rest_rows(node);
         let h = self.h;
         let rest_frame = self.rest_frame;
@@ -1475,7 +1493,7 @@ impl TubeModel for RodTube {
     }
 
     fn node_dofs(&self, field: Field, node: usize) -> Result<NodeDofs> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let h = self.h;
         match field {
             Field::Position => {
@@ -1509,7 +1527,7 @@ impl TubeModel for RodTube {
     }
 
     fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let h = self.h;
         match field {
             Field::Position => {
@@ -1532,7 +1550,7 @@ impl TubeModel for RodTube {
     }
 
     fn field_at(&self, field: Field, s: f64) -> Result<FieldSample> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         match field {
             Field::Position => {
                 let p = self.field_rows(&self.x, 0, e, xi);
@@ -1584,7 +1602,7 @@ impl TubeModel for RodTube {
     }
 
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
-        v.check(self.config.elements, "apply_tangent.v")?;
+        v.check(self.spec.elements, "apply_tangent.v")?;
         let (mut rows, tw) = self.rows_of(v);
         let mut y = vec![0.0; rows.len() * 3];
         self.tangent.mul_vec(rows.as_flattened(), &mut y);
@@ -1598,7 +1616,7 @@ impl TubeModel for RodTube {
     }
 
     fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
-        b.check(self.config.elements, "solve_tangent.b")?;
+        b.check(self.spec.elements, "solve_tangent.b")?;
         let (mut rows, mut tw) = self.rows_of(b);
         if self.factor_valid {
             self.solve_work(rows.as_flattened_mut());
@@ -1619,7 +1637,7 @@ impl TubeModel for RodTube {
             newmark.validate()?;
             this.twist.refactor(newmark, "G_twist")?;
             this.beam.newmark = newmark;
-            this.config.newmark = newmark;
+            this.spec.integrator = newmark;
             this.factor_valid = false;
             this.epoch += 1;
             Ok(())
@@ -1699,7 +1717,7 @@ impl TubeModel for RodTube {
     /// twist, the torque `d × r_n + r_φ d` (`δW = r_n · (δθ × d)`), at the
     /// current director `d` of the node: right at any rotation. Allocation-free.
     fn node_load_on_support(&self, node: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
-        self.config.check_node(node)?;
+        self.spec.check_node(node)?;
         let force = Vector3::from(self.last_residual[self.lay.axis(node, 0)]);
         // The Kirchhoff rod's director row is `h p'`: `δ(h p') = h δθ × d`.
         let rn = if self.lay.kirchhoff {
@@ -1753,12 +1771,12 @@ impl TubeModel for RodTube {
     }
 
     fn position_at(&self, s: f64) -> Result<Vector3<f64>> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         Ok(self.field_rows(&self.x, 0, e, xi)[0])
     }
 
     fn tangent_at(&self, s: f64) -> Result<Vector3<f64>> {
-        let (e, xi) = self.config.locate(s)?;
+        let (e, xi) = self.spec.locate(s)?;
         Ok(self.field_rows(&self.x, 0, e, xi)[1])
     }
 
@@ -1767,7 +1785,7 @@ impl TubeModel for RodTube {
     }
 
     fn frame_at(&self, s: f64) -> Result<Rotation3<f64>> {
-        self.config.locate(s)?;
+        self.spec.locate(s)?;
         Ok(self.material_frame_at(s))
     }
 

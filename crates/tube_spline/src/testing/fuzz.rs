@@ -89,7 +89,7 @@ impl<'a> Bytes<'a> {
 /// node, energies, load work, time, steps and the configuration.
 pub fn snapshot(m: &dyn TubeModel) -> Vec<u64> {
     let mut out = Vec::new();
-    let n = m.config().elements;
+    let n = m.spec().elements;
     for field in [Field::Position, Field::Rotation] {
         for j in 0..=n {
             for d in [m.node_dofs(field, j), m.node_velocity(field, j)] {
@@ -118,15 +118,15 @@ pub fn snapshot(m: &dyn TubeModel) -> Vec<u64> {
         .map(f64::to_bits),
     );
     out.push(m.steps());
-    out.extend(format!("{:?}", m.config()).bytes().map(u64::from));
+    out.extend(format!("{:?}", m.spec()).bytes().map(u64::from));
     out
 }
 
 /// Whether every query of `m` gives finite values: the state, frames and
 /// positions along it, energies, the residual and the support reactions.
 pub fn all_finite(m: &dyn TubeModel) -> bool {
-    let cfg = m.config();
-    let (n, l) = (cfg.elements, cfg.params.length);
+    let cfg = m.spec();
+    let (n, l) = (cfg.elements, cfg.length());
     let mut ok = crate::model::state_is_finite(m) && m.energies().total().is_finite();
     let mut r = DofVector::default();
     m.residual(&mut r);
@@ -312,7 +312,7 @@ pub fn builder(data: &[u8]) -> Reached {
         return reached;
     };
     reached.built = true;
-    let n = m.config().elements;
+    let n = m.spec().elements;
     for _ in 0..24 {
         if !b.more() {
             break;
