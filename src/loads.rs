@@ -44,8 +44,10 @@ impl TubeLoads {
 }
 
 /// Gravitational acceleration for every tube \[m/s²\], world space
-/// (default `(0, -9.81, 0)`). Each tube feels it as the force density
-/// `μ̂ π (b² - a²) g` times its `gravity_scale`.
+/// (default `(0, -9.81, 0)`). Each tube feels it as its mass per length
+/// times `g` times its `gravity_scale`. With the `rapier` feature it
+/// follows the gravity of rapier's default context (one gravity for bodies
+/// and tubes), unless [`TubePlugin::with_own_gravity`](crate::TubePlugin::with_own_gravity).
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct TubeGravity(pub Vec3);
 

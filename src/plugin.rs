@@ -33,6 +33,9 @@ pub struct TubePlugin {
     /// Sample [`TubeSamples`] after every fixed step (default), or once per
     /// frame after the fixed steps ([`TubePlugin::sample_per_frame`]).
     pub sample_every_step: bool,
+    /// With the `rapier` feature, [`TubeGravity`] follows rapier's gravity
+    /// (default); `true` keeps the tubes' own ([`TubePlugin::with_own_gravity`]).
+    pub own_gravity: bool,
 }
 
 impl Default for TubePlugin {
@@ -41,6 +44,7 @@ impl Default for TubePlugin {
             schedule: FixedUpdate.intern(),
             substeps: 1,
             sample_every_step: true,
+            own_gravity: false,
         }
     }
 }
@@ -71,6 +75,13 @@ impl TubePlugin {
         self.sample_every_step = false;
         self
     }
+
+    /// Keep [`TubeGravity`] as set, instead of following rapier's gravity
+    /// (feature `rapier`): for tubes in another field than the bodies'.
+    pub fn with_own_gravity(mut self) -> Self {
+        self.own_gravity = true;
+        self
+    }
 }
 
 /// The plugin's settings, as a resource.
@@ -82,6 +93,8 @@ pub struct TubeSettings {
     pub schedule: Interned<dyn ScheduleLabel>,
     /// Samples after every fixed step (else once per frame).
     pub sample_every_step: bool,
+    /// [`TubeGravity`] is the app's to set (else it follows rapier's).
+    pub own_gravity: bool,
 }
 
 impl Plugin for TubePlugin {
@@ -91,6 +104,7 @@ impl Plugin for TubePlugin {
                 substeps: self.substeps.max(1),
                 schedule: self.schedule,
                 sample_every_step: self.sample_every_step,
+                own_gravity: self.own_gravity,
             })
             .add_message::<TubeDiverged>()
             .add_message::<TubeReset>()

@@ -60,7 +60,9 @@ use bevy::ecs::lifecycle::Insert;
 use bevy::prelude::*;
 use bevy_rapier3d::plugin::context::{RapierContextEntityLink, RapierContextSimulation};
 use bevy_rapier3d::plugin::{PhysicsSet, TimestepMode};
-use bevy_rapier3d::prelude::{ReadMassProperties, RigidBody, Sleeping, Velocity};
+use bevy_rapier3d::prelude::{
+    DefaultRapierContext, RapierConfiguration, ReadMassProperties, RigidBody, Sleeping, Velocity,
+};
 use nalgebra::Matrix3;
 use tube_spline::{Field, TubeError};
 
@@ -86,6 +88,13 @@ impl Plugin for TubeRapierPlugin {
             )
             .add_systems(
                 schedule,
+                follow_rapier_gravity
+                    .before(crate::plugin::apply_loads)
+                    .in_set(TubeSet::Prepare)
+                    .run_if(|s: Res<TubeSettings>| !s.own_gravity),
+            )
+            .add_systems(
+                schedule,
                 (
                     lump_carried_bodies
                         .after(crate::plugin::build_bodies)
@@ -103,6 +112,20 @@ impl Plugin for TubeRapierPlugin {
                     .after(crate::attach::read_reactions),
             )
             .add_observer(prepare_targets);
+    }
+}
+
+/// [`TubeGravity`](crate::TubeGravity) takes the gravity of rapier's
+/// default context (written only when it differs: a change reloads every
+/// tube).
+fn follow_rapier_gravity(
+    config: Query<&RapierConfiguration, With<DefaultRapierContext>>,
+    mut gravity: ResMut<crate::TubeGravity>,
+) {
+    if let Ok(c) = config.single()
+        && gravity.0 != c.gravity
+    {
+        gravity.0 = c.gravity;
     }
 }
 

@@ -537,3 +537,38 @@ fn a_carried_body_despawned_or_let_go_leaves_neither_its_mass_nor_its_weight() {
     assert_eq!(told.len(), 1, "{told:?}");
     assert_eq!((told[0].entity, told[0].target), (a, Some(ball_a)));
 }
+
+#[test]
+fn tubes_fall_in_rapiers_gravity_unless_told_otherwise() {
+    // One gravity: rapier's, set after the app started.
+    let mut app = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+    for mut c in app
+        .world_mut()
+        .query::<&mut RapierConfiguration>()
+        .iter_mut(app.world_mut())
+    {
+        c.gravity = Vec3::new(0.0, 0.0, -3.0);
+    }
+    app.update();
+    assert_eq!(
+        app.world().resource::<TubeGravity>().0,
+        Vec3::new(0.0, 0.0, -3.0)
+    );
+    // Told otherwise, the tubes keep theirs.
+    let mut own = App::new();
+    own.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
+        TubePlugin::default().with_own_gravity(),
+    ))
+    .insert_resource(bevy::time::TimeUpdateStrategy::FixedTimesteps(1))
+    .insert_resource(TubeGravity(Vec3::new(0.0, -1.0, 0.0)));
+    for _ in 0..3 {
+        own.update();
+    }
+    assert_eq!(
+        own.world().resource::<TubeGravity>().0,
+        Vec3::new(0.0, -1.0, 0.0)
+    );
+}
