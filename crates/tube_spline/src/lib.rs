@@ -131,6 +131,7 @@ mod params;
 pub mod quadrature;
 pub mod rod;
 pub mod scenario;
+pub mod shape;
 #[doc(hidden)]
 pub mod testing;
 
@@ -141,3 +142,4 @@ pub use model::{DofVector, Energies, FieldSample, NodeDofs, TubeConfig, TubeMode
 pub use paper::{Kernel, PaperTube};
 pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};
 pub use rod::{RodBending, RodOptions, RodRigidities, RodSolver, RodStats, RodTube};
+pub use shape::TubeShape;

@@ -469,6 +469,26 @@ pub trait TubeModel: Send + Sync {
     /// is the axis' slope) are ignored.
     fn set_state(&mut self, x: &DofVector, v: &DofVector) -> Result<()>;
 
+    /// Put the tube in `shape`'s pose, moving at its velocity (at rest if
+    /// it has none), the acceleration consistent with it and the current
+    /// loads; time and step count restart at 0 (as [`TubeModel::set_state`]).
+    /// Every support's targets become where the shape puts its node (to
+    /// hold it there). The shape's length must be the tube's
+    /// ([`TubeError::InvalidParameter`] `shape.length`, `1e-9` relative).
+    /// The model samples the shape at its own nodes (any knots). Linear
+    /// models take the displacement `X = p - p_ref` and the rotation vector
+    /// from the rest frame to the shape's (see [`crate::shape`]). An `Err`
+    /// changes nothing.
+    fn set_shape(&mut self, shape: &crate::shape::TubeShape) -> Result<()> {
+        crate::shape::linear::set_shape(self, shape)
+    }
+
+    /// The current pose and velocity, the model's nodes as knots: setting it
+    /// back ([`TubeModel::set_shape`]) changes the state by round-off only.
+    fn shape(&self) -> Result<crate::shape::TubeShape> {
+        crate::shape::linear::shape_of(self)
+    }
+
     /// What the tube does to the support holding `node` after the last step
     /// or static solve: `(force [N], torque [N·m])`, global coordinates, the
     /// support's reaction turned around (the held rows of

@@ -150,6 +150,21 @@ impl FittedCurve {
             .normalize()
     }
 
+    /// The knots: arc length \[m\] and position \[m\], unit tangent and
+    /// curvature vector `d²p/ds²` \[1/m\] (the data the curve interpolates).
+    pub fn knot_data(&self) -> impl Iterator<Item = (f64, [Vector3<f64>; 3])> + '_ {
+        (0..self.s.len()).map(|k| (self.s[k], [self.p[k], self.d1[k], self.d2[k]]))
+    }
+
+    /// The spline's `p''(s)` \[1/m\] and `p'''(s)` \[1/m²\].
+    pub fn higher_derivatives(&self, s: f64) -> [Vector3<f64>; 2] {
+        let (k, xi, ds) = self.locate(s);
+        [
+            self.hermite(k, ds, basis::second_derivatives(xi), 1.0 / (ds * ds)),
+            self.hermite(k, ds, basis::third_derivatives(xi), 1.0 / (ds * ds * ds)),
+        ]
+    }
+
     /// Parallel-transport rest frame; its third column is the tangent.
     pub fn frame(&self, s: f64) -> Rotation3<f64> {
         let (k, _, _) = self.locate(s);

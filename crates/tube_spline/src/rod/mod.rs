@@ -145,6 +145,7 @@ mod energy;
 mod factor;
 mod frames;
 mod isotropic;
+mod shape;
 
 pub(crate) mod step;
 #[cfg(test)]
@@ -1299,6 +1300,14 @@ fn strain_of(lay: Layout, x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn set_shape(&mut self, shape: &crate::shape::TubeShape) -> Result<()> {
+        self.set_shape_rod(shape)
+    }
+
+    fn shape(&self) -> Result<crate::shape::TubeShape> {
+        self.shape_rod()
+    }
+
     fn corrects_rotation(&self) -> bool {
         false
     }
