@@ -190,3 +190,4 @@ mod tests {
 }
 
 pub mod elastica;
+pub mod heavy_elastica;

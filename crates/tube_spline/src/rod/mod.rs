@@ -144,6 +144,7 @@ mod anderson;
 mod energy;
 mod factor;
 mod frames;
+mod free_twist;
 mod isotropic;
 mod shape;
 

@@ -1057,7 +1057,7 @@ impl RodTube {
         self.transport_base();
         self.update_twist_loads();
         self.update_twist_targets();
-        self.twist.solve_static("K_twist")?;
+        self.solve_static_twist()?;
         self.factor_valid = false;
         Ok(())
     }
