@@ -52,6 +52,9 @@ const TRANSPORT_STEPS: usize = 16;
 /// A 3-vector field's knot data: value and first and second `s`-derivatives.
 pub type Knot3 = [Vector3<f64>; 3];
 
+/// Every field's data at one knot: axis, director, twist, velocity and spin.
+type KnotData = (Knot3, Option<Knot3>, [f64; 3], Option<(Knot3, Knot3)>);
+
 /// Which end of a shape [`TubeShape::resized`] works on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ShapeEnd {
@@ -589,7 +592,7 @@ impl TubeShape {
     }
 
     /// All the knot data at `s`, as the knot of a new shape.
-    fn knot_at(&self, spot: Spot) -> (Knot3, Option<Knot3>, [f64; 3], Option<(Knot3, Knot3)>) {
+    fn knot_at(&self, spot: Spot) -> KnotData {
         let w = Weights::at(spot);
         let cut = |k: &[Knot3]| {
             let [a, b, c, _] = hermite3(k, spot, &w);
@@ -635,21 +638,18 @@ impl TubeShape {
                 spin: Vec::new(),
             }),
         };
-        let push =
-            |out: &mut ShapeKnots,
-             s: f64,
-             (a, d, t, v): (Knot3, Option<Knot3>, [f64; 3], Option<(Knot3, Knot3)>)| {
-                out.s.push(s);
-                out.axis.push(a);
-                if let (Some(od), Some(d)) = (out.director.as_mut(), d) {
-                    od.push(d);
-                }
-                out.twist.push(t);
-                if let (Some(ov), Some((va, vs))) = (out.velocity.as_mut(), v) {
-                    ov.axis.push(va);
-                    ov.spin.push(vs);
-                }
-            };
+        let push = |out: &mut ShapeKnots, s: f64, (a, d, t, v): KnotData| {
+            out.s.push(s);
+            out.axis.push(a);
+            if let (Some(od), Some(d)) = (out.director.as_mut(), d) {
+                od.push(d);
+            }
+            out.twist.push(t);
+            if let (Some(ov), Some((va, vs))) = (out.velocity.as_mut(), v) {
+                ov.axis.push(va);
+                ov.spin.push(vs);
+            }
+        };
         let at_knot = |i: usize| {
             self.knot_at(if i + 1 < n {
                 Spot {
@@ -666,18 +666,17 @@ impl TubeShape {
             })
         };
         // The straight continuation `e` beyond the knot data `k` along `dir` (±1).
-        let straight =
-            |k: &(Knot3, Option<Knot3>, [f64; 3], Option<(Knot3, Knot3)>), e: f64, twisted: f64| {
-                let (a, d, t, v) = k;
-                let tangent = a[1];
-                let z = Vector3::zeros();
-                (
-                    [a[0] + tangent * e, tangent, z],
-                    d.map(|d| [d[0], z, z]),
-                    [t[0] + t[1] * twisted, 0.0, 0.0],
-                    v.map(|(va, vs)| ([va[0], z, z], [vs[0], z, z])),
-                )
-            };
+        let straight = |k: &KnotData, e: f64, twisted: f64| {
+            let (a, d, t, v) = k;
+            let tangent = a[1];
+            let z = Vector3::zeros();
+            (
+                [a[0] + tangent * e, tangent, z],
+                d.map(|d| [d[0], z, z]),
+                [t[0] + t[1] * twisted, 0.0, 0.0],
+                v.map(|(va, vs)| ([va[0], z, z], [vs[0], z, z])),
+            )
+        };
         let blend = self.k.s[1..]
             .iter()
             .zip(&self.k.s)

@@ -178,21 +178,35 @@ fn a_shape_set_on_a_finer_model_reads_back_to_the_interpolation_error() {
     // interpolates the coarse one's nodal data, so the poses agree to the
     // quintic interpolation error, O(h⁶) of the shape's derivatives.
     // 16 nodes nest the 8 (a quintic is its Hermite data at both ends of
-    // any sub-interval: exact), 13 do not (the interpolation error).
-    for (fine_n, tol) in [(16, 1e-12), (13, 1e-4)] {
+    // any sub-interval: exact, to round-off); 13 do not: their
+    // interpolation error must stay below the coarse rod's own
+    // discretisation error (its gap to the rod of 32 elements).
+    for fine_n in [16, 13] {
         let fine: Vec<_> = rods(fine_n, 1.0);
-        for ((name, mut coarse), (_, mut fine)) in rods(8, 1.0).into_iter().zip(fine) {
+        let converged = rods(32, 1.0);
+        for (((name, mut coarse), (_, mut fine)), (_, mut best)) in
+            rods(8, 1.0).into_iter().zip(fine).zip(converged)
+        {
             coarse.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
             coarse.solve_static().unwrap();
+            best.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+            best.solve_static().unwrap();
+            let (ep, ef) = pose_gap(&coarse.shape().unwrap(), &best.shape().unwrap());
+            let (tol, ftol) = if fine_n == 16 {
+                (1e-12, 1e-11)
+            } else {
+                (ep, ef)
+            };
             let shape = coarse.shape().unwrap();
             fine.set_shape(&shape).unwrap();
             let (dp, df) = pose_gap(&shape, &fine.shape().unwrap());
             let sag = -coarse.position_at(1.0).unwrap().z;
             println!(
-                "{name}: 8 → {fine_n} elements: position {dp:e} m, frame {df:e} (tip sag {sag} m)"
+                "{name}: 8 → {fine_n} elements: position {dp:e} m, frame {df:e} (tip sag {sag} m; \
+                 8 against 32 elements: {ep:e} m, {ef:e})"
             );
             assert!(sag > 0.5, "{name}: a large deflection");
-            assert!(dp < tol && df < 10.0 * tol, "{name}: {dp:e} {df:e}");
+            assert!(dp < tol && df < ftol, "{name}: {dp:e} {df:e}");
         }
     }
     for ((name, mut coarse), (_, mut fine)) in linear_models(8).into_iter().zip(linear_models(16)) {
@@ -214,6 +228,7 @@ fn a_shape_set_on_a_finer_model_reads_back_to_the_interpolation_error() {
 
 #[test]
 fn rods_of_each_kind_take_each_others_shapes() {
+    let h = 1.0 / 8.0;
     // The soft cantilever under gravity: its shear strain is small (the
     // Cosserat director leaves the tangent by it), so the three rods' poses
     // agree to it; the nodes are the same, so the axes agree to round-off.
@@ -251,13 +266,45 @@ fn rods_of_each_kind_take_each_others_shapes() {
                 "{from} → {to}: position {dp:e} m, frame {df:e} (shear {shear:e}), velocity {dv:e} m/s"
             );
             // Frames: a shear-rigid rod's normal is its tangent, so they
-            // differ by the source's shear (twice: the two directors' columns).
+            // differ by the source's shear (twice: the two directors'
+            // columns); and a shear-rigid rod's director `p'/|p'|` is only
+            // C¹ (its `p'''` jumps at the nodes), so a Cosserat director
+            // spline through its nodal data (the mean `p'''`) leaves it by
+            // up to half the jump times the `h² n''` basis function's
+            // largest value, 0.01728 h², at both nodes.
+            let bound = if *from != "Cosserat" && to == "Cosserat" {
+                0.01728 * h * h * jump(&shape) * 2.0
+            } else {
+                0.0
+            };
+            println!("  bound {bound:e}");
             assert!(
-                dp < 1e-12 && df < 2.0 * shear + 1e-9 && dv < 1e-12,
+                dp < 1e-12 && df < 2.0 * shear + bound + 1e-9 && dv < 1e-12,
                 "{from} → {to}"
             );
         }
     }
+}
+
+/// The largest jump of the axis' `p'''` across a knot \[1/m²\].
+fn jump(shape: &TubeShape) -> f64 {
+    let k = &shape.k.s;
+    (1..k.len() - 1)
+        .map(|j| {
+            let left = Spot {
+                k: j - 1,
+                xi: 1.0,
+                ds: k[j] - k[j - 1],
+            };
+            let right = Spot {
+                k: j,
+                xi: 0.0,
+                ds: k[j + 1] - k[j],
+            };
+            let third = |sp: Spot| hermite3(&shape.k.axis, sp, &Weights::at(sp))[3];
+            (third(left) - third(right)).norm()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The rope: 3 m, 1 cm radius, between posts 2 m apart (see `rope_rigidities`).
@@ -454,8 +501,10 @@ fn bends_and_coils_far_from_the_rest_shape_set_and_read_back() {
                 e.elastic_rotation
             );
             assert!(dp < 1e-6 && df < 1e-5, "{what} {name}");
+            // The twist left is the two transports' discretisation (the
+            // rod's steps per element against the shape's per knot interval).
             assert!(
-                rel.abs() < 1e-3 && e.elastic_rotation < 1e-12 * want,
+                rel.abs() < 1e-3 && e.elastic_rotation < 1e-9 * want,
                 "{what} {name}"
             );
             let ends = rod.shape().unwrap();
