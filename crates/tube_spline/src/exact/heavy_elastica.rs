@@ -126,7 +126,7 @@ impl HeavyElastica {
         }
         if segments == 0 || steps == 0 {
             return Err(TubeError::InvalidParameter {
-                field: "segments",
+                field: "steps",
                 value: 0.0,
                 reason: "segments and steps must be >= 1",
             });
