@@ -119,6 +119,12 @@ pub(crate) const LOAD_KEYS: &[(&str, &str)] = &[
 #[cfg(test)]
 pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
     "mass",
+    "shape",
+    "shape.length",
+    "shape.points",
+    "shape.base",
+    "span",
+    "load",
     "transverse",
     "axial",
     "contact",
