@@ -31,6 +31,8 @@ pub struct TubeBody {
     pub(crate) id: u64,
     /// Stepped since it was last sampled (`TubePlugin::sample_per_frame`).
     pub(crate) unsampled: bool,
+    /// Solve statics once the loads are in (a [`TubeStart`](crate::TubeStart) with `settle`).
+    pub(crate) settle: bool,
 }
 
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -48,6 +50,7 @@ impl TubeBody {
             scratch: vec![FrameSample::default(); samples],
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             unsampled: false,
+            settle: false,
         }
     }
 

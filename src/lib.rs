@@ -238,7 +238,7 @@ pub use rapier::TubeRapierPlugin;
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
-pub use tube::{MAX_SAMPLES, Tube};
+pub use tube::{MAX_SAMPLES, Tube, TubeStart};
 pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
@@ -249,13 +249,13 @@ pub mod prelude {
         InsertionState, Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin,
         TubeDiverged, TubeFloatingFrame, TubeFrame, TubeGravity, TubeInsertion, TubeLoads,
         TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeSamples,
-        TubeSet, TubeSleep,
+        TubeSet, TubeSleep, TubeStart,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};
     // (As `TubeMaterial`: Bevy's prelude has a `Material` of its own.)
     pub use tube_spline::Material as TubeMaterial;
     pub use tube_spline::{
-        Elastic, Holds, Model, RestShape, Support, SupportKind, TubeParams, TubeSpec,
+        Elastic, Holds, Model, RestShape, Support, SupportKind, TubeParams, TubeShape, TubeSpec,
     };
 }

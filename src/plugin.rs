@@ -160,6 +160,7 @@ pub(crate) fn build_bodies(
             &mut TubeSleep,
             &mut TubeSamples,
             &mut TubeReports,
+            Option<&crate::TubeStart>,
         ),
         Changed<Tube>,
     >,
@@ -168,7 +169,7 @@ pub(crate) fn build_bodies(
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
-    for (entity, tube, body, mut sleep, mut samples, mut reports) in &mut tubes {
+    for (entity, tube, body, mut sleep, mut samples, mut reports, start) in &mut tubes {
         // The model's own checks first (elements among them: `Tube::paper(_, 0)`
         // asks for 1 sample, but what the user wrote is 0 elements).
         let built = {
@@ -188,10 +189,30 @@ pub(crate) fn build_bodies(
                 })
             }
         });
+        // An edit keeps the running tube's pose and velocity; a new tube
+        // starts where its TubeStart puts it.
+        let (shape, settle) = match (&body, start) {
+            (Some(b), _) => (b.model().shape().ok(), false),
+            (None, Some(s)) => (Some(s.shape.clone()), s.settle),
+            (None, None) => (None, false),
+        };
+        let built = built.and_then(|mut model| {
+            if let Some(shape) = shape {
+                let l = model.spec().length();
+                let shape = if (shape.length() - l).abs() <= 1e-9 * l {
+                    shape
+                } else {
+                    shape.resized(l, tube_spline::shape::ShapeEnd::End)?
+                };
+                model.set_shape(&shape)?;
+            }
+            Ok(model)
+        });
         match built {
             Ok(model) => {
                 reports.clear(Check::Build);
-                let fresh = TubeBody::new(model, dt, settings.substeps, tube.samples);
+                let mut fresh = TubeBody::new(model, dt, settings.substeps, tube.samples);
+                fresh.settle = settle;
                 match body {
                     Some(mut b) => *b = fresh,
                     None => {
@@ -308,7 +329,15 @@ pub(crate) fn apply_loads(
                 + to_vector3(to_local * gravity.0) * (mass * loads.gravity_scale as f64);
             model.set_force_density(q)
         };
-        match apply() {
+        let mut applied = apply();
+        if applied.is_ok() && std::mem::take(&mut body.settle) {
+            let model = body.model_mut();
+            applied = model
+                .solve_static()
+                .and_then(|()| model.recompute_acceleration());
+        }
+        let model = body.model_mut();
+        match applied {
             Ok(()) => reports.clear(Check::Loads),
             Err(error) => {
                 model.clear_loads();

@@ -6,6 +6,21 @@ use tube_spline::{RestShape, Support, TubeParams};
 
 use crate::{TubeLoads, TubeSamples, TubeSleep};
 
+/// Where a tube starts: put on an entity with its [`Tube`], read once when
+/// the tube is first built. The shape is in the entity's local frame,
+/// independent of the rest shape (a rope hanging between posts, a coil on
+/// the floor, a catheter inside a bent vessel); its length must be the
+/// tube's. Supports hold their nodes where the shape puts them.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct TubeStart {
+    /// The pose (and velocity, if it has one; else at rest).
+    pub shape: tube_spline::TubeShape,
+    /// Solve for static equilibrium under the tube's loads and gravity from
+    /// this shape before the first step (Newton from the shape: the
+    /// equilibrium it reaches is the one nearest), at rest there.
+    pub settle: bool,
+}
+
 /// Most cross-sections a tube may sample (a larger request is rejected, not
 /// allocated).
 pub const MAX_SAMPLES: usize = 1 << 20;
@@ -24,8 +39,12 @@ pub const MAX_SAMPLES: usize = 1 << 20;
 /// plugin's (the fixed timestep over the substeps), set when the tube is
 /// built; the `β`s are yours.
 ///
-/// Changing any field rebuilds the simulation (one factorisation) and
-/// restarts it at rest.
+/// Changing any field rebuilds the simulation (one factorisation) and keeps
+/// the tube's current pose and velocity: the new model (another material,
+/// damping, model, element count) takes the old one's shape, re-sampled; a
+/// new length keeps the tube from `s = 0` and trims or extends it straight
+/// at the far end. Supports hold their nodes where they are. A tube starts
+/// on its rest shape, or where its [`TubeStart`] puts it.
 #[derive(Component, Clone, Debug, PartialEq)]
 #[require(
     Transform,

@@ -1,0 +1,229 @@
+//! A tube started in any shape, and edits that keep its state, as a user
+//! meets them: through `Tube`, `TubeStart` and the plugin.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::exact::heavy_elastica::HeavyElastica;
+use nalgebra::Vector3;
+
+fn app(dt: f64) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, TubePlugin::default()))
+        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
+        .insert_resource(Time::<Fixed>::from_seconds(dt))
+        .init_resource::<Seen>()
+        .init_resource::<Prepared>()
+        .add_systems(Last, count)
+        .add_systems(
+            FixedUpdate,
+            record.after(TubeSet::Prepare).before(TubeSet::Step),
+        );
+    app
+}
+
+/// Each tube's axis at nine points, as Prepare left it (after a rebuild,
+/// before the step).
+#[derive(Resource, Default)]
+struct Prepared(Vec<Vector3<f64>>, Vec<Vec<Vector3<f64>>>);
+
+fn record(bodies: Query<&TubeBody>, mut out: ResMut<Prepared>) {
+    out.0.clear();
+    for b in &bodies {
+        out.0.extend(axis(b));
+        // The force on each support, as Prepare left it.
+        let m = b.model();
+        let ends = [0, m.spec().elements].map(|j| m.node_load_on_support(j).unwrap().0);
+        out.1.push(ends.to_vec());
+    }
+}
+
+fn axis(b: &TubeBody) -> Vec<Vector3<f64>> {
+    let m = b.model();
+    (0..=8)
+        .map(|k| m.position_at(k as f64 / 8.0 * m.spec().length()).unwrap())
+        .collect()
+}
+
+#[derive(Resource, Default)]
+struct Seen {
+    resets: usize,
+    rejected: Vec<String>,
+}
+
+fn count(
+    mut reset: MessageReader<TubeReset>,
+    mut rejected: MessageReader<TubeRejected>,
+    mut seen: ResMut<Seen>,
+) {
+    seen.resets += reset.read().count();
+    seen.rejected.extend(rejected.read().map(|r| r.to_string()));
+}
+
+/// A circular arc of arc length `length` [m] from (0,0,0) to (`span`,0,0),
+/// sagging in −y: a slack start, not the equilibrium.
+fn slack_arc(length: f64, span: f64) -> Vec<Vector3<f64>> {
+    // Half-angle θ of the arc: sin θ / θ = span / length (bisection).
+    let (mut lo, mut hi) = (1e-6, std::f64::consts::PI - 1e-6);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid.sin() / mid > span / length {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let theta = 0.5 * (lo + hi);
+    let r = length / (2.0 * theta);
+    (0..=64)
+        .map(|i| {
+            let a = -theta + 2.0 * theta * i as f64 / 64.0;
+            Vector3::new(
+                span / 2.0 + r * a.sin(),
+                -(r * a.cos() - r * theta.cos()),
+                0.0,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_rope_started_slack_between_posts_hangs_on_the_heavy_elastica() {
+    let (length, span, radius, n) = (3.0, 2.0, 0.005, 24);
+    let rope = TubeMaterial::CLIMBING_ROPE.with_damping(1.0, 0.0);
+    let shape = TubeShape::through(&slack_arc(length, span), None)
+        .and_then(|s| s.resized(length, bevy_tube::tube_spline::shape::ShapeEnd::End))
+        .unwrap();
+    let mut app = app(1.0 / 60.0);
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::cable(length, radius, rope, n)
+                .with_supports(vec![Support::ball(0), Support::ball(n)]),
+            TubeStart {
+                shape,
+                settle: true,
+            },
+        ))
+        .id();
+    for _ in 0..600 {
+        app.update();
+    }
+    let seen = app.world().resource::<Seen>();
+    assert_eq!(seen.resets, 0, "no reset");
+    assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
+    let body = app.world().get::<TubeBody>(e).unwrap();
+    let model = body.model();
+    // The truth: the planar heavy elastica pinned at both ends, of the
+    // cable's EA and EI (an independent shooting solve).
+    let m = rope;
+    let area = std::f64::consts::PI * radius * radius;
+    let i = std::f64::consts::FRAC_PI_4 * radius.powi(4);
+    let w = model.spec().mass_per_length() * 9.81;
+    let truth = HeavyElastica {
+        length,
+        span,
+        ei: m.youngs_modulus * i,
+        ea: Some(m.youngs_modulus * area),
+        load: w,
+    }
+    .solve(16, 400)
+    .unwrap();
+    let sag = -model.position_at(length / 2.0).unwrap().y;
+    assert!(
+        (sag - truth.sag).abs() < 0.005 * truth.sag,
+        "sag {sag}, truth {}",
+        truth.sag
+    );
+    // Settled (the first Prepare): each post takes exactly half the weight
+    // and the horizontal pulls balance, to the static solve's tolerance
+    // (Newton stops at a residual of some 1e-8 of the weight).
+    let settled = &app.world().resource::<Prepared>().1[0];
+    let (f0, f1) = (settled[0], settled[1]);
+    for f in [f0, f1] {
+        assert!(
+            (f.y.abs() - w * length / 2.0).abs() < 1e-6 * w * length,
+            "{f0} {f1}"
+        );
+    }
+    assert!((f0.x + f1.x).abs() < 1e-6 * w * length, "{f0} {f1}");
+    assert!((f0.x.abs() - truth.horizontal_force).abs() < 0.005 * truth.horizontal_force);
+    // After 10 s: the rope still holds still; its reactions differ from the
+    // static ones only by the forces of the round-off motion left (speeds
+    // below 1e-4 m/s on 0.2 kg of rope: well under 1e-4 wL).
+    let (g0, _) = model.node_load_on_support(0).unwrap();
+    let (g1, _) = model.node_load_on_support(n).unwrap();
+    for (g, f) in [(g0, f0), (g1, f1)] {
+        assert!((g - f).norm() < 1e-4 * w * length, "{g} vs {f}");
+    }
+    // At rest: 10 s of stepping from the settled state did not stir it.
+    let (speed, _) = model.max_speeds();
+    assert!(speed < 1e-4, "speed {speed} m/s");
+}
+
+#[test]
+fn edits_mid_swing_keep_the_pose() {
+    let mut app = app(1.0 / 120.0);
+    let e = app
+        .world_mut()
+        .spawn(Tube::cable(1.0, 0.004, TubeMaterial::POLYURETHANE, 12).with_samples(33))
+        .id();
+    for _ in 0..40 {
+        app.update();
+    }
+    type Edit = fn(&mut Tube);
+    let edits: [(&str, Edit); 4] = [
+        ("material", |t| {
+            t.spec.model = t.spec.model.with_material(TubeMaterial::NYLON_12)
+        }),
+        ("damping", |t| {
+            let m = t.spec.model.material().unwrap().with_damping(3.0, 0.0);
+            t.spec.model = t.spec.model.with_material(m);
+        }),
+        ("model", |t| {
+            let e = *t.spec.model.elastic().unwrap();
+            t.spec.model = Model::KirchhoffRod(e);
+        }),
+        // 12 → 24 nests the old nodes: a quintic re-sampled exactly.
+        ("elements", |t| *t = t.clone().with_elements(24)),
+    ];
+    for (what, edit) in edits {
+        let moving = app
+            .world()
+            .get::<TubeBody>(e)
+            .unwrap()
+            .model()
+            .max_speeds()
+            .0;
+        assert!(moving > 1e-3, "{what}: still swinging ({moving} m/s)");
+        let was = axis(app.world().get::<TubeBody>(e).unwrap());
+        edit(&mut app.world_mut().get_mut::<Tube>(e).unwrap());
+        // Prepare rebuilds the body from the edited Tube: the pose it left
+        // before the step must be the pose before the edit.
+        app.update();
+        let now = &app.world().resource::<Prepared>().0;
+        assert_eq!(now.len(), was.len());
+        for (p, q) in was.iter().zip(now) {
+            assert!((p - q).norm() < 1e-9, "{what}: {p} -> {q}");
+        }
+        for _ in 0..10 {
+            app.update();
+        }
+    }
+    // Off the old nodes the re-sampling is quintic interpolation: its error
+    // is h⁶ |p⁽⁶⁾| / 46080 a node interval, some 1e-9 L here.
+    let was = axis(app.world().get::<TubeBody>(e).unwrap());
+    *app.world_mut().get_mut::<Tube>(e).unwrap() = app
+        .world()
+        .get::<Tube>(e)
+        .unwrap()
+        .clone()
+        .with_elements(17);
+    app.update();
+    let now = &app.world().resource::<Prepared>().0;
+    for (p, q) in was.iter().zip(now) {
+        assert!((p - q).norm() < 1e-8, "24 -> 17 elements: {p} -> {q}");
+    }
+    assert_eq!(app.world().resource::<Seen>().resets, 0);
+    assert!(app.world().resource::<Seen>().rejected.is_empty());
+}
