@@ -346,12 +346,12 @@ impl BeamTube {
                 (6 * node, Some(6 * node + 3))
             };
             let newmark = this.beam.newmark;
-            this.pairs.mass.add(pair_u, pair_u, mass);
+            this.pairs.add_body(pair_u, pair_u, mass);
             if let Some(r) = pair_phi {
-                this.pairs.mass.add(r, r, transverse);
+                this.pairs.add_body(r, r, transverse);
             }
-            this.axial.mass.add(3 * node, 3 * node, mass);
-            this.torsion.mass.add(3 * node, 3 * node, axial);
+            this.axial.add_body(3 * node, 3 * node, mass);
+            this.torsion.add_body(3 * node, 3 * node, axial);
             this.pairs.refactor(newmark, "G_bending")?;
             this.axial.refactor(newmark, "F_axial")?;
             this.torsion.refactor(newmark, "G_torsion")?;

@@ -14,8 +14,12 @@ use crate::error::Result;
 pub(crate) struct LaneSystem<const W: usize> {
     pub mass: SymBand,
     pub stiffness: SymBand,
-    /// Rayleigh damping `C = alpha M + beta K`.
+    /// Rayleigh damping `C = alpha M_tube + beta K`, `M_tube` the mass
+    /// without the lumped bodies' (a carried body is not damped by the
+    /// tube's material).
     pub alpha: f64,
+    /// The lumped bodies' entries of `mass`, `(row, col, m)`, `row ≥ col`.
+    bodies: Vec<(usize, usize, f64)>,
     pub beta: f64,
     /// `F` unmodified (couplings of held rows) and factored with held rows as identity.
     pub tangent: SymBand,
@@ -74,6 +78,7 @@ impl<const W: usize> LaneSystem<W> {
             stiffness,
             alpha,
             beta,
+            bodies: Vec::new(),
             held: held.iter().map(|&r| (r, [0.0; W])).collect(),
             x: vec![[0.0; W]; n],
             v: vec![[0.0; W]; n],
@@ -90,6 +95,29 @@ impl<const W: usize> LaneSystem<W> {
         };
         s.refactor(newmark, name)?;
         Ok(s)
+    }
+
+    /// Lump a body's `m` into `mass` at `(i, j)` (`i ≥ j`): inertia, not
+    /// damped (see `alpha`). The caller refactors.
+    pub fn add_body(&mut self, i: usize, j: usize, m: f64) {
+        self.mass.add(i, j, m);
+        match self.bodies.iter_mut().find(|b| (b.0, b.1) == (i, j)) {
+            Some(b) => b.2 += m,
+            None => self.bodies.push((i, j, m)),
+        }
+    }
+
+    /// `out += c B v` over the lumped bodies' entries `B` (symmetric;
+    /// allocation-free, nothing without bodies).
+    fn add_bodies_times(&self, c: f64, v: &[[f64; W]], out: &mut [[f64; W]]) {
+        for &(i, j, m) in &self.bodies {
+            for l in 0..W {
+                out[i][l] += c * m * v[j][l];
+                if i != j {
+                    out[j][l] += c * m * v[i][l];
+                }
+            }
+        }
     }
 
     /// `x += dx`, `v += dv` on the free rows (a contact correction).
@@ -128,6 +156,9 @@ impl<const W: usize> LaneSystem<W> {
                     fm * self.mass.get(i, j) + fk * self.stiffness.get(i, j),
                 );
             }
+        }
+        for &(i, j, m) in &self.bodies {
+            f.add(i, j, -cv * self.alpha * m);
         }
         self.tangent = f.clone();
         for &(g, _) in &self.held {
@@ -311,8 +342,11 @@ impl<const W: usize> LaneSystem<W> {
                     self.v[i][l] += pva * self.a[i][l];
                 }
             }
-            // rhs = S - (α M + β K) V* - K X*
+            // rhs = S - (α M_tube + β K) V* - K X*
             self.mass.mul_lanes(&self.v, &mut self.tmp);
+            let mut tmp = std::mem::take(&mut self.tmp);
+            self.add_bodies_times(-1.0, &self.v, &mut tmp);
+            self.tmp = tmp;
             self.stiffness.mul_lanes(&self.x, &mut self.rhs);
             for i in 0..n {
                 for l in 0..W {
@@ -477,6 +511,19 @@ impl<const W: usize> LaneSystem<W> {
                     + k * (self.x[j][l] + self.beta * self.v[j][l]);
             }
         }
+        // The bodies' mass is not damped: give back their `α B V`.
+        for &(a, b, m) in &self.bodies {
+            for (p, q) in [(a, b), (b, a)] {
+                if p == i {
+                    for l in 0..W {
+                        r[l] += self.alpha * m * self.v[q][l];
+                    }
+                }
+                if a == b {
+                    break;
+                }
+            }
+        }
         r
     }
 
@@ -496,6 +543,10 @@ impl<const W: usize> LaneSystem<W> {
                         r[i][l] -= cm * t[i][l];
                     }
                 }
+            }
+            if std::ptr::eq(vec, &self.v) {
+                // The bodies' mass is not damped: give back their `α B V`.
+                self.add_bodies_times(self.alpha, vec, &mut r);
             }
             if ck != 0.0 {
                 self.stiffness.mul_lanes(vec, &mut t);

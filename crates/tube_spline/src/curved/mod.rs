@@ -304,11 +304,11 @@ impl CurvedTube {
             let tensor =
                 Matrix3::identity() * transverse + t * t.transpose() * (axial - transverse);
             for i in 0..3 {
-                this.system.mass.add(row(node, 0, i), row(node, 0, i), mass);
+                this.system.add_body(row(node, 0, i), row(node, 0, i), mass);
                 for j in 0..3 {
                     let (a, b) = (row(node, 0, 3 + i), row(node, 0, 3 + j));
                     if a <= b {
-                        this.system.mass.add(a, b, tensor[(i, j)]);
+                        this.system.add_body(a, b, tensor[(i, j)]);
                     }
                 }
             }

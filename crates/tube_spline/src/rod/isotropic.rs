@@ -104,6 +104,7 @@ impl RodTube {
         &mut self,
         x: &[[f64; 3]],
         cm: f64,
+        cl: f64,
         with_tangent: bool,
         n: usize,
         h: f64,
@@ -121,6 +122,10 @@ impl RodTube {
             b.step_flat.copy_from(&self.mass);
             b.step_flat.scale(cm);
             b.step_flat.add_scaled(&b.flat, cb);
+            // The lumped bodies: inertia only, not damped.
+            for &(i, m) in &self.lumped {
+                b.step_flat.add(i, i, (cl - cm) * m);
+            }
             b.key = Some((cm, cb));
         }
         if !b.start_valid {
@@ -144,7 +149,7 @@ impl RodTube {
         }
         let moved = self.lanes.as_flattened();
         for &(i, m) in &self.lumped {
-            self.res[i] -= cm * m * moved[i];
+            self.res[i] -= cl * m * moved[i];
         }
         if with_tangent {
             self.tangent.copy_from(&b.step_flat);

@@ -1223,7 +1223,7 @@ impl RodTube {
                 }
             }
             if axial != 0.0 {
-                this.twist.mass.add(3 * node, 3 * node, axial);
+                this.twist.add_body(3 * node, 3 * node, axial);
                 this.twist.refactor(this.beam.newmark, "G_twist")?;
             }
             this.factor_valid = false;
@@ -1235,15 +1235,7 @@ impl RodTube {
     /// Row `i` of the twist system's residual `S - M A - C V - K X` \[N·m\],
     /// allocation-free.
     fn twist_residual_at(&self, i: usize) -> f64 {
-        let t = &self.twist;
-        let n = t.x.len();
-        let kd = t.mass.half_bandwidth();
-        let mut r = t.load[i][0];
-        for j in i.saturating_sub(kd)..(i + kd + 1).min(n) {
-            let (m, k) = (t.mass.get(i, j), t.stiffness.get(i, j));
-            r -= m * (t.a[j][0] + t.alpha * t.v[j][0]) + k * (t.x[j][0] + t.beta * t.v[j][0]);
-        }
-        r
+        self.twist.residual_row(i)[0]
     }
 
     fn kinetic_axis(&self) -> f64 {

@@ -37,7 +37,13 @@ type EvaluationPath = fn(&mut RodTube, &[[f64; 3]], Mode, bool, usize, f64) -> R
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Mode {
     /// The midpoint step, `c_m = 2/dt² + α/dt`.
-    Dynamic { cm: f64 },
+    Dynamic {
+        /// `2/dt² + α/dt`: the tube's own mass, inertia and damping.
+        cm: f64,
+        /// `2/dt²`: the lumped bodies' mass, inertia only (the tube's
+        /// material does not damp what it carries).
+        cl: f64,
+    },
     /// Statics under `lambda ×` the loads.
     Static { lambda: f64 },
 }
@@ -161,8 +167,8 @@ impl RodTube {
         n: usize,
         h: f64,
     ) -> Result<()> {
-        if let (Mode::Dynamic { cm }, true) = (mode, self.density.isotropic) {
-            return self.evaluate_isotropic(x, cm, with_tangent, n, h);
+        if let (Mode::Dynamic { cm, cl }, true) = (mode, self.density.isotropic) {
+            return self.evaluate_isotropic(x, cm, cl, with_tangent, n, h);
         }
         self.evaluate_general(x, mode, with_tangent, n, h)
     }
@@ -182,7 +188,7 @@ impl RodTube {
         }
         // Loads and inertia.
         let (lambda, half) = match mode {
-            Mode::Dynamic { cm } => {
+            Mode::Dynamic { cm, cl } => {
                 // Inertia in increment form: `M (x₁ - x₀)` is small, so
                 // no cancellation between two large terms.
                 for ((d, a), b) in self
@@ -202,8 +208,14 @@ impl RodTube {
                     let f = (1.0 - blend) * l[i] + blend * lp[i];
                     self.res[i] = f + self.rhs[i] - cm * self.tmp[i];
                 }
+                for &(i, m) in &self.lumped {
+                    self.res[i] += (cm - cl) * m * self.moved[i];
+                }
                 if with_tangent {
                     self.tangent.add_scaled(&self.mass, cm);
+                    for &(i, m) in &self.lumped {
+                        self.tangent.add(i, i, (cl - cm) * m);
+                    }
                 }
                 (1.0, 0.5)
             }
@@ -847,7 +859,8 @@ impl RodTube {
 
     fn midpoint_with(&mut self, dt: f64, solver: RodSolver) -> Result<()> {
         let alpha = self.beam.material.mass_damping;
-        let cm = 2.0 / (dt * dt) + alpha / dt;
+        let cl = 2.0 / (dt * dt);
+        let cm = cl + alpha / dt;
         self.x_start.copy_from_slice(&self.x);
         if let Some(b) = self.bending.as_mut() {
             b.invalidate(false);
@@ -874,7 +887,7 @@ impl RodTube {
         }
         self.apply_targets();
         let max = self.options.max_iterations;
-        match self.newton(Mode::Dynamic { cm }, solver, max) {
+        match self.newton(Mode::Dynamic { cm, cl }, solver, max) {
             Ok(it) => self.stats.last_iterations = it,
             Err(e) => {
                 self.x.copy_from_slice(&self.x_start);

@@ -642,7 +642,14 @@ fn the_step_tangent_is_the_derivative_of_the_step_residual() {
         // leaves out the derivative of Gonzalez's correction, which is
         // O(|Δy|²) relative (3.7e-4 at 1e-2 m, 3.7e-6 here).
         perturb(&mut rod, 9, 1e-3, &[0, 1, 2]);
-        assert_tangent_is_exact(&mut rod, step::Mode::Dynamic { cm: 800.0 }, |_| true);
+        assert_tangent_is_exact(
+            &mut rod,
+            step::Mode::Dynamic {
+                cm: 800.0,
+                cl: 700.0,
+            },
+            |_| true,
+        );
     }
 }
 

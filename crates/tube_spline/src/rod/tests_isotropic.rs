@@ -60,7 +60,10 @@ fn the_isotropic_step_is_the_general_one_for_the_same_density() {
     // bending's too): O(|Δy|⁵) of the energy, 1e-7 N here.
     for chi in [0.0, 2.0] {
         let mut rod = moving_rod(chi, 1e-3);
-        let mode = step::Mode::Dynamic { cm: 800.0 };
+        let mode = step::Mode::Dynamic {
+            cm: 800.0,
+            cl: 700.0,
+        };
         rod.evaluate_public(mode, true).unwrap();
         let (res, tangent) = (rod.res.clone(), rod.tangent.clone());
         rod.evaluate_general_public(mode, true).unwrap();
@@ -87,11 +90,23 @@ fn the_isotropic_step_tangent_is_the_derivative_of_its_residual_in_tension() {
     // the solution: the tangent leaves out its turning.)
     for chi in [0.0, 2.0] {
         let mut rod = moving_rod(chi, 1e-3);
-        rod.evaluate_public(step::Mode::Dynamic { cm: 800.0 }, false)
-            .unwrap();
+        rod.evaluate_public(
+            step::Mode::Dynamic {
+                cm: 800.0,
+                cl: 700.0,
+            },
+            false,
+        )
+        .unwrap();
         rod.metric_frozen = true;
-        let worst =
-            super::tests::tangent_mismatch(&mut rod, step::Mode::Dynamic { cm: 800.0 }, |_| true);
+        let worst = super::tests::tangent_mismatch(
+            &mut rod,
+            step::Mode::Dynamic {
+                cm: 800.0,
+                cl: 700.0,
+            },
+            |_| true,
+        );
         assert!(worst < 1e-5, "χ {chi}: {worst:e}");
     }
 }
