@@ -73,7 +73,9 @@ pub enum TubeNode {
     Index(usize),
 }
 
-/// One held node (see the module docs).
+/// One held node (see the module docs). The node needs no support of its
+/// own: the attachment holds what it needs (the position for a ball, both
+/// fields for a weld), adding the support to the running model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TubeAttachment {
     /// The entity whose pose holds the node.
@@ -82,10 +84,13 @@ pub struct TubeAttachment {
     pub node: TubeNode,
     /// The node's pose in the target's frame (translation \[m\]): the node's
     /// section frame (its third axis the tube's tangent) is
-    /// `target · offset`.
+    /// `target · offset`. Ignored when `where_it_is`.
     pub offset: Transform,
     /// Hold the orientation too (a weld) or the position only (a ball joint).
     pub orientation: bool,
+    /// Take the offset from where the node and the target are when the
+    /// attachment first holds (no frame to build by hand).
+    pub where_it_is: bool,
 }
 
 impl TubeAttachment {
@@ -96,6 +101,7 @@ impl TubeAttachment {
             node,
             offset,
             orientation: true,
+            where_it_is: false,
         }
     }
 
@@ -106,9 +112,47 @@ impl TubeAttachment {
             node,
             offset,
             orientation: false,
+            where_it_is: false,
         }
     }
+
+    /// Weld `node` to `target` as they are when it first holds: the node
+    /// then keeps its pose in the target's frame.
+    pub fn weld_here(target: Entity, node: TubeNode) -> Self {
+        Self {
+            where_it_is: true,
+            ..Self::weld(target, node, Transform::IDENTITY)
+        }
+    }
+
+    /// Hold `node`'s position at `target` where they are when it first holds.
+    pub fn ball_here(target: Entity, node: TubeNode) -> Self {
+        Self {
+            where_it_is: true,
+            ..Self::ball(target, node, Transform::IDENTITY)
+        }
+    }
+
+    /// Weld `node` at `translation` \[m\] in the target's frame, the tube
+    /// leaving along `tangent` (target frame; the section's first axis is
+    /// any normal to it): a weld without a hand-built quaternion.
+    pub fn weld_along(target: Entity, node: TubeNode, translation: Vec3, tangent: Vec3) -> Self {
+        let t = tangent.normalize_or(Vec3::X);
+        let x = t.any_orthonormal_vector();
+        let offset = Transform::from_translation(translation)
+            .with_rotation(Quat::from_mat3(&Mat3::from_cols(x, t.cross(x), t)));
+        Self::weld(target, node, offset)
+    }
 }
+
+/// Largest jump of a held node's target in one fixed step that is
+/// prescribed at once: one element length \[m\], half a radian. A farther
+/// target (an attachment made away from its node) is approached at that
+/// rate, so the rods' Newton solves keep up instead of failing and
+/// resetting the tube.
+pub const APPROACH_PER_STEP_ELEMENTS: f64 = 1.0;
+/// See [`APPROACH_PER_STEP_ELEMENTS`] \[rad\].
+pub const APPROACH_PER_STEP_ANGLE: f64 = 0.5;
 
 /// The nodes a tube holds at other entities' poses.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
@@ -155,6 +199,10 @@ pub(crate) struct AttachmentState(pub(crate) Vec<AttachmentSlot>);
 pub(crate) struct AttachmentSlot {
     /// The previous prescribed rotation vector, to keep it continuous past π.
     unwrapped: Vector3<f64>,
+    /// The offset taken where the node was (`TubeAttachment::where_it_is`).
+    taken: Option<Transform>,
+    /// Approaching a far target (said once per approach).
+    approaching: bool,
     /// The target is a dynamic rigid body the tube carries (feature
     /// `rapier`): not prescribed here.
     #[cfg(feature = "rapier")]
@@ -252,7 +300,6 @@ pub(crate) fn drive_attachments(
             if slot.is_carried() {
                 continue;
             }
-            let prev = &mut slot.unwrapped;
             // (The target is named by `TubeRejected::target`, as Bevy prints
             // entities; the error's value is the attachment's index.)
             let Some(target) = current_pose(&targets, a.target) else {
@@ -266,7 +313,30 @@ pub(crate) fn drive_attachments(
                 ));
                 break;
             }
-            let world = target.mul_transform(a.offset);
+            let cfg = body.model().spec();
+            let j = node_index(a.node, cfg.elements);
+            if let Err(e) = cfg.check_node(j) {
+                failed = Some((Some(a.target), e));
+                break;
+            }
+            // The support the attachment needs, added once (state kept).
+            if let Err(e) = hold_node(body.model_mut(), j, a.orientation) {
+                failed = Some((Some(a.target), e));
+                break;
+            }
+            if a.where_it_is && slot.taken.is_none() {
+                let model = body.model();
+                let s = (j as f64 * model.spec().element_length()).min(model.spec().length());
+                let (Ok(p), Ok(f)) = (model.position_at(s), model.frame_at(s)) else {
+                    continue;
+                };
+                let node = tube_global.mul_transform(
+                    Transform::from_translation(to_vec3(p)).with_rotation(crate::body::to_quat(f)),
+                );
+                slot.taken = Some(node.reparented_to(&target));
+            }
+            let offset = slot.taken.unwrap_or(a.offset);
+            let world = target.mul_transform(offset);
             if !placed(&world) {
                 failed = Some((Some(a.target), placement_error(&world, "attachment.offset")));
                 break;
@@ -274,13 +344,9 @@ pub(crate) fn drive_attachments(
             let local = to_local * world.affine();
             let (_, rot, pos) = local.to_scale_rotation_translation();
             let cfg = body.model().spec();
-            let j = node_index(a.node, cfg.elements);
-            if let Err(e) = cfg.check_node(j) {
-                failed = Some((Some(a.target), e));
-                break;
-            }
-            let s = (j as f64 * cfg.element_length()).min(cfg.length());
-            let displacement = to_vector3(pos) - cfg.rest.position(s);
+            let h = cfg.element_length();
+            let s = (j as f64 * h).min(cfg.length());
+            let mut displacement = to_vector3(pos) - cfg.rest.position(s);
             let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
                 rot.w as f64,
                 rot.x as f64,
@@ -288,7 +354,44 @@ pub(crate) fn drive_attachments(
                 rot.z as f64,
             ));
             let turn = q.to_rotation_matrix() * cfg.rest.frame(s).inverse();
-            let theta = unwrap_near(turn, *prev);
+            let last = slot.unwrapped;
+            let mut theta = unwrap_near(turn, last);
+            // A far target is approached, an element a step (see
+            // APPROACH_PER_STEP_ELEMENTS).
+            let now = body.node_dofs(Field::Position, j).map(|d| d.value);
+            let gap_x = now.map_or(0.0, |x| (displacement - x).norm());
+            let gap_r = if a.orientation {
+                (theta - last).norm()
+            } else {
+                0.0
+            };
+            let (max_x, max_r) = (APPROACH_PER_STEP_ELEMENTS * h, APPROACH_PER_STEP_ANGLE);
+            if let Some(x) = now
+                && (gap_x > max_x || gap_r > max_r)
+            {
+                if !slot.approaching {
+                    tracing::info!(
+                        ?entity,
+                        index,
+                        gap_m = gap_x,
+                        gap_rad = gap_r,
+                        "bevy_tube: an attachment's target is away from its node; approaching it"
+                    );
+                    slot.approaching = true;
+                }
+                let fx = (max_x / gap_x).min(1.0);
+                let fr = if gap_r > 0.0 {
+                    (max_r / gap_r).min(1.0)
+                } else {
+                    1.0
+                };
+                let f = fx.min(fr);
+                displacement = x + (displacement - x) * f;
+                theta = last + (theta - last) * f;
+            } else {
+                slot.approaching = false;
+            }
+            let prev = &mut slot.unwrapped;
             let moved = body
                 .node_dofs(Field::Position, j)
                 .is_none_or(|d| (d.value - displacement).norm() > 1e-9)
@@ -334,6 +437,43 @@ pub(crate) fn drive_attachments(
             None => reports.clear(Check::Attachments),
         }
     }
+}
+
+/// Make the model hold `node`'s position (and rotation, for a weld), adding
+/// to its supports if need be (one refactorisation, the state kept: the
+/// node holds where it is until prescribed).
+fn hold_node(
+    model: &mut dyn tube_spline::TubeModel,
+    node: usize,
+    weld: bool,
+) -> Result<(), TubeError> {
+    use tube_spline::{Holds, Support, SupportKind};
+    let supports = &model.spec().supports;
+    let had = supports.iter().find(|s| s.node == node);
+    let needs = |f: Field| weld || f == Field::Position;
+    if had.is_some_and(|s| {
+        [Field::Position, Field::Rotation]
+            .iter()
+            .all(|&f| !needs(f) || s.holds.holds(f))
+    }) {
+        return Ok(());
+    }
+    let holds = match had {
+        Some(s) if weld || s.holds != Holds::Position => Holds::Both,
+        None if !weld => Holds::Position,
+        _ => Holds::Both,
+    };
+    let mut next: Vec<Support> = supports
+        .iter()
+        .filter(|s| s.node != node)
+        .copied()
+        .collect();
+    next.push(Support {
+        node,
+        kind: had.map_or(SupportKind::Fixed, |s| s.kind),
+        holds,
+    });
+    model.set_supports(next)
 }
 
 /// The error for attachment `index` whose target has no `GlobalTransform`

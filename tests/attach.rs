@@ -179,7 +179,8 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
     first.update();
     let rejected = drain_rejected(&mut first);
     assert!(rejected.iter().any(|r| r.entity == tube), "{rejected:?}");
-    // A node without a support is refused with the core's typed error.
+    // A node without a support: the attachment holds it, adding the
+    // support itself (no refusal, the node held where the target is).
     let mut app2 = app();
     let handle = app2.world_mut().spawn(Transform::default()).id();
     let t2 = app2
@@ -196,13 +197,17 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
     app2.update();
     app2.update();
     let rejected = drain_rejected(&mut app2);
+    assert!(rejected.is_empty(), "{rejected:?}");
+    let held = &app2
+        .world()
+        .get::<TubeBody>(t2)
+        .unwrap()
+        .model()
+        .spec()
+        .supports;
     assert!(
-        rejected.iter().any(|r| r.entity == t2
-            && matches!(
-                r.error,
-                bevy_tube::tube_spline::TubeError::NodeNotHeld { node: 4, .. }
-            )),
-        "{rejected:?}"
+        held.iter().any(|s| s.node == 4 && s.holds == Holds::Both),
+        "{held:?}"
     );
 }
 
@@ -260,9 +265,9 @@ fn the_papers_tube_follows_a_translated_instrument_rigidly() {
 fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
     // A regression: the rod's Newton failure (after its step halving) left
     // the tube's state as it was, every step, silently: a frozen tube. The
-    // handle here jumps 2 m and turns half a turn in one fixed step, which
-    // no step of a soft rod reaches: the tube is reset to rest and
-    // `TubeDiverged` says so.
+    // rod here may take one Newton iteration a step to a tolerance no
+    // iteration reaches, and its handle moves: the step fails, the tube
+    // is reset to rest and `TubeDiverged` says so.
     let mut app = app();
     let material = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).unwrap();
     let handle = app.world_mut().spawn(Transform::default()).id();
@@ -282,8 +287,21 @@ fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
     }
     let steps_before = app.world().get::<TubeBody>(tube).unwrap().model().steps();
     assert!(steps_before > 0);
+    let rod = app
+        .world_mut()
+        .get_mut::<TubeBody>(tube)
+        .unwrap()
+        .into_inner()
+        .rod_mut()
+        .unwrap();
+    let options = bevy_tube::tube_spline::RodOptions {
+        max_iterations: 1,
+        tolerance: 1e-15,
+        ..rod.options()
+    };
+    rod.set_options(options).unwrap();
     *app.world_mut().get_mut::<Transform>(handle).unwrap() =
-        Transform::from_xyz(0.0, 2.0, 0.0).with_rotation(Quat::from_rotation_y(3.0));
+        Transform::from_xyz(0.0, 0.05, 0.0).with_rotation(Quat::from_rotation_y(0.2));
     app.update();
     let diverged: Vec<TubeDiverged> = app
         .world_mut()

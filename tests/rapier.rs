@@ -177,16 +177,23 @@ fn a_ball_hanging_from_a_cantilever_bends_it_by_its_rapier_weight() {
     // ball up with M g.
     let g = Vec3::new(0.0, -9.81, 0.0);
     let mut app = app(1e-3, g);
-    app.insert_resource(TubeGravity(Vec3::ZERO));
     let m = 0.05_f32;
     let body = ball(&mut app, m, Vec3::X);
     let mut material = BeamMaterial::from_poisson(1e8, 0.3, 1000.0).unwrap();
-    material.mass_damping = 8.0; // about critical for the first mode (ω₁ ≈ 4.4 rad/s)
+    // About critical for the first mode (ω₁ ≈ 4.4 rad/s), carried ball
+    // included: stiffness damping (the tube's mass damping does not act on
+    // the ball it carries).
+    material.stiffness_damping = 0.45;
     let tube = app
         .world_mut()
         .spawn((
             Tube::paper(cantilever(), 8).with_beam(material),
             TubeAttachments(vec![TubeAttachment::weld(body, TubeNode::Last, along_x())]),
+            // The tube's own weight off: the ball's alone bends it.
+            TubeLoads {
+                gravity_scale: 0.0,
+                ..default()
+            },
         ))
         .id();
     for _ in 0..3000 {
