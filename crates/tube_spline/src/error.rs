@@ -132,6 +132,13 @@ pub enum TubeError {
         increment: f64,
         tolerance: f64,
     },
+    /// A [`crate::snapshot::TubeSnapshot`] whose state is another model's
+    /// than the one its spec builds.
+    #[error("the snapshot's state is a {state}'s, but its spec builds a {spec}")]
+    SnapshotMismatch {
+        spec: &'static str,
+        state: &'static str,
+    },
     /// The state became non-finite during a step (cannot happen for finite
     /// input in the linear model; kept for the models that can diverge).
     #[error("the state became non-finite at step {step}")]

@@ -74,6 +74,7 @@
 //! | [`insertion`], [`guard`] | feeding a tube through an entry; the energy guard that catches a diverging step |
 //! | [`exact`], [`scenario`] | the analytic and independently computed solutions the tests compare against; the paper's test cases |
 //! | [`file`](mod@file), [`geometry`] | `.tube.ron` descriptions; rest shapes, frames and rotations |
+//! | [`snapshot`] | [`TubeSnapshot`]: a running tube saved and restored, stepping on bit for bit |
 //!
 //! ## Features
 //!
@@ -132,6 +133,7 @@ pub mod quadrature;
 pub mod rod;
 pub mod scenario;
 pub mod shape;
+pub mod snapshot;
 pub mod spec;
 #[doc(hidden)]
 pub mod testing;
@@ -144,4 +146,5 @@ pub use paper::{Kernel, PaperTube};
 pub use params::{Holds, MAX_ELEMENTS, Newmark, Support, SupportKind, TubeParams};
 pub use rod::{RodBending, RodOptions, RodRigidities, RodSolver, RodStats, RodTube};
 pub use shape::TubeShape;
+pub use snapshot::TubeSnapshot;
 pub use spec::{Elastic, Material, Model, TubeSpec};

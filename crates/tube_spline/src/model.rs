@@ -393,7 +393,7 @@ pub(crate) fn all_or_nothing<M: TubeModel + Clone>(
 /// from the tube's own: a removal is checked against these, not against the
 /// tube's mass.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub(crate) struct LumpedBodies(Vec<(usize, [f64; 3])>);
+pub(crate) struct LumpedBodies(Vec<(usize, [f64; 3])>, Vec<(usize, [f64; 3])>);
 
 impl LumpedBodies {
     /// What `node`'s bodies hold after adding `add`, checked (a sum within
@@ -414,6 +414,19 @@ impl LumpedBodies {
         });
         crate::error::check_node_inertia(add, after)?;
         Ok(after)
+    }
+
+    /// Note an accepted call `add_node_inertia(node, add)`: the matrices
+    /// took it as an increment, so replaying the calls in order (a
+    /// snapshot's restore) rebuilds them bit for bit where one call with
+    /// the totals would round differently.
+    pub fn record(&mut self, node: usize, add: [f64; 3]) {
+        self.1.push((node, add));
+    }
+
+    /// The accepted calls in order (see [`LumpedBodies::record`]).
+    pub fn calls(&self) -> &[(usize, [f64; 3])] {
+        &self.1
     }
 
     /// Record what `node`'s bodies hold.
@@ -593,6 +606,17 @@ pub trait TubeModel: std::any::Any + Send + Sync {
         let _ = (node, mass, transverse, axial);
         Err(TubeError::Unsupported {
             what: "lumped node inertia",
+            use_instead: "PaperTube, BeamTube, CurvedTube or RodTube",
+        })
+    }
+
+    /// Everything of the running model that its future steps depend on,
+    /// with the spec that builds it again: [`crate::snapshot::TubeSnapshot::restore`]
+    /// gives a model that steps on bit for bit (see [`crate::snapshot`]).
+    /// The default, for models that cannot, is [`TubeError::Unsupported`].
+    fn snapshot(&self) -> Result<crate::snapshot::TubeSnapshot> {
+        Err(TubeError::Unsupported {
+            what: "snapshots",
             use_instead: "PaperTube, BeamTube, CurvedTube or RodTube",
         })
     }

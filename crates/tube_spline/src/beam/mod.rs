@@ -11,6 +11,7 @@
 //! bands of half-bandwidth 5). Constant matrices: factored once, stepped by
 //! Newmark like the paper's model.
 
+mod snapshot;
 pub(crate) mod system;
 
 use crate::Field;
@@ -333,6 +334,7 @@ impl BeamTube {
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
+            this.bodies.record(node, [mass, transverse, axial]);
             if this.eb && transverse != 0.0 {
                 return Err(TubeError::InvalidParameter {
                     field: "transverse",
@@ -562,6 +564,10 @@ impl Slot {
 }
 
 impl TubeModel for BeamTube {
+    fn snapshot(&self) -> Result<crate::snapshot::TubeSnapshot> {
+        self.snapshot_model()
+    }
+
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.beam.elements;
         dx.check_state(n, "correction")?;

@@ -41,6 +41,8 @@ use crate::quadrature::gauss_legendre;
 use crate::spec::TubeSpec;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
+mod snapshot;
+
 /// Gauss-Legendre points per element for the varying coefficients.
 const QUADRATURE_POINTS: usize = 8;
 
@@ -299,6 +301,7 @@ impl CurvedTube {
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
+            this.bodies.record(node, [mass, transverse, axial]);
             let s = (node as f64 * this.h).min(this.spec.length());
             let t = this.spec.rest.tangent(s);
             let tensor =
@@ -435,6 +438,10 @@ impl CurvedTube {
 }
 
 impl TubeModel for CurvedTube {
+    fn snapshot(&self) -> Result<crate::snapshot::TubeSnapshot> {
+        self.snapshot_model()
+    }
+
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.spec.elements;
         dx.check_state(n, "correction")?;

@@ -9,6 +9,7 @@
 mod block;
 mod kernel;
 mod lanes;
+mod snapshot;
 mod stencil;
 
 use crate::Field;
@@ -724,6 +725,10 @@ fn global_to_lanes(frame: &Matrix3<f64>, v: &DofVector) -> (Vec<[f64; 4]>, Vec<[
 }
 
 impl TubeModel for PaperTube {
+    fn snapshot(&self) -> Result<crate::snapshot::TubeSnapshot> {
+        self.snapshot_model()
+    }
+
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         let n = self.config.elements;
         dx.check_state(n, "correction")?;

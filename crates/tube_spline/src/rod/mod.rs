@@ -147,6 +147,7 @@ mod frames;
 mod free_twist;
 mod isotropic;
 mod shape;
+mod snapshot;
 
 pub(crate) mod step;
 #[cfg(test)]
@@ -1194,6 +1195,7 @@ impl RodTube {
             // Checked against what the node's bodies hold, not the tube's own mass.
             let bodies = this.bodies.after(node, [mass, transverse, axial])?;
             this.bodies.set(node, bodies);
+            this.bodies.record(node, [mass, transverse, axial]);
             let rows = |k: usize| (0..3).map(move |c| 3 * k + c);
             // The Kirchhoff rod turns its node by `h p'` (`n = p'`): `½ I |ṅ|²`
             // is `½ (I/h²) |d(h p')/dt|²`.
@@ -1319,6 +1321,10 @@ fn strain_of(lay: Layout, x: &[[f64; 3]], e: usize, qp: &QuadPoint) -> Strain {
 }
 
 impl TubeModel for RodTube {
+    fn snapshot(&self) -> Result<crate::snapshot::TubeSnapshot> {
+        self.snapshot_model()
+    }
+
     fn set_shape(&mut self, shape: &crate::shape::TubeShape) -> Result<()> {
         self.set_shape_rod(shape)
     }
