@@ -3,8 +3,7 @@
 use super::BeamTube;
 use crate::error::Result;
 use crate::snapshot::{
-    ModelState, SystemState, Systems, TubeSnapshot, bodies_of, clock, lane_state, names,
-    restore_lane,
+    BeamState, ModelState, Systems, TubeSnapshot, bodies_of, clock, lane_state, names, restore_lane,
 };
 
 impl BeamTube {
@@ -15,23 +14,19 @@ impl BeamTube {
                 time: self.time,
                 steps: self.steps,
                 bodies: bodies_of(&self.bodies),
-                systems: Systems::Beam {
+                systems: Systems::Beam(Box::new(BeamState {
                     bending: lane_state(&self.pairs),
                     axial: lane_state(&self.axial),
                     torsion: lane_state(&self.torsion),
-                },
+                })),
             },
         })
     }
 
-    pub(crate) fn restore_model(
-        &mut self,
-        state: &ModelState,
-        [bending, axial, torsion]: [&SystemState; 3],
-    ) -> Result<()> {
+    pub(crate) fn restore_model(&mut self, state: &ModelState, b: &BeamState) -> Result<()> {
         (self.time, self.steps) = clock(state)?;
-        restore_lane(&mut self.pairs, bending, &names!("bending"))?;
-        restore_lane(&mut self.axial, axial, &names!("axial"))?;
-        restore_lane(&mut self.torsion, torsion, &names!("torsion"))
+        restore_lane(&mut self.pairs, &b.bending, &names!("bending"))?;
+        restore_lane(&mut self.axial, &b.axial, &names!("axial"))?;
+        restore_lane(&mut self.torsion, &b.torsion, &names!("torsion"))
     }
 }

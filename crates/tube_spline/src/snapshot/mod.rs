@@ -142,14 +142,7 @@ pub enum Systems {
     Paper(Box<PaperState>),
     /// [`crate::beam::BeamTube`]: bending pairs (two lanes), axial and
     /// torsion (one each), in the rest frame.
-    Beam {
-        /// Lane 0 `(X_x, Θ_y)`, lane 1 `(X_y, -Θ_x)` (Euler-Bernoulli: `X_x`, `X_y`).
-        bending: SystemState,
-        /// `X_z`.
-        axial: SystemState,
-        /// `Θ_z`.
-        torsion: SystemState,
-    },
+    Beam(Box<BeamState>),
     /// [`crate::CurvedTube`]: one system, 18 rows a node, global.
     Curved(SystemState),
     /// [`crate::RodTube`].
@@ -160,11 +153,23 @@ impl Systems {
     fn name(&self) -> &'static str {
         match self {
             Systems::Paper(_) => "PaperTube",
-            Systems::Beam { .. } => "BeamTube",
+            Systems::Beam(_) => "BeamTube",
             Systems::Curved(_) => "CurvedTube",
             Systems::Rod(_) => "RodTube",
         }
     }
+}
+
+/// The beam's three systems.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamState {
+    /// Lane 0 `(X_x, Θ_y)`, lane 1 `(X_y, -Θ_x)` (Euler-Bernoulli: `X_x`, `X_y`).
+    pub bending: SystemState,
+    /// `X_z`.
+    pub axial: SystemState,
+    /// `Θ_z`.
+    pub torsion: SystemState,
 }
 
 /// One linear system's state: rows of `lanes` values each, row-major.
@@ -290,7 +295,6 @@ impl TubeSnapshot {
         for b in &self.state.bodies {
             model.add_node_inertia(b.node, b.mass, b.transverse, b.axial)?;
         }
-        crate::error::check_finite("state.time", &[self.state.time])?;
         let spec_model = model_name(model.as_ref());
         let mismatch = TubeError::SnapshotMismatch {
             spec: spec_model,
@@ -302,14 +306,10 @@ impl TubeSnapshot {
                 .downcast_mut::<crate::PaperTube>()
                 .ok_or(mismatch)?
                 .restore_model(&self.state, p)?,
-            Systems::Beam {
-                bending,
-                axial,
-                torsion,
-            } => any
+            Systems::Beam(b) => any
                 .downcast_mut::<crate::beam::BeamTube>()
                 .ok_or(mismatch)?
-                .restore_model(&self.state, [bending, axial, torsion])?,
+                .restore_model(&self.state, b)?,
             Systems::Curved(s) => any
                 .downcast_mut::<crate::CurvedTube>()
                 .ok_or(mismatch)?
@@ -480,8 +480,12 @@ pub(crate) fn restore_lane<const W: usize>(
     Ok(())
 }
 
+/// The name of the time in errors. (Snapshot fields are never a tube
+/// file's keys: `file`'s table of where names are placed does not list them.)
+const TIME: &str = "state.time";
+
 /// Time and step count, checked.
 pub(crate) fn clock(state: &ModelState) -> Result<(f64, u64)> {
-    crate::error::check_finite("state.time", &[state.time])?;
+    crate::error::check_finite(TIME, &[state.time])?;
     Ok((state.time, state.steps))
 }

@@ -194,7 +194,7 @@ fn the_comparison_sees_one_ulp_and_a_forgotten_start_load() {
         let mut nudged = snap.clone();
         let v = match &mut nudged.state.systems {
             Systems::Paper(p) => &mut p.position.system.v[4 * 3 * 5 + 1],
-            Systems::Beam { bending, .. } => &mut bending.v[2 * 6 * 5],
+            Systems::Beam(b) => &mut b.bending.v[2 * 6 * 5],
             Systems::Rod(r) => &mut r.v[3 * 5][1],
             Systems::Curved(s) => &mut s.v[18 * 5 + 1],
         };
@@ -206,7 +206,7 @@ fn the_comparison_sees_one_ulp_and_a_forgotten_start_load() {
                 p.position.start_density = [0.0; 4];
                 &mut p.position.system.start_load
             }
-            Systems::Beam { bending, .. } => &mut bending.start_load,
+            Systems::Beam(b) => &mut b.bending.start_load,
             Systems::Rod(r) => {
                 r.start_load.iter_mut().for_each(|l| *l = [0.0; 3]);
                 &mut r.twist.start_load
