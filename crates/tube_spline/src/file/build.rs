@@ -119,6 +119,7 @@ pub(crate) const LOAD_KEYS: &[(&str, &str)] = &[
 #[cfg(test)]
 pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
     "mass",
+    "state.time",
     "shape",
     "shape.length",
     "shape.points",

@@ -480,12 +480,8 @@ pub(crate) fn restore_lane<const W: usize>(
     Ok(())
 }
 
-/// The name of the time in errors. (Snapshot fields are never a tube
-/// file's keys: `file`'s table of where names are placed does not list them.)
-const TIME: &str = "state.time";
-
 /// Time and step count, checked.
 pub(crate) fn clock(state: &ModelState) -> Result<(f64, u64)> {
-    crate::error::check_finite(TIME, &[state.time])?;
+    crate::error::check_finite("state.time", &[state.time])?;
     Ok((state.time, state.steps))
 }
