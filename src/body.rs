@@ -110,6 +110,13 @@ impl TubeBody {
         any.downcast_mut()
     }
 
+    /// Everything needed to resume this tube bit for bit later: its spec
+    /// and state ([`tube_spline::TubeSnapshot`], serde both ways). Spawn it
+    /// again with [`Tube::resume`](crate::Tube::resume).
+    pub fn snapshot(&self) -> tube_spline::Result<tube_spline::TubeSnapshot> {
+        self.model().snapshot()
+    }
+
     /// The energy guard's reference `T + U - Sᵀ X` \[J\] (model frame), once
     /// taken after the last change of the inputs (`None` while it stands
     /// down: driven supports, non-trapezoidal Newmark, just changed).

@@ -238,7 +238,7 @@ pub use rapier::TubeRapierPlugin;
 pub use render::{TubeMesh, TubeMeshPlugin};
 pub use samples::{TubeFrame, TubeSamples};
 pub use sleep::TubeSleep;
-pub use tube::{MAX_SAMPLES, Tube, TubeStart};
+pub use tube::{MAX_SAMPLES, Tube, TubeResume, TubeStart};
 pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
@@ -248,14 +248,15 @@ pub mod prelude {
     pub use crate::{
         InsertionState, Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin,
         TubeDiverged, TubeFloatingFrame, TubeFrame, TubeGravity, TubeInsertion, TubeLoads,
-        TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeSamples,
-        TubeSet, TubeSleep, TubeStart,
+        TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeResume,
+        TubeSamples, TubeSet, TubeSleep, TubeStart,
     };
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};
     // (As `TubeMaterial`: Bevy's prelude has a `Material` of its own.)
     pub use tube_spline::Material as TubeMaterial;
     pub use tube_spline::{
-        Elastic, Holds, Model, RestShape, Support, SupportKind, TubeParams, TubeShape, TubeSpec,
+        Elastic, Holds, Model, RestShape, Support, SupportKind, TubeParams, TubeShape,
+        TubeSnapshot, TubeSpec,
     };
 }

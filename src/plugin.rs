@@ -161,6 +161,7 @@ pub(crate) fn build_bodies(
             &mut TubeSamples,
             &mut TubeReports,
             Option<&crate::TubeStart>,
+            Option<&crate::TubeResume>,
         ),
         Changed<Tube>,
     >,
@@ -169,14 +170,23 @@ pub(crate) fn build_bodies(
     mut rejected: MessageWriter<TubeRejected>,
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
-    for (entity, tube, body, mut sleep, mut samples, mut reports, start) in &mut tubes {
+    for (entity, tube, body, mut sleep, mut samples, mut reports, start, resume) in &mut tubes {
         // The model's own checks first (elements among them: `Tube::paper(_, 0)`
         // asks for 1 sample, but what the user wrote is 0 elements).
         let built = {
             // The fixed timestep is the plugin's: the spec's dt follows it.
             let mut spec = tube.spec.clone();
             spec.integrator.dt = dt;
-            spec.build()
+            match resume {
+                // A saved tube continues where it was (its dt made the plugin's).
+                Some(r) if body.is_none() => r.0.restore().and_then(|mut m| {
+                    if m.spec().integrator != spec.integrator {
+                        m.set_newmark(spec.integrator)?;
+                    }
+                    Ok(m)
+                }),
+                _ => spec.build(),
+            }
         }
         .and_then(|model| {
             if (2..=crate::tube::MAX_SAMPLES).contains(&tube.samples) {
@@ -193,6 +203,7 @@ pub(crate) fn build_bodies(
         // starts where its TubeStart puts it.
         let (shape, settle) = match (&body, start) {
             (Some(b), _) => (b.model().shape().ok(), false),
+            (None, _) if resume.is_some() => (None, false),
             (None, Some(s)) => (Some(s.shape.clone()), s.settle),
             (None, None) => (None, false),
         };

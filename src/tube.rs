@@ -21,6 +21,14 @@ pub struct TubeStart {
     pub settle: bool,
 }
 
+/// Resume a saved tube: put on an entity with its [`Tube`] (the snapshot's
+/// spec, see [`Tube::resume`]); read once when the tube is first built,
+/// which then continues bit for bit where the saved one was (under the
+/// same loads and fixed timestep). Save with [`TubeBody::snapshot`](crate::TubeBody::snapshot).
+/// Bodies lumped into the tube when it was saved are part of the snapshot.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct TubeResume(pub tube_spline::TubeSnapshot);
+
 /// Most cross-sections a tube may sample (a larger request is rejected, not
 /// allocated).
 pub const MAX_SAMPLES: usize = 1 << 20;
@@ -64,6 +72,12 @@ pub struct Tube {
 }
 
 impl Tube {
+    /// A saved tube to spawn again: its `Tube` and the [`TubeResume`] that
+    /// restores its state.
+    pub fn resume(snapshot: tube_spline::TubeSnapshot) -> (Self, TubeResume) {
+        (Self::from_spec(snapshot.spec.clone()), TubeResume(snapshot))
+    }
+
     /// A tube of this description, four samples per element.
     pub fn from_spec(spec: TubeSpec) -> Self {
         Self {

@@ -4,6 +4,7 @@
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
+use bevy_tube::tube_spline::Field;
 use bevy_tube::tube_spline::exact::heavy_elastica::HeavyElastica;
 use nalgebra::Vector3;
 
@@ -226,4 +227,110 @@ fn edits_mid_swing_keep_the_pose() {
     }
     assert_eq!(app.world().resource::<Seen>().resets, 0);
     assert!(app.world().resource::<Seen>().rejected.is_empty());
+}
+
+#[test]
+fn a_saved_tube_resumes_bit_for_bit() {
+    let mut app = app(1.0 / 60.0);
+    let spawn = |app: &mut App| {
+        app.world_mut()
+            .spawn(Tube::cable(
+                1.5,
+                0.01,
+                TubeMaterial::SILICONE_RUBBER.with_damping(0.5, 0.0),
+                16,
+            ))
+            .id()
+    };
+    let a = spawn(&mut app);
+    for _ in 0..30 {
+        app.update();
+    }
+    // Saved mid-swing, through RON as a file would hold it.
+    let text =
+        ron::to_string(&app.world().get::<TubeBody>(a).unwrap().snapshot().unwrap()).unwrap();
+    let snapshot: TubeSnapshot = ron::from_str(&text).unwrap();
+    let b = app.world_mut().spawn(Tube::resume(snapshot)).id();
+    let bits = |app: &App, e: Entity| {
+        let m = app.world().get::<TubeBody>(e).unwrap().model();
+        let mut out = vec![m.steps()];
+        for j in 0..=16 {
+            for f in [Field::Position, Field::Rotation] {
+                out.extend(m.node_dofs(f, j).unwrap().value.iter().map(|v| v.to_bits()));
+                out.extend(
+                    m.node_velocity(f, j)
+                        .unwrap()
+                        .value
+                        .iter()
+                        .map(|v| v.to_bits()),
+                );
+            }
+        }
+        out
+    };
+    // Built in the same Prepare as a's next step: both step from here.
+    for _ in 0..50 {
+        app.update();
+        assert_eq!(bits(&app, a), bits(&app, b));
+    }
+    assert!(
+        app.world()
+            .get::<TubeBody>(a)
+            .unwrap()
+            .model()
+            .max_speeds()
+            .0
+            > 1e-3
+    );
+}
+
+#[test]
+fn a_cable_paid_out_and_reeled_back_rests_where_one_built_at_each_length_does() {
+    // A cable clamped horizontally at s = 0 hangs on its elastica; its
+    // length changed at run time (the far end paid out 1 m in 10 cm
+    // steps, then reeled back) must settle where a cable built at that
+    // length settles (its static solve).
+    let material = TubeMaterial::POLYURETHANE.with_damping(3.0, 0.0);
+    let (r, n) = (0.004, 20);
+    let settled_tip = |length: f64| {
+        let mut m = TubeSpec::cable(length, r, material, n).build().unwrap();
+        m.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+        m.solve_static().unwrap();
+        m.position_at(length).unwrap()
+    };
+    let mut app = app(1.0 / 60.0);
+    let e = app.world_mut().spawn(Tube::cable(1.0, r, material, n)).id();
+    let tip = |app: &App| {
+        let m = app.world().get::<TubeBody>(e).unwrap().model();
+        m.position_at(m.spec().length()).unwrap()
+    };
+    let set_length = |app: &mut App, l: f64| {
+        app.world_mut()
+            .get_mut::<Tube>(e)
+            .unwrap()
+            .spec
+            .model
+            .set_length(l);
+    };
+    for (from, to) in [(1.0, 2.0), (2.0, 1.0)] {
+        for k in 1..=10 {
+            set_length(&mut app, from + (to - from) * k as f64 / 10.0);
+            for _ in 0..30 {
+                app.update();
+            }
+        }
+        for _ in 0..900 {
+            app.update();
+        }
+        let (got, want) = (tip(&app), settled_tip(to));
+        // Settled to well under a millimetre (α = 3/s over 15 s).
+        assert!(
+            (got - want).norm() < 1e-3,
+            "{from} -> {to} m: tip {got} vs {want}"
+        );
+        assert!(want.y < -0.1 * to, "it hangs: {want}");
+    }
+    let seen = app.world().resource::<Seen>();
+    assert_eq!(seen.resets, 0);
+    assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
 }

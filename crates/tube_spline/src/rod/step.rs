@@ -677,6 +677,11 @@ impl RodTube {
     /// step gives up with the state unchanged.
     pub(super) fn step_dynamic(&mut self) -> Result<()> {
         let dt = self.beam.newmark.dt;
+        // Loads set again to what they were (loads re-applied unchanged, a
+        // restored snapshot's) are no change: the energy check stays on.
+        if self.load_changed && self.load == self.load_prev {
+            self.load_changed = false;
+        }
         self.x_saved.copy_from_slice(&self.x);
         self.v_saved.copy_from_slice(&self.v);
         self.v_mid_saved.copy_from_slice(&self.v_mid);
