@@ -39,7 +39,8 @@ fn late_amplitude(m: &mut dyn TubeModel) -> f64 {
 
 #[test]
 fn a_damped_tube_does_not_damp_the_box_it_carries() {
-    let kinds: [(&str, fn(Elastic) -> Model); 5] = [
+    type Kind = fn(Elastic) -> Model;
+    let kinds: [(&str, Kind); 5] = [
         ("Timoshenko", Model::Timoshenko),
         ("Rod", Model::Rod),
         ("EulerBernoulli", Model::EulerBernoulli),
