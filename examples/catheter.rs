@@ -11,7 +11,6 @@
 
 use bevy::prelude::*;
 use bevy_tube::prelude::*;
-use bevy_tube::tube_spline::beam::BeamMaterial;
 
 #[allow(dead_code)]
 fn main() {
@@ -40,16 +39,9 @@ pub struct Catheter;
 
 /// A 1.6 m catheter, 3 mm across with a 2 mm lumen, of a soft polymer.
 pub fn catheter() -> Tube {
-    let mut material = BeamMaterial::from_poisson(3e7, 0.45, 1100.0).expect("valid material");
-    material.mass_damping = 1.5;
-    let geometry = TubeParams {
-        length: 1.6,
-        inner_radius: 0.001,
-        outer_radius: 0.0015,
-        ..TubeParams::paper_benchmark()
-    };
-    Tube::paper(geometry, 24)
-        .with_rod(material)
+    let material = TubeMaterial::new(3e7, 0.45, 1100.0).with_damping(1.5, 0.0);
+    Tube::rod(1.6, 0.0015, material, 24)
+        .with_inner_radius(0.001)
         .with_samples(129)
 }
 

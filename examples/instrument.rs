@@ -15,7 +15,6 @@
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::*;
 use bevy_tube::prelude::*;
-use bevy_tube::tube_spline::beam::BeamMaterial;
 
 #[allow(dead_code)]
 fn main() {
@@ -75,16 +74,10 @@ fn setup(
             Transform::from_translation(START),
         ))
         .id();
-    let mut material = BeamMaterial::from_poisson(5e6, 0.45, 1100.0).expect("valid material");
-    material.mass_damping = 2.0;
-    let geometry = TubeParams {
-        length: 1.2,
-        inner_radius: 0.003,
-        outer_radius: 0.006,
-        ..TubeParams::paper_benchmark()
-    };
+    let material = TubeMaterial::new(5e6, 0.45, 1100.0).with_damping(2.0, 0.0);
+    let length = 1.2;
     // The ball, centred on the tube's free end (rest: along +x from the tip).
-    let end = START + Vec3::new(0.15 + geometry.length as f32, 0.0, 0.0);
+    let end = START + Vec3::new(0.15 + length as f32, 0.0, 0.0);
     let ball = commands
         .spawn((
             Weight,
@@ -99,8 +92,8 @@ fn setup(
         .id();
     commands.spawn((
         Dragged,
-        Tube::paper(geometry, 12)
-            .with_rod(material)
+        Tube::rod(length, 0.006, material, 12)
+            .with_inner_radius(0.003)
             .with_samples(97),
         TubeMesh { segments: 12 },
         MeshMaterial3d(materials.add(StandardMaterial {

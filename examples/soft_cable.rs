@@ -15,7 +15,6 @@
 
 use bevy::prelude::*;
 use bevy_tube::prelude::*;
-use bevy_tube::tube_spline::beam::BeamMaterial;
 
 #[allow(dead_code)]
 fn main() {
@@ -31,22 +30,14 @@ pub fn scene(app: &mut App) {
         .add_systems(Startup, setup);
 }
 
-/// The soft cable's material, lightly damped (α = 1/s).
-pub fn material() -> BeamMaterial {
-    let mut m = BeamMaterial::from_poisson(1e6, 0.5, 1000.0).expect("valid material");
-    m.mass_damping = 1.0;
-    m
+/// The soft cable's material (E = 1 MPa, ν = 0.5, ρ = 1000 kg/m³), lightly
+/// damped (α = 1/s).
+pub fn material() -> TubeMaterial {
+    TubeMaterial::new(1e6, 0.5, 1000.0).with_damping(1.0, 0.0)
 }
 
-/// The cable's geometry (the model's other parameters come from the material).
-pub fn geometry() -> TubeParams {
-    TubeParams {
-        length: 1.0,
-        inner_radius: 0.0,
-        outer_radius: 0.01,
-        ..TubeParams::paper_benchmark()
-    }
-}
+/// Length and outer radius \[m\] of every cable in the scene.
+pub const GEOMETRY: (f64, f64) = (1.0, 0.01);
 
 /// Marks the rods of the scene (the Cosserat, the Kirchhoff one, the cable).
 #[derive(Component)]
@@ -74,23 +65,23 @@ fn setup(
     };
     let rods = [
         cable(
-            Tube::paper(geometry(), 12).with_rod(material()),
+            Tube::rod(GEOMETRY.0, GEOMETRY.1, material(), 12),
             [0.9, 0.45, 0.1],
             -0.5,
         ),
         cable(
-            Tube::paper(geometry(), 12).with_kirchhoff_rod(material()),
+            Tube::kirchhoff_rod(GEOMETRY.0, GEOMETRY.1, material(), 12),
             [0.3, 0.75, 0.35],
             0.3,
         ),
         cable(
-            Tube::paper(geometry(), 12).with_cable(material()),
+            Tube::cable(GEOMETRY.0, GEOMETRY.1, material(), 12),
             [0.65, 0.35, 0.85],
             1.1,
         ),
     ];
     cable(
-        Tube::paper(geometry(), 12).with_beam(material()),
+        Tube::beam(GEOMETRY.0, GEOMETRY.1, material(), 12),
         [0.2, 0.45, 0.9],
         -1.3,
     );

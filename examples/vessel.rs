@@ -12,7 +12,6 @@ use bevy_tube::TubeCollision;
 #[cfg(feature = "debug")]
 use bevy_tube::TubeContacts;
 use bevy_tube::prelude::*;
-use bevy_tube::tube_spline::beam::BeamMaterial;
 
 #[allow(dead_code)]
 fn main() {
@@ -79,19 +78,10 @@ pub fn vessel_wall() -> (Vec<Vec3>, Vec<[u32; 3]>) {
 
 /// The catheter: a soft rod, 1 m, 2 mm across with a 1.4 mm lumen.
 pub fn catheter() -> Tube {
-    let mut material = BeamMaterial::from_poisson(5e7, 0.4, 1100.0).expect("valid material");
-    material.mass_damping = 5.0;
-    Tube::paper(
-        TubeParams {
-            length: 1.0,
-            inner_radius: 0.0007,
-            outer_radius: 0.001,
-            ..TubeParams::paper_benchmark()
-        },
-        20,
-    )
-    .with_rod(material)
-    .with_samples(201)
+    let material = TubeMaterial::new(5e7, 0.4, 1100.0).with_damping(5.0, 0.0);
+    Tube::rod(1.0, 0.001, material, 20)
+        .with_inner_radius(0.0007)
+        .with_samples(201)
 }
 
 /// Marks the catheter.
