@@ -579,3 +579,55 @@ fn tubes_fall_in_rapiers_gravity_unless_told_otherwise() {
         Vec3::new(0.0, -1.0, 0.0)
     );
 }
+
+#[test]
+fn a_box_on_a_damped_cable_swings_on_as_the_cables_own_damping_allows() {
+    // A 1 kg rapier ball carried at the end of a 1 m climbing rope pinned
+    // above it, released 0.4 rad from the vertical: a pendulum. The rope's
+    // mass damping α = 0.05/s acts on the rope's 65 g only, so over 10 s
+    // the swing keeps nearly all of what it keeps undamped (its share of
+    // the kinetic energy, about a fiftieth, decays at α); were α applied to
+    // the ball too, e^(-α t/2) = 0.78 of it would be left.
+    let swing = |alpha: f64| {
+        let mut app = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+        let angle = 0.4_f32;
+        let down = Vec3::new(angle.sin(), -angle.cos(), 0.0);
+        let end = down * 1.0;
+        let body = ball(&mut app, 1.0, end);
+        // The rope's local +x along `down`.
+        let frame = Quat::from_rotation_arc(Vec3::X, down);
+        app.world_mut().spawn((
+            Tube::cable(
+                1.0,
+                0.005,
+                TubeMaterial::CLIMBING_ROPE.with_damping(alpha, 0.0),
+                12,
+            )
+            .with_supports(vec![Support::ball(0)]),
+            Transform::from_rotation(frame),
+            TubeAttachments(vec![TubeAttachment::ball(
+                body,
+                TubeNode::Last,
+                Transform::IDENTITY,
+            )]),
+        ));
+        let mut amp: f32 = 0.0;
+        for k in 0..600 {
+            app.update();
+            if k >= 480 {
+                amp = amp.max(
+                    app.world()
+                        .get::<Transform>(body)
+                        .unwrap()
+                        .translation
+                        .x
+                        .abs(),
+                );
+            }
+        }
+        amp
+    };
+    let (damped, undamped) = (swing(0.05), swing(0.0));
+    assert!(undamped > 0.2, "it swings: {undamped} m");
+    assert!(damped / undamped > 0.98, "{damped} / {undamped}");
+}
