@@ -58,13 +58,21 @@ pub enum RestSpec {
         /// The rest frame's x axis at `s = 0` (default: any normal).
         normal: Option<V3>,
     },
-    /// Straight (`curvature = torsion = 0`), an arc or a helix with its
-    /// frame at `s = 0` given exactly, columns `(x, y, z)`, `z` the
-    /// tangent: what a saved spec writes, so that it reads back bit for bit.
+    /// A straight line with its frame given exactly, columns `(x, y, z)`,
+    /// `z` the tangent: what a saved spec writes, so that it reads back bit
+    /// for bit.
     Framed {
         /// Where `s = 0` is \[m\].
         origin: V3,
-        /// The rest frame at `s = 0`, by columns (orthonormal, right-handed).
+        /// The rest frame, by columns (orthonormal, right-handed).
+        frame: (V3, V3, V3),
+    },
+    /// An arc or a helix by its frame at `s = 0` (as `Framed`), curvature
+    /// and torsion: what a saved spec writes.
+    FramedHelix {
+        /// Where `s = 0` is \[m\].
+        origin: V3,
+        /// The rest frame at `s = 0`, by columns.
         frame: (V3, V3, V3),
         /// Curvature `κ ≥ 0` \[1/m\].
         curvature: f64,
@@ -196,6 +204,20 @@ fn positive(r: f64) -> std::result::Result<(), RestError> {
     }
 }
 
+/// A frame given by its columns, exactly, if it is a proper rotation.
+fn framed(&(x, y, z): &(V3, V3, V3)) -> std::result::Result<Rotation3<f64>, RestError> {
+    let m = Matrix3::from_columns(&[v(x), v(y), v(z)]);
+    let off = (m.transpose() * m - Matrix3::identity()).amax();
+    if off <= 1e-12 && m.determinant() > 0.0 {
+        Ok(Rotation3::from_matrix_unchecked(m))
+    } else {
+        Err(err(
+            RestKey::Frame,
+            "must be orthonormal and right-handed (columns x, y, z)",
+        ))
+    }
+}
+
 impl RestSpec {
     /// The rest shape this describes, or the key at fault.
     pub fn shape(&self) -> std::result::Result<RestShape, RestError> {
@@ -268,37 +290,27 @@ impl RestSpec {
                     err(key, e.to_string())
                 })?
             }
-            RestSpec::Framed {
+            RestSpec::Framed { origin: o, frame } => {
+                RestShape::straight(origin(*o)?, framed(frame)?)
+            }
+            RestSpec::FramedHelix {
                 origin: o,
-                frame: (x, y, z),
+                frame,
                 curvature,
                 torsion,
             } => {
-                let m = Matrix3::from_columns(&[v(*x), v(*y), v(*z)]);
-                let off = (m.transpose() * m - Matrix3::identity()).amax();
-                if !(off <= 1e-12 && m.determinant() > 0.0) {
-                    return Err(err(
-                        RestKey::Frame,
-                        "must be orthonormal and right-handed (columns x, y, z)",
-                    ));
-                }
-                let frame = Rotation3::from_matrix_unchecked(m);
-                let o = origin(*o)?;
+                let frame = framed(frame)?;
                 if !(curvature.is_finite() && *curvature >= 0.0 && torsion.is_finite()) {
                     return Err(err(
                         RestKey::Curvature,
                         "curvature must be finite and >= 0, torsion finite",
                     ));
                 }
-                if *curvature == 0.0 && *torsion == 0.0 {
-                    RestShape::straight(o, frame)
-                } else {
-                    RestShape::Helix {
-                        origin: o,
-                        frame,
-                        curvature: *curvature,
-                        torsion: *torsion,
-                    }
+                RestShape::Helix {
+                    origin: origin(*o)?,
+                    frame,
+                    curvature: *curvature,
+                    torsion: *torsion,
                 }
             }
         })
@@ -321,15 +333,13 @@ impl From<&RestShape> for RestSpec {
             RestShape::Straight { origin, frame } => RestSpec::Framed {
                 origin: t3(*origin),
                 frame: columns(frame),
-                curvature: 0.0,
-                torsion: 0.0,
             },
             RestShape::Helix {
                 origin,
                 frame,
                 curvature,
                 torsion,
-            } => RestSpec::Framed {
+            } => RestSpec::FramedHelix {
                 origin: t3(*origin),
                 frame: columns(frame),
                 curvature: *curvature,

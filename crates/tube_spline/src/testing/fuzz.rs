@@ -88,6 +88,14 @@ impl<'a> Bytes<'a> {
 /// Every observable of a model, as bits: state and velocity DOFs of every
 /// node, energies, load work, time, steps and the configuration.
 pub fn snapshot(m: &dyn TubeModel) -> Vec<u64> {
+    let mut out = state_bits(m);
+    out.push(m.load_work().to_bits());
+    out
+}
+
+/// [`snapshot`] but the loads' work: what a saved state must reproduce
+/// (the loads are the app's to set again).
+pub fn state_bits(m: &dyn TubeModel) -> Vec<u64> {
     let mut out = Vec::new();
     let n = m.spec().elements;
     for field in [Field::Position, Field::Rotation] {
@@ -113,7 +121,6 @@ pub fn snapshot(m: &dyn TubeModel) -> Vec<u64> {
             e.elastic_rotation,
             m.time(),
             m.total_energy(),
-            m.load_work(),
         ]
         .map(f64::to_bits),
     );
@@ -317,7 +324,7 @@ pub fn builder(data: &[u8]) -> Reached {
         if !b.more() {
             break;
         }
-        let op = b.u8() % 18;
+        let op = b.u8() % 20;
         let s = b.near(0.5);
         let node = (b.u8() as usize) % (n + 2);
         let m = &mut *m;
@@ -423,6 +430,54 @@ pub fn builder(data: &[u8]) -> Reached {
                 check_call(m, &mut reached, "add_node_inertia", |m| {
                     m.add_node_inertia(node, mass, inertia, inertia).is_ok()
                 });
+            }
+            18 => {
+                // A pose through points near the tube's line, of its length.
+                let l = m.spec().length();
+                let pts: Vec<Vector3<f64>> = (0..=4)
+                    .map(|i| Vector3::new(l * i as f64 / 4.0, 0.0, 0.0) + b.vector(0.05 * l))
+                    .collect();
+                let shape = crate::TubeShape::through(&pts, None)
+                    .and_then(|s| s.resized(l, crate::shape::ShapeEnd::End));
+                if let Ok(shape) = shape {
+                    check_call(m, &mut reached, "set_shape", |m| {
+                        m.set_shape(&shape).is_ok()
+                    });
+                }
+            }
+            19 => {
+                // Saved, written, read and restored: the same state.
+                if let Ok(snap) = m.snapshot() {
+                    let text = ron::to_string(&snap).expect("a snapshot writes");
+                    let back: crate::TubeSnapshot = ron::from_str(&text).expect("and reads back");
+                    if back != snap {
+                        let (a, c) = (format!("{snap:?}"), format!("{back:?}"));
+                        let i = a
+                            .bytes()
+                            .zip(c.bytes())
+                            .position(|(x, y)| x != y)
+                            .unwrap_or(0);
+                        panic!(
+                            "a snapshot read back differs at {}: {} vs {}",
+                            i,
+                            &a[i.saturating_sub(200)..(i + 100).min(a.len())],
+                            &c[i.saturating_sub(200)..(i + 100).min(c.len())]
+                        );
+                    }
+                    if let Ok(r) = back.restore() {
+                        let (x, y) = (state_bits(r.as_ref()), state_bits(m));
+                        if x != y {
+                            let i = x.iter().zip(&y).position(|(a, b)| a != b);
+                            panic!(
+                                "a restored tube differs at {i:?} of {}: {:?} vs {:?}, {}",
+                                x.len(),
+                                i.map(|i| f64::from_bits(x[i])),
+                                i.map(|i| f64::from_bits(y[i])),
+                                m.spec().model.name()
+                            );
+                        }
+                    }
+                }
             }
             _ => {
                 m.clear_loads();
