@@ -6,8 +6,10 @@
 //! (with its line and column) and never reaches the simulation. Put a
 //! [`TubeSource`] on an entity: [`TubeAssetPlugin`] inserts the `Tube` and
 //! `TubeLoads` when the asset loads, and again when the file changes (hot
-//! reload rebuilds the tube). The file's `initial` and `output` sections are
-//! for `tube-bench run`; in an app the tube starts at rest. Its `gravity`,
+//! reload rebuilds the tube, keeping its pose and velocity). The file's
+//! `output` section, and an `initial` of `Static` or `Given`, are for
+//! `tube-bench run`; in an app the tube starts at rest, or where an
+//! `initial: Shape(..)` puts it (a [`TubeStart`](crate::TubeStart)). Its `gravity`,
 //! when given, replaces the world's [`TubeGravity`](crate::TubeGravity) for
 //! this tube (as a force density, `gravity_scale = 0`).
 
@@ -25,6 +27,9 @@ pub struct TubeAsset {
     pub tube: Tube,
     /// Its loads (world space, as `TubeLoads` takes them).
     pub loads: TubeLoads,
+    /// Where the tube starts, from the file's `initial: Shape(..)` (with
+    /// `settle`), as the [`TubeStart`](crate::TubeStart) the plugin inserts.
+    pub start: Option<crate::TubeStart>,
     /// The parsed file (for its `initial` and `output` sections).
     pub file: TubeFile,
 }
@@ -86,6 +91,16 @@ impl TubeAsset {
         // The built model's spec: the file's, with a fitted rest shape's length.
         let cfg = built.model.spec();
         let tube = Tube::from_spec(cfg.clone());
+        // The pose the build put the tube in (checked there).
+        let start = match &file.initial {
+            tube_spline::file::InitialSpec::Shape(s) => {
+                built.model.shape().ok().map(|shape| crate::TubeStart {
+                    shape,
+                    settle: s.settle,
+                })
+            }
+            _ => None,
+        };
         let l = &file.loads;
         let mut force_density = l.force_density.map_or(Vec3::ZERO, v3);
         if let Some(g) = l.gravity {
@@ -101,7 +116,12 @@ impl TubeAsset {
             force_density,
             gravity_scale: if l.gravity.is_some() { 0.0 } else { 1.0 },
         };
-        Ok(Self { tube, loads, file })
+        Ok(Self {
+            tube,
+            loads,
+            start,
+            file,
+        })
     }
 }
 
@@ -133,9 +153,11 @@ fn apply_tube_assets(
         };
         for (entity, source) in &sources {
             if source.0.id() == *id {
-                commands
-                    .entity(entity)
-                    .insert((asset.tube.clone(), asset.loads.clone()));
+                let mut e = commands.entity(entity);
+                e.insert((asset.tube.clone(), asset.loads.clone()));
+                if let Some(start) = &asset.start {
+                    e.insert(start.clone());
+                }
             }
         }
     }

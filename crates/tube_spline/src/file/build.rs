@@ -234,6 +234,34 @@ fn finite(v: V3) -> bool {
     v.0.is_finite() && v.1.is_finite() && v.2.is_finite()
 }
 
+/// The starting pose of `initial: Shape(..)` for a tube of `length` \[m\].
+fn start_shape(sh: &super::ShapeSpec, length: f64) -> Result<crate::TubeShape, Blame> {
+    let at = keys(&["initial", "points"]);
+    if let Some(j) = sh.points.iter().position(|p| !finite(*p)) {
+        let mut at = at;
+        at.push(Seg::Index(j));
+        return Err(blame(&at, format!("point {j} must be finite")));
+    }
+    if let Some(n) = sh.normal
+        && !finite(n)
+    {
+        return Err(blame(&keys(&["initial", "normal"]), "must be finite"));
+    }
+    let pts: Vec<Vector3<f64>> = sh.points.iter().map(|p| v(*p)).collect();
+    let shape =
+        crate::TubeShape::through(&pts, sh.normal.map(v)).map_err(|e| blame(&at, e.to_string()))?;
+    let l = shape.length();
+    if (l - length).abs() > 0.01 * length {
+        return Err(blame(
+            &at,
+            format!("the curve through them is {l} m long; the tube is {length} m (1 % allowed)"),
+        ));
+    }
+    shape
+        .resized(length, crate::shape::ShapeEnd::End)
+        .map_err(|e| blame(&at, e.to_string()))
+}
+
 fn rest(spec: &RestSpec) -> Result<RestShape, Blame> {
     spec.shape().map_err(|e| {
         let mut at = keys(&["rest", e.key.name()]);
@@ -789,6 +817,20 @@ fn try_build(file: &TubeFile) -> Result<Box<dyn TubeModel>, Failure> {
             model
                 .set_state(&x, &v)
                 .map_err(|e| Failure::Core(e, Step::State))?;
+        }
+        InitialSpec::Shape(sh) => {
+            let shape = start_shape(sh, model.spec().length())?;
+            model
+                .set_shape(&shape)
+                .map_err(|e| Failure::Core(e, Step::State))?;
+            if sh.settle {
+                model
+                    .solve_static()
+                    .map_err(|e| Failure::Core(e, Step::Static))?;
+                model
+                    .recompute_acceleration()
+                    .map_err(|e| Failure::Core(e, Step::Acceleration))?;
+            }
         }
         InitialSpec::Static(_) | InitialSpec::Rest => model
             .recompute_acceleration()

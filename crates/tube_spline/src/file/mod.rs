@@ -25,7 +25,7 @@
 //! | `rest` | `Straight(origin, tangent, normal?)` \| `Arc(origin, tangent, normal?, radius)` \| `Helix(origin, tangent, normal?, radius, pitch)` \| `Points(points: [..], normal?)` | rest shape (m); `normal` picks the rest frame's x axis; a curved shape takes the curved model; `Points` fixes the length |
 //! | `supports` | `[(node, kind: Fixed \| PaperClamp, holds: Both \| Position \| Rotation)]` | default `[]` |
 //! | `loads` | `(gravity?, forces: [(s, value)], torques: [(s, value)], force_density?, torque_density?)` | during the run (N, N·m, N/m, m/s²); default none |
-//! | `initial` | `Rest` \| `Static(loads)` \| `Given((position, rotation, velocity?, angular_velocity?))` | at rest in the rest shape; the static state under `loads` released at t = 0; or a given state, one `(value, d/ds, d²/ds²)` per node and field |
+//! | `initial` | `Rest` \| `Static(loads)` \| `Given((position, rotation, velocity?, angular_velocity?))` \| `Shape((points, normal?, settle: false))` | at rest in the rest shape; the static state under `loads` released at t = 0; a given state, one `(value, d/ds, d²/ds²)` per node and field; or at rest in a pose through `points` (m; its length the tube's within 1 %), any rest shape, `settle` solving for equilibrium under the run's loads from there |
 //! | `integrator` | `(dt, beta1: 0.5, beta2: 0.5)` | Newmark (s) |
 //! | `output` | `(steps, every: 1, csv: [names])` | steps to run ≤ [`MAX_FILE_STEPS`], CSV row period, CSV columns from [`CSV_QUANTITIES`] |
 //!
@@ -104,7 +104,8 @@ pub struct TubeFile {
     pub model: ModelSpec,
     /// `Nelt`.
     pub elements: usize,
-    /// The rest shape \[m\].
+    /// The rest shape \[m\] (default: straight from the origin along +x).
+    #[serde(default)]
     pub rest: RestSpec,
     #[serde(default)]
     /// The supports (default none).
@@ -168,6 +169,27 @@ pub enum InitialSpec {
     Static(LoadSpec),
     /// A given state.
     Given(GivenSpec),
+    /// At rest in a pose through points, whatever the rest shape (see
+    /// [`ShapeSpec`]).
+    Shape(ShapeSpec),
+}
+
+/// A starting pose through points (global \[m\]): the fitted curve's
+/// length must be the tube's within 1 % (it is then trimmed or extended
+/// straight at the far end to the exact length); supports hold their nodes
+/// where the pose puts them.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    /// The points, in order \[m\].
+    pub points: Vec<V3>,
+    #[serde(default)]
+    /// The sections' first axis at `s = 0` (default: any normal).
+    pub normal: Option<V3>,
+    #[serde(default)]
+    /// Solve for static equilibrium under the run's loads from this pose
+    /// first (default: start at rest in it).
+    pub settle: bool,
 }
 
 /// A node's value, `d/ds` and `d²/ds²` (global; m, 1, 1/m or rad, rad/m, rad/m²).
@@ -462,8 +484,20 @@ impl TubeFile {
         let loads = |l: &LoadSpec| l.forces.len() + l.torques.len();
         let initial = match &self.initial {
             InitialSpec::Static(l) => loads(l),
-            InitialSpec::Rest | InitialSpec::Given(_) => 0,
+            InitialSpec::Rest | InitialSpec::Given(_) | InitialSpec::Shape(_) => 0,
         };
+        if let InitialSpec::Shape(s) = &self.initial
+            && !(2..=crate::geometry::MAX_REST_POINTS).contains(&s.points.len())
+        {
+            return fail(
+                &[Key("initial"), Key("points")],
+                format!(
+                    "{} points: a starting pose takes 2..={}",
+                    s.points.len(),
+                    crate::geometry::MAX_REST_POINTS
+                ),
+            );
+        }
         if let InitialSpec::Given(g) = &self.initial {
             let n = self.elements + 1;
             for (field, rows) in [

@@ -944,3 +944,79 @@ fn every_asset_round_trips_through_its_spec_bit_for_bit() {
     }
     assert!(seen >= 4, "{seen} assets");
 }
+
+#[test]
+fn a_file_starts_a_rope_slack_between_posts_and_settles_it() {
+    // 3 m of climbing rope, pinned at both ends 2 m apart, started through
+    // a slack arc (fitted to within 1 % of 3 m) and settled under gravity:
+    // the heavy elastica's sag, each post taking half the weight.
+    let span = 2.0_f64;
+    // The arc's half angle θ: sin θ / θ = span / length.
+    let (mut lo, mut hi) = (1e-3_f64, 3.0_f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if mid.sin() / mid > span / 3.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let theta = 0.5 * (lo + hi);
+    let r = 3.0 / (2.0 * theta);
+    let pts: Vec<String> = (0..=32)
+        .map(|i| {
+            let a = -theta + 2.0 * theta * i as f64 / 32.0;
+            format!(
+                "({}, {}, 0.0)",
+                span / 2.0 + r * a.sin(),
+                -(r * a.cos() - r * theta.cos())
+            )
+        })
+        .collect();
+    let text = format!(
+        "(model: Cable((length: 3.0, inner_radius: 0.0, outer_radius: 0.005, \
+         youngs_modulus: 127e6, poisson: 0.3, density: 830.0, mass_damping: 1.0)), \
+         elements: 24, supports: [(node: 0, holds: Position), (node: 24, holds: Position)], \
+         loads: (gravity: Some((0.0, -9.81, 0.0))), \
+         initial: Shape((points: [{}], settle: true)), \
+         integrator: (dt: 0.016666666666666666), output: (steps: 600))",
+        pts.join(", ")
+    );
+    let file = TubeFile::parse(&text, "rope.ron").unwrap();
+    let mut built = build(&file, &text, "rope.ron").unwrap();
+    let m = built.model.as_mut();
+    let w = m.spec().mass_per_length() * 9.81;
+    let truth = crate::exact::heavy_elastica::HeavyElastica {
+        length: 3.0,
+        span,
+        ei: 127e6 * std::f64::consts::FRAC_PI_4 * 0.005f64.powi(4),
+        ea: Some(127e6 * std::f64::consts::PI * 0.005f64.powi(2)),
+        load: w,
+    }
+    .solve(16, 400)
+    .unwrap();
+    let sag = -m.position_at(1.5).unwrap().y;
+    assert!(
+        (sag - truth.sag).abs() < 1e-3 * truth.sag,
+        "{sag} vs {}",
+        truth.sag
+    );
+    for node in [0, 24] {
+        let (f, _) = m.node_load_on_support(node).unwrap();
+        assert!((f.y.abs() - 1.5 * w).abs() < 1e-6 * 3.0 * w, "{f}");
+    }
+    for _ in 0..600 {
+        m.step().unwrap();
+    }
+    assert!(m.max_speeds().0 < 1e-4, "{:?}", m.max_speeds());
+    // A pose of the wrong length is refused at its key.
+    let short = text.replace("length: 3.0", "length: 2.5");
+    let f = TubeFile::parse(&short, "rope.ron").unwrap();
+    match build(&f, &short, "rope.ron") {
+        Err(FileError::Invalid { field, message, .. }) => {
+            assert_eq!(field, "points", "{message}");
+            assert!(message.contains("1 %"), "{message}");
+        }
+        other => panic!("{:?}", other.err()),
+    }
+}

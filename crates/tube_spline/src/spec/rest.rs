@@ -81,6 +81,17 @@ pub enum RestSpec {
     },
 }
 
+impl Default for RestSpec {
+    /// Straight from the origin along +x.
+    fn default() -> Self {
+        RestSpec::Straight {
+            origin: (0.0, 0.0, 0.0),
+            tangent: (1.0, 0.0, 0.0),
+            normal: None,
+        }
+    }
+}
+
 /// Which key of a [`RestSpec`] a conversion error is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RestKey {
