@@ -145,14 +145,19 @@ impl TubeAttachment {
     }
 }
 
-/// Largest jump of a held node's target in one fixed step that is
-/// prescribed at once: one element length \[m\], half a radian. A farther
-/// target (an attachment made away from its node) is approached at that
-/// rate, so the rods' Newton solves keep up instead of failing and
-/// resetting the tube.
-pub const APPROACH_PER_STEP_ELEMENTS: f64 = 1.0;
-/// See [`APPROACH_PER_STEP_ELEMENTS`] \[rad\].
-pub const APPROACH_PER_STEP_ANGLE: f64 = 0.5;
+/// A held node's target more than this many element lengths (or
+/// [`APPROACH_GAP_ANGLE`]) from the node in one fixed step is not jumped
+/// to: the node approaches it at [`APPROACH_SPEED`] (an attachment made
+/// away from its node, a teleported target), so the rods' Newton solves
+/// keep up instead of failing and resetting the tube, and the tube is not
+/// whipped. A target moving less than that a step is followed at once.
+pub const APPROACH_GAP_ELEMENTS: f64 = 1.0;
+/// See [`APPROACH_GAP_ELEMENTS`] \[rad\].
+pub const APPROACH_GAP_ANGLE: f64 = 0.5;
+/// How fast a node approaches a far target \[m/s\].
+pub const APPROACH_SPEED: f64 = 1.0;
+/// How fast a node turns towards a far target's orientation \[rad/s\].
+pub const APPROACH_ANGULAR_SPEED: f64 = 2.0;
 
 /// The nodes a tube holds at other entities' poses.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
@@ -286,8 +291,10 @@ pub(crate) fn drive_attachments(
         &mut TubeReports,
     )>,
     targets: Query<TargetPose>,
+    time: Res<Time<Fixed>>,
     mut rejected: MessageWriter<TubeRejected>,
 ) {
+    let fixed_dt = time.timestep().as_secs_f64();
     for (entity, attachments, mut body, tube_global, mut sleep, state, mut reports) in &mut tubes {
         if !placed(tube_global) {
             continue; // (refused by the plugin's placement check)
@@ -356,8 +363,7 @@ pub(crate) fn drive_attachments(
             let turn = q.to_rotation_matrix() * cfg.rest.frame(s).inverse();
             let last = slot.unwrapped;
             let mut theta = unwrap_near(turn, last);
-            // A far target is approached, an element a step (see
-            // APPROACH_PER_STEP_ELEMENTS).
+            // A far target is approached (see APPROACH_GAP_ELEMENTS).
             let now = body.node_dofs(Field::Position, j).map(|d| d.value);
             let gap_x = now.map_or(0.0, |x| (displacement - x).norm());
             let gap_r = if a.orientation {
@@ -365,17 +371,19 @@ pub(crate) fn drive_attachments(
             } else {
                 0.0
             };
-            let (max_x, max_r) = (APPROACH_PER_STEP_ELEMENTS * h, APPROACH_PER_STEP_ANGLE);
+            let far = gap_x > APPROACH_GAP_ELEMENTS * h || gap_r > APPROACH_GAP_ANGLE;
             if let Some(x) = now
-                && (gap_x > max_x || gap_r > max_r)
+                && (far || slot.approaching)
+                && (gap_x > APPROACH_SPEED * fixed_dt || gap_r > APPROACH_ANGULAR_SPEED * fixed_dt)
             {
+                let (max_x, max_r) = (APPROACH_SPEED * fixed_dt, APPROACH_ANGULAR_SPEED * fixed_dt);
                 if !slot.approaching {
-                    tracing::info!(
+                    tracing::warn!(
                         ?entity,
                         index,
                         gap_m = gap_x,
                         gap_rad = gap_r,
-                        "bevy_tube: an attachment's target is away from its node; approaching it"
+                        "bevy_tube: an attachment's target is away from its node; approaching it at APPROACH_SPEED (1 m/s, 2 rad/s)"
                     );
                     slot.approaching = true;
                 }

@@ -33,12 +33,20 @@ pub struct TubeBody {
     pub(crate) unsampled: bool,
     /// Solve statics once the loads are in (a [`TubeStart`](crate::TubeStart) with `settle`).
     pub(crate) settle: bool,
+    /// The `Tube` this body was built from (a `Tube` changed back to it, or
+    /// only borrowed mutably, rebuilds nothing).
+    pub(crate) built_from: crate::Tube,
 }
 
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl TubeBody {
-    pub(crate) fn new(model: Box<dyn TubeModel>, dt: f64, substeps: u32, samples: usize) -> Self {
+    pub(crate) fn new(
+        model: Box<dyn TubeModel>,
+        dt: f64,
+        substeps: u32,
+        tube: &crate::Tube,
+    ) -> Self {
         Self {
             model,
             dt,
@@ -47,10 +55,11 @@ impl TubeBody {
             diverged: None,
             reset_requested: false,
             guard: EnergyGuard::default(),
-            scratch: vec![FrameSample::default(); samples],
+            scratch: vec![FrameSample::default(); tube.samples],
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             unsampled: false,
             settle: false,
+            built_from: tube.clone(),
         }
     }
 

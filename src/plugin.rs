@@ -171,6 +171,10 @@ pub(crate) fn build_bodies(
 ) {
     let dt = time.timestep().as_secs_f64() / settings.substeps as f64;
     for (entity, tube, body, mut sleep, mut samples, mut reports, start, resume) in &mut tubes {
+        // A `Tube` only borrowed mutably, or set to what it was: nothing to do.
+        if body.as_ref().is_some_and(|b| b.built_from == *tube) {
+            continue;
+        }
         // The model's own checks first (elements among them: `Tube::paper(_, 0)`
         // asks for 1 sample, but what the user wrote is 0 elements).
         let built = {
@@ -201,28 +205,38 @@ pub(crate) fn build_bodies(
         });
         // An edit keeps the running tube's pose and velocity; a new tube
         // starts where its TubeStart puts it.
-        let (shape, settle) = match (&body, start) {
-            (Some(b), _) => (b.model().shape().ok(), false),
-            (None, _) if resume.is_some() => (None, false),
-            (None, Some(s)) => (Some(s.shape.clone()), s.settle),
-            (None, None) => (None, false),
+        let (shape, settle, clock) = match (&body, start) {
+            (Some(b), _) => (
+                b.model().shape().ok(),
+                false,
+                Some((b.model().time(), b.model().steps())),
+            ),
+            (None, _) if resume.is_some() => (None, false, None),
+            (None, Some(s)) => (Some(s.shape.clone()), s.settle, None),
+            (None, None) => (None, false, None),
         };
+        let edit = clock.is_some();
         let built = built.and_then(|mut model| {
             if let Some(shape) = shape {
                 let l = model.spec().length();
-                let shape = if (shape.length() - l).abs() <= 1e-9 * l {
-                    shape
-                } else {
+                // An edited length keeps the tube from s = 0 and trims or
+                // extends it at the far end; a start shape must fit as given.
+                let shape = if edit && (shape.length() - l).abs() > 1e-9 * l {
                     shape.resized(l, tube_spline::shape::ShapeEnd::End)?
+                } else {
+                    shape
                 };
                 model.set_shape(&shape)?;
+            }
+            if let Some((time, steps)) = clock {
+                model.set_clock(time, steps)?;
             }
             Ok(model)
         });
         match built {
             Ok(model) => {
                 reports.clear(Check::Build);
-                let mut fresh = TubeBody::new(model, dt, settings.substeps, tube.samples);
+                let mut fresh = TubeBody::new(model, dt, settings.substeps, tube);
                 fresh.settle = settle;
                 match body {
                     Some(mut b) => *b = fresh,

@@ -220,14 +220,16 @@ fn parameters_and_timestep_changes_rebuild_or_refactor_once() {
     let b = body(&mut app, e);
     assert_eq!(b.model().factorisation_epoch(), epoch + 1);
     assert!((b.dt() - 1.0 / 128.0).abs() < 1e-12);
-    // A changed Tube: rebuilt, restarted at rest.
+    // A changed Tube: rebuilt with the new stiffness, its run going on
+    // (its clock kept, see tests/start_and_edit.rs for the state).
+    let steps = body(&mut app, e).model().steps();
     if let Model::Paper(p) = &mut app.world_mut().get_mut::<Tube>(e).unwrap().spec.model {
         p.stiffness = 2000.0;
     }
     app.update();
     let b = body(&mut app, e);
     assert_eq!(b.paper().unwrap().config().params.stiffness, 2000.0);
-    assert!(b.model().steps() <= 1);
+    assert_eq!(b.model().steps(), steps + 1);
 }
 
 #[test]

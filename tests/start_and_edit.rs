@@ -334,3 +334,73 @@ fn a_cable_paid_out_and_reeled_back_rests_where_one_built_at_each_length_does() 
     assert_eq!(seen.resets, 0);
     assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
 }
+
+#[test]
+fn a_start_shape_of_another_length_is_refused_and_edits_keep_the_clock() {
+    let mut app = app(1.0 / 60.0);
+    let line = |l: f64| {
+        TubeShape::through(&[Vector3::zeros(), Vector3::new(l, 0.0, -0.1 * l)], None).unwrap()
+    };
+    // 2.5 m of pose for a 3 m tube: refused, naming the field, no body.
+    let short = line(2.5);
+    let e = app
+        .world_mut()
+        .spawn((
+            Tube::cable(3.0, 0.005, TubeMaterial::NYLON_12, 12),
+            TubeStart {
+                shape: short,
+                settle: false,
+            },
+        ))
+        .id();
+    app.update();
+    app.update();
+    let seen = app.world().resource::<Seen>();
+    assert!(
+        seen.rejected.iter().any(|r| r.contains("shape.length")),
+        "{:?}",
+        seen.rejected
+    );
+    assert!(app.world().get::<TubeBody>(e).is_none());
+    // A tube that runs keeps its clock across an edit, and a `Tube` only
+    // borrowed mutably rebuilds nothing.
+    let t = app
+        .world_mut()
+        .spawn(Tube::cable(1.0, 0.004, TubeMaterial::POLYURETHANE, 8))
+        .id();
+    for _ in 0..20 {
+        app.update();
+    }
+    // (A rebuilt body holds a new model: another allocation.)
+    let model_at = |app: &App| {
+        let m: &dyn bevy_tube::tube_spline::TubeModel =
+            app.world().get::<TubeBody>(t).unwrap().model();
+        m as *const dyn bevy_tube::tube_spline::TubeModel as *const u8
+    };
+    let (steps, before) = (
+        app.world().get::<TubeBody>(t).unwrap().model().steps(),
+        model_at(&app),
+    );
+    let _ = app.world_mut().get_mut::<Tube>(t).unwrap().into_inner();
+    app.update();
+    assert_eq!(model_at(&app), before, "not rebuilt");
+    let body = app.world().get::<TubeBody>(t).unwrap();
+    assert_eq!(body.model().steps(), steps + 1);
+    let time = body.model().time();
+    app.world_mut()
+        .get_mut::<Tube>(t)
+        .unwrap()
+        .spec
+        .model
+        .set_material(TubeMaterial::NYLON_12);
+    app.update();
+    let body = app.world().get::<TubeBody>(t).unwrap();
+    assert_eq!(
+        body.model().steps(),
+        steps + 2,
+        "the clock runs on across the edit"
+    );
+    let now = body.model().time();
+    // (The fixed timestep is 1/60 s to the nanosecond.)
+    assert!((now - time - 1.0 / 60.0).abs() < 1e-8, "{time} -> {now}");
+}

@@ -450,6 +450,10 @@ pub trait TubeModel: std::any::Any + Send + Sync {
     /// Steps taken since construction or the last state reset.
     fn steps(&self) -> u64;
 
+    /// Set the simulated time \[s\] and step count (a rebuilt tube that
+    /// continues an old one's run; the state is untouched). `time` finite.
+    fn set_clock(&mut self, time: f64, steps: u64) -> Result<()>;
+
     /// Advance one step of `dt` with the current loads and prescribed motion.
     fn step(&mut self) -> Result<()>;
 

@@ -820,6 +820,13 @@ impl TubeModel for PaperTube {
         self.time
     }
 
+    fn set_clock(&mut self, time: f64, steps: u64) -> Result<()> {
+        crate::error::check_finite("time", &[time])?;
+        self.time = time;
+        self.steps = steps;
+        Ok(())
+    }
+
     fn steps(&self) -> u64 {
         self.steps
     }

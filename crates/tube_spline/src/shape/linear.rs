@@ -197,6 +197,12 @@ pub(crate) fn set_shape<M: TubeModel + ?Sized>(m: &mut M, shape: &TubeShape) -> 
     let (x, v) = state_of(m, shape)?;
     let cfg = m.spec();
     let h = cfg.element_length();
+    if matches!(
+        cfg.model,
+        crate::Model::Timoshenko(_) | crate::Model::EulerBernoulli(_)
+    ) {
+        check_small_rotations(m, &x)?;
+    }
     let mut targets = Vec::new();
     for sup in &cfg.supports {
         for field in [Field::Position, Field::Rotation] {
@@ -309,4 +315,34 @@ pub(crate) fn set_twist_from_frames(shape: &mut TubeShape, frames: &[Rotation3<f
         shape.k.twist[i][0] = phi;
         prev = Some((phi, rate, shape.k.s[i]));
     }
+}
+
+/// Largest gap `|R(Θ) t - (t + Θ × t)|` between a section's turned tangent
+/// and its linearisation that a linear beam takes from a shape: beyond it
+/// the beam's shear strain would be the linearisation's error (some 10 %),
+/// not the shape's, and it would spring apart.
+pub const MAX_LINEAR_ROTATION_GAP: f64 = 0.1;
+
+/// A linear beam takes shapes whose sections turn little from its rest
+/// shape ([`MAX_LINEAR_ROTATION_GAP`]).
+fn check_small_rotations<M: TubeModel + ?Sized>(m: &M, x: &DofVector) -> Result<()> {
+    let cfg = m.spec();
+    let h = cfg.element_length();
+    let mut worst: f64 = 0.0;
+    for j in 0..=cfg.elements {
+        let s = (j as f64 * h).min(cfg.length());
+        let t = cfg.rest.tangent(s);
+        let theta = Vector3::from(x.rotation[3 * j]);
+        let turned = crate::geometry::rodrigues(theta) * t;
+        worst = worst.max((turned - t - theta.cross(&t)).norm());
+    }
+    if worst > MAX_LINEAR_ROTATION_GAP {
+        return Err(TubeError::InvalidParameter {
+            field: "shape",
+            value: worst,
+            reason: "turns the sections further from the rest shape than a linear beam takes \
+                     (|R(Θ)t - t - Θ×t| above 0.1): start a rod or cable there instead",
+        });
+    }
+    Ok(())
 }

@@ -514,6 +514,18 @@ fn bends_and_coils_far_from_the_rest_shape_set_and_read_back() {
         // pose as displacement and rotation vector and give it back.
         for (name, mut m) in linear_models(32) {
             let resized = shape.resized(1.0, ShapeEnd::End).unwrap();
+            if name != "Paper" {
+                // A beam refuses a pose its linearisation cannot hold (the
+                // sections turned far from their rest), changing nothing.
+                let before = snapshot(m.as_ref());
+                let e = m.set_shape(&resized).unwrap_err();
+                assert!(
+                    matches!(e, TubeError::InvalidParameter { field: "shape", .. }),
+                    "{what} {name}: {e:?}"
+                );
+                assert_eq!(snapshot(m.as_ref()), before, "{what} {name}");
+                continue;
+            }
             m.set_shape(&resized).unwrap();
             let (dp, df) = pose_gap(&resized, &m.shape().unwrap());
             println!("{what} on {name}: position {dp:e} m, frame {df:e}");
@@ -587,7 +599,11 @@ fn bad_shapes_are_typed_errors_and_change_nothing() {
         );
         assert_eq!(snapshot(m.as_ref()), before, "{name}");
         // Within rounding of the length: accepted, and finite.
-        m.set_shape(&line(1.0 + 1e-13).unwrap()).unwrap();
+        let own = m.shape().unwrap();
+        let near = own
+            .resized(own.length() * (1.0 + 1e-13), ShapeEnd::End)
+            .unwrap();
+        m.set_shape(&near).unwrap();
         assert!(crate::model::state_is_finite(m.as_ref()), "{name}");
     }
     // Knots out of range or inconsistent.

@@ -211,6 +211,11 @@ impl Model {
         Model::Cable(e)
     }
 
+    /// Replace the material in place (see [`Model::with_material`]).
+    pub fn set_material(&mut self, material: Material) {
+        *self = self.with_material(material);
+    }
+
     /// The same kind of model with another geometry and material record
     /// (`Paper` becomes the Timoshenko beam: the paper's model has no
     /// material).
