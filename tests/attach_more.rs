@@ -1,35 +1,13 @@
 //! Attachments that declare their own supports, welds without hand-built
 //! frames, and targets away from their node, as a user meets them.
 
+mod support;
+
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
 use bevy_tube::tube_spline::Field;
 
-fn app(dt: f64) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, TubePlugin::default()))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(Time::<Fixed>::from_seconds(dt))
-        .init_resource::<Seen>()
-        .add_systems(Last, count);
-    app
-}
-
-#[derive(Resource, Default)]
-struct Seen {
-    resets: usize,
-    rejected: Vec<String>,
-}
-
-fn count(
-    mut reset: MessageReader<TubeReset>,
-    mut rejected: MessageReader<TubeRejected>,
-    mut seen: ResMut<Seen>,
-) {
-    seen.resets += reset.read().count();
-    seen.rejected.extend(rejected.read().map(|r| r.to_string()));
-}
+use support::app;
 
 fn tip(app: &App, e: Entity) -> Vec3 {
     let body = app.world().get::<TubeBody>(e).unwrap();
@@ -74,7 +52,7 @@ fn a_far_target_is_approached_without_resets_and_a_ball_needs_no_declared_suppor
         for _ in 0..15 * 60 {
             app.update();
         }
-        let seen = app.world().resource::<Seen>();
+        let seen = app.world().resource::<support::Seen>();
         assert_eq!(seen.resets, 0, "{name}: reset");
         assert!(seen.rejected.is_empty(), "{name}: {:?}", seen.rejected);
         let end = tip(&app, rope);
@@ -149,7 +127,7 @@ fn a_weld_taken_where_it_is_carries_the_node_with_its_target() {
         (end - (start + Vec3::new(0.0, 0.02, 0.0))).length() < 1e-4,
         "{start} -> {end}"
     );
-    let seen = app.world().resource::<Seen>();
+    let seen = app.world().resource::<support::Seen>();
     assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
     // The weld holds the end's orientation: a torque reaches the handle.
     let r = app.world().get::<TubeReactions>(rod).unwrap().0[0];

@@ -1,25 +1,20 @@
 //! A tube started in any shape, and edits that keep its state, as a user
 //! meets them: through `Tube`, `TubeStart` and the plugin.
 
+mod support;
+
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_tube::prelude::*;
 use bevy_tube::tube_spline::Field;
 use bevy_tube::tube_spline::exact::heavy_elastica::HeavyElastica;
 use nalgebra::Vector3;
 
 fn app(dt: f64) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, TubePlugin::default()))
-        .insert_resource(TimeUpdateStrategy::FixedTimesteps(1))
-        .insert_resource(Time::<Fixed>::from_seconds(dt))
-        .init_resource::<Seen>()
-        .init_resource::<Prepared>()
-        .add_systems(Last, count)
-        .add_systems(
-            FixedUpdate,
-            record.after(TubeSet::Prepare).before(TubeSet::Step),
-        );
+    let mut app = support::app(dt);
+    app.init_resource::<Prepared>().add_systems(
+        FixedUpdate,
+        record.after(TubeSet::Prepare).before(TubeSet::Step),
+    );
     app
 }
 
@@ -44,21 +39,6 @@ fn axis(b: &TubeBody) -> Vec<Vector3<f64>> {
     (0..=8)
         .map(|k| m.position_at(k as f64 / 8.0 * m.spec().length()).unwrap())
         .collect()
-}
-
-#[derive(Resource, Default)]
-struct Seen {
-    resets: usize,
-    rejected: Vec<String>,
-}
-
-fn count(
-    mut reset: MessageReader<TubeReset>,
-    mut rejected: MessageReader<TubeRejected>,
-    mut seen: ResMut<Seen>,
-) {
-    seen.resets += reset.read().count();
-    seen.rejected.extend(rejected.read().map(|r| r.to_string()));
 }
 
 /// A circular arc of arc length `length` [m] from (0,0,0) to (`span`,0,0),
@@ -110,7 +90,7 @@ fn a_rope_started_slack_between_posts_hangs_on_the_heavy_elastica() {
     for _ in 0..600 {
         app.update();
     }
-    let seen = app.world().resource::<Seen>();
+    let seen = app.world().resource::<support::Seen>();
     assert_eq!(seen.resets, 0, "no reset");
     assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
     let body = app.world().get::<TubeBody>(e).unwrap();
@@ -225,8 +205,8 @@ fn edits_mid_swing_keep_the_pose() {
     for (p, q) in was.iter().zip(now) {
         assert!((p - q).norm() < 1e-8, "24 -> 17 elements: {p} -> {q}");
     }
-    assert_eq!(app.world().resource::<Seen>().resets, 0);
-    assert!(app.world().resource::<Seen>().rejected.is_empty());
+    assert_eq!(app.world().resource::<support::Seen>().resets, 0);
+    assert!(app.world().resource::<support::Seen>().rejected.is_empty());
 }
 
 #[test]
@@ -330,7 +310,7 @@ fn a_cable_paid_out_and_reeled_back_rests_where_one_built_at_each_length_does() 
         );
         assert!(want.y < -0.1 * to, "it hangs: {want}");
     }
-    let seen = app.world().resource::<Seen>();
+    let seen = app.world().resource::<support::Seen>();
     assert_eq!(seen.resets, 0);
     assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
 }
@@ -355,7 +335,7 @@ fn a_start_shape_of_another_length_is_refused_and_edits_keep_the_clock() {
         .id();
     app.update();
     app.update();
-    let seen = app.world().resource::<Seen>();
+    let seen = app.world().resource::<support::Seen>();
     assert!(
         seen.rejected.iter().any(|r| r.contains("shape.length")),
         "{:?}",

@@ -16,27 +16,7 @@ fn every_model() -> Vec<TubeSpec> {
     ]
 }
 
-/// Bits of everything a model's state holds.
-fn state_bits(m: &dyn TubeModel) -> Vec<u64> {
-    let mut out = Vec::new();
-    for field in [Field::Position, Field::Rotation] {
-        for j in 0..=m.spec().elements {
-            for d in [
-                m.node_dofs(field, j).unwrap(),
-                m.node_velocity(field, j).unwrap(),
-            ] {
-                out.extend(
-                    d.value
-                        .iter()
-                        .chain(&d.d1)
-                        .chain(&d.d2)
-                        .map(|v| v.to_bits()),
-                );
-            }
-        }
-    }
-    out
-}
+use crate::testing::fuzz::state_bits;
 
 #[test]
 fn every_model_answers_the_spec_it_was_built_from() {
