@@ -4,7 +4,8 @@
 
 use super::RodTube;
 use crate::FrameSample;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use crate::geometry::{carry, frame_with_twist};
+use nalgebra::{Rotation3, Vector3};
 use std::sync::Mutex;
 
 /// The transported normal at each node, computed in one pass on the first
@@ -39,27 +40,6 @@ impl NodeNormals {
 /// successive directors: parallel transport along the sphere's geodesic,
 /// second order in the step).
 const STEPS_PER_ELEMENT: usize = 16;
-
-/// The frame with third column `d` whose first column is `r` turned by `φ` about `d`.
-fn frame_with_twist(d: Vector3<f64>, r: Vector3<f64>, phi: f64) -> Rotation3<f64> {
-    let b = d.cross(&r);
-    let (s, c) = phi.sin_cos();
-    let x = r * c + b * s;
-    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, d.cross(&x), d]))
-}
-
-/// `r` turned by the smallest rotation taking the unit `d0` to the unit `d1`,
-/// then made normal to `d1`.
-fn carry(r: Vector3<f64>, d0: Vector3<f64>, d1: Vector3<f64>) -> Vector3<f64> {
-    let k = d0.cross(&d1);
-    let c = d0.dot(&d1);
-    let r = if c > -1.0 + 1e-12 {
-        r * c + k.cross(&r) + k * (k.dot(&r) / (1.0 + c))
-    } else {
-        r
-    };
-    (r - d1 * d1.dot(&r)).normalize()
-}
 
 impl RodTube {
     /// Axis point and unit director at arc length `s ∈ [0, L]`.

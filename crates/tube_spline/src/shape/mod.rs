@@ -38,7 +38,7 @@ mod tests;
 
 use crate::basis;
 use crate::error::{Result, TubeError};
-use crate::geometry::{FittedCurve, RestShape, smallest_turn};
+use crate::geometry::{FittedCurve, RestShape, carry, frame_with_twist, smallest_turn};
 use crate::limits::{LENGTH, STATE, check_magnitude, check_range};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -165,27 +165,6 @@ pub(crate) fn unit_derivatives(n: &Knot3) -> Knot3 {
     let l2 = d1.dot(&n[1]) + d.dot(&n[2]);
     let d2 = (n[2] - d1 * (2.0 * l1) - d * l2) / l;
     [d, d1, d2]
-}
-
-/// The frame with third column `d` whose first column is `r` turned by `φ` about `d`.
-pub(crate) fn frame_with_twist(d: Vector3<f64>, r: Vector3<f64>, phi: f64) -> Rotation3<f64> {
-    let b = d.cross(&r);
-    let (s, c) = phi.sin_cos();
-    let x = r * c + b * s;
-    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, d.cross(&x), d]))
-}
-
-/// `r` turned by the smallest rotation taking the unit `d0` to the unit
-/// `d1`, then made normal to `d1` (one parallel-transport step).
-fn carry(r: Vector3<f64>, d0: Vector3<f64>, d1: Vector3<f64>) -> Vector3<f64> {
-    let k = d0.cross(&d1);
-    let c = d0.dot(&d1);
-    let r = if c > -1.0 + 1e-12 {
-        r * c + k.cross(&r) + k * (k.dot(&r) / (1.0 + c))
-    } else {
-        r
-    };
-    (r - d1 * d1.dot(&r)).normalize()
 }
 
 /// The angle \[rad\] turning `from` onto `to` about the unit `d` (both
