@@ -251,6 +251,8 @@ pub mod prelude {
         TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeResume,
         TubeSamples, TubeSet, TubeSleep, TubeStart,
     };
+    #[cfg(feature = "collision")]
+    pub use crate::{TubeCollision, TubeContacts};
     #[cfg(feature = "render")]
     pub use crate::{TubeMesh, TubeMeshPlugin};
     // (As `TubeMaterial`: Bevy's prelude has a `Material` of its own.)

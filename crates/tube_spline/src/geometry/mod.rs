@@ -338,6 +338,27 @@ impl Default for FrameSample {
     }
 }
 
+/// The frame with third column `d` whose first column is `r` turned by `φ` about `d`.
+pub(crate) fn frame_with_twist(d: Vector3<f64>, r: Vector3<f64>, phi: f64) -> Rotation3<f64> {
+    let b = d.cross(&r);
+    let (s, c) = phi.sin_cos();
+    let x = r * c + b * s;
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, d.cross(&x), d]))
+}
+
+/// `r` turned by the smallest rotation taking the unit `d0` to the unit `d1`,
+/// then made normal to `d1`.
+pub(crate) fn carry(r: Vector3<f64>, d0: Vector3<f64>, d1: Vector3<f64>) -> Vector3<f64> {
+    let k = d0.cross(&d1);
+    let c = d0.dot(&d1);
+    let r = if c > -1.0 + 1e-12 {
+        r * c + k.cross(&r) + k * (k.dot(&r) / (1.0 + c))
+    } else {
+        r
+    };
+    (r - d1 * d1.dot(&r)).normalize()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -456,25 +477,4 @@ mod tests {
         assert!((m.determinant() - 1.0).abs() < 1e-15);
         assert!((r.position(2.5) - Vector3::new(2.5, 0.0, 0.0)).norm() == 0.0);
     }
-}
-
-/// The frame with third column `d` whose first column is `r` turned by `φ` about `d`.
-pub(crate) fn frame_with_twist(d: Vector3<f64>, r: Vector3<f64>, phi: f64) -> Rotation3<f64> {
-    let b = d.cross(&r);
-    let (s, c) = phi.sin_cos();
-    let x = r * c + b * s;
-    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, d.cross(&x), d]))
-}
-
-/// `r` turned by the smallest rotation taking the unit `d0` to the unit `d1`,
-/// then made normal to `d1`.
-pub(crate) fn carry(r: Vector3<f64>, d0: Vector3<f64>, d1: Vector3<f64>) -> Vector3<f64> {
-    let k = d0.cross(&d1);
-    let c = d0.dot(&d1);
-    let r = if c > -1.0 + 1e-12 {
-        r * c + k.cross(&r) + k * (k.dot(&r) / (1.0 + c))
-    } else {
-        r
-    };
-    (r - d1 * d1.dot(&r)).normalize()
 }
