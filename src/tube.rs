@@ -25,7 +25,9 @@ pub struct TubeStart {
 /// spec, see [`Tube::resume`]); read once when the tube is first built,
 /// which then continues bit for bit where the saved one was (under the
 /// same loads and fixed timestep). Save with [`TubeBody::snapshot`](crate::TubeBody::snapshot).
-/// Bodies lumped into the tube when it was saved are part of the snapshot.
+/// Bodies lumped into the tube when it was saved are part of the snapshot:
+/// a tube carrying rapier bodies (lumped again when its attachments hold)
+/// would carry them twice, so resume only tubes that carry none.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TubeResume(pub tube_spline::TubeSnapshot);
 
