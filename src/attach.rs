@@ -327,7 +327,10 @@ pub(crate) fn drive_attachments(
                 break;
             }
             // The support the attachment needs, added once (state kept).
-            if let Err(e) = hold_node(body.model_mut(), j, a.orientation) {
+            // (Read first: `model_mut` renews the energy guard's reference.)
+            if let Some(next) = supports_holding(body.model(), j, a.orientation)
+                && let Err(e) = body.model_mut().set_supports(next)
+            {
                 failed = Some((Some(a.target), e));
                 break;
             }
@@ -447,14 +450,15 @@ pub(crate) fn drive_attachments(
     }
 }
 
-/// Make the model hold `node`'s position (and rotation, for a weld), adding
-/// to its supports if need be (one refactorisation, the state kept: the
-/// node holds where it is until prescribed).
-fn hold_node(
-    model: &mut dyn tube_spline::TubeModel,
+/// The supports that would make `model` hold `node`'s position (and
+/// rotation, for a weld), or `None` if it does already. Setting them is one
+/// refactorisation and keeps the state: the node holds where it is until
+/// prescribed.
+fn supports_holding(
+    model: &dyn tube_spline::TubeModel,
     node: usize,
     weld: bool,
-) -> Result<(), TubeError> {
+) -> Option<Vec<tube_spline::Support>> {
     use tube_spline::{Holds, Support, SupportKind};
     let supports = &model.spec().supports;
     let had = supports.iter().find(|s| s.node == node);
@@ -464,7 +468,7 @@ fn hold_node(
             .iter()
             .all(|&f| !needs(f) || s.holds.holds(f))
     }) {
-        return Ok(());
+        return None;
     }
     let holds = match had {
         Some(s) if weld || s.holds != Holds::Position => Holds::Both,
@@ -481,7 +485,7 @@ fn hold_node(
         kind: had.map_or(SupportKind::Fixed, |s| s.kind),
         holds,
     });
-    model.set_supports(next)
+    Some(next)
 }
 
 /// The error for attachment `index` whose target has no `GlobalTransform`

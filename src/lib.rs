@@ -109,8 +109,8 @@
 //! curved rest shape ([`Tube::with_rest`]: arc, helix, fitted points) runs
 //! [`tube_spline::CurvedTube`]. [`Tube::paper`] is the paper's model: the
 //! axis behaves like a string under tension `k̂` (not a bending stiffness)
-//! and the frames twist independently; the fastest (7 µs a step at 128
-//! elements) and the reference of the paper's Table 1.
+//! and the frames twist independently; the fastest model (its cost is in
+//! `docs/benchmarks.md`) and the reference of the paper's Table 1.
 //!
 //! **Which `Nelt` and `dt`?** The step is implicit and unconditionally
 //! stable, so `dt` is chosen for accuracy, not stability: the fixed rate you

@@ -278,13 +278,7 @@ fn rest(spec: &RestSpec) -> Result<RestShape, Blame> {
 /// The file's tube as a [`TubeSpec`] (its rest shape converted, blamed at
 /// its key).
 fn spec_of(file: &TubeFile) -> Result<TubeSpec, Blame> {
-    Ok(TubeSpec {
-        model: file.model,
-        elements: file.elements,
-        rest: rest(&file.rest)?,
-        supports: file.supports.clone(),
-        integrator: file.integrator,
-    })
+    Ok(file.spec_with(rest(&file.rest)?))
 }
 
 impl TubeFile {
@@ -293,18 +287,18 @@ impl TubeFile {
     /// its key (`rest.tangent`); the other fields are checked when the spec
     /// is built.
     pub fn spec(&self) -> crate::Result<TubeSpec> {
-        Ok(TubeSpec {
-            rest: crate::spec::rest::to_shape(&self.rest)?,
-            ..spec_of(&TubeFile {
-                rest: RestSpec::Straight {
-                    origin: (0.0, 0.0, 0.0),
-                    tangent: (1.0, 0.0, 0.0),
-                    normal: None,
-                },
-                ..self.clone()
-            })
-            .expect("a straight rest shape converts")
-        })
+        Ok(self.spec_with(crate::spec::rest::to_shape(&self.rest)?))
+    }
+
+    /// The spec with its rest shape already converted.
+    fn spec_with(&self, rest: RestShape) -> TubeSpec {
+        TubeSpec {
+            model: self.model,
+            elements: self.elements,
+            rest,
+            supports: self.supports.clone(),
+            integrator: self.integrator,
+        }
     }
 }
 

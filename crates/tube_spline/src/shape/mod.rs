@@ -129,8 +129,12 @@ impl Weights {
     }
 }
 
-/// Value and three derivatives of a knotted field at a spot.
-fn hermite3(knots: &[Knot3], spot: Spot, w: &Weights) -> [Vector3<f64>; 4] {
+/// Value and three derivatives of a knotted field (3-vectors or scalars)
+/// at a spot.
+fn hermite<T>(knots: &[[T; 3]], spot: Spot, w: &Weights) -> [T; 4]
+where
+    T: Copy + std::ops::Mul<f64, Output = T> + std::iter::Sum,
+{
     let (a, b, ds) = (&knots[spot.k], &knots[spot.k + 1], spot.ds);
     let q = [
         a[0],
@@ -140,20 +144,7 @@ fn hermite3(knots: &[Knot3], spot: Spot, w: &Weights) -> [Vector3<f64>; 4] {
         b[1] * ds,
         b[2] * (ds * ds),
     ];
-    w.0.map(|wk| q.iter().zip(wk).map(|(q, w)| q * w).sum())
-}
-
-fn hermite1(knots: &[[f64; 3]], spot: Spot, w: &Weights) -> [f64; 4] {
-    let (a, b, ds) = (&knots[spot.k], &knots[spot.k + 1], spot.ds);
-    let q = [
-        a[0],
-        a[1] * ds,
-        a[2] * (ds * ds),
-        b[0],
-        b[1] * ds,
-        b[2] * (ds * ds),
-    ];
-    w.0.map(|wk| q.iter().zip(wk).map(|(q, w)| q * w).sum())
+    w.0.map(|wk| q.iter().zip(wk).map(|(&q, w)| q * w).sum())
 }
 
 /// The unit vector `d = n/|n|` and its first two derivatives, from `n`, `n'`, `n''`.
@@ -438,7 +429,7 @@ impl TubeShape {
     /// Axis `p` \[m\], `p'`, `p''` \[1/m\] at `s` \[m\].
     pub fn axis_at(&self, s: f64) -> Result<Knot3> {
         let spot = self.spot(s)?;
-        let [p, p1, p2, _] = hermite3(&self.k.axis, spot, &Weights::at(spot));
+        let [p, p1, p2, _] = hermite(&self.k.axis, spot, &Weights::at(spot));
         Ok([p, p1, p2])
     }
 
@@ -459,10 +450,10 @@ impl TubeShape {
     fn director_spot(&self, spot: Spot) -> Knot3 {
         let w = Weights::at(spot);
         if let Some(d) = &self.k.director {
-            let [n, n1, n2, _] = hermite3(d, spot, &w);
+            let [n, n1, n2, _] = hermite(d, spot, &w);
             return [n, n1, n2];
         }
-        let [_, p1, p2, mut p3] = hermite3(&self.k.axis, spot, &w);
+        let [_, p1, p2, mut p3] = hermite(&self.k.axis, spot, &w);
         // `p'''` jumps across a knot (the spline is C²): take the mean of both sides.
         let knots = self.k.s.len();
         let other = if spot.xi == 0.0 && spot.k > 0 {
@@ -481,7 +472,7 @@ impl TubeShape {
             None
         };
         if let Some(o) = other {
-            p3 = (p3 + hermite3(&self.k.axis, o, &Weights::at(o))[3]) * 0.5;
+            p3 = (p3 + hermite(&self.k.axis, o, &Weights::at(o))[3]) * 0.5;
         }
         unit_derivatives(&[p1, p2, p3])
     }
@@ -489,15 +480,15 @@ impl TubeShape {
     fn unit_director_at(&self, spot: Spot) -> Vector3<f64> {
         let w = Weights::at(spot);
         match &self.k.director {
-            Some(d) => hermite3(d, spot, &w)[0].normalize(),
-            None => hermite3(&self.k.axis, spot, &w)[1].normalize(),
+            Some(d) => hermite(d, spot, &w)[0].normalize(),
+            None => hermite(&self.k.axis, spot, &w)[1].normalize(),
         }
     }
 
     /// Twist `φ` \[rad\], `φ'` \[rad/m\], `φ''` \[rad/m²\] at `s`.
     pub fn twist_at(&self, s: f64) -> Result<[f64; 3]> {
         let spot = self.spot(s)?;
-        let [t, t1, t2, _] = hermite1(&self.k.twist, spot, &Weights::at(spot));
+        let [t, t1, t2, _] = hermite(&self.k.twist, spot, &Weights::at(spot));
         Ok([t, t1, t2])
     }
 
@@ -505,7 +496,7 @@ impl TubeShape {
     pub fn velocity_at(&self, s: f64) -> Result<Knot3> {
         let spot = self.spot(s)?;
         Ok(self.k.velocity.as_ref().map_or([Vector3::zeros(); 3], |v| {
-            let [a, b, c, _] = hermite3(&v.axis, spot, &Weights::at(spot));
+            let [a, b, c, _] = hermite(&v.axis, spot, &Weights::at(spot));
             [a, b, c]
         }))
     }
@@ -514,7 +505,7 @@ impl TubeShape {
     pub fn spin_at(&self, s: f64) -> Result<Knot3> {
         let spot = self.spot(s)?;
         Ok(self.k.velocity.as_ref().map_or([Vector3::zeros(); 3], |v| {
-            let [a, b, c, _] = hermite3(&v.spin, spot, &Weights::at(spot));
+            let [a, b, c, _] = hermite(&v.spin, spot, &Weights::at(spot));
             [a, b, c]
         }))
     }
@@ -546,7 +537,7 @@ impl TubeShape {
     pub fn frame(&self, s: f64) -> Result<Rotation3<f64>> {
         let spot = self.spot(s)?;
         let (r, d) = self.bishop_spot(spot);
-        let phi = hermite1(&self.k.twist, spot, &Weights::at(spot))[0];
+        let phi = hermite(&self.k.twist, spot, &Weights::at(spot))[0];
         Ok(frame_with_twist(d, r, phi))
     }
 
@@ -574,10 +565,10 @@ impl TubeShape {
     fn knot_at(&self, spot: Spot) -> KnotData {
         let w = Weights::at(spot);
         let cut = |k: &[Knot3]| {
-            let [a, b, c, _] = hermite3(k, spot, &w);
+            let [a, b, c, _] = hermite(k, spot, &w);
             [a, b, c]
         };
-        let [t, t1, t2, _] = hermite1(&self.k.twist, spot, &w);
+        let [t, t1, t2, _] = hermite(&self.k.twist, spot, &w);
         (
             cut(&self.k.axis),
             self.k.director.as_ref().map(|d| cut(d)),

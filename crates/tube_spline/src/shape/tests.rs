@@ -301,7 +301,7 @@ fn jump(shape: &TubeShape) -> f64 {
                 xi: 0.0,
                 ds: k[j + 1] - k[j],
             };
-            let third = |sp: Spot| hermite3(&shape.k.axis, sp, &Weights::at(sp))[3];
+            let third = |sp: Spot| hermite(&shape.k.axis, sp, &Weights::at(sp))[3];
             (third(left) - third(right)).norm()
         })
         .fold(0.0, f64::max)

@@ -166,3 +166,29 @@ fn materials_replace_without_touching_the_geometry() {
     );
     let _ = DofVector::zeros(1);
 }
+
+#[test]
+fn set_clock_refused_changes_nothing_and_accepted_sets_only_the_clock() {
+    for spec in every_model() {
+        let mut m = spec.build().unwrap();
+        m.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+        for _ in 0..3 {
+            m.step().unwrap();
+        }
+        let before = state_bits(m.as_ref());
+        assert!(m.set_clock(f64::NAN, 7).is_err(), "{}", spec.model.name());
+        assert_eq!(state_bits(m.as_ref()), before, "{}", spec.model.name());
+        m.set_clock(2.5, 40).unwrap();
+        assert_eq!((m.time(), m.steps()), (2.5, 40));
+        // The state itself is untouched: only the clock moved.
+        let mut twin = spec.build().unwrap();
+        twin.set_gravity(Vector3::new(0.0, -9.81, 0.0)).unwrap();
+        for _ in 0..3 {
+            twin.step().unwrap();
+        }
+        twin.set_clock(2.5, 40).unwrap();
+        assert_eq!(state_bits(m.as_ref()), state_bits(twin.as_ref()));
+        m.step().unwrap();
+        assert_eq!(m.steps(), 41);
+    }
+}
