@@ -571,15 +571,24 @@ pub trait TubeModel: std::any::Any + Send + Sync {
     /// and supports: how a contact projection (`crate::contact`) moves the
     /// tube out of an obstacle. Held rows are left as they are. The linear
     /// models take both fields; the rod takes the axis rows (its directors
-    /// follow in the next step). With a Newmark form that keeps the
+    /// follow in the next step) and the rotation rows' twist (their
+    /// component along the rest tangent). With a Newmark form that keeps the
     /// acceleration as state (β ≠ ½), the acceleration is made consistent
     /// again (a mass solve).
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()>;
 
+    /// How the step's end answers a change of the loads at its end, for
+    /// solvers that correct a step through [`TubeModel::solve_tangent`]
+    /// (the joints, [`crate::joint`]). The default is Newmark's.
+    fn load_response(&self) -> LoadResponse {
+        LoadResponse::newmark(self.spec().integrator)
+    }
+
     /// Whether [`TubeModel::correct_state`] applies the rotation rows
-    /// (the linear models: friction at a contact turns the section, so a
-    /// tube rolls) or leaves them (the rod, whose directors follow its
-    /// axis: its contacts push and rub, never turn it).
+    /// as a rotation (the linear models: friction at a contact turns the
+    /// section, so a tube rolls) or only their twist (the rod, whose
+    /// directors follow its axis: its contacts push and rub, never turn it;
+    /// [`crate::joint`] turns its sections through the axis).
     fn corrects_rotation(&self) -> bool {
         true
     }
@@ -739,5 +748,42 @@ pub trait TubeModel: std::any::Any + Send + Sync {
             };
         }
         Ok(())
+    }
+}
+
+/// How a step's end moves when a load at its end changes by `δf`
+/// (generalised, as [`TubeModel::solve_tangent`]'s right-hand side, the
+/// tangent `A` that of the step just taken): by `δx = scale · A⁻¹ δf`, its
+/// velocity by `rate · δx`. A solver that knows this can turn a correction
+/// into the load that would have made it, and keep the state consistent
+/// with it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadResponse {
+    /// `scale` of a point force (on the position rows).
+    pub force_scale: f64,
+    /// `scale` of a point torque on the position rows (where a section's
+    /// bending is its axis' slope, [`crate::Model::sections_follow_axis`]).
+    pub torque_scale: f64,
+    /// `scale` on the rotation rows (a point torque there).
+    pub rotation_scale: f64,
+    /// `rate` on the position rows \[1/s\].
+    pub position_rate: f64,
+    /// `rate` on the rotation rows \[1/s\].
+    pub rotation_rate: f64,
+}
+
+impl LoadResponse {
+    /// Newmark's (`A` in mass units): `δx = β₂ dt²/2 · A⁻¹ δf`,
+    /// `δv = 2β₁/(β₂ dt) · δx` (both from `δa = 2/(β₂ dt²) δx`).
+    pub fn newmark(n: crate::Newmark) -> Self {
+        let scale = 0.5 * n.beta2 * n.dt * n.dt;
+        let rate = 2.0 * n.beta1 / (n.beta2 * n.dt);
+        Self {
+            force_scale: scale,
+            torque_scale: scale,
+            rotation_scale: scale,
+            position_rate: rate,
+            rotation_rate: rate,
+        }
     }
 }

@@ -547,7 +547,7 @@ fn root(parent: &mut [usize], mut i: usize) -> usize {
 }
 
 /// Reuse `v` as zeros for a tube of `elements` elements.
-fn zero_for(v: &mut DofVector, elements: usize) {
+pub(crate) fn zero_for(v: &mut DofVector, elements: usize) {
     if v.position.len() != 3 * (elements + 1) {
         *v = DofVector::zeros(elements);
     } else {
@@ -556,8 +556,30 @@ fn zero_for(v: &mut DofVector, elements: usize) {
     }
 }
 
+/// Which DOF rows the supports of `spec` hold: position rows, then
+/// rotation rows (`3 (Nelt + 1)` each), `true` where held.
+pub(crate) fn held_rows(spec: &crate::spec::TubeSpec, held: &mut Vec<bool>) {
+    let rows = 3 * (spec.elements + 1);
+    held.clear();
+    held.resize(2 * rows, false);
+    for s in &spec.supports {
+        let orders = if s.kind == SupportKind::PaperClamp {
+            3
+        } else {
+            1
+        };
+        for (f, field) in [Field::Position, Field::Rotation].into_iter().enumerate() {
+            if s.holds.holds(field) {
+                for k in 0..orders {
+                    held[f * rows + 3 * s.node + k] = true;
+                }
+            }
+        }
+    }
+}
+
 /// `out += w col`, both fields.
-fn add_scaled(out: &mut DofVector, w: f64, col: &DofVector) {
+pub(crate) fn add_scaled(out: &mut DofVector, w: f64, col: &DofVector) {
     let fields = [
         (&mut out.position, &col.position),
         (&mut out.rotation, &col.rotation),
@@ -572,7 +594,7 @@ fn add_scaled(out: &mut DofVector, w: f64, col: &DofVector) {
 }
 
 /// `a · b` over the rows (both fields) of one element.
-fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
+pub(crate) fn dot_element(a: &DofVector, b: &DofVector, element: usize) -> f64 {
     let rows = 3 * element..3 * element + 6;
     let dot = |x: &[[f64; 3]], y: &[[f64; 3]]| -> f64 {
         x.iter()
@@ -625,24 +647,7 @@ impl ContactSolver {
         // Held rows take no correction: position rows, then rotation rows.
         self.held.resize_with(tubes.len(), Vec::new);
         for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
-            let cfg = tube.model.spec();
-            let rows = 3 * (cfg.elements + 1);
-            held.clear();
-            held.resize(2 * rows, false);
-            for s in &cfg.supports {
-                let orders = if s.kind == SupportKind::PaperClamp {
-                    3
-                } else {
-                    1
-                };
-                for (f, field) in [Field::Position, Field::Rotation].into_iter().enumerate() {
-                    if s.holds.holds(field) {
-                        for k in 0..orders {
-                            held[f * rows + 3 * s.node + k] = true;
-                        }
-                    }
-                }
-            }
+            held_rows(tube.model.spec(), held);
         }
         self.active.resize(contacts.len(), false);
         self.update_caches(tubes);

@@ -141,6 +141,13 @@ pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
     "steps",
     "twist",
     "s",
+    // Joints are set at run time (`crate::joint`).
+    "joint",
+    "joint.load",
+    "joint.tube",
+    "joint.target.position",
+    "joint.target.index",
+    "joint.target.offset",
 ];
 
 fn keys(path: &[&'static str]) -> Vec<Seg> {

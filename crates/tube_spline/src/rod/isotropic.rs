@@ -97,6 +97,8 @@ pub(super) fn stretch_energy(a: &Vector3<f64>) -> f64 {
     0.5 * s * s
 }
 
+use super::step::Mode;
+
 impl RodTube {
     /// The dynamic residual and, if asked, tangent of the isotropic-bending
     /// rod at `x` (see the module docs); strains into `trial_*`.
@@ -170,9 +172,13 @@ impl RodTube {
                 rod.isotropic_points(x, with_tangent, h, chi)
             }
             // SAFETY: the features were detected just above.
-            return unsafe { avx2_fma(self, x, with_tangent, h, chi) };
+            unsafe { avx2_fma(self, x, with_tangent, h, chi) }?;
+            self.point_torques(x, Mode::Dynamic { cm, cl }, with_tangent, h, 1.0, 0.5);
+            return Ok(());
         }
-        self.isotropic_points(x, with_tangent, h, chi)
+        self.isotropic_points(x, with_tangent, h, chi)?;
+        self.point_torques(x, Mode::Dynamic { cm, cl }, with_tangent, h, 1.0, 0.5);
+        Ok(())
     }
 
     /// The stretch (and a distributed torque) at every quadrature point.

@@ -490,6 +490,8 @@ pub struct RodTube {
     v: Vec<[f64; 3]>,
     /// Flat indices of the held rows (scratch for the step).
     held_scratch: Vec<usize>,
+    /// A correction's twist rows and their velocities (`correct_state`).
+    twist_scratch: [Vec<[f64; 1]>; 2],
     /// The prescribed supports while a halved step interpolates them.
     support_scratch: Vec<RodSupport>,
     /// `x` at the start of the (sub-)step being solved.
@@ -804,6 +806,7 @@ impl RodTube {
             x: vec![[0.0; 3]; rows],
             v: vec![[0.0; 3]; rows],
             held_scratch: Vec::with_capacity(3 * rows),
+            twist_scratch: Default::default(),
             support_scratch: Vec::new(),
             x_start: vec![[0.0; 3]; rows],
             x_saved: vec![[0.0; 3]; rows],
@@ -1329,6 +1332,21 @@ impl TubeModel for RodTube {
         false
     }
 
+    /// The axis steps by the midpoint rule in force units: a point force
+    /// acts as the mean of the step's two ends (a change at the end moves
+    /// it by `A⁻¹ δf / 2`), a point torque at the step's middle (by
+    /// `A⁻¹ δf`); velocities move by `2/dt` per metre. The twist is a
+    /// Newmark lane system.
+    fn load_response(&self) -> crate::model::LoadResponse {
+        let twist = crate::model::LoadResponse::newmark(self.spec.integrator);
+        crate::model::LoadResponse {
+            force_scale: 0.5,
+            torque_scale: 1.0,
+            position_rate: 2.0 / self.spec.integrator.dt,
+            ..twist
+        }
+    }
+
     fn correct_state(&mut self, dx: &DofVector, dv: &DofVector) -> Result<()> {
         self.normals.invalidate();
         let n = self.beam.elements;
@@ -1339,6 +1357,9 @@ impl TubeModel for RodTube {
         held.clear();
         self.for_held(|i| held.push(i));
         let h = self.h;
+        // `v_mid` is the step's mean velocity `(x - x_start)/dt` (the next
+        // step's predictor): it moves with the position, whatever `dv`.
+        let dt = self.spec.integrator.dt;
         for j in 0..=n {
             for k in 0..3 {
                 let r = self.lay.axis(j, k);
@@ -1349,7 +1370,7 @@ impl TubeModel for RodTube {
                     }
                     self.x[r][c] += ddx[c];
                     self.v[r][c] += ddv[c];
-                    self.v_mid[r][c] += ddv[c];
+                    self.v_mid[r][c] += ddx[c] / dt;
                 }
             }
             // The director turns with the axis (`n ≈ p'`, `n' ≈ p''`), so
@@ -1367,11 +1388,31 @@ impl TubeModel for RodTube {
                     }
                     self.x[r][c] += ddx[c] / h;
                     self.v[r][c] += ddv[c] / h;
-                    self.v_mid[r][c] += ddv[c] / h;
+                    self.v_mid[r][c] += ddx[c] / (h * dt);
                 }
             }
         }
         self.held_scratch = held;
+        // A rotation row turns the section by its twist along the rest
+        // tangent (`rows_of`); the bending part follows the axis above.
+        if dx
+            .rotation
+            .iter()
+            .chain(&dv.rotation)
+            .any(|r| *r != [0.0; 3])
+        {
+            let t = self.rest_frame * Vector3::z();
+            let [mut tx, mut tv] = std::mem::take(&mut self.twist_scratch);
+            for (out, rows) in [(&mut tx, &dx.rotation), (&mut tv, &dv.rotation)] {
+                out.clear();
+                out.extend(rows.iter().map(|r| [Vector3::from(*r).dot(&t)]));
+            }
+            self.twist.add_free(&tx, &tv);
+            self.twist_scratch = [tx, tv];
+            if !self.twist.trapezoidal() {
+                self.twist.recompute_acceleration("M_twist")?;
+            }
+        }
         self.refresh_strain();
         Ok(())
     }

@@ -336,8 +336,23 @@ impl RodTube {
                 scatter(&mut self.tangent, self.lay, e, &local);
             }
         }
-        // Point torques turn the director at their points (the Kirchhoff
-        // rod's director is `p'`: through the axis rows and `N'/h`).
+        self.point_torques(x, mode, with_tangent, h, lambda, half);
+        Ok(())
+    }
+
+    /// Point torques turn the director at their points (the Kirchhoff
+    /// rod's director is `p'`: through the axis rows and `N'/h`), at the
+    /// step's middle; `lambda` scales them (statics), `half` is the
+    /// tangent's weight of the midpoint.
+    pub(super) fn point_torques(
+        &mut self,
+        x: &[[f64; 3]],
+        mode: Mode,
+        with_tangent: bool,
+        h: f64,
+        lambda: f64,
+        half: f64,
+    ) {
         let lay = self.lay;
         for i in 0..self.torques.len() {
             let pt = self.torques[i];
@@ -386,7 +401,6 @@ impl RodTube {
                 scatter(&mut self.tangent, lay, pt.element, &local);
             }
         }
-        Ok(())
     }
 
     /// Factor the current tangent (plus `shift × M`) with the held rows

@@ -1,0 +1,785 @@
+//! Joints: a tube's point at any arc length held at a moving pose, or to a
+//! point of another tube (a clip along a cable, a rope tied to a rope, a
+//! guidewire locked in its catheter's hub), as a ball (position) or a weld
+//! (position and section frame).
+//!
+//! A support holds a node; a joint holds any `s`, between nodes too, by
+//! two means that each fix what the other cannot (every linear model takes
+//! balls and welds, the Kirchhoff rod and the cable balls; a rod's weld and
+//! any joint on the shearable rod are refused, [`TubeError::Unsupported`],
+//! until their corrections are right):
+//!
+//! 1. **A load carried from step to step.** Before a step the joint's last
+//!    force and torque act on the tube at `s` as point loads (and, opposite,
+//!    on the other tube): at rest, or moving steadily, they are the joint's
+//!    reaction and the free step already keeps the point where it is held.
+//! 2. **A projection after the step.** What the step still left between
+//!    the point and its target is taken out along the rows `J` of the
+//!    point's position (and rotation) through the tubes' own compliance,
+//!    `W = J A⁻¹ Jᵀ` (the step matrices' current factorisations, as for
+//!    contacts, [`crate::contact`]), scaled by how the step answers a load
+//!    ([`crate::model::LoadResponse`]): the multipliers are the change of
+//!    the joint's force at the step's end that makes the step end on
+//!    target, and the state is moved to that step's end, its velocity and
+//!    acceleration with it, the force added to the tube's loads and to the
+//!    carried load. For the linear models this is the exact constrained
+//!    step, for the rods its linearisation at the step's end. So the
+//!    carried load converges to the reaction and the projections to
+//!    nothing: the reported load is the force the joint exerts, what a
+//!    haptic handle reads.
+//!
+//! Rows a support holds take no correction (a joint on a held node is
+//! the support's: its rows drop out of `W`, and so does any row `W` cannot
+//! move). Where a section's bending follows its axis (the Euler-Bernoulli
+//! beam and the rods, [`crate::Model::sections_follow_axis`]) the rotation
+//! rows turn it through the axis' tangent and its twist; in the paper's
+//! model and Timoshenko's they act on the rotation field `Θ`, right for
+//! the small rotations those models are for.
+//!
+//! After [`JointSolver::resolve`] a tube's loads include its joints' (the
+//! state is the step's end under them): clear them before the next step's
+//! loads, as [`JointSolver::apply_loads`] expects.
+//!
+//! Trade-off: the rods' correction is linear, so a large gap (a target
+//! jumping) is closed to the tangent's accuracy in one step and exactly in
+//! the next few; contacts solved after the joints may move a
+//! held point (a clip pushed by an obstacle), which the next step's
+//! projection puts back.
+//!
+//! ```
+//! use nalgebra::{Rotation3, Vector3};
+//! use tube_spline::joint::{Joint, JointSolver, JointTube};
+//! use tube_spline::{Holds, Model, Material, Support, SupportKind, TubeModel, TubeSpec};
+//!
+//! // A 1 m cable clamped at s = 0, its point at s = 0.7 (between nodes)
+//! // held where it starts.
+//! let mut spec = TubeSpec::cable(1.0, 0.005, Material::NYLON_12, 5);
+//! spec.supports = vec![Support { node: 0, kind: SupportKind::Fixed, holds: Holds::Both }];
+//! let mut tube = spec.build().unwrap();
+//! let mut joints = [Joint::ball(0, 0.7, tube.position_at(0.7).unwrap())];
+//! let mut solver = JointSolver::default();
+//! let g = Vector3::new(0.0, -9.81, 0.0) * tube.spec().mass_per_length();
+//! for _ in 0..200 {
+//!     tube.clear_loads();
+//!     tube.set_force_density(g).unwrap();
+//!     let mut tubes = [JointTube::new(&mut *tube)];
+//!     JointSolver::apply_loads(&mut tubes, &joints).unwrap();
+//!     tubes[0].model.step().unwrap();
+//!     solver.resolve(&mut tubes, &mut joints).unwrap();
+//! }
+//! let held = tube.position_at(0.7).unwrap();
+//! assert!((held - Vector3::new(0.7, 0.0, 0.0)).norm() < 1e-9);
+//! // It carries a share of the weight: upward, below the whole weight.
+//! let up = joints[0].load.force.y;
+//! assert!(up > 0.0 && up < 9.81 * tube.spec().mass_per_length());
+//! ```
+
+use crate::basis;
+use crate::contact::{add_scaled, dot_element, zero_for};
+use crate::error::{Result, TubeError, check_finite};
+use crate::model::{DofVector, TubeModel};
+use nalgebra::{Isometry3, Rotation3, Vector3};
+
+#[cfg(test)]
+mod tests;
+
+/// A tube taking part in a joint solve: its model and its placement (the
+/// model's frame in the common frame the joints are given in).
+pub struct JointTube<'a> {
+    /// The model (just stepped, for [`JointSolver::resolve`]).
+    pub model: &'a mut dyn TubeModel,
+    /// Model frame → common frame.
+    pub placement: Isometry3<f64>,
+}
+
+impl<'a> JointTube<'a> {
+    /// A tube whose frame is the common frame.
+    pub fn new(model: &'a mut dyn TubeModel) -> Self {
+        Self {
+            model,
+            placement: Isometry3::identity(),
+        }
+    }
+
+    /// Placed by `placement` (model frame → common frame).
+    pub fn with_placement(mut self, placement: Isometry3<f64>) -> Self {
+        self.placement = placement;
+        self
+    }
+}
+
+/// Where a [`Joint`] holds its point (common frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointTarget {
+    /// A pose (an instrument's, moved by the caller step by step): the
+    /// point's position \[m\] and its section frame (third axis the tube's
+    /// tangent; used by welds).
+    Pose {
+        /// Where the point is held \[m\].
+        position: Vector3<f64>,
+        /// The section frame it is held at (welds only).
+        frame: Rotation3<f64>,
+    },
+    /// The point at arc length `s` \[m\] of tube `index`: the two points
+    /// kept `offset` apart (other minus this, \[m\]; zero to join them), a
+    /// weld also keeping the other section's frame at `relative` in this
+    /// one's (`R_other = R_this · relative`).
+    Tube {
+        /// Index into the tubes passed to [`JointSolver::resolve`].
+        index: usize,
+        /// Arc length on that tube \[m\].
+        s: f64,
+        /// The other point minus this one \[m\] (common frame).
+        offset: Vector3<f64>,
+        /// The other section's frame in this one's (welds only).
+        relative: Rotation3<f64>,
+    },
+}
+
+/// The load a joint carries: on its own tube at its `s` (common frame);
+/// the other side of a tube-tube joint feels the opposite.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointLoad {
+    /// Force on the tube \[N\].
+    pub force: Vector3<f64>,
+    /// Torque on the tube about the point \[N·m\] (zero for a ball).
+    pub torque: Vector3<f64>,
+}
+
+/// One tube point held (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Joint {
+    /// The tube whose point is held (index into the tubes).
+    pub tube: usize,
+    /// Its arc length \[m\], `0 ≤ s ≤ L`.
+    pub s: f64,
+    /// Where it is held.
+    pub target: JointTarget,
+    /// Hold the section's frame too (a weld), else the position only.
+    pub weld: bool,
+    /// The load carried into the next step, updated by
+    /// [`JointSolver::resolve`]: the joint's force on the tube.
+    pub load: JointLoad,
+}
+
+impl Joint {
+    /// Hold tube `tube`'s point at `s` at `position` \[m\] (a ball joint).
+    pub fn ball(tube: usize, s: f64, position: Vector3<f64>) -> Self {
+        Self {
+            tube,
+            s,
+            target: JointTarget::Pose {
+                position,
+                frame: Rotation3::identity(),
+            },
+            weld: false,
+            load: JointLoad::default(),
+        }
+    }
+
+    /// Hold tube `tube`'s point at `s` at `position` \[m\], its section at
+    /// `frame` (a weld).
+    pub fn weld(tube: usize, s: f64, position: Vector3<f64>, frame: Rotation3<f64>) -> Self {
+        Self {
+            target: JointTarget::Pose { position, frame },
+            weld: true,
+            ..Self::ball(tube, s, position)
+        }
+    }
+
+    /// Join tube `tube`'s point at `s` to tube `other`'s at `s_other`
+    /// (positions only).
+    pub fn ball_to_tube(tube: usize, s: f64, other: usize, s_other: f64) -> Self {
+        Self {
+            target: JointTarget::Tube {
+                index: other,
+                s: s_other,
+                offset: Vector3::zeros(),
+                relative: Rotation3::identity(),
+            },
+            ..Self::ball(tube, s, Vector3::zeros())
+        }
+    }
+
+    /// Weld tube `tube`'s point at `s` to tube `other`'s at `s_other`, the
+    /// other section's frame kept at `relative` in this one's.
+    pub fn weld_to_tube(
+        tube: usize,
+        s: f64,
+        other: usize,
+        s_other: f64,
+        relative: Rotation3<f64>,
+    ) -> Self {
+        Self {
+            target: JointTarget::Tube {
+                index: other,
+                s: s_other,
+                offset: Vector3::zeros(),
+                relative,
+            },
+            weld: true,
+            ..Self::ball(tube, s, Vector3::zeros())
+        }
+    }
+}
+
+/// What one [`JointSolver::resolve`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointReport {
+    /// Rows solved (3 per ball, 6 per weld).
+    pub rows: usize,
+    /// Rows that dropped out: held by a support, or that no correction moves.
+    pub dropped: usize,
+    /// The largest position gap before the projection \[m\].
+    pub gap: f64,
+}
+
+/// One constraint row: a direction (common frame) of a joint's position or
+/// rotation.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    joint: usize,
+    dir: Vector3<f64>,
+    rotation: bool,
+}
+
+/// One tube's part of a row: its element and where its Jacobian and
+/// column live.
+#[derive(Clone, Copy, Debug)]
+struct RowEnd {
+    tube: usize,
+    element: usize,
+    slot: usize,
+}
+
+/// Joint solves, with their scratch kept between calls (no allocation once
+/// the joints' count and the tubes' sizes settle).
+#[derive(Default)]
+pub struct JointSolver {
+    rows: Vec<Row>,
+    ends: Vec<[Option<RowEnd>; 2]>,
+    jac: Vec<DofVector>,
+    cols: Vec<DofVector>,
+    held: Vec<Vec<bool>>,
+    w: Vec<f64>,
+    factor: Vec<f64>,
+    kept: Vec<bool>,
+    target: Vec<f64>,
+    lambda: Vec<f64>,
+    correction: Vec<DofVector>,
+    zero: Vec<DofVector>,
+    touched: Vec<bool>,
+    added: Vec<JointLoad>,
+}
+
+fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
+    TubeError::InvalidParameter {
+        field,
+        value,
+        reason,
+    }
+}
+
+/// Check a joint against the tubes it names (before anything changes).
+fn check_joint(j: &Joint, tubes: &[JointTube<'_>]) -> Result<()> {
+    let tube = tubes
+        .get(j.tube)
+        .ok_or_else(|| invalid("joint.tube", j.tube as f64, "no tube at this index"))?;
+    tube.model.spec().locate(j.s)?;
+    // Not yet right, so refused: a rod's weld drifts off under a swing
+    // (its section's turn through the axis), and the shearable rod's
+    // correction moves its directors unlike the load it stands for.
+    let model = &tube.model.spec().model;
+    if j.weld && model.is_rod() {
+        return Err(TubeError::Unsupported {
+            what: "a rod's weld through a joint",
+            use_instead: "a support at a node, or a ball joint",
+        });
+    }
+    if matches!(model, crate::Model::Rod(_)) {
+        return Err(TubeError::Unsupported {
+            what: "a joint on the shearable rod",
+            use_instead: "the Kirchhoff rod or the cable",
+        });
+    }
+    check_finite("joint.load", j.load.force.as_slice())?;
+    check_finite("joint.load", j.load.torque.as_slice())?;
+    match j.target {
+        JointTarget::Pose { position, .. } => {
+            check_finite("joint.target.position", position.as_slice())?;
+        }
+        JointTarget::Tube {
+            index, s, offset, ..
+        } => {
+            let other = tubes.get(index).ok_or_else(|| {
+                invalid("joint.target.index", index as f64, "no tube at this index")
+            })?;
+            other.model.spec().locate(s)?;
+            let model = &other.model.spec().model;
+            if matches!(model, crate::Model::Rod(_)) || (j.weld && model.is_rod()) {
+                return Err(TubeError::Unsupported {
+                    what: "a rod's weld, or a joint on the shearable rod",
+                    use_instead: "a ball joint to the Kirchhoff rod or the cable",
+                });
+            }
+            check_finite("joint.target.offset", offset.as_slice())?;
+        }
+    }
+    Ok(())
+}
+
+/// Add `load` to joint `j`'s tube at its point and, opposite, to the other
+/// tube's (common frame → each model's).
+fn add_load(tubes: &mut [JointTube<'_>], j: &Joint, load: &JointLoad) -> Result<()> {
+    let mut push = |index: usize, s: f64, sign: f64| -> Result<()> {
+        let tube = &mut tubes[index];
+        let to_local = tube.placement.rotation.inverse();
+        if load.force != Vector3::zeros() {
+            tube.model
+                .add_point_force(s, to_local * load.force * sign)?;
+        }
+        if load.torque != Vector3::zeros() {
+            tube.model
+                .add_point_torque(s, to_local * load.torque * sign)?;
+        }
+        Ok(())
+    };
+    push(j.tube, j.s, 1.0)?;
+    if let JointTarget::Tube { index, s, .. } = j.target {
+        push(index, s, -1.0)?;
+    }
+    Ok(())
+}
+
+/// The point's position and section frame in the common frame.
+struct PointState {
+    position: Vector3<f64>,
+    frame: Rotation3<f64>,
+}
+
+fn point_state(tube: &JointTube<'_>, s: f64) -> Result<PointState> {
+    let m = &*tube.model;
+    Ok(PointState {
+        position: (tube.placement * nalgebra::Point3::from(m.position_at(s)?)).coords,
+        frame: tube.placement.rotation.to_rotation_matrix() * m.frame_at(s)?,
+    })
+}
+
+impl JointSolver {
+    /// Add each joint's carried load to its tubes as point loads (after the
+    /// tubes' `clear_loads` and own loads, before their step).
+    pub fn apply_loads(tubes: &mut [JointTube<'_>], joints: &[Joint]) -> Result<()> {
+        for j in joints {
+            check_joint(j, tubes)?;
+        }
+        for j in joints {
+            add_load(tubes, j, &j.load)?;
+        }
+        Ok(())
+    }
+
+    /// After the tubes' step: move every held point to its target through
+    /// the tubes' compliance (the step's end under the joints' changed
+    /// force, velocity and acceleration with it), and add that change to
+    /// each joint's carried [`Joint::load`] and to the tubes' loads. An
+    /// empty list costs nothing. On `Err` nothing has changed.
+    pub fn resolve(
+        &mut self,
+        tubes: &mut [JointTube<'_>],
+        joints: &mut [Joint],
+    ) -> Result<JointReport> {
+        if joints.is_empty() {
+            return Ok(JointReport::default());
+        }
+        for j in joints.iter() {
+            check_joint(j, tubes)?;
+        }
+        self.held.resize_with(tubes.len(), Vec::new);
+        for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
+            crate::contact::held_rows(tube.model.spec(), held);
+            // These models turn a section through its axis' tangent rows:
+            // where a support holds the rotation, those rows are held too.
+            if tube.model.spec().model.sections_follow_axis() {
+                let rows = 3 * (tube.model.spec().elements + 1);
+                for node in 0..=tube.model.spec().elements {
+                    if held[rows + 3 * node] {
+                        held[3 * node + 1] = true;
+                        held[3 * node + 2] = true;
+                    }
+                }
+            }
+        }
+        let mut gap = 0.0_f64;
+        self.build_rows(tubes, joints)?;
+        let m = self.rows.len();
+        // Position pass: the gap to each target.
+        self.target.clear();
+        for r in 0..m {
+            let row = self.rows[r];
+            let (this, other) = self.states(tubes, &joints[row.joint])?;
+            let g = row_gap(&joints[row.joint], row, &this, other.as_ref());
+            if !row.rotation {
+                gap = gap.max(g.abs());
+            }
+            self.target.push(g);
+        }
+        self.solve_w();
+        let dropped = self.kept.iter().filter(|k| !**k).count();
+        // The multipliers are forces [N] and torques [N·m]: checked (with
+        // the loads they make) before anything changes.
+        self.added.clear();
+        self.added.resize(joints.len(), JointLoad::default());
+        for r in 0..m {
+            let row = self.rows[r];
+            let add = row.dir * self.lambda[r];
+            let a = &mut self.added[row.joint];
+            if row.rotation {
+                a.torque += add;
+            } else {
+                a.force += add;
+            }
+        }
+        for (j, a) in joints.iter().zip(&self.added) {
+            for v in [
+                a.force,
+                a.torque,
+                j.load.force + a.force,
+                j.load.torque + a.torque,
+            ] {
+                crate::limits::check_magnitude("joint.load", v.as_slice(), crate::limits::LOAD)?;
+            }
+        }
+        self.combine(tubes);
+        self.apply(tubes, joints)?;
+        for (j, a) in joints.iter_mut().zip(&self.added) {
+            j.load.force += a.force;
+            j.load.torque += a.torque;
+        }
+        Ok(JointReport {
+            rows: m,
+            dropped,
+            gap,
+        })
+    }
+
+    fn states(
+        &self,
+        tubes: &[JointTube<'_>],
+        j: &Joint,
+    ) -> Result<(PointState, Option<PointState>)> {
+        let this = point_state(&tubes[j.tube], j.s)?;
+        let other = match j.target {
+            JointTarget::Tube { index, s, .. } => Some(point_state(&tubes[index], s)?),
+            JointTarget::Pose { .. } => None,
+        };
+        Ok((this, other))
+    }
+
+    /// The rows of every joint, their Jacobians, columns and `W`.
+    fn build_rows(&mut self, tubes: &[JointTube<'_>], joints: &[Joint]) -> Result<()> {
+        self.rows.clear();
+        for (index, j) in joints.iter().enumerate() {
+            for d in [Vector3::x(), Vector3::y(), Vector3::z()] {
+                self.rows.push(Row {
+                    joint: index,
+                    dir: d,
+                    rotation: false,
+                });
+            }
+            if j.weld {
+                // About the section's own axes: its tangent (twist) and two
+                // across it (bending).
+                let frame = point_state(&tubes[j.tube], j.s)?.frame;
+                for c in 0..3 {
+                    self.rows.push(Row {
+                        joint: index,
+                        dir: frame * Vector3::ith(c, 1.0),
+                        rotation: true,
+                    });
+                }
+            }
+        }
+        let m = self.rows.len();
+        while self.jac.len() < 2 * m {
+            self.jac.push(DofVector::zeros(1));
+            self.cols.push(DofVector::zeros(1));
+        }
+        self.ends.clear();
+        for r in 0..m {
+            let row = self.rows[r];
+            let j = &joints[row.joint];
+            let mut sides = [(j.tube, j.s, 1.0), (usize::MAX, 0.0, 0.0)];
+            if let JointTarget::Tube { index, s, .. } = j.target {
+                sides[1] = (index, s, -1.0);
+            }
+            let mut ends = [None; 2];
+            for (side, (tube, s, sign)) in sides.into_iter().enumerate() {
+                if tube == usize::MAX {
+                    continue;
+                }
+                let slot = 2 * r + side;
+                let t = &tubes[tube];
+                let element = fill_row(t, s, row, sign, &self.held[tube], &mut self.jac[slot])?;
+                let col = &mut self.cols[slot];
+                col.clone_from(&self.jac[slot]);
+                t.model.solve_tangent(col)?;
+                let response = t.model.load_response();
+                let on_axis = if row.rotation {
+                    response.torque_scale
+                } else {
+                    response.force_scale
+                };
+                for (rows, scale) in [
+                    (&mut col.position, on_axis),
+                    (&mut col.rotation, response.rotation_scale),
+                ] {
+                    rows.as_flattened_mut().iter_mut().for_each(|v| *v *= scale);
+                }
+                ends[side] = Some(RowEnd {
+                    tube,
+                    element,
+                    slot,
+                });
+            }
+            self.ends.push(ends);
+        }
+        self.w.clear();
+        self.w.resize(m * m, 0.0);
+        for a in 0..m {
+            for b in a..m {
+                let mut w = 0.0;
+                for ea in self.ends[a].iter().flatten() {
+                    for eb in self.ends[b].iter().flatten() {
+                        if ea.tube == eb.tube {
+                            w += dot_element(&self.jac[ea.slot], &self.cols[eb.slot], ea.element);
+                        }
+                    }
+                }
+                self.w[a * m + b] = w;
+                self.w[b * m + a] = w;
+            }
+        }
+        Ok(())
+    }
+
+    /// `W λ = target` by Cholesky, dropping rows whose pivot is negligible
+    /// (held, or dependent on earlier rows): their `λ` is 0.
+    fn solve_w(&mut self) {
+        let m = self.rows.len();
+        self.factor.clone_from(&self.w);
+        self.kept.clear();
+        self.kept.resize(m, true);
+        let scale = (0..m).map(|i| self.w[i * m + i]).fold(0.0_f64, f64::max);
+        let l = &mut self.factor;
+        for k in 0..m {
+            let mut d = l[k * m + k];
+            for p in 0..k {
+                d -= l[k * m + p] * l[k * m + p];
+            }
+            // (NaN-safe: a NaN pivot drops the row too.)
+            if d.is_nan() || d <= 1e-12 * scale {
+                self.kept[k] = false;
+                for i in k..m {
+                    l[i * m + k] = 0.0;
+                }
+                continue;
+            }
+            let d = d.sqrt();
+            l[k * m + k] = d;
+            for i in k + 1..m {
+                let mut v = l[i * m + k];
+                for p in 0..k {
+                    v -= l[i * m + p] * l[k * m + p];
+                }
+                l[i * m + k] = v / d;
+            }
+        }
+        self.lambda.clear();
+        self.lambda.extend_from_slice(&self.target);
+        let x = &mut self.lambda;
+        for k in 0..m {
+            if !self.kept[k] {
+                x[k] = 0.0;
+                continue;
+            }
+            let mut v = x[k];
+            for p in 0..k {
+                v -= l[k * m + p] * x[p];
+            }
+            x[k] = v / l[k * m + k];
+        }
+        for k in (0..m).rev() {
+            if !self.kept[k] {
+                continue;
+            }
+            let mut v = x[k];
+            for i in k + 1..m {
+                v -= l[i * m + k] * x[i];
+            }
+            x[k] = v / l[k * m + k];
+        }
+    }
+
+    /// `Σ λ_r A⁻¹ J_rᵀ` into each touched tube's correction.
+    fn combine(&mut self, tubes: &[JointTube<'_>]) {
+        self.correction
+            .resize_with(tubes.len(), || DofVector::zeros(1));
+        self.zero.resize_with(tubes.len(), || DofVector::zeros(1));
+        self.touched.clear();
+        self.touched.resize(tubes.len(), false);
+        for ends in &self.ends {
+            for e in ends.iter().flatten() {
+                if !self.touched[e.tube] {
+                    self.touched[e.tube] = true;
+                    let n = tubes[e.tube].model.spec().elements;
+                    zero_for(&mut self.correction[e.tube], n);
+                    zero_for(&mut self.zero[e.tube], n);
+                }
+            }
+        }
+        for (r, ends) in self.ends.iter().enumerate() {
+            let l = self.lambda[r];
+            if l == 0.0 {
+                continue;
+            }
+            for e in ends.iter().flatten() {
+                add_scaled(&mut self.correction[e.tube], l, &self.cols[e.slot]);
+            }
+        }
+    }
+
+    /// Apply the corrections once each is known to be finite (so a failure
+    /// changes no tube): the joints' added loads, then the state moved to
+    /// the step's end under them (its velocity by the step's rate, its
+    /// acceleration from the loads).
+    fn apply(&mut self, tubes: &mut [JointTube<'_>], joints: &[Joint]) -> Result<()> {
+        for (t, c) in self.correction.iter().enumerate() {
+            if self.touched.get(t) == Some(&true) {
+                let rows = c
+                    .position
+                    .as_flattened()
+                    .iter()
+                    .chain(c.rotation.as_flattened());
+                if rows.clone().any(|v| !v.is_finite()) {
+                    return Err(TubeError::Overflow { field: "joint" });
+                }
+            }
+        }
+        for (j, a) in joints.iter().zip(&self.added) {
+            add_load(tubes, j, a)?;
+        }
+        for (t, tube) in tubes.iter_mut().enumerate() {
+            if self.touched.get(t) != Some(&true) {
+                continue;
+            }
+            let response = tube.model.load_response();
+            let (dx, dv) = (&self.correction[t], &mut self.zero[t]);
+            for (o, i, rate) in [
+                (&mut dv.position, &dx.position, response.position_rate),
+                (&mut dv.rotation, &dx.rotation, response.rotation_rate),
+            ] {
+                for (o, i) in o.iter_mut().zip(i) {
+                    *o = i.map(|v| v * rate);
+                }
+            }
+            tube.model.correct_state(dx, dv)?;
+            tube.model.recompute_acceleration()?;
+        }
+        Ok(())
+    }
+}
+
+/// The change of `row`'s quantity (this side minus the other's) that takes
+/// the joint to its target: \[m\] for position rows, \[rad\] for rotation rows.
+fn row_gap(j: &Joint, row: Row, this: &PointState, other: Option<&PointState>) -> f64 {
+    match (j.target, other) {
+        (
+            JointTarget::Pose {
+                position, frame, ..
+            },
+            _,
+        ) => {
+            if row.rotation {
+                let turn = frame * this.frame.inverse();
+                row.dir.dot(&crate::geometry::rotation_vector(&turn))
+            } else {
+                row.dir.dot(&(position - this.position))
+            }
+        }
+        (
+            JointTarget::Tube {
+                offset, relative, ..
+            },
+            Some(o),
+        ) => {
+            if row.rotation {
+                // This section should be at `R_other · relativeᵀ`; the
+                // other moves oppositely along the same rows.
+                let turn = o.frame * relative.inverse() * this.frame.inverse();
+                row.dir.dot(&crate::geometry::rotation_vector(&turn))
+            } else {
+                row.dir.dot(&(o.position - offset - this.position))
+            }
+        }
+        (JointTarget::Tube { .. }, None) => 0.0,
+    }
+}
+
+/// Row `row`'s Jacobian on tube `t` at `s` (times `sign`), held rows left
+/// out; returns the element.
+fn fill_row(
+    t: &JointTube<'_>,
+    s: f64,
+    row: Row,
+    sign: f64,
+    held: &[bool],
+    jac: &mut DofVector,
+) -> Result<usize> {
+    let model = &*t.model;
+    let spec = model.spec();
+    let (element, xi) = spec.locate(s)?;
+    let rows = 3 * (spec.elements + 1);
+    zero_for(jac, spec.elements);
+    let local = t.placement.rotation.inverse() * row.dir * sign;
+    let values = basis::values(xi);
+    if !row.rotation {
+        for (k, phi) in values.into_iter().enumerate() {
+            let dof = 3 * element + k;
+            if !held[dof] {
+                jac.position[dof] = (local * phi).into();
+            }
+        }
+    } else if !spec.model.sections_follow_axis() {
+        for (k, phi) in values.into_iter().enumerate() {
+            let dof = 3 * element + k;
+            if !held[rows + dof] {
+                jac.rotation[dof] = (local * phi).into();
+            }
+        }
+    } else {
+        // The section turns with its axis' tangent `p'` and its twist `ψ`:
+        // a turn `δ` about `d` is `(d × t)·Δp'/|p'|` plus `(d·t) Δψ`.
+        let p = model.field_at(crate::Field::Position, s)?;
+        let rest_t = spec.rest.frame(s) * Vector3::z();
+        let dp = p.d1 + rest_t;
+        let t_now = dp.normalize();
+        let h = spec.element_length();
+        let bend = local.cross(&t_now) / dp.norm();
+        let twist = local.dot(&t_now);
+        for (k, (phi, dphi)) in values
+            .into_iter()
+            .zip(basis::first_derivatives(xi))
+            .enumerate()
+        {
+            let dof = 3 * element + k;
+            if !held[dof] {
+                jac.position[dof] = (bend * (dphi / h)).into();
+            }
+            // A rotation row's twist is its part along the rest tangent.
+            if !held[rows + dof] {
+                jac.rotation[dof] = (rest_t * (twist * phi)).into();
+            }
+        }
+    }
+    Ok(element)
+}
