@@ -322,10 +322,29 @@ struct Row {
 /// One side of a row on a tube: its Jacobian `jac[slot]` and column
 /// `cols[slot]`, nonzero on the position rows of `element` only.
 #[derive(Clone, Copy, Debug)]
-struct TubeEnd {
-    tube: usize,
-    element: usize,
-    slot: usize,
+pub(crate) struct TubeEnd {
+    pub(crate) tube: usize,
+    pub(crate) element: usize,
+    pub(crate) slot: usize,
+}
+
+/// `Σ J_a · A⁻¹ J_bᵀ` over the tubes two rows share: their ends' Jacobians
+/// and compliance columns (slots into `jac` and `cols`).
+pub(crate) fn shared_compliance(
+    a: &[Option<TubeEnd>; 2],
+    b: &[Option<TubeEnd>; 2],
+    jac: &[DofVector],
+    cols: &[DofVector],
+) -> f64 {
+    let mut w = 0.0;
+    for ea in a.iter().flatten() {
+        for eb in b.iter().flatten() {
+            if ea.tube == eb.tube {
+                w += dot_element(&jac[ea.slot], &cols[eb.slot], ea.element);
+            }
+        }
+    }
+    w
 }
 
 /// The side of a row on a rigid body: `[linear; angular]` Jacobian.
@@ -898,14 +917,7 @@ impl ContactSolver {
         // symmetric only to round-off; mirroring keeps W exactly so.)
         for a in 0..m {
             for b in a..m {
-                let mut w = 0.0;
-                for ea in self.ends[a].iter().flatten() {
-                    for eb in self.ends[b].iter().flatten() {
-                        if ea.tube == eb.tube {
-                            w += dot_element(&self.jac[ea.slot], &self.cols[eb.slot], ea.element);
-                        }
-                    }
-                }
+                let mut w = shared_compliance(&self.ends[a], &self.ends[b], &self.jac, &self.cols);
                 if let (Some(ba), Some(bb)) = (self.body_ends[a], self.body_ends[b])
                     && ba.body == bb.body
                 {

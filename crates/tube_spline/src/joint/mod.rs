@@ -75,7 +75,7 @@
 //! ```
 
 use crate::basis;
-use crate::contact::{add_scaled, dot_element, zero_for};
+use crate::contact::{TubeEnd as RowEnd, add_scaled, shared_compliance, zero_for};
 use crate::error::{Result, TubeError, check_finite};
 use crate::model::{DofVector, TubeModel};
 use nalgebra::{Isometry3, Rotation3, Vector3};
@@ -241,15 +241,6 @@ struct Row {
     joint: usize,
     dir: Vector3<f64>,
     rotation: bool,
-}
-
-/// One tube's part of a row: its element and where its Jacobian and
-/// column live.
-#[derive(Clone, Copy, Debug)]
-struct RowEnd {
-    tube: usize,
-    element: usize,
-    slot: usize,
 }
 
 /// Joint solves, with their scratch kept between calls (no allocation once
@@ -547,14 +538,7 @@ impl JointSolver {
         self.w.resize(m * m, 0.0);
         for a in 0..m {
             for b in a..m {
-                let mut w = 0.0;
-                for ea in self.ends[a].iter().flatten() {
-                    for eb in self.ends[b].iter().flatten() {
-                        if ea.tube == eb.tube {
-                            w += dot_element(&self.jac[ea.slot], &self.cols[eb.slot], ea.element);
-                        }
-                    }
-                }
+                let w = shared_compliance(&self.ends[a], &self.ends[b], &self.jac, &self.cols);
                 self.w[a * m + b] = w;
                 self.w[b * m + a] = w;
             }

@@ -1,4 +1,5 @@
 use super::*;
+use crate::contact::dot_element;
 use crate::spec::{Material, TubeSpec};
 use crate::{Holds, Support, SupportKind};
 
