@@ -106,10 +106,10 @@ fn setup(
         TubeAttachments(vec![
             TubeAttachment::weld(
                 handle,
-                TubeNode::First,
+                TubePoint::First,
                 along_x().with_translation(Vec3::new(0.15, 0.0, 0.0)),
             ),
-            TubeAttachment::weld(ball, TubeNode::Last, along_x()),
+            TubeAttachment::weld(ball, TubePoint::Last, along_x()),
         ]),
         Transform::from_translation(START + Vec3::new(0.15, 0.0, 0.0)),
     ));

@@ -21,7 +21,7 @@
 //!     let along_x = Transform::from_rotation(Quat::from_mat3(&Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X)));
 //!     commands.spawn((
 //!         Tube::paper(TubeParams::paper_benchmark(), 16),
-//!         TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, along_x)]),
+//!         TubeAttachments(vec![TubeAttachment::weld(handle, TubePoint::First, along_x)]),
 //!         Transform::from_xyz(0.0, 1.0, 0.0), // where the weld holds it
 //!     ));
 //! }
@@ -33,6 +33,14 @@
 //! }
 //! # App::new().add_systems(Startup, setup).add_systems(Update, haptics);
 //! ```
+//!
+//! A point between nodes ([`TubePoint::ArcLength`]) and a point tied to
+//! another tube's ([`TubeAttachment::ball_to_tube`],
+//! [`TubeAttachment::weld_to_tube`]) are held by joints instead of
+//! supports (`tube_spline::joint`; the tubes they reach step together in
+//! [`TubeSet::Step`], each step followed by the joint solve); their
+//! reactions come the same way. A dynamic rapier body is carried at a node
+//! only (between nodes: a `TubeRejected`).
 //!
 //! Start a tube where its attachments hold it (its rest pose there): a held
 //! node prescribed far from where it is jumps in one step, which the rod
@@ -61,9 +69,9 @@ use crate::body::{TubeBody, placed, placement_error, to_vec3, to_vector3};
 use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings, TubeSleep};
 
-/// A node of a tube.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum TubeNode {
+/// A point of a tube: a node, or any arc length.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
+pub enum TubePoint {
     /// Node 0 (`s = 0`, the default clamp).
     #[default]
     First,
@@ -71,6 +79,47 @@ pub enum TubeNode {
     Last,
     /// Node `j`, `0..=Nelt`.
     Index(usize),
+    /// The point at arc length `s` \[m\] of the rest shape, `0..=L`: between
+    /// nodes it is held by a joint ([`tube_spline::joint`]), at a node
+    /// (within a hundred-thousandth of an element) like that node.
+    ArcLength(f32),
+}
+
+/// The old name of [`TubePoint`], from when attachments held nodes only.
+#[deprecated(
+    since = "0.1.0",
+    note = "renamed TubePoint: it names any arc length now"
+)]
+pub type TubeNode = TubePoint;
+
+impl TubePoint {
+    /// Its arc length \[m\] and its node, if it is one, on a tube of
+    /// `elements` elements of length `h` \[m\] (`TubeError` if off the tube).
+    pub(crate) fn locate(
+        self,
+        spec: &tube_spline::TubeSpec,
+    ) -> Result<(f64, Option<usize>), TubeError> {
+        let (n, h, l) = (spec.elements, spec.element_length(), spec.length());
+        let node = |j: usize| -> Result<(f64, Option<usize>), TubeError> {
+            spec.check_node(j)?;
+            Ok(((j as f64 * h).min(l), Some(j)))
+        };
+        match self {
+            TubePoint::First => node(0),
+            TubePoint::Last => node(n),
+            TubePoint::Index(j) => node(j),
+            TubePoint::ArcLength(s) => {
+                let s = crate::body::snap_to_length(s as f64, l);
+                spec.locate(s)?;
+                let j = (s / h).round();
+                if (s / h - j).abs() < 1e-5 {
+                    node(j as usize)
+                } else {
+                    Ok((s, None))
+                }
+            }
+        }
+    }
 }
 
 /// One held node (see the module docs). The node needs no support of its
@@ -81,7 +130,7 @@ pub struct TubeAttachment {
     /// The entity whose pose holds the node.
     pub target: Entity,
     /// The held node.
-    pub node: TubeNode,
+    pub node: TubePoint,
     /// The node's pose in the target's frame (translation \[m\]): the node's
     /// section frame (its third axis the tube's tangent) is
     /// `target · offset`. Ignored when `where_it_is`.
@@ -91,34 +140,40 @@ pub struct TubeAttachment {
     /// Take the offset from where the node and the target are when the
     /// attachment first holds (no frame to build by hand).
     pub where_it_is: bool,
+    /// The target is another tube and this its point: the two points are
+    /// joined (a rope tied to a rope, a clip between two cables), equal and
+    /// opposite loads on both ([`TubeAttachment::ball_to_tube`]).
+    pub target_point: Option<TubePoint>,
 }
 
 impl TubeAttachment {
     /// Weld `node` to `target` at `offset`.
-    pub fn weld(target: Entity, node: TubeNode, offset: Transform) -> Self {
+    pub fn weld(target: Entity, node: TubePoint, offset: Transform) -> Self {
         Self {
             target,
             node,
             offset,
             orientation: true,
             where_it_is: false,
+            target_point: None,
         }
     }
 
     /// Hold `node`'s position only at `target · offset`.
-    pub fn ball(target: Entity, node: TubeNode, offset: Transform) -> Self {
+    pub fn ball(target: Entity, node: TubePoint, offset: Transform) -> Self {
         Self {
             target,
             node,
             offset,
             orientation: false,
             where_it_is: false,
+            target_point: None,
         }
     }
 
     /// Weld `node` to `target` as they are when it first holds: the node
     /// then keeps its pose in the target's frame.
-    pub fn weld_here(target: Entity, node: TubeNode) -> Self {
+    pub fn weld_here(target: Entity, node: TubePoint) -> Self {
         Self {
             where_it_is: true,
             ..Self::weld(target, node, Transform::IDENTITY)
@@ -126,7 +181,7 @@ impl TubeAttachment {
     }
 
     /// Hold `node`'s position at `target` where they are when it first holds.
-    pub fn ball_here(target: Entity, node: TubeNode) -> Self {
+    pub fn ball_here(target: Entity, node: TubePoint) -> Self {
         Self {
             where_it_is: true,
             ..Self::ball(target, node, Transform::IDENTITY)
@@ -136,12 +191,39 @@ impl TubeAttachment {
     /// Weld `node` at `translation` \[m\] in the target's frame, the tube
     /// leaving along `tangent` (target frame; the section's first axis is
     /// any normal to it): a weld without a hand-built quaternion.
-    pub fn weld_along(target: Entity, node: TubeNode, translation: Vec3, tangent: Vec3) -> Self {
+    pub fn weld_along(target: Entity, node: TubePoint, translation: Vec3, tangent: Vec3) -> Self {
         let t = tangent.normalize_or(Vec3::X);
         let x = t.any_orthonormal_vector();
         let offset = Transform::from_translation(translation)
             .with_rotation(Quat::from_mat3(&Mat3::from_cols(x, t.cross(x), t)));
         Self::weld(target, node, offset)
+    }
+
+    /// Join `point` of this tube to `other_point` of tube `other`: the two
+    /// points are brought together (a gap between them closes at
+    /// [`APPROACH_SPEED`]) and kept there, positions only.
+    pub fn ball_to_tube(other: Entity, other_point: TubePoint, point: TubePoint) -> Self {
+        Self {
+            target_point: Some(other_point),
+            ..Self::ball(other, point, Transform::IDENTITY)
+        }
+    }
+
+    /// Weld `point` of this tube to `other_point` of tube `other`: joined as
+    /// [`TubeAttachment::ball_to_tube`], and the two sections keep the turn
+    /// between them they had when it first held.
+    pub fn weld_to_tube(other: Entity, other_point: TubePoint, point: TubePoint) -> Self {
+        Self {
+            orientation: true,
+            ..Self::ball_to_tube(other, other_point, point)
+        }
+    }
+
+    /// Keep the points as far apart as they are when it first holds
+    /// (a tube-to-tube attachment: [`TubeAttachment::where_it_is`]).
+    pub fn here(mut self) -> Self {
+        self.where_it_is = true;
+        self
     }
 }
 
@@ -205,9 +287,11 @@ pub(crate) struct AttachmentSlot {
     /// The previous prescribed rotation vector, to keep it continuous past π.
     unwrapped: Vector3<f64>,
     /// The offset taken where the node was (`TubeAttachment::where_it_is`).
-    taken: Option<Transform>,
+    pub(crate) taken: Option<Transform>,
     /// Approaching a far target (said once per approach).
-    approaching: bool,
+    pub(crate) approaching: bool,
+    /// Held by a joint (between nodes, or to another tube): what it carries.
+    pub(crate) joint: Option<crate::joint::JointSlot>,
     /// The target is a dynamic rigid body the tube carries (feature
     /// `rapier`): not prescribed here.
     #[cfg(feature = "rapier")]
@@ -244,12 +328,10 @@ pub(crate) type TargetPose = (
     Option<&'static ChildOf>,
 );
 
-pub(crate) fn node_index(node: TubeNode, elements: usize) -> usize {
-    match node {
-        TubeNode::First => 0,
-        TubeNode::Last => elements,
-        TubeNode::Index(j) => j,
-    }
+/// The node `point` is on a tube of `spec`, if it is one (`None` between
+/// nodes, and off the tube: the attachment's checks say which).
+pub(crate) fn node_index(point: TubePoint, spec: &tube_spline::TubeSpec) -> Option<usize> {
+    point.locate(spec).ok().and_then(|(_, node)| node)
 }
 
 /// The rotation vector of `r` nearest to `previous` (adding whole turns
@@ -321,11 +403,16 @@ pub(crate) fn drive_attachments(
                 break;
             }
             let cfg = body.model().spec();
-            let j = node_index(a.node, cfg.elements);
-            if let Err(e) = cfg.check_node(j) {
-                failed = Some((Some(a.target), e));
-                break;
-            }
+            let j = match a.node.locate(cfg) {
+                // Between nodes, or to another tube: a joint (`crate::joint`).
+                Ok((_, None)) => continue,
+                _ if a.target_point.is_some() => continue,
+                Ok((_, Some(j))) => j,
+                Err(e) => {
+                    failed = Some((Some(a.target), e));
+                    break;
+                }
+            };
             // The support the attachment needs, added once (state kept).
             // (Read first: `model_mut` renews the energy guard's reference.)
             if let Some(next) = supports_holding(body.model(), j, a.orientation)
@@ -504,21 +591,34 @@ pub(crate) fn read_reactions(
         &TubeAttachments,
         &TubeBody,
         &GlobalTransform,
+        &AttachmentState,
         &mut TubeReactions,
     )>,
 ) {
-    for (attachments, body, tube_global, mut reactions) in &mut tubes {
+    for (attachments, body, tube_global, state, mut reactions) in &mut tubes {
         if !placed(tube_global) {
             continue; // (paused: the last reactions stand)
         }
         let model = body.model();
-        let elements = model.spec().elements;
         let (_, rot, _) = tube_global.to_scale_rotation_translation();
         reactions
             .0
             .resize(attachments.0.len(), TubeReaction::default());
-        for (a, out) in attachments.0.iter().zip(reactions.0.iter_mut()) {
-            let j = node_index(a.node, elements);
+        let slots = state.0.iter().map(Some).chain(std::iter::repeat(None));
+        for ((a, out), slot) in attachments.0.iter().zip(reactions.0.iter_mut()).zip(slots) {
+            if let Some(joint) = slot.and_then(|s| s.joint.as_ref()) {
+                // A joint's load is on the tube, in world space already.
+                *out = TubeReaction {
+                    target: Some(a.target),
+                    force: -to_vec3(joint.load.force),
+                    torque: -to_vec3(joint.load.torque),
+                };
+                continue;
+            }
+            let Some(j) = node_index(a.node, model.spec()) else {
+                *out = TubeReaction::default();
+                continue;
+            };
             let (force, torque) = model.node_load_on_support(j).unwrap_or_default();
             *out = TubeReaction {
                 target: Some(a.target),

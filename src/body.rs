@@ -36,6 +36,9 @@ pub struct TubeBody {
     /// The `Tube` this body was built from (a `Tube` changed back to it, or
     /// only borrowed mutably, rebuilds nothing).
     pub(crate) built_from: crate::Tube,
+    /// Stepped by the joint solve this step (`crate::joint`), not by
+    /// `step_bodies`.
+    pub(crate) joined: bool,
 }
 
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -60,6 +63,7 @@ impl TubeBody {
             unsampled: false,
             settle: false,
             built_from: tube.clone(),
+            joined: false,
         }
     }
 

@@ -209,6 +209,7 @@ pub mod diagnostics;
 pub mod floating;
 pub mod geometry;
 pub mod insertion;
+mod joint;
 mod loads;
 mod messages;
 mod plugin;
@@ -222,7 +223,9 @@ mod tube;
 
 #[cfg(feature = "asset")]
 pub use asset::{TubeAsset, TubeAssetPlugin, TubeSource};
-pub use attach::{TubeAttachment, TubeAttachments, TubeNode, TubeReaction, TubeReactions};
+#[allow(deprecated)]
+pub use attach::TubeNode;
+pub use attach::{TubeAttachment, TubeAttachments, TubePoint, TubeReaction, TubeReactions};
 pub use body::TubeBody;
 #[cfg(feature = "collision")]
 pub use collision::{TubeCollision, TubeCollisionPlugin, TubeContactPoint, TubeContacts};
@@ -243,12 +246,14 @@ pub use tube_spline;
 
 /// Everything a user needs, in one `use`.
 pub mod prelude {
+    #[allow(deprecated)]
+    pub use crate::TubeNode;
     #[cfg(feature = "debug")]
     pub use crate::debug::{TubeDebug, TubeDebugPlugin};
     pub use crate::{
         InsertionState, Tube, TubeAttachment, TubeAttachments, TubeBody, TubeDiagnosticsPlugin,
         TubeDiverged, TubeFloatingFrame, TubeFrame, TubeGravity, TubeInsertion, TubeLoads,
-        TubeNode, TubePlugin, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeResume,
+        TubePlugin, TubePoint, TubeReaction, TubeReactions, TubeRejected, TubeReset, TubeResume,
         TubeSamples, TubeSet, TubeSleep, TubeStart,
     };
     #[cfg(feature = "collision")]

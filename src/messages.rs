@@ -69,6 +69,8 @@ pub(crate) enum Check {
     Insertion,
     /// `TubeAttachments` (driven nodes).
     Attachments,
+    /// `TubeAttachments` held by joints (between nodes, tube to tube).
+    Joints,
     /// Carried rapier bodies: lumping.
     #[cfg(feature = "rapier")]
     Carried,

@@ -119,7 +119,13 @@ impl Plugin for TubePlugin {
                     .chain()
                     .in_set(TubeSet::Prepare),
             )
-            .add_systems(self.schedule, step_bodies.in_set(TubeSet::Step))
+            .init_resource::<crate::joint::JointScratch>()
+            .add_systems(
+                self.schedule,
+                (crate::joint::step_joined, step_bodies)
+                    .chain()
+                    .in_set(TubeSet::Step),
+            )
             .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback))
             .add_systems(
                 RunFixedMainLoop,
@@ -391,7 +397,7 @@ pub(crate) fn step_bodies(
     bodies
         .par_iter_mut()
         .for_each(|(mut body, global, mut samples, mut sleep)| {
-            if (sleep.sleeping && sleep.enabled) || !placed(global) {
+            if (sleep.sleeping && sleep.enabled) || !placed(global) || body.joined {
                 return;
             }
             let body = &mut *body;

@@ -349,10 +349,28 @@ fn lump_carried_bodies(
             }
         }
         slots.resize_with(list.len(), AttachmentSlot::default);
-        let elements = body.model().spec().elements;
         let mut carries = false;
         for (a, slot) in list.iter().zip(slots.iter_mut()) {
-            let j = node_index(a.node, elements);
+            let dynamic = matches!(bodies.get(a.target), Ok((RigidBody::Dynamic, _)));
+            let node = node_index(a.node, body.model().spec()).filter(|_| a.target_point.is_none());
+            let Some(j) = node else {
+                // A body is lumped into a node; between nodes (or on another
+                // tube) there is none to carry it.
+                if dynamic && a.target_point.is_none() {
+                    failed = Some((
+                        Some(a.target),
+                        TubeError::Unsupported {
+                            what: "a dynamic rapier body carried between nodes",
+                            use_instead: "an attachment at a node (TubePoint::Index)",
+                        },
+                    ));
+                }
+                if let Some(c) = slot.carried.take() {
+                    changed = true;
+                    let _ = take_off(&mut body, &c, rebuilt);
+                }
+                continue;
+            };
             if rebuilt && let Some(c) = slot.carried.as_mut() {
                 // A new model starts with none (lumped again below).
                 (c.lumped, c.node) = ([0.0; 3], j);
@@ -550,7 +568,9 @@ fn carried_loads(
             );
             let model = body.model_mut();
             let cfg = model.spec();
-            let j = node_index(a.node, cfg.elements);
+            let Some(j) = node_index(a.node, cfg) else {
+                continue;
+            };
             let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let r = model
                 .add_point_force(s, to_vector3(to_local * force))
@@ -606,7 +626,9 @@ fn write_carried_bodies(
             let Ok((mut transform, mut velocity, props, parent)) = bodies.get_mut(a.target) else {
                 continue;
             };
-            let j = node_index(a.node, cfg.elements);
+            let Some(j) = node_index(a.node, cfg) else {
+                continue;
+            };
             // (In f64: `j h` rounded to f32 may fall past `L`.)
             let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let (Ok(p), Ok(q), Ok(v)) = (

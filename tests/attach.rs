@@ -46,7 +46,7 @@ fn a_beam_held_by_an_instrument_weighs_on_it() {
             Tube::paper(geometry(), 8).with_beam(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 instrument,
-                TubeNode::First,
+                TubePoint::First,
                 along_x(),
             )]),
             TubeSleep {
@@ -114,7 +114,7 @@ fn rod_follows_its_instrument(model: fn(Tube, BeamMaterial) -> Tube, reaction_bo
         .world_mut()
         .spawn((
             model(Tube::paper(geometry(), 8), material),
-            TubeAttachments(vec![TubeAttachment::weld(handle, TubeNode::First, offset)]),
+            TubeAttachments(vec![TubeAttachment::weld(handle, TubePoint::First, offset)]),
         ))
         .id();
     let dt = app
@@ -170,7 +170,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
             Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::ball(
                 nowhere,
-                TubeNode::First,
+                TubePoint::First,
                 Transform::default(),
             )]),
         ))
@@ -189,7 +189,7 @@ fn an_attachment_to_an_entity_without_a_transform_is_rejected() {
             Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
-                TubeNode::Last,
+                TubePoint::Last,
                 Transform::default(),
             )]),
         ))
@@ -232,7 +232,7 @@ fn the_papers_tube_follows_a_translated_instrument_rigidly() {
             Tube::paper(params, 8),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
-                TubeNode::First,
+                TubePoint::First,
                 along_x(),
             )]),
             TubeSleep {
@@ -277,7 +277,7 @@ fn a_rod_whose_step_cannot_converge_is_reset_and_reported_not_frozen() {
             Tube::paper(geometry(), 8).with_rod(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
-                TubeNode::First,
+                TubePoint::First,
                 along_x(),
             )]),
         ))
@@ -333,7 +333,7 @@ fn a_despawned_or_non_finite_target_is_refused_once_per_cause_naming_it() {
             Tube::paper(geometry(), 4),
             TubeAttachments(vec![TubeAttachment::ball(
                 handle,
-                TubeNode::First,
+                TubePoint::First,
                 Transform::default(),
             )]),
         ))

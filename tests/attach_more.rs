@@ -44,7 +44,7 @@ fn a_far_target_is_approached_without_resets_and_a_ball_needs_no_declared_suppor
                 tube,
                 TubeAttachments(vec![TubeAttachment::ball(
                     post,
-                    TubeNode::Last,
+                    TubePoint::Last,
                     Transform::IDENTITY,
                 )]),
             ))
@@ -104,7 +104,7 @@ fn a_weld_taken_where_it_is_carries_the_node_with_its_target() {
                 TubeMaterial::STAINLESS_STEEL.with_damping(5.0, 0.0),
                 8,
             ),
-            TubeAttachments(vec![TubeAttachment::weld_here(handle, TubeNode::Last)]),
+            TubeAttachments(vec![TubeAttachment::weld_here(handle, TubePoint::Last)]),
         ))
         .id();
     app.update();
@@ -138,7 +138,7 @@ fn a_weld_taken_where_it_is_carries_the_node_with_its_target() {
 fn a_weld_along_a_direction_builds_its_own_frame() {
     let a = TubeAttachment::weld_along(
         Entity::PLACEHOLDER,
-        TubeNode::First,
+        TubePoint::First,
         Vec3::X,
         Vec3::new(0.0, 2.0, 0.0),
     );

@@ -52,7 +52,7 @@ fn a_bad_tube_is_logged_once() {
         Tube::paper(TubeParams::paper_benchmark(), 4),
         TubeAttachments(vec![TubeAttachment::ball(
             gone,
-            TubeNode::First,
+            TubePoint::First,
             Transform::default(),
         )]),
     ));

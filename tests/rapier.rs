@@ -95,7 +95,7 @@ fn a_dynamic_body_carried_by_the_free_end_sets_the_first_axial_frequency() {
             .world_mut()
             .spawn((
                 model.clone(),
-                TubeAttachments(vec![TubeAttachment::weld(body, TubeNode::Last, along_x())]),
+                TubeAttachments(vec![TubeAttachment::weld(body, TubePoint::Last, along_x())]),
                 TubeSleep {
                     enabled: false,
                     ..default()
@@ -188,7 +188,7 @@ fn a_ball_hanging_from_a_cantilever_bends_it_by_its_rapier_weight() {
         .world_mut()
         .spawn((
             Tube::paper(cantilever(), 8).with_beam(material),
-            TubeAttachments(vec![TubeAttachment::weld(body, TubeNode::Last, along_x())]),
+            TubeAttachments(vec![TubeAttachment::weld(body, TubePoint::Last, along_x())]),
             // The tube's own weight off: the ball's alone bends it.
             TubeLoads {
                 gravity_scale: 0.0,
@@ -253,8 +253,8 @@ fn propped(app: &mut App, ball: Entity) -> (Entity, Entity) {
         .spawn((
             Tube::paper(cantilever(), 8).with_beam(material),
             TubeAttachments(vec![
-                TubeAttachment::weld(anchor, TubeNode::First, along_x()),
-                TubeAttachment::weld(ball, TubeNode::Last, along_x()),
+                TubeAttachment::weld(anchor, TubePoint::First, along_x()),
+                TubeAttachment::weld(ball, TubePoint::Last, along_x()),
             ]),
         ))
         .id();
@@ -410,7 +410,7 @@ fn a_kinematic_rapier_instrument_and_its_node_agree_after_every_fixed_step() {
             Tube::paper(cantilever(), 8).with_rod(material),
             TubeAttachments(vec![TubeAttachment::weld(
                 handle,
-                TubeNode::First,
+                TubePoint::First,
                 along_x(),
             )]),
         ))
@@ -481,7 +481,7 @@ fn a_carried_body_despawned_or_let_go_leaves_neither_its_mass_nor_its_weight() {
         if let Some(body) = attachments {
             e.insert(TubeAttachments(vec![TubeAttachment::weld(
                 body,
-                TubeNode::Last,
+                TubePoint::Last,
                 along_x(),
             )]));
         }
@@ -607,7 +607,7 @@ fn a_box_on_a_damped_cable_swings_on_as_the_cables_own_damping_allows() {
             Transform::from_rotation(frame),
             TubeAttachments(vec![TubeAttachment::ball(
                 body,
-                TubeNode::Last,
+                TubePoint::Last,
                 Transform::IDENTITY,
             )]),
         ));

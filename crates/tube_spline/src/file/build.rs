@@ -148,6 +148,9 @@ pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
     "joint.target.position",
     "joint.target.index",
     "joint.target.offset",
+    "joint.target.velocity",
+    "joint.target.angular_velocity",
+    "joint.target.offset_velocity",
 ];
 
 fn keys(path: &[&'static str]) -> Vec<Seg> {

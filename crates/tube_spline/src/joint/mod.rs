@@ -5,9 +5,10 @@
 //!
 //! A support holds a node; a joint holds any `s`, between nodes too, by
 //! two means that each fix what the other cannot (every linear model takes
-//! balls and welds, the Kirchhoff rod and the cable balls; a rod's weld and
-//! any joint on the shearable rod are refused, [`TubeError::Unsupported`],
-//! until their corrections are right):
+//! balls and welds, to a pose or to another linear tube; the Kirchhoff rod
+//! and the cable take balls to a pose; a rod's weld, a joint between two
+//! tubes where one is a rod and any joint on the shearable rod are refused,
+//! [`TubeError::Unsupported`], until they are right):
 //!
 //! 1. **A load carried from step to step.** Before a step the joint's last
 //!    force and torque act on the tube at `s` as point loads (and, opposite,
@@ -23,10 +24,15 @@
 //!    target, and the state is moved to that step's end, its velocity and
 //!    acceleration with it, the force added to the tube's loads and to the
 //!    carried load. For the linear models this is the exact constrained
-//!    step, for the rods its linearisation at the step's end. So the
-//!    carried load converges to the reaction and the projections to
-//!    nothing: the reported load is the force the joint exerts, what a
-//!    haptic handle reads.
+//!    step, for the rods its linearisation at the step's end. Then the
+//!    held rows' velocities are set to their targets' through the same `W`
+//!    (the velocity constraint: without it the trapezoidal and midpoint
+//!    rules ring a held point between twice its target's speed and none,
+//!    and its load grows step to step), and the carried load is the mean
+//!    of the last two steps' (their period-two mode). So the carried load
+//!    converges to the reaction and the projections to nothing: the
+//!    reported load is the force the joint exerts, what a haptic handle
+//!    reads.
 //!
 //! Rows a support holds take no correction (a joint on a held node is
 //! the support's: its rows drop out of `W`, and so does any row `W` cannot
@@ -108,17 +114,65 @@ impl<'a> JointTube<'a> {
     }
 }
 
+/// The tubes a joint solve reaches, by index: a slice (or array) of
+/// [`JointTube`], or a caller's own store (a plugin's query), so that
+/// nothing is gathered per step.
+pub trait JointTubes {
+    /// How many tubes there are.
+    fn count(&self) -> usize;
+    /// Tube `index`'s model.
+    fn model(&self, index: usize) -> &dyn TubeModel;
+    /// Tube `index`'s model, to load and correct.
+    fn model_mut(&mut self, index: usize) -> &mut dyn TubeModel;
+    /// Tube `index`'s placement: model frame → common frame.
+    fn placement(&self, index: usize) -> Isometry3<f64>;
+}
+
+impl JointTubes for [JointTube<'_>] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn model(&self, index: usize) -> &dyn TubeModel {
+        &*self[index].model
+    }
+    fn model_mut(&mut self, index: usize) -> &mut dyn TubeModel {
+        &mut *self[index].model
+    }
+    fn placement(&self, index: usize) -> Isometry3<f64> {
+        self[index].placement
+    }
+}
+
+impl<const N: usize> JointTubes for [JointTube<'_>; N] {
+    fn count(&self) -> usize {
+        N
+    }
+    fn model(&self, index: usize) -> &dyn TubeModel {
+        self.as_slice().model(index)
+    }
+    fn model_mut(&mut self, index: usize) -> &mut dyn TubeModel {
+        self.as_mut_slice().model_mut(index)
+    }
+    fn placement(&self, index: usize) -> Isometry3<f64> {
+        self.as_slice().placement(index)
+    }
+}
+
 /// Where a [`Joint`] holds its point (common frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum JointTarget {
     /// A pose (an instrument's, moved by the caller step by step): the
     /// point's position \[m\] and its section frame (third axis the tube's
-    /// tangent; used by welds).
+    /// tangent; used by welds), and how fast they move.
     Pose {
         /// Where the point is held \[m\].
         position: Vector3<f64>,
         /// The section frame it is held at (welds only).
         frame: Rotation3<f64>,
+        /// The target's velocity \[m/s\].
+        velocity: Vector3<f64>,
+        /// The target's angular velocity \[rad/s\] (welds only).
+        angular_velocity: Vector3<f64>,
     },
     /// The point at arc length `s` \[m\] of tube `index`: the two points
     /// kept `offset` apart (other minus this, \[m\]; zero to join them), a
@@ -133,6 +187,8 @@ pub enum JointTarget {
         offset: Vector3<f64>,
         /// The other section's frame in this one's (welds only).
         relative: Rotation3<f64>,
+        /// How fast `offset` changes \[m/s\] (a gap closing).
+        offset_velocity: Vector3<f64>,
     },
 }
 
@@ -160,6 +216,10 @@ pub struct Joint {
     /// The load carried into the next step, updated by
     /// [`JointSolver::resolve`]: the joint's force on the tube.
     pub load: JointLoad,
+    /// The load at the last step's end. The carried load is the mean of the
+    /// last two: the trapezoidal and midpoint rules carry a period-two mode
+    /// a held point's load would otherwise alternate in.
+    pub last_end: JointLoad,
 }
 
 impl Joint {
@@ -171,9 +231,12 @@ impl Joint {
             target: JointTarget::Pose {
                 position,
                 frame: Rotation3::identity(),
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::zeros(),
             },
             weld: false,
             load: JointLoad::default(),
+            last_end: JointLoad::default(),
         }
     }
 
@@ -181,7 +244,12 @@ impl Joint {
     /// `frame` (a weld).
     pub fn weld(tube: usize, s: f64, position: Vector3<f64>, frame: Rotation3<f64>) -> Self {
         Self {
-            target: JointTarget::Pose { position, frame },
+            target: JointTarget::Pose {
+                position,
+                frame,
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::zeros(),
+            },
             weld: true,
             ..Self::ball(tube, s, position)
         }
@@ -196,6 +264,7 @@ impl Joint {
                 s: s_other,
                 offset: Vector3::zeros(),
                 relative: Rotation3::identity(),
+                offset_velocity: Vector3::zeros(),
             },
             ..Self::ball(tube, s, Vector3::zeros())
         }
@@ -216,10 +285,34 @@ impl Joint {
                 s: s_other,
                 offset: Vector3::zeros(),
                 relative,
+                offset_velocity: Vector3::zeros(),
             },
             weld: true,
             ..Self::ball(tube, s, Vector3::zeros())
         }
+    }
+}
+
+impl Joint {
+    /// With its pose target moving at `velocity` \[m/s\] and
+    /// `angular_velocity` \[rad/s\] (ignored for a tube target).
+    pub fn moving(mut self, velocity: Vector3<f64>, angular_velocity: Vector3<f64>) -> Self {
+        if let JointTarget::Pose {
+            velocity: v,
+            angular_velocity: w,
+            ..
+        } = &mut self.target
+        {
+            (*v, *w) = (velocity, angular_velocity);
+        }
+        self
+    }
+
+    /// Check this joint against the tubes it names, as
+    /// [`JointSolver::resolve`] does before anything changes: the tubes
+    /// exist, `s` is on them, the values are finite, the models take it.
+    pub fn check<T: JointTubes + ?Sized>(&self, tubes: &T) -> Result<()> {
+        check_joint(self, tubes)
     }
 }
 
@@ -272,15 +365,20 @@ fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
 }
 
 /// Check a joint against the tubes it names (before anything changes).
-fn check_joint(j: &Joint, tubes: &[JointTube<'_>]) -> Result<()> {
-    let tube = tubes
-        .get(j.tube)
-        .ok_or_else(|| invalid("joint.tube", j.tube as f64, "no tube at this index"))?;
-    tube.model.spec().locate(j.s)?;
+fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
+    if j.tube >= tubes.count() {
+        return Err(invalid(
+            "joint.tube",
+            j.tube as f64,
+            "no tube at this index",
+        ));
+    }
+    let tube = tubes.model(j.tube);
+    tube.spec().locate(j.s)?;
     // Not yet right, so refused: a rod's weld drifts off under a swing
     // (its section's turn through the axis), and the shearable rod's
     // correction moves its directors unlike the load it stands for.
-    let model = &tube.model.spec().model;
+    let model = &tube.spec().model;
     if j.weld && model.is_rod() {
         return Err(TubeError::Unsupported {
             what: "a rod's weld through a joint",
@@ -296,24 +394,44 @@ fn check_joint(j: &Joint, tubes: &[JointTube<'_>]) -> Result<()> {
     check_finite("joint.load", j.load.force.as_slice())?;
     check_finite("joint.load", j.load.torque.as_slice())?;
     match j.target {
-        JointTarget::Pose { position, .. } => {
+        JointTarget::Pose {
+            position,
+            velocity,
+            angular_velocity,
+            ..
+        } => {
             check_finite("joint.target.position", position.as_slice())?;
+            check_finite("joint.target.velocity", velocity.as_slice())?;
+            check_finite("joint.target.angular_velocity", angular_velocity.as_slice())?;
         }
         JointTarget::Tube {
             index, s, offset, ..
         } => {
-            let other = tubes.get(index).ok_or_else(|| {
-                invalid("joint.target.index", index as f64, "no tube at this index")
-            })?;
-            other.model.spec().locate(s)?;
-            let model = &other.model.spec().model;
-            if matches!(model, crate::Model::Rod(_)) || (j.weld && model.is_rod()) {
+            if index >= tubes.count() {
+                return Err(invalid(
+                    "joint.target.index",
+                    index as f64,
+                    "no tube at this index",
+                ));
+            }
+            let other = tubes.model(index);
+            other.spec().locate(s)?;
+            // Two tubes drawn together where one is a rod blow up once the
+            // gap has closed (joined where they are, they hold): refused
+            // until that is right.
+            if other.spec().model.is_rod() || tube.spec().model.is_rod() {
                 return Err(TubeError::Unsupported {
-                    what: "a rod's weld, or a joint on the shearable rod",
-                    use_instead: "a ball joint to the Kirchhoff rod or the cable",
+                    what: "a joint between two tubes where one is a rod",
+                    use_instead: "the linear models for both tubes",
                 });
             }
             check_finite("joint.target.offset", offset.as_slice())?;
+            if let JointTarget::Tube {
+                offset_velocity, ..
+            } = j.target
+            {
+                check_finite("joint.target.offset_velocity", offset_velocity.as_slice())?;
+            }
         }
     }
     Ok(())
@@ -321,17 +439,15 @@ fn check_joint(j: &Joint, tubes: &[JointTube<'_>]) -> Result<()> {
 
 /// Add `load` to joint `j`'s tube at its point and, opposite, to the other
 /// tube's (common frame → each model's).
-fn add_load(tubes: &mut [JointTube<'_>], j: &Joint, load: &JointLoad) -> Result<()> {
+fn add_load<T: JointTubes + ?Sized>(tubes: &mut T, j: &Joint, load: &JointLoad) -> Result<()> {
     let mut push = |index: usize, s: f64, sign: f64| -> Result<()> {
-        let tube = &mut tubes[index];
-        let to_local = tube.placement.rotation.inverse();
+        let to_local = tubes.placement(index).rotation.inverse();
+        let model = tubes.model_mut(index);
         if load.force != Vector3::zeros() {
-            tube.model
-                .add_point_force(s, to_local * load.force * sign)?;
+            model.add_point_force(s, to_local * load.force * sign)?;
         }
         if load.torque != Vector3::zeros() {
-            tube.model
-                .add_point_torque(s, to_local * load.torque * sign)?;
+            model.add_point_torque(s, to_local * load.torque * sign)?;
         }
         Ok(())
     };
@@ -342,24 +458,31 @@ fn add_load(tubes: &mut [JointTube<'_>], j: &Joint, load: &JointLoad) -> Result<
     Ok(())
 }
 
-/// The point's position and section frame in the common frame.
+/// The point's position, section frame, velocity and angular velocity in
+/// the common frame.
 struct PointState {
     position: Vector3<f64>,
     frame: Rotation3<f64>,
+    velocity: Vector3<f64>,
+    angular_velocity: Vector3<f64>,
 }
 
-fn point_state(tube: &JointTube<'_>, s: f64) -> Result<PointState> {
-    let m = &*tube.model;
+fn point_state<T: JointTubes + ?Sized>(tubes: &T, index: usize, s: f64) -> Result<PointState> {
+    let m = tubes.model(index);
+    let placement = tubes.placement(index);
+    let r = placement.rotation;
     Ok(PointState {
-        position: (tube.placement * nalgebra::Point3::from(m.position_at(s)?)).coords,
-        frame: tube.placement.rotation.to_rotation_matrix() * m.frame_at(s)?,
+        position: (placement * nalgebra::Point3::from(m.position_at(s)?)).coords,
+        frame: r.to_rotation_matrix() * m.frame_at(s)?,
+        velocity: r * m.field_at(crate::Field::Position, s)?.velocity,
+        angular_velocity: r * m.field_at(crate::Field::Rotation, s)?.velocity,
     })
 }
 
 impl JointSolver {
     /// Add each joint's carried load to its tubes as point loads (after the
     /// tubes' `clear_loads` and own loads, before their step).
-    pub fn apply_loads(tubes: &mut [JointTube<'_>], joints: &[Joint]) -> Result<()> {
+    pub fn apply_loads<T: JointTubes + ?Sized>(tubes: &mut T, joints: &[Joint]) -> Result<()> {
         for j in joints {
             check_joint(j, tubes)?;
         }
@@ -374,9 +497,9 @@ impl JointSolver {
     /// force, velocity and acceleration with it), and add that change to
     /// each joint's carried [`Joint::load`] and to the tubes' loads. An
     /// empty list costs nothing. On `Err` nothing has changed.
-    pub fn resolve(
+    pub fn resolve<T: JointTubes + ?Sized>(
         &mut self,
-        tubes: &mut [JointTube<'_>],
+        tubes: &mut T,
         joints: &mut [Joint],
     ) -> Result<JointReport> {
         if joints.is_empty() {
@@ -385,14 +508,15 @@ impl JointSolver {
         for j in joints.iter() {
             check_joint(j, tubes)?;
         }
-        self.held.resize_with(tubes.len(), Vec::new);
-        for (held, tube) in self.held.iter_mut().zip(tubes.iter()) {
-            crate::contact::held_rows(tube.model.spec(), held);
+        self.held.resize_with(tubes.count(), Vec::new);
+        for (index, held) in self.held.iter_mut().enumerate().take(tubes.count()) {
+            let spec = tubes.model(index).spec();
+            crate::contact::held_rows(spec, held);
             // These models turn a section through its axis' tangent rows:
             // where a support holds the rotation, those rows are held too.
-            if tube.model.spec().model.sections_follow_axis() {
-                let rows = 3 * (tube.model.spec().elements + 1);
-                for node in 0..=tube.model.spec().elements {
+            if spec.model.sections_follow_axis() {
+                let rows = 3 * (spec.elements + 1);
+                for node in 0..=spec.elements {
                     if held[rows + 3 * node] {
                         held[3 * node + 1] = true;
                         held[3 * node + 2] = true;
@@ -443,9 +567,34 @@ impl JointSolver {
         self.combine(tubes);
         self.apply(tubes, joints)?;
         for (j, a) in joints.iter_mut().zip(&self.added) {
-            j.load.force += a.force;
-            j.load.torque += a.torque;
+            let end = JointLoad {
+                force: j.load.force + a.force,
+                torque: j.load.torque + a.torque,
+            };
+            j.load = JointLoad {
+                force: 0.5 * (end.force + j.last_end.force),
+                torque: 0.5 * (end.torque + j.last_end.torque),
+            };
+            j.last_end = end;
         }
+        // Velocity pass: each row's rate to its target's (the velocity
+        // constraint), through the same `W`: without it the trapezoidal and
+        // midpoint rules ring a held point between twice the target's speed
+        // and none, and its load grows step to step.
+        self.target.clear();
+        for r in 0..m {
+            let row = self.rows[r];
+            let (this, other) = self.states(tubes, &joints[row.joint])?;
+            self.target.push(row_velocity_gap(
+                &joints[row.joint],
+                row,
+                &this,
+                other.as_ref(),
+            ));
+        }
+        self.solve_factored();
+        self.combine(tubes);
+        self.apply_velocities(tubes)?;
         Ok(JointReport {
             rows: m,
             dropped,
@@ -453,21 +602,21 @@ impl JointSolver {
         })
     }
 
-    fn states(
+    fn states<T: JointTubes + ?Sized>(
         &self,
-        tubes: &[JointTube<'_>],
+        tubes: &T,
         j: &Joint,
     ) -> Result<(PointState, Option<PointState>)> {
-        let this = point_state(&tubes[j.tube], j.s)?;
+        let this = point_state(tubes, j.tube, j.s)?;
         let other = match j.target {
-            JointTarget::Tube { index, s, .. } => Some(point_state(&tubes[index], s)?),
+            JointTarget::Tube { index, s, .. } => Some(point_state(tubes, index, s)?),
             JointTarget::Pose { .. } => None,
         };
         Ok((this, other))
     }
 
     /// The rows of every joint, their Jacobians, columns and `W`.
-    fn build_rows(&mut self, tubes: &[JointTube<'_>], joints: &[Joint]) -> Result<()> {
+    fn build_rows<T: JointTubes + ?Sized>(&mut self, tubes: &T, joints: &[Joint]) -> Result<()> {
         self.rows.clear();
         for (index, j) in joints.iter().enumerate() {
             for d in [Vector3::x(), Vector3::y(), Vector3::z()] {
@@ -480,7 +629,7 @@ impl JointSolver {
             if j.weld {
                 // About the section's own axes: its tangent (twist) and two
                 // across it (bending).
-                let frame = point_state(&tubes[j.tube], j.s)?.frame;
+                let frame = point_state(tubes, j.tube, j.s)?.frame;
                 for c in 0..3 {
                     self.rows.push(Row {
                         joint: index,
@@ -509,12 +658,21 @@ impl JointSolver {
                     continue;
                 }
                 let slot = 2 * r + side;
-                let t = &tubes[tube];
-                let element = fill_row(t, s, row, sign, &self.held[tube], &mut self.jac[slot])?;
+                let placement = tubes.placement(tube);
+                let t = tubes.model(tube);
+                let element = fill_row(
+                    t,
+                    &placement,
+                    s,
+                    row,
+                    sign,
+                    &self.held[tube],
+                    &mut self.jac[slot],
+                )?;
                 let col = &mut self.cols[slot];
                 col.clone_from(&self.jac[slot]);
-                t.model.solve_tangent(col)?;
-                let response = t.model.load_response();
+                t.solve_tangent(col)?;
+                let response = t.load_response();
                 let on_axis = if row.rotation {
                     response.torque_scale
                 } else {
@@ -578,6 +736,13 @@ impl JointSolver {
                 l[i * m + k] = v / d;
             }
         }
+        self.solve_factored();
+    }
+
+    /// `λ = W⁻¹ target` with the factor of [`JointSolver::solve_w`].
+    fn solve_factored(&mut self) {
+        let m = self.rows.len();
+        let l = &self.factor;
         self.lambda.clear();
         self.lambda.extend_from_slice(&self.target);
         let x = &mut self.lambda;
@@ -605,17 +770,17 @@ impl JointSolver {
     }
 
     /// `Σ λ_r A⁻¹ J_rᵀ` into each touched tube's correction.
-    fn combine(&mut self, tubes: &[JointTube<'_>]) {
+    fn combine<T: JointTubes + ?Sized>(&mut self, tubes: &T) {
         self.correction
-            .resize_with(tubes.len(), || DofVector::zeros(1));
-        self.zero.resize_with(tubes.len(), || DofVector::zeros(1));
+            .resize_with(tubes.count(), || DofVector::zeros(1));
+        self.zero.resize_with(tubes.count(), || DofVector::zeros(1));
         self.touched.clear();
-        self.touched.resize(tubes.len(), false);
+        self.touched.resize(tubes.count(), false);
         for ends in &self.ends {
             for e in ends.iter().flatten() {
                 if !self.touched[e.tube] {
                     self.touched[e.tube] = true;
-                    let n = tubes[e.tube].model.spec().elements;
+                    let n = tubes.model(e.tube).spec().elements;
                     zero_for(&mut self.correction[e.tube], n);
                     zero_for(&mut self.zero[e.tube], n);
                 }
@@ -636,27 +801,17 @@ impl JointSolver {
     /// changes no tube): the joints' added loads, then the state moved to
     /// the step's end under them (its velocity by the step's rate, its
     /// acceleration from the loads).
-    fn apply(&mut self, tubes: &mut [JointTube<'_>], joints: &[Joint]) -> Result<()> {
-        for (t, c) in self.correction.iter().enumerate() {
-            if self.touched.get(t) == Some(&true) {
-                let rows = c
-                    .position
-                    .as_flattened()
-                    .iter()
-                    .chain(c.rotation.as_flattened());
-                if rows.clone().any(|v| !v.is_finite()) {
-                    return Err(TubeError::Overflow { field: "joint" });
-                }
-            }
-        }
+    fn apply<T: JointTubes + ?Sized>(&mut self, tubes: &mut T, joints: &[Joint]) -> Result<()> {
+        self.check_corrections()?;
         for (j, a) in joints.iter().zip(&self.added) {
             add_load(tubes, j, a)?;
         }
-        for (t, tube) in tubes.iter_mut().enumerate() {
+        for t in 0..tubes.count() {
             if self.touched.get(t) != Some(&true) {
                 continue;
             }
-            let response = tube.model.load_response();
+            let tube = tubes.model_mut(t);
+            let response = tube.load_response();
             let (dx, dv) = (&self.correction[t], &mut self.zero[t]);
             for (o, i, rate) in [
                 (&mut dv.position, &dx.position, response.position_rate),
@@ -666,10 +821,71 @@ impl JointSolver {
                     *o = i.map(|v| v * rate);
                 }
             }
-            tube.model.correct_state(dx, dv)?;
-            tube.model.recompute_acceleration()?;
+            tube.correct_state(dx, dv)?;
+            tube.recompute_acceleration()?;
         }
         Ok(())
+    }
+}
+
+impl JointSolver {
+    /// Every touched tube's correction is finite (checked before any is
+    /// applied, so a failure changes no tube).
+    fn check_corrections(&self) -> Result<()> {
+        for (t, c) in self.correction.iter().enumerate() {
+            let rows = c
+                .position
+                .as_flattened()
+                .iter()
+                .chain(c.rotation.as_flattened());
+            if self.touched.get(t) == Some(&true) && rows.clone().any(|v| !v.is_finite()) {
+                return Err(TubeError::Overflow { field: "joint" });
+            }
+        }
+        Ok(())
+    }
+
+    /// Add the velocity pass's `Σ μ A⁻¹ Jᵀ` to the touched tubes' velocities.
+    fn apply_velocities<T: JointTubes + ?Sized>(&mut self, tubes: &mut T) -> Result<()> {
+        self.check_corrections()?;
+        for t in 0..tubes.count() {
+            if self.touched.get(t) != Some(&true) {
+                continue;
+            }
+            let n = tubes.model(t).spec().elements;
+            zero_for(&mut self.zero[t], n);
+            tubes
+                .model_mut(t)
+                .correct_state(&self.zero[t], &self.correction[t])?;
+        }
+        Ok(())
+    }
+}
+
+/// The change of `row`'s velocity (this side minus the other's) that
+/// matches the target's \[m/s or rad/s\].
+fn row_velocity_gap(j: &Joint, row: Row, this: &PointState, other: Option<&PointState>) -> f64 {
+    let (v, w) = match (j.target, other) {
+        (
+            JointTarget::Pose {
+                velocity,
+                angular_velocity,
+                ..
+            },
+            _,
+        ) => (velocity, angular_velocity),
+        (
+            JointTarget::Tube {
+                offset_velocity, ..
+            },
+            Some(o),
+        ) => (o.velocity - offset_velocity, o.angular_velocity),
+        (JointTarget::Tube { .. }, None) => (this.velocity, this.angular_velocity),
+    };
+    if row.rotation {
+        row.dir.dot(&(w - this.angular_velocity))
+    } else {
+        row.dir.dot(&(v - this.velocity))
     }
 }
 
@@ -712,19 +928,19 @@ fn row_gap(j: &Joint, row: Row, this: &PointState, other: Option<&PointState>) -
 /// Row `row`'s Jacobian on tube `t` at `s` (times `sign`), held rows left
 /// out; returns the element.
 fn fill_row(
-    t: &JointTube<'_>,
+    model: &dyn TubeModel,
+    placement: &Isometry3<f64>,
     s: f64,
     row: Row,
     sign: f64,
     held: &[bool],
     jac: &mut DofVector,
 ) -> Result<usize> {
-    let model = &*t.model;
     let spec = model.spec();
     let (element, xi) = spec.locate(s)?;
     let rows = 3 * (spec.elements + 1);
     zero_for(jac, spec.elements);
-    let local = t.placement.rotation.inverse() * row.dir * sign;
+    let local = placement.rotation.inverse() * row.dir * sign;
     let values = basis::values(xi);
     if !row.rotation {
         for (k, phi) in values.into_iter().enumerate() {

@@ -107,8 +107,6 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
         }];
         // The rods swing down about the ball first.
         run(&mut *tube, &mut joints, if rod { 6000 } else { 1500 });
-        let before = joints[0].load;
-        run(&mut *tube, &mut joints, 1);
         let held = tube.position_at(s).unwrap();
         assert!(
             (held - p0).norm() < 1e-8,
@@ -117,17 +115,7 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
         );
         let (l, mu) = (tube.spec().length(), tube.spec().mass_per_length());
         let weight = G * mu * l;
-        // The rods' midpoint rule carries an undamped period-two mode: their
-        // load alternates about the reaction step to step (issue 22); the
-        // mean of two steps is the statics'.
-        let load = if rod {
-            JointLoad {
-                force: (before.force + joints[0].load.force) / 2.0,
-                torque: (before.torque + joints[0].load.torque) / 2.0,
-            }
-        } else {
-            joints[0].load
-        };
+        let load = joints[0].load;
         // Settled to 1e-4 of the weight (the damping's decay over the run).
         assert!(
             (load.force - Vector3::new(0.0, weight, 0.0)).norm() < 1e-4 * weight,
@@ -264,6 +252,8 @@ fn a_moving_target_is_followed_at_every_step() {
             joints[0].target = JointTarget::Pose {
                 position: target,
                 frame: Rotation3::identity(),
+                velocity: v,
+                angular_velocity: Vector3::zeros(),
             };
             tube.clear_loads();
             let mut tubes = [JointTube::new(&mut *tube)];
@@ -297,6 +287,16 @@ fn a_refused_joint_changes_nothing() {
         // A rod's weld.
         Joint::weld(0, 0.3, Vector3::zeros(), Rotation3::identity()),
     ];
+    // A joint between two tubes where one is a rod.
+    let mut beam = TubeSpec::beam(1.0, 0.004, Material::NYLON_12, 4)
+        .build()
+        .unwrap();
+    let mut joints = [Joint::ball_to_tube(0, 0.5, 1, 0.5)];
+    let mut tubes = [JointTube::new(&mut *beam), JointTube::new(&mut *tube)];
+    assert!(matches!(
+        solver.resolve(&mut tubes, &mut joints),
+        Err(TubeError::Unsupported { .. })
+    ));
     // Any joint on the shearable rod.
     let mut rod = TubeSpec::rod(1.0, 0.004, Material::NYLON_12, 4)
         .build()
@@ -381,7 +381,7 @@ fn every_model_answers_a_load_as_its_load_response_says() {
                 rotation,
             };
             let mut jac = DofVector::zeros(spec.elements);
-            let e = fill_row(&free, s, row, 1.0, &held, &mut jac).unwrap();
+            let e = fill_row(&*free.model, &free.placement, s, row, 1.0, &held, &mut jac).unwrap();
             let mut col = jac.clone();
             free.model.solve_tangent(&mut col).unwrap();
             let on_axis = if rotation {
