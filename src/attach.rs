@@ -70,7 +70,7 @@ use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSet, TubeSettings, TubeSleep};
 
 /// A point of a tube: a node, or any arc length.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum TubePoint {
     /// Node 0 (`s = 0`, the default clamp).
     #[default]
