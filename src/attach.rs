@@ -62,7 +62,7 @@
 //! load).
 
 use bevy::prelude::*;
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, Vector3};
 use tube_spline::{Field, NodeDofs, TubeError};
 
 use crate::body::{TubeBody, placed, placement_error, to_vec3, to_vector3};
@@ -444,12 +444,7 @@ pub(crate) fn drive_attachments(
             let h = cfg.element_length();
             let s = (j as f64 * h).min(cfg.length());
             let mut displacement = to_vector3(pos) - cfg.rest.position(s);
-            let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                rot.w as f64,
-                rot.x as f64,
-                rot.y as f64,
-                rot.z as f64,
-            ));
+            let q = crate::body::to_unit_quaternion(rot);
             let turn = q.to_rotation_matrix() * cfg.rest.frame(s).inverse();
             let last = slot.unwrapped;
             let mut theta = unwrap_near(turn, last);

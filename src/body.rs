@@ -87,6 +87,27 @@ impl TubeBody {
         self.guard.after_step(model)
     }
 
+    /// One checked step; `false` if it failed, the tube then marked
+    /// diverged (reset in `write_back`). A nonlinear solve that failed (the
+    /// rod's Newton, after its own retries) left the state as it was: a
+    /// tube that stopped moving, reset like a diverged one.
+    pub(crate) fn step_or_diverge(&mut self) -> bool {
+        match self.step_checked() {
+            Ok(()) => true,
+            Err(
+                tube_spline::TubeError::Diverged { step }
+                | tube_spline::TubeError::EnergyGrew { step, .. },
+            ) => {
+                self.diverged = Some(step);
+                false
+            }
+            Err(_) => {
+                self.diverged = Some(self.model().steps() + 1);
+                false
+            }
+        }
+    }
+
     /// The paper's model, if this tube runs it (for what only it offers:
     /// static solves, the release scenario, its kernel choice).
     pub fn paper_mut(&mut self) -> Option<&mut PaperTube> {
@@ -184,6 +205,13 @@ impl TubeBody {
 
 pub(crate) fn to_vec3(v: Vector3<f64>) -> Vec3 {
     Vec3::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+/// A Bevy rotation in f64.
+pub(crate) fn to_unit_quaternion(q: Quat) -> nalgebra::UnitQuaternion<f64> {
+    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+    ))
 }
 
 pub(crate) fn to_quat(r: Rotation3<f64>) -> Quat {

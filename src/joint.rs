@@ -16,7 +16,7 @@
 //! thread (the others in parallel), and a jointed tube stays awake.
 
 use bevy::prelude::*;
-use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Rotation3, Translation3, Vector3};
 use tube_spline::TubeError;
 use tube_spline::joint::{Joint, JointLoad, JointSolver, JointTarget, JointTubes};
 
@@ -24,7 +24,7 @@ use crate::attach::{
     APPROACH_ANGULAR_SPEED, APPROACH_GAP_ANGLE, APPROACH_GAP_ELEMENTS, APPROACH_SPEED,
     AttachmentState, TargetPose, TubeAttachments, current_pose, missing_target,
 };
-use crate::body::{TubeBody, placed, to_vector3};
+use crate::body::{TubeBody, placed, to_unit_quaternion, to_vector3};
 use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSamples, TubeSettings, TubeSleep};
 
@@ -105,12 +105,7 @@ impl JointTubes for Joined<'_, '_, '_> {
 /// A `GlobalTransform` as an isometry (its scale is refused elsewhere).
 fn isometry(g: &GlobalTransform) -> Isometry3<f64> {
     let (_, r, t) = g.to_scale_rotation_translation();
-    Isometry3::from_parts(
-        Translation3::from(to_vector3(t)),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
-        )),
-    )
+    Isometry3::from_parts(Translation3::from(to_vector3(t)), to_unit_quaternion(r))
 }
 
 /// The index of `e` in `list`, added if new.
@@ -265,7 +260,10 @@ pub(crate) fn step_joined(
     }
     if scratch.joints.is_empty() {
         for (_, mut body, ..) in &mut bodies {
-            body.joined = false;
+            // (Written only when it changes: no change detection for nothing.)
+            if body.joined {
+                body.joined = false;
+            }
         }
         return;
     }
@@ -307,7 +305,7 @@ pub(crate) fn step_joined(
                 || matches!(j.target, JointTarget::Tube { index, .. } if scratch.entities[index] == e)
         });
         if body.joined != joined {
-            body.joined = joined;
+            body.joined = joined; // (as above)
         }
         if joined {
             sleep.sleeping = false;
@@ -316,8 +314,7 @@ pub(crate) fn step_joined(
     }
     let stepped = step_and_solve(&mut bodies, scratch, settings.substeps.max(1));
     if let Err((owner, error)) = stepped {
-        let target = owner;
-        scratch.failures.push((owner, target, error));
+        scratch.failures.push((owner, owner, error));
     }
     // The loads back to the attachments; each joined tube's loads rebuilt
     // next step (they hold the joints' now).
@@ -485,16 +482,8 @@ fn step_and_solve(
             let Ok((_, mut body, ..)) = joined.bodies.get_mut(e) else {
                 continue;
             };
-            match body.step_checked() {
-                Ok(()) => {}
-                Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) => {
-                    body.diverged = Some(step);
-                    return Ok(());
-                }
-                Err(_) => {
-                    body.diverged = Some(body.model().steps() + 1);
-                    return Ok(());
-                }
+            if !body.step_or_diverge() {
+                return Ok(()); // (reset in `write_back`; the solve waits)
             }
         }
         scratch

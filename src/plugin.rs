@@ -402,19 +402,8 @@ pub(crate) fn step_bodies(
             }
             let body = &mut *body;
             for _ in 0..body.substeps {
-                match body.step_checked() {
-                    Ok(()) => {}
-                    Err(TubeError::Diverged { step } | TubeError::EnergyGrew { step, .. }) => {
-                        body.diverged = Some(step);
-                        return;
-                    }
-                    // A nonlinear solve that failed (the rod's Newton, after
-                    // its own retries) left the state as it was: a tube that
-                    // stopped moving. Reset it like a diverged one.
-                    Err(_) => {
-                        body.diverged = Some(body.model().steps() + 1);
-                        return;
-                    }
+                if !body.step_or_diverge() {
+                    return;
                 }
             }
             if every_step {

@@ -53,11 +53,10 @@ use bevy_rapier3d::parry::shape::{Ball, Shape};
 use bevy_rapier3d::prelude::{
     CollisionGroups, QueryFilter, ReadRapierContext, RigidBody, Sleeping, Velocity,
 };
-use nalgebra::{Quaternion, UnitQuaternion};
 use tube_spline::TubeError;
 use tube_spline::contact::{Contact, ContactBody, ContactSolver, ContactTube, Obstacle};
 
-use crate::body::{TubeBody, placed, to_vec3, to_vector3};
+use crate::body::{TubeBody, placed, to_unit_quaternion, to_vec3, to_vector3};
 use crate::messages::{Check, TubeRejected, TubeReports};
 use crate::{TubeSamples, TubeSet, TubeSettings};
 use tubes::Sections;
@@ -216,12 +215,6 @@ type Bodies<'w, 's> = Query<
     ),
     Without<TubeBody>,
 >;
-
-fn to_unit_quaternion(q: Quat) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(Quaternion::new(
-        q.w as f64, q.x as f64, q.y as f64, q.z as f64,
-    ))
-}
 
 /// The colliding tubes, as the collision step reads and corrects them.
 type Colliding<'w, 's> = Query<

@@ -592,6 +592,8 @@ impl JointSolver {
                 other.as_ref(),
             ));
         }
+        // (Finite targets through the factor the position pass just used:
+        // this cannot fail once that pass has.)
         self.solve_factored();
         self.combine(tubes);
         self.apply_velocities(tubes)?;
