@@ -33,8 +33,6 @@ use crate::{TubeSamples, TubeSettings, TubeSleep};
 pub(crate) struct JointSlot {
     /// Its load on the tube (world space) \[N, N·m\].
     pub(crate) load: JointLoad,
-    /// Its load at the last step's end ([`Joint::last_end`]).
-    last_end: JointLoad,
     /// A pose target: the position held now (approaching the target's)
     /// \[m\]. A tube target: the other point minus this one \[m\].
     held: Vector3<f64>,
@@ -252,7 +250,6 @@ pub(crate) fn step_joined(
                 target,
                 weld: a.orientation,
                 load: kept.load,
-                last_end: kept.last_end,
             });
             scratch.owners.push((entity, index));
             scratch.fresh.push(!started);
@@ -322,7 +319,7 @@ pub(crate) fn step_joined(
         if let Ok((_, _, _, _, Some(mut state), ..)) = bodies.get_mut(owner)
             && let Some(joint) = state.0.get_mut(index).and_then(|s| s.joint.as_mut())
         {
-            (joint.load, joint.last_end) = (scratch.joints[k].load, scratch.joints[k].last_end);
+            joint.load = scratch.joints[k].load;
         }
     }
     let every_step = settings.sample_every_step;

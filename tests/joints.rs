@@ -258,12 +258,12 @@ fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
         .world_mut()
         .spawn(Tube::cable(1.0, 0.003, TubeMaterial::NYLON_12, 6))
         .id();
-    // A joint between two cables (rods: refused for now), and a
+    // A weld between two cables (rods: refused for now), and a
     // tube-to-tube attachment whose target is not a tube.
     let post = app.world_mut().spawn(Transform::IDENTITY).id();
     let welded = app
         .world_mut()
-        .spawn(TubeAttachments(vec![TubeAttachment::ball_to_tube(
+        .spawn(TubeAttachments(vec![TubeAttachment::weld_to_tube(
             other,
             TubePoint::ArcLength(0.5),
             TubePoint::ArcLength(0.3),

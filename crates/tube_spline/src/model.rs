@@ -770,6 +770,19 @@ pub struct LoadResponse {
     pub position_rate: f64,
     /// `rate` on the rotation rows \[1/s\].
     pub rotation_rate: f64,
+    /// The share of a joint's change of force at a step's end that is
+    /// carried into the next step as its load. ½ in the trapezoidal and
+    /// midpoint rules: the step moved under the mean of its start and end
+    /// loads, and carrying that mean keeps the rules' neutral period-two
+    /// mode out of a held point's load (carrying the end load, the
+    /// constraint fixes only `start + end` and the load alternates about
+    /// the reaction). 1 in a dissipative Newmark (`β₂ > ½`): the exact
+    /// constrained step, whose numerical damping damps that mode as it
+    /// does the state's (a share below 1 there feeds the acceleration, a
+    /// state of its own, a jump that can grow).
+    pub force_carried_share: f64,
+    /// The same for a torque.
+    pub torque_carried_share: f64,
 }
 
 impl LoadResponse {
@@ -778,12 +791,19 @@ impl LoadResponse {
     pub fn newmark(n: crate::Newmark) -> Self {
         let scale = 0.5 * n.beta2 * n.dt * n.dt;
         let rate = 2.0 * n.beta1 / (n.beta2 * n.dt);
+        let share = if n.beta1 == 0.5 && n.beta2 == 0.5 {
+            0.5
+        } else {
+            1.0
+        };
         Self {
             force_scale: scale,
             torque_scale: scale,
             rotation_scale: scale,
             position_rate: rate,
             rotation_rate: rate,
+            force_carried_share: share,
+            torque_carried_share: share,
         }
     }
 }

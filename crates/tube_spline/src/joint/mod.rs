@@ -4,11 +4,11 @@
 //! (position and section frame).
 //!
 //! A support holds a node; a joint holds any `s`, between nodes too, by
-//! two means that each fix what the other cannot (every linear model takes
-//! balls and welds, to a pose or to another linear tube; the Kirchhoff rod
-//! and the cable take balls to a pose; a rod's weld, a joint between two
-//! tubes where one is a rod and any joint on the shearable rod are refused,
-//! [`TubeError::Unsupported`], until they are right):
+//! two means that each fix what the other cannot (every linear model, the
+//! Kirchhoff rod and the cable take balls and welds to a pose and balls to
+//! another tube; a weld between two tubes where one is a rod and any joint
+//! on the shearable rod are refused, [`TubeError::Unsupported`], until they
+//! are right):
 //!
 //! 1. **A load carried from step to step.** Before a step the joint's last
 //!    force and torque act on the tube at `s` as point loads (and, opposite,
@@ -22,14 +22,16 @@
 //!    ([`crate::model::LoadResponse`]): the multipliers are the change of
 //!    the joint's force at the step's end that makes the step end on
 //!    target, and the state is moved to that step's end, its velocity and
-//!    acceleration with it, the force added to the tube's loads and to the
-//!    carried load. For the linear models this is the exact constrained
+//!    acceleration with it. The tube's loads and the carried load gain
+//!    that force's carried share (`LoadResponse`): in the trapezoidal and
+//!    midpoint rules ½, the step's mean, the force it moved under, so a
+//!    held point's load cannot alternate about its reaction in those
+//!    rules' neutral period-two mode. For the linear models this is the exact constrained
 //!    step, for the rods its linearisation at the step's end. Then the
 //!    held rows' velocities are set to their targets' through the same `W`
 //!    (the velocity constraint: without it the trapezoidal and midpoint
 //!    rules ring a held point between twice its target's speed and none,
-//!    and its load grows step to step), and the carried load is the mean
-//!    of the last two steps' (their period-two mode). So the carried load
+//!    and its load grows step to step). So the carried load
 //!    converges to the reaction and the projections to nothing: the
 //!    reported load is the force the joint exerts, what a haptic handle
 //!    reads.
@@ -213,13 +215,10 @@ pub struct Joint {
     pub target: JointTarget,
     /// Hold the section's frame too (a weld), else the position only.
     pub weld: bool,
-    /// The load carried into the next step, updated by
-    /// [`JointSolver::resolve`]: the joint's force on the tube.
+    /// The joint's force on the tube over the last step (its mean, what
+    /// the step's impulse is over `dt`), carried into the next step;
+    /// updated by [`JointSolver::resolve`].
     pub load: JointLoad,
-    /// The load at the last step's end. The carried load is the mean of the
-    /// last two: the trapezoidal and midpoint rules carry a period-two mode
-    /// a held point's load would otherwise alternate in.
-    pub last_end: JointLoad,
 }
 
 impl Joint {
@@ -236,7 +235,6 @@ impl Joint {
             },
             weld: false,
             load: JointLoad::default(),
-            last_end: JointLoad::default(),
         }
     }
 
@@ -375,16 +373,9 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
     }
     let tube = tubes.model(j.tube);
     tube.spec().locate(j.s)?;
-    // Not yet right, so refused: a rod's weld drifts off under a swing
-    // (its section's turn through the axis), and the shearable rod's
-    // correction moves its directors unlike the load it stands for.
+    // Not yet right, so refused: the shearable rod's correction moves its
+    // directors unlike the load it stands for.
     let model = &tube.spec().model;
-    if j.weld && model.is_rod() {
-        return Err(TubeError::Unsupported {
-            what: "a rod's weld through a joint",
-            use_instead: "a support at a node, or a ball joint",
-        });
-    }
     if matches!(model, crate::Model::Rod(_)) {
         return Err(TubeError::Unsupported {
             what: "a joint on the shearable rod",
@@ -416,13 +407,19 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
             }
             let other = tubes.model(index);
             other.spec().locate(s)?;
-            // Two tubes drawn together where one is a rod blow up once the
-            // gap has closed (joined where they are, they hold): refused
-            // until that is right.
-            if other.spec().model.is_rod() || tube.spec().model.is_rod() {
+            // A weld between two tubes drawn together blows up once the gap
+            // has closed where one is a rod (joined where they are, and as
+            // balls, they hold): refused until that is right.
+            if j.weld && (other.spec().model.is_rod() || tube.spec().model.is_rod()) {
                 return Err(TubeError::Unsupported {
-                    what: "a joint between two tubes where one is a rod",
-                    use_instead: "the linear models for both tubes",
+                    what: "a weld between two tubes where one is a rod",
+                    use_instead: "a ball joint, or the linear models for both tubes",
+                });
+            }
+            if matches!(other.spec().model, crate::Model::Rod(_)) {
+                return Err(TubeError::Unsupported {
+                    what: "a joint on the shearable rod",
+                    use_instead: "the Kirchhoff rod or the cable",
                 });
             }
             check_finite("joint.target.offset", offset.as_slice())?;
@@ -435,6 +432,24 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The shares of joint `j`'s force and torque change carried into the
+/// next step ([`crate::model::LoadResponse`]; the mean of its tubes' where
+/// it joins two).
+fn carried_shares<T: JointTubes + ?Sized>(tubes: &T, j: &Joint) -> (f64, f64) {
+    let of = |index: usize| {
+        let r = tubes.model(index).load_response();
+        (r.force_carried_share, r.torque_carried_share)
+    };
+    let (f, t) = of(j.tube);
+    match j.target {
+        JointTarget::Tube { index, .. } => {
+            let (fo, to) = of(index);
+            (0.5 * (f + fo), 0.5 * (t + to))
+        }
+        JointTarget::Pose { .. } => (f, t),
+    }
 }
 
 /// Add `load` to joint `j`'s tube at its point and, opposite, to the other
@@ -564,18 +579,20 @@ impl JointSolver {
                 crate::limits::check_magnitude("joint.load", v.as_slice(), crate::limits::LOAD)?;
             }
         }
+        // The step's end load is `load + λ`; what is carried on is the
+        // share its model's rule moved under (`LoadResponse`: the step's
+        // mean in the trapezoidal and midpoint rules, which keeps their
+        // neutral period-two mode out of the load).
+        for (j, a) in joints.iter().zip(self.added.iter_mut()) {
+            let (force, torque) = carried_shares(tubes, j);
+            a.force *= force;
+            a.torque *= torque;
+        }
         self.combine(tubes);
         self.apply(tubes, joints)?;
         for (j, a) in joints.iter_mut().zip(&self.added) {
-            let end = JointLoad {
-                force: j.load.force + a.force,
-                torque: j.load.torque + a.torque,
-            };
-            j.load = JointLoad {
-                force: 0.5 * (end.force + j.last_end.force),
-                torque: 0.5 * (end.torque + j.last_end.torque),
-            };
-            j.last_end = end;
+            j.load.force += a.force;
+            j.load.torque += a.torque;
         }
         // Velocity pass: each row's rate to its target's (the velocity
         // constraint), through the same `W`: without it the trapezoidal and

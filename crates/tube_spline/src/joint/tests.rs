@@ -38,7 +38,9 @@ fn run(tube: &mut dyn TubeModel, joints: &mut [Joint], steps: usize) {
             .model
             .step()
             .unwrap_or_else(|e| panic!("{name}: {e:?}"));
-        solver.resolve(&mut tubes, joints).unwrap();
+        solver
+            .resolve(&mut tubes, joints)
+            .unwrap_or_else(|e| panic!("{name}: {e:?}"));
     }
 }
 
@@ -79,7 +81,7 @@ fn a_prop_between_nodes_carries_the_propped_cantilevers_reaction() {
 /// Every model, held only by one joint between nodes and left to settle
 /// under gravity: the joint carries the whole weight and (a weld) its
 /// moment about the point (the statics of a free body), and the point stays
-/// where held. The rods hang from a ball (their welds are refused).
+/// where held. The rods also hang from a ball (they swing down about it).
 #[test]
 fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
     let specs = [
@@ -100,13 +102,8 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
         let mut tube = spec.build().unwrap();
         let s = 0.3; // between nodes 3 and 4
         let (p0, f0) = (tube.position_at(s).unwrap(), tube.frame_at(s).unwrap());
-        let mut joints = [if rod {
-            Joint::ball(0, s, p0)
-        } else {
-            Joint::weld(0, s, p0, f0)
-        }];
-        // The rods swing down about the ball first.
-        run(&mut *tube, &mut joints, if rod { 6000 } else { 1500 });
+        let mut joints = [Joint::weld(0, s, p0, f0)];
+        run(&mut *tube, &mut joints, 1500);
         let held = tube.position_at(s).unwrap();
         assert!(
             (held - p0).norm() < 1e-8,
@@ -122,10 +119,6 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
             "{name}: force {:?}, weight {weight}",
             load.force
         );
-        if rod {
-            assert_eq!(load.torque, Vector3::zeros());
-            continue;
-        }
         let turn = crate::geometry::rotation_vector(&(tube.frame_at(s).unwrap() * f0.inverse()));
         assert!(turn.norm() < 1e-6, "{name}: turned {:e}", turn.norm());
         // The moment of the weight about the point, by quadrature of the shape.
@@ -142,6 +135,21 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
             load.torque,
             moment
         );
+        if !rod {
+            continue;
+        }
+        // From a ball the rod swings down about it and hangs: the ball
+        // takes the weight and no moment.
+        let mut tube = spec.build().unwrap();
+        let mut joints = [Joint::ball(0, s, p0)];
+        run(&mut *tube, &mut joints, 6000);
+        let load = joints[0].load;
+        assert!(
+            (load.force - Vector3::new(0.0, weight, 0.0)).norm() < 1e-4 * weight,
+            "{name} on a ball: force {:?}, weight {weight}",
+            load.force
+        );
+        assert_eq!(load.torque, Vector3::zeros());
     }
 }
 
@@ -284,14 +292,12 @@ fn a_refused_joint_changes_nothing() {
         Joint::ball(1, 0.5, Vector3::zeros()),
         Joint::ball(0, 0.5, Vector3::new(f64::NAN, 0.0, 0.0)),
         Joint::ball_to_tube(0, 0.5, 3, 0.1),
-        // A rod's weld.
-        Joint::weld(0, 0.3, Vector3::zeros(), Rotation3::identity()),
     ];
-    // A joint between two tubes where one is a rod.
+    // A weld between two tubes where one is a rod.
     let mut beam = TubeSpec::beam(1.0, 0.004, Material::NYLON_12, 4)
         .build()
         .unwrap();
-    let mut joints = [Joint::ball_to_tube(0, 0.5, 1, 0.5)];
+    let mut joints = [Joint::weld_to_tube(0, 0.5, 1, 0.5, Rotation3::identity())];
     let mut tubes = [JointTube::new(&mut *beam), JointTube::new(&mut *tube)];
     assert!(matches!(
         solver.resolve(&mut tubes, &mut joints),
@@ -448,5 +454,345 @@ fn every_model_answers_a_load_as_its_load_response_says() {
                 turn.dot(&dir)
             );
         }
+    }
+}
+
+/// A cable's end pulled along its axis in one game step (60 Hz) and held
+/// there: the held point's load must settle to the static reaction of
+/// that stretch, not alternate about it (the trapezoidal and midpoint
+/// rules' period-two mode), and the step must then end on target by
+/// itself (the projection closing nothing). The truth is the model's own
+/// static solve under the reported force: its end lands on the target.
+#[test]
+fn a_pulled_end_carries_its_static_reaction_at_game_time_steps() {
+    for spec in [
+        TubeSpec::cable(1.0, 0.004, Material::NYLON_12, 6),
+        TubeSpec::kirchhoff_rod(1.0, 0.004, Material::NYLON_12, 6),
+    ] {
+        let name = spec.model.name();
+        for dt in [1.0 / 60.0, 1e-3] {
+            let mut tube = spec.clone().with_dt(dt).build().unwrap();
+            let start = tube.position_at(1.0).unwrap();
+            let pull = Vector3::new(2e-3, 0.0, 0.0);
+            let target = start + pull;
+            let mut joints = [Joint::ball(0, 1.0, start)];
+            let mut solver = JointSolver::default();
+            let steps = (2.0 / dt) as usize;
+            let mut worst_late_gap = 0.0_f64;
+            let mut last = Vector3::zeros();
+            let mut worst_late_change = 0.0_f64;
+            for k in 0..steps {
+                // The whole pull in the first step, at its mean speed.
+                let velocity = if k == 0 { pull / dt } else { Vector3::zeros() };
+                joints[0].target = JointTarget::Pose {
+                    position: target,
+                    frame: Rotation3::identity(),
+                    velocity,
+                    angular_velocity: Vector3::zeros(),
+                };
+                tube.clear_loads();
+                let mut tubes = [JointTube::new(&mut *tube)];
+                JointSolver::apply_loads(&mut tubes, &joints).unwrap();
+                tubes[0]
+                    .model
+                    .step()
+                    .unwrap_or_else(|e| panic!("{name} dt {dt}: step {k}: {e:?}"));
+                let report = solver.resolve(&mut tubes, &mut joints).unwrap();
+                let force = joints[0].load.force;
+                if k >= steps / 2 {
+                    worst_late_gap = worst_late_gap.max(report.gap);
+                    worst_late_change = worst_late_change.max((force - last).norm());
+                }
+                last = force;
+            }
+            let force = joints[0].load.force;
+            // What is left is the undamped tube's ringing after a sudden
+            // pull, far below the pull: a period-two mode in the load keeps
+            // a gap of the pull's order at every step, and the load
+            // alternating by as much.
+            assert!(
+                worst_late_gap < 1e-3 * pull.norm(),
+                "{name} dt {dt}: gap {worst_late_gap:e} m"
+            );
+            assert!(
+                worst_late_change < 1e-3 * force.norm(),
+                "{name} dt {dt}: load changes by {worst_late_change:e} N a step"
+            );
+            // The static solve under that force puts the end on target.
+            let mut statics = spec.clone().with_dt(dt).build().unwrap();
+            statics.clear_loads();
+            statics.add_point_force(1.0, force).unwrap();
+            statics.solve_static().unwrap();
+            let end = statics.position_at(1.0).unwrap();
+            assert!(
+                (end - target).norm() < 1e-4 * pull.norm(),
+                "{name} dt {dt}: static end {end:?}, held at {target:?} under {force:?} N"
+            );
+        }
+    }
+}
+
+/// Two cantilevered cables side by side, 12 cm apart, their tips drawn
+/// together at 0.1 m/s by a ball and then held: nothing blows up once the
+/// gap has closed, the tips stay together, and once settled each cable is in
+/// static equilibrium under its weight and the joint's force (its own
+/// static solve under them puts its tip where the joint holds it; by
+/// symmetry, half way).
+#[test]
+fn two_rods_drawn_together_tip_to_tip_hold_in_equilibrium() {
+    for spec in [
+        TubeSpec::cable(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
+        TubeSpec::kirchhoff_rod(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
+    ] {
+        let name = spec.model.name();
+        for dt in [1.0 / 60.0, 1e-3] {
+            let mut a = spec.clone().with_dt(dt).build().unwrap();
+            let mut b = spec.clone().with_dt(dt).build().unwrap();
+            let apart = Vector3::new(0.0, 0.0, 0.12);
+            let place_b = Isometry3::translation(apart.x, apart.y, apart.z);
+            let close = 1.2;
+            let mut joints = [Joint::ball_to_tube(0, 1.0, 1, 1.0)];
+            let mut solver = JointSolver::default();
+            let q = Vector3::new(0.0, -G, 0.0) * spec.mass_per_length();
+            let steps = (10.0 / dt) as usize;
+            let mut worst_held_gap = 0.0_f64;
+            for k in 0..steps {
+                let t = (k + 1) as f64 * dt;
+                let left = (1.0 - t / close).max(0.0);
+                if let JointTarget::Tube {
+                    offset,
+                    offset_velocity,
+                    ..
+                } = &mut joints[0].target
+                {
+                    *offset = apart * left;
+                    *offset_velocity = if left > 0.0 {
+                        -apart / close
+                    } else {
+                        Vector3::zeros()
+                    };
+                }
+                for t in [&mut a, &mut b] {
+                    t.clear_loads();
+                    t.set_force_density(q).unwrap();
+                }
+                let mut tubes = [
+                    JointTube::new(&mut *a),
+                    JointTube::new(&mut *b).with_placement(place_b),
+                ];
+                JointSolver::apply_loads(&mut tubes, &joints).unwrap();
+                for t in tubes.iter_mut() {
+                    t.model
+                        .step()
+                        .unwrap_or_else(|e| panic!("{name} dt {dt}: step {k}: {e:?}"));
+                }
+                let report = solver
+                    .resolve(&mut tubes, &mut joints)
+                    .unwrap_or_else(|e| panic!("{name} dt {dt}: resolve {k}: {e:?}"));
+                if t > close + 1.0 {
+                    worst_held_gap = worst_held_gap.max(report.gap);
+                }
+            }
+            // Held: what a step leaves is the settling motion's, well
+            // below a millimetre (the rods' linearised projection closes
+            // the rest).
+            assert!(
+                worst_held_gap < 1e-4,
+                "{name} dt {dt}: gap {worst_held_gap:e} m while held"
+            );
+            let tip_a = a.position_at(1.0).unwrap();
+            let tip_b = place_b * nalgebra::Point3::from(b.position_at(1.0).unwrap());
+            assert!(
+                (tip_a - tip_b.coords).norm() < 1e-9,
+                "{name} dt {dt}: apart"
+            );
+            assert!(
+                (tip_a.z - apart.z / 2.0).abs() < 1e-6,
+                "{name} dt {dt}: met at z {}",
+                tip_a.z
+            );
+            let mut statics = spec.clone().with_dt(dt).build().unwrap();
+            statics.clear_loads();
+            statics.set_force_density(q).unwrap();
+            statics.add_point_force(1.0, joints[0].load.force).unwrap();
+            statics
+                .add_point_torque(1.0, joints[0].load.torque)
+                .unwrap();
+            statics.solve_static().unwrap();
+            let end = statics.position_at(1.0).unwrap();
+            // Settled to e^(−α t / 2) ≈ 2e-9 of the motion at the start.
+            assert!(
+                (end - tip_a).norm() < 1e-5,
+                "{name} dt {dt}: static tip {end:?}, held at {tip_a:?}"
+            );
+        }
+    }
+}
+
+/// A rod welded between nodes to a handle swung ±0.6 rad at 0.5 Hz (in
+/// its plane of sag) follows it at every step, then, the handle still and
+/// the swing damped out, carries the statics of a free body: its weight
+/// and the weight's moment about the weld.
+#[test]
+fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
+    for spec in [
+        TubeSpec::cable(0.5, 0.004, damped(Material::NYLON_12, 2.0), 6),
+        TubeSpec::kirchhoff_rod(0.5, 0.004, damped(Material::NYLON_12, 2.0), 6),
+    ] {
+        let name = spec.model.name();
+        for dt in [1.0 / 60.0, 1e-3] {
+            let mut tube = spec
+                .clone()
+                .with_supports(vec![])
+                .with_dt(dt)
+                .build()
+                .unwrap();
+            let s = 0.3; // between nodes
+            let (p0, f0) = (tube.position_at(s).unwrap(), tube.frame_at(s).unwrap());
+            let mut joints = [Joint::weld(0, s, p0, f0)];
+            let mut solver = JointSolver::default();
+            let (mu, l) = (tube.spec().mass_per_length(), tube.spec().length());
+            let q = Vector3::new(0.0, -G, 0.0) * mu;
+            let (amplitude, omega, swing) = (0.6, std::f64::consts::PI, 4.0);
+            let steps = (14.0 / dt) as usize;
+            let (mut worst_position, mut worst_turn) = (0.0_f64, 0.0_f64);
+            for k in 0..steps {
+                let t = (k + 1) as f64 * dt;
+                let (angle, rate) = if t < swing {
+                    (
+                        amplitude * (omega * t).sin(),
+                        amplitude * omega * (omega * t).cos(),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                let frame = Rotation3::from_axis_angle(&Vector3::z_axis(), angle) * f0;
+                joints[0].target = JointTarget::Pose {
+                    position: p0,
+                    frame,
+                    velocity: Vector3::zeros(),
+                    angular_velocity: Vector3::z() * rate,
+                };
+                tube.clear_loads();
+                tube.set_force_density(q).unwrap();
+                let mut tubes = [JointTube::new(&mut *tube)];
+                JointSolver::apply_loads(&mut tubes, &joints).unwrap();
+                tubes[0]
+                    .model
+                    .step()
+                    .unwrap_or_else(|e| panic!("{name} dt {dt}: step {k}: {e:?}"));
+                solver
+                    .resolve(&mut tubes, &mut joints)
+                    .unwrap_or_else(|e| panic!("{name} dt {dt}: resolve {k}: {e:?}"));
+                if t > 0.5 && t < swing {
+                    let turn = (tube.frame_at(s).unwrap().transpose() * frame).angle();
+                    let moved = (tube.position_at(s).unwrap() - p0).norm();
+                    worst_position = worst_position.max(moved);
+                    worst_turn = worst_turn.max(turn);
+                }
+            }
+            // Held to round-off; turned to the linearised correction's
+            // second order in the step's turn, (ω dt)² ≈ 1e-3 rad at 60 Hz.
+            assert!(
+                worst_position < 1e-12,
+                "{name} dt {dt}: moved {worst_position:e} m"
+            );
+            let step_turn = amplitude * omega * dt;
+            assert!(
+                worst_turn < 2.0 * step_turn * step_turn,
+                "{name} dt {dt}: turned {worst_turn:e} rad off the handle"
+            );
+            // At 60 Hz the midpoint rule's neutral velocity mode, which mass
+            // damping does not reach, is left over from the swing and keeps
+            // the load some 0.5 % off its statics; at 1 kHz it is 1e-5.
+            let settled = if dt > 1e-2 { 1e-2 } else { 1e-4 };
+            let load = joints[0].load;
+            let weight = G * mu * l;
+            assert!(
+                (load.force - Vector3::new(0.0, weight, 0.0)).norm() < settled * weight,
+                "{name} dt {dt}: force {:?}, weight {weight}",
+                load.force
+            );
+            let n = 2000;
+            let mut moment = Vector3::zeros();
+            for i in 0..n {
+                let si = (i as f64 + 0.5) * l / n as f64;
+                let arm = tube.position_at(si).unwrap() - p0;
+                moment += arm.cross(&Vector3::new(0.0, -G * mu * l / n as f64, 0.0));
+            }
+            assert!(
+                (load.torque + moment).norm() < settled * moment.norm(),
+                "{name} dt {dt}: torque {:?}, moment of the weight {:?}",
+                load.torque,
+                moment
+            );
+        }
+    }
+}
+
+/// Two cantilevers welded tip to tip are one clamped–clamped beam of
+/// twice the length: under its weight the midspan sags wL⁴/384EI and the
+/// weld carries the midspan moment wL²/24 and, by symmetry, no force.
+#[test]
+fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
+    for spec in [
+        TubeSpec::beam(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
+        TubeSpec::euler_bernoulli(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
+    ] {
+        let name = spec.model.name();
+        let dt = 1e-3;
+        let mut a = spec.clone().with_dt(dt).build().unwrap();
+        let mut b = spec.clone().with_dt(dt).build().unwrap();
+        // b's clamp at x = 2, pointing back along −x.
+        let place_b = Isometry3::new(
+            Vector3::new(2.0, 0.0, 0.0),
+            Vector3::y() * std::f64::consts::PI,
+        );
+        let fa = a.frame_at(1.0).unwrap();
+        let fb = place_b.rotation.to_rotation_matrix() * b.frame_at(1.0).unwrap();
+        let mut joints = [Joint::weld_to_tube(0, 1.0, 1, 1.0, fa.inverse() * fb)];
+        let mut solver = JointSolver::default();
+        let w = G * spec.mass_per_length();
+        let q = Vector3::new(0.0, -w, 0.0);
+        // Damped for 6 s: e^(−α t / 2) ≈ 6e-6 of the first motion is left.
+        for k in 0..6000 {
+            a.clear_loads();
+            b.clear_loads();
+            a.set_force_density(q).unwrap();
+            b.set_force_density(place_b.rotation.inverse() * q).unwrap();
+            let mut tubes = [
+                JointTube::new(&mut *a),
+                JointTube::new(&mut *b).with_placement(place_b),
+            ];
+            JointSolver::apply_loads(&mut tubes, &joints).unwrap();
+            for t in tubes.iter_mut() {
+                t.model.step().unwrap();
+            }
+            solver
+                .resolve(&mut tubes, &mut joints)
+                .unwrap_or_else(|e| panic!("{name}: resolve {k}: {e:?}"));
+        }
+        let span: f64 = 2.0;
+        let ei = Material::NYLON_12.youngs_modulus * std::f64::consts::PI * 0.004_f64.powi(4) / 4.0;
+        let sag = -a.position_at(1.0).unwrap().y;
+        let expected = w * span.powi(4) / (384.0 * ei);
+        // Cubic elements are exact at the nodes for a uniform load; the
+        // Timoshenko beam's shear adds (r/L)² ≈ 1e-5 of it.
+        assert!(
+            (sag / expected - 1.0).abs() < 1e-3,
+            "{name}: midspan sag {sag} m, wL⁴/384EI = {expected} m"
+        );
+        let load = joints[0].load;
+        let moment = w * span * span / 24.0;
+        assert!(
+            (load.torque.norm() / moment - 1.0).abs() < 1e-3,
+            "{name}: weld moment {:?}, wL²/24 = {moment} N·m",
+            load.torque
+        );
+        assert!(
+            load.force.norm() < 1e-3 * w * span,
+            "{name}: weld force {:?} (none by symmetry)",
+            load.force
+        );
     }
 }

@@ -1343,6 +1343,10 @@ impl TubeModel for RodTube {
             force_scale: 0.5,
             torque_scale: 1.0,
             position_rate: 2.0 / self.spec.integrator.dt,
+            // Forces act as the mean of a step's start and end (midpoint);
+            // the axis takes a torque as it is at the step's end.
+            force_carried_share: 0.5,
+            torque_carried_share: 1.0,
             ..twist
         }
     }
@@ -1622,7 +1626,7 @@ impl TubeModel for RodTube {
                 let frame = self.material_frame_at(s);
                 let rel = frame * self.rest_frame.inverse();
                 let n = self.field_rows(&self.x, 1, e, xi);
-                let nv = self.field_rows(&self.v_mid, 1, e, xi);
+                let nv = self.field_rows(&self.v, 1, e, xi);
                 let len = n[0].norm();
                 let d = n[0] / len;
                 let nb = crate::basis::evaluate(xi);
