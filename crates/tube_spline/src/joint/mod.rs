@@ -4,11 +4,10 @@
 //! (position and section frame).
 //!
 //! A support holds a node; a joint holds any `s`, between nodes too, by
-//! two means that each fix what the other cannot (every linear model, the
-//! Kirchhoff rod and the cable take balls and welds to a pose and balls to
-//! another tube; a weld between two tubes where one is a rod and any joint
-//! on the shearable rod are refused, [`TubeError::Unsupported`], until they
-//! are right):
+//! two means that each fix what the other cannot (every model but the
+//! shearable rod takes balls and welds, to a pose or to another tube; a
+//! weld between a rod and a linear tube and any joint on the shearable rod
+//! are refused, [`TubeError::Unsupported`], until they are right):
 //!
 //! 1. **A load carried from step to step.** Before a step the joint's last
 //!    force and torque act on the tube at `s` as point loads (and, opposite,
@@ -41,8 +40,13 @@
 //! move). Where a section's bending follows its axis (the Euler-Bernoulli
 //! beam and the rods, [`crate::Model::sections_follow_axis`]) the rotation
 //! rows turn it through the axis' tangent and its twist; in the paper's
-//! model and Timoshenko's they act on the rotation field `Θ`, right for
-//! the small rotations those models are for.
+//! model and Timoshenko's they act on the rotation field `Θ`. A rod's
+//! section is compared with its target frame to frame; a linear model's
+//! by its rotation vector `Θ`, the coordinate its equations are linear in,
+//! so a joint holds it as those equations do at any amplitude. The rows
+//! are solved for each load times its tube's response scale, in which `W`
+//! is symmetric also for a rod, which takes a force as the step's mean and
+//! a torque at its end.
 //!
 //! After [`JointSolver::resolve`] a tube's loads include its joints' (the
 //! state is the step's end under them): clear them before the next step's
@@ -332,6 +336,11 @@ struct Row {
     joint: usize,
     dir: Vector3<f64>,
     rotation: bool,
+    /// How far the joint's tube moves its point per unit of this row's
+    /// load, up to its compliance (its `LoadResponse` scale): the rows are
+    /// solved for `scale · load`, in which `W` is symmetric also where a
+    /// model takes a force and a torque differently (a rod).
+    scale: f64,
 }
 
 /// Joint solves, with their scratch kept between calls (no allocation once
@@ -407,13 +416,15 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
             }
             let other = tubes.model(index);
             other.spec().locate(s)?;
-            // A weld between two tubes drawn together blows up once the gap
-            // has closed where one is a rod (joined where they are, and as
-            // balls, they hold): refused until that is right.
-            if j.weld && (other.spec().model.is_rod() || tube.spec().model.is_rod()) {
+            // A weld's rows are solved as one symmetric system only where
+            // both tubes take a torque as they take a force, up to a common
+            // factor (`Row::scale`): a rod and a linear tube do not.
+            let ratio = |r: crate::model::LoadResponse| r.torque_scale / r.force_scale;
+            let (mine, theirs) = (ratio(tube.load_response()), ratio(other.load_response()));
+            if j.weld && (mine - theirs).abs() > 1e-12 * mine.abs().max(theirs.abs()) {
                 return Err(TubeError::Unsupported {
-                    what: "a weld between two tubes where one is a rod",
-                    use_instead: "a ball joint, or the linear models for both tubes",
+                    what: "a weld between a rod and a linear tube",
+                    use_instead: "a ball joint, or the same kind of model for both tubes",
                 });
             }
             if matches!(other.spec().model, crate::Model::Rod(_)) {
@@ -480,17 +491,49 @@ struct PointState {
     frame: Rotation3<f64>,
     velocity: Vector3<f64>,
     angular_velocity: Vector3<f64>,
+    /// A linear model's section rotation, measured as the model measures
+    /// it (see [`Rotations`]).
+    rotations: Rotations,
+}
+
+/// How a joint measures a section's turn. The rods turn their sections
+/// by finite rotations, which a joint compares frame to frame. A linear
+/// model's rotation is a vector `Θ` its equations are linear in (its frame,
+/// `R(Θ) B_ref`, is only drawn that way): a joint compares `Θ`s, so its
+/// rows are the model's own and the held sections' turn obeys the linear
+/// equations at any amplitude (compared frame to frame, a linear tube
+/// turned a few tenths of a radian is held by rows off its own by as much,
+/// and two such tubes welded together ring up).
+#[derive(Clone, Copy)]
+enum Rotations {
+    Finite,
+    Linear {
+        /// `Θ` \[rad\].
+        turn: Vector3<f64>,
+        /// The rest frame `B_ref`.
+        rest: Rotation3<f64>,
+    },
 }
 
 fn point_state<T: JointTubes + ?Sized>(tubes: &T, index: usize, s: f64) -> Result<PointState> {
     let m = tubes.model(index);
     let placement = tubes.placement(index);
     let r = placement.rotation;
+    let rotation = m.field_at(crate::Field::Rotation, s)?;
+    let rotations = if m.spec().model.is_rod() {
+        Rotations::Finite
+    } else {
+        Rotations::Linear {
+            turn: r * rotation.value,
+            rest: r.to_rotation_matrix() * m.spec().rest.frame(s),
+        }
+    };
     Ok(PointState {
         position: (placement * nalgebra::Point3::from(m.position_at(s)?)).coords,
         frame: r.to_rotation_matrix() * m.frame_at(s)?,
         velocity: r * m.field_at(crate::Field::Position, s)?.velocity,
-        angular_velocity: r * m.field_at(crate::Field::Rotation, s)?.velocity,
+        angular_velocity: r * rotation.velocity,
+        rotations,
     })
 }
 
@@ -561,7 +604,7 @@ impl JointSolver {
         self.added.resize(joints.len(), JointLoad::default());
         for r in 0..m {
             let row = self.rows[r];
-            let add = row.dir * self.lambda[r];
+            let add = row.dir * (self.lambda[r] / row.scale);
             let a = &mut self.added[row.joint];
             if row.rotation {
                 a.torque += add;
@@ -638,11 +681,13 @@ impl JointSolver {
     fn build_rows<T: JointTubes + ?Sized>(&mut self, tubes: &T, joints: &[Joint]) -> Result<()> {
         self.rows.clear();
         for (index, j) in joints.iter().enumerate() {
+            let response = tubes.model(j.tube).load_response();
             for d in [Vector3::x(), Vector3::y(), Vector3::z()] {
                 self.rows.push(Row {
                     joint: index,
                     dir: d,
                     rotation: false,
+                    scale: response.force_scale,
                 });
             }
             if j.weld {
@@ -654,6 +699,7 @@ impl JointSolver {
                         joint: index,
                         dir: frame * Vector3::ith(c, 1.0),
                         rotation: true,
+                        scale: response.torque_scale,
                     });
                 }
             }
@@ -698,8 +744,8 @@ impl JointSolver {
                     response.force_scale
                 };
                 for (rows, scale) in [
-                    (&mut col.position, on_axis),
-                    (&mut col.rotation, response.rotation_scale),
+                    (&mut col.position, on_axis / row.scale),
+                    (&mut col.rotation, response.rotation_scale / row.scale),
                 ] {
                     rows.as_flattened_mut().iter_mut().for_each(|v| *v *= scale);
                 }
@@ -919,8 +965,15 @@ fn row_gap(j: &Joint, row: Row, this: &PointState, other: Option<&PointState>) -
             _,
         ) => {
             if row.rotation {
-                let turn = frame * this.frame.inverse();
-                row.dir.dot(&crate::geometry::rotation_vector(&turn))
+                let turn = match this.rotations {
+                    Rotations::Finite => {
+                        crate::geometry::rotation_vector(&(frame * this.frame.inverse()))
+                    }
+                    Rotations::Linear { turn, rest } => {
+                        crate::geometry::rotation_vector(&(frame * rest.inverse())) - turn
+                    }
+                };
+                row.dir.dot(&turn)
             } else {
                 row.dir.dot(&(position - this.position))
             }
@@ -933,9 +986,24 @@ fn row_gap(j: &Joint, row: Row, this: &PointState, other: Option<&PointState>) -
         ) => {
             if row.rotation {
                 // This section should be at `R_other · relativeᵀ`; the
-                // other moves oppositely along the same rows.
-                let turn = o.frame * relative.inverse() * this.frame.inverse();
-                row.dir.dot(&crate::geometry::rotation_vector(&turn))
+                // other moves oppositely along the same rows. (Two linear
+                // tubes: `Θ = Θ_other` plus their rests' mismatch.)
+                let turn = match (this.rotations, o.rotations) {
+                    (
+                        Rotations::Linear { turn, rest },
+                        Rotations::Linear {
+                            turn: other_turn,
+                            rest: other_rest,
+                        },
+                    ) => {
+                        let mismatch = other_rest * relative.inverse() * rest.inverse();
+                        other_turn + crate::geometry::rotation_vector(&mismatch) - turn
+                    }
+                    _ => crate::geometry::rotation_vector(
+                        &(o.frame * relative.inverse() * this.frame.inverse()),
+                    ),
+                };
+                row.dir.dot(&turn)
             } else {
                 row.dir.dot(&(o.position - offset - this.position))
             }
@@ -977,13 +1045,18 @@ fn fill_row(
         }
     } else {
         // The section turns with its axis' tangent `p'` and its twist `ψ`:
-        // a turn `δ` about `d` is `(d × t)·Δp'/|p'|` plus `(d·t) Δψ`.
-        let p = model.field_at(crate::Field::Position, s)?;
+        // a turn `δ` about `d` is `(d × t)·Δp'/|p'|` plus `(d·t) Δψ` (the
+        // Euler-Bernoulli beam's `Θ = t_ref × X' + ψ t_ref` is that at rest,
+        // its linear rows).
         let rest_t = spec.rest.frame(s) * Vector3::z();
-        let dp = p.d1 + rest_t;
-        let t_now = dp.normalize();
+        let (t_now, stretch) = if spec.model.is_rod() {
+            let dp = model.field_at(crate::Field::Position, s)?.d1 + rest_t;
+            (dp.normalize(), dp.norm())
+        } else {
+            (rest_t, 1.0)
+        };
         let h = spec.element_length();
-        let bend = local.cross(&t_now) / dp.norm();
+        let bend = local.cross(&t_now) / stretch;
         let twist = local.dot(&t_now);
         for (k, (phi, dphi)) in values
             .into_iter()

@@ -44,6 +44,25 @@ fn run(tube: &mut dyn TubeModel, joints: &mut [Joint], steps: usize) {
     }
 }
 
+/// One step of joined tubes (their loads already set): the joints' loads,
+/// each tube's step, the joints' projection; panics naming `what`.
+fn step_joined(
+    tubes: &mut [JointTube],
+    joints: &mut [Joint],
+    solver: &mut JointSolver,
+    what: &str,
+) -> JointReport {
+    JointSolver::apply_loads(tubes, joints).unwrap();
+    for t in tubes.iter_mut() {
+        t.model
+            .step()
+            .unwrap_or_else(|e| panic!("{what}: step: {e:?}"));
+    }
+    solver
+        .resolve(tubes, joints)
+        .unwrap_or_else(|e| panic!("{what}: resolve: {e:?}"))
+}
+
 /// A propped cantilever, propped between nodes: the prop's reaction is
 /// `w (6L² − 4La + a²) / (8a)` (superposition of the cantilever's
 /// deflections under `w` and under the prop's force), and the joint reads
@@ -381,10 +400,12 @@ fn every_model_answers_a_load_as_its_load_response_says() {
         let held = vec![false; 6 * (spec.elements + 1)];
         // `scale · J A⁻¹ Jᵀ` of one row, scaled as the joint solver does.
         let w = |rotation: bool, dir: Vector3<f64>| {
+            // (`scale` is the solver's unknowns' units: not used here.)
             let row = Row {
                 joint: 0,
                 dir,
                 rotation,
+                scale: 1.0,
             };
             let mut jac = DofVector::zeros(spec.elements);
             let e = fill_row(&*free.model, &free.placement, s, row, 1.0, &held, &mut jac).unwrap();
@@ -532,26 +553,47 @@ fn a_pulled_end_carries_its_static_reaction_at_game_time_steps() {
     }
 }
 
-/// Two cantilevered cables side by side, 12 cm apart, their tips drawn
-/// together at 0.1 m/s by a ball and then held: nothing blows up once the
-/// gap has closed, the tips stay together, and once settled each cable is in
+/// Two cantilevers side by side, 12 cm apart, their tips drawn together
+/// at 0.1 m/s by a ball or a weld and then held, for every model (the
+/// linear beams sagging 24 cm, far past where their rotations are small:
+/// the joint must hold them as their linear equations do): nothing blows
+/// up once the gap has closed, the tips stay together, and once settled each cable is in
 /// static equilibrium under its weight and the joint's force (its own
 /// static solve under them puts its tip where the joint holds it; by
 /// symmetry, half way).
 #[test]
-fn two_rods_drawn_together_tip_to_tip_hold_in_equilibrium() {
+fn two_tubes_drawn_together_tip_to_tip_hold_in_equilibrium() {
+    let nylon = damped(Material::NYLON_12, 4.0);
     for spec in [
-        TubeSpec::cable(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
-        TubeSpec::kirchhoff_rod(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
+        TubeSpec::beam(1.0, 0.004, nylon, 8),
+        TubeSpec::euler_bernoulli(1.0, 0.004, nylon, 8),
+        TubeSpec::cable(1.0, 0.004, nylon, 8),
+        TubeSpec::kirchhoff_rod(1.0, 0.004, nylon, 8),
     ] {
         let name = spec.model.name();
-        for dt in [1.0 / 60.0, 1e-3] {
-            let mut a = spec.clone().with_dt(dt).build().unwrap();
-            let mut b = spec.clone().with_dt(dt).build().unwrap();
+        for (dt, weld) in [
+            (1.0 / 60.0, false),
+            (1e-3, false),
+            (1.0 / 60.0, true),
+            (1e-3, true),
+        ] {
+            // The linear beams' stiff modes settle only where the rule
+            // damps them.
+            let spec = if spec.model.is_rod() {
+                spec.clone().with_dt(dt)
+            } else {
+                spec.clone().with_integrator(settling(dt))
+            };
+            let mut a = spec.build().unwrap();
+            let mut b = spec.build().unwrap();
             let apart = Vector3::new(0.0, 0.0, 0.12);
             let place_b = Isometry3::translation(apart.x, apart.y, apart.z);
             let close = 1.2;
-            let mut joints = [Joint::ball_to_tube(0, 1.0, 1, 1.0)];
+            let mut joints = [if weld {
+                Joint::weld_to_tube(0, 1.0, 1, 1.0, Rotation3::identity())
+            } else {
+                Joint::ball_to_tube(0, 1.0, 1, 1.0)
+            }];
             let mut solver = JointSolver::default();
             let q = Vector3::new(0.0, -G, 0.0) * spec.mass_per_length();
             let steps = (10.0 / dt) as usize;
@@ -580,15 +622,12 @@ fn two_rods_drawn_together_tip_to_tip_hold_in_equilibrium() {
                     JointTube::new(&mut *a),
                     JointTube::new(&mut *b).with_placement(place_b),
                 ];
-                JointSolver::apply_loads(&mut tubes, &joints).unwrap();
-                for t in tubes.iter_mut() {
-                    t.model
-                        .step()
-                        .unwrap_or_else(|e| panic!("{name} dt {dt}: step {k}: {e:?}"));
-                }
-                let report = solver
-                    .resolve(&mut tubes, &mut joints)
-                    .unwrap_or_else(|e| panic!("{name} dt {dt}: resolve {k}: {e:?}"));
+                let report = step_joined(
+                    &mut tubes,
+                    &mut joints,
+                    &mut solver,
+                    &format!("{name} dt {dt} weld {weld}, step {k}"),
+                );
                 if t > close + 1.0 {
                     worst_held_gap = worst_held_gap.max(report.gap);
                 }
@@ -598,20 +637,20 @@ fn two_rods_drawn_together_tip_to_tip_hold_in_equilibrium() {
             // the rest).
             assert!(
                 worst_held_gap < 1e-4,
-                "{name} dt {dt}: gap {worst_held_gap:e} m while held"
+                "{name} dt {dt} weld {weld}: gap {worst_held_gap:e} m while held"
             );
             let tip_a = a.position_at(1.0).unwrap();
             let tip_b = place_b * nalgebra::Point3::from(b.position_at(1.0).unwrap());
             assert!(
                 (tip_a - tip_b.coords).norm() < 1e-9,
-                "{name} dt {dt}: apart"
+                "{name} dt {dt} weld {weld}: apart"
             );
             assert!(
                 (tip_a.z - apart.z / 2.0).abs() < 1e-6,
-                "{name} dt {dt}: met at z {}",
+                "{name} dt {dt} weld {weld}: met at z {}",
                 tip_a.z
             );
-            let mut statics = spec.clone().with_dt(dt).build().unwrap();
+            let mut statics = spec.build().unwrap();
             statics.clear_loads();
             statics.set_force_density(q).unwrap();
             statics.add_point_force(1.0, joints[0].load.force).unwrap();
@@ -623,14 +662,14 @@ fn two_rods_drawn_together_tip_to_tip_hold_in_equilibrium() {
             // Settled to e^(−α t / 2) ≈ 2e-9 of the motion at the start.
             assert!(
                 (end - tip_a).norm() < 1e-5,
-                "{name} dt {dt}: static tip {end:?}, held at {tip_a:?}"
+                "{name} dt {dt} weld {weld}: static tip {end:?}, held at {tip_a:?}"
             );
         }
     }
 }
 
 /// A rod welded between nodes to a handle swung ±0.6 rad at 0.5 Hz (in
-/// its plane of sag) follows it at every step, then, the handle still and
+/// its plane of sag) and bobbed ±5 cm follows it at every step, then, the handle still and
 /// the swing damped out, carries the statics of a free body: its weight
 /// and the weight's moment about the weld.
 #[test]
@@ -654,23 +693,30 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
             let (mu, l) = (tube.spec().mass_per_length(), tube.spec().length());
             let q = Vector3::new(0.0, -G, 0.0) * mu;
             let (amplitude, omega, swing) = (0.6, std::f64::consts::PI, 4.0);
+            let bob = 0.05;
             let steps = (14.0 / dt) as usize;
             let (mut worst_position, mut worst_turn) = (0.0_f64, 0.0_f64);
+            let mut last = JointLoad::default();
+            let mut mean = JointLoad::default();
             for k in 0..steps {
                 let t = (k + 1) as f64 * dt;
-                let (angle, rate) = if t < swing {
+                let (angle, rate, lift, speed) = if t < swing {
+                    let (sin, cos) = (omega * t).sin_cos();
                     (
-                        amplitude * (omega * t).sin(),
-                        amplitude * omega * (omega * t).cos(),
+                        amplitude * sin,
+                        amplitude * omega * cos,
+                        bob * sin,
+                        bob * omega * cos,
                     )
                 } else {
-                    (0.0, 0.0)
+                    (0.0, 0.0, 0.0, 0.0)
                 };
+                let position = p0 + Vector3::y() * lift;
                 let frame = Rotation3::from_axis_angle(&Vector3::z_axis(), angle) * f0;
                 joints[0].target = JointTarget::Pose {
-                    position: p0,
+                    position,
                     frame,
-                    velocity: Vector3::zeros(),
+                    velocity: Vector3::y() * speed,
                     angular_velocity: Vector3::z() * rate,
                 };
                 tube.clear_loads();
@@ -684,9 +730,14 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
                 solver
                     .resolve(&mut tubes, &mut joints)
                     .unwrap_or_else(|e| panic!("{name} dt {dt}: resolve {k}: {e:?}"));
+                mean = JointLoad {
+                    force: 0.5 * (last.force + joints[0].load.force),
+                    torque: 0.5 * (last.torque + joints[0].load.torque),
+                };
+                last = joints[0].load;
                 if t > 0.5 && t < swing {
                     let turn = (tube.frame_at(s).unwrap().transpose() * frame).angle();
-                    let moved = (tube.position_at(s).unwrap() - p0).norm();
+                    let moved = (tube.position_at(s).unwrap() - position).norm();
                     worst_position = worst_position.max(moved);
                     worst_turn = worst_turn.max(turn);
                 }
@@ -702,11 +753,16 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
                 worst_turn < 2.0 * step_turn * step_turn,
                 "{name} dt {dt}: turned {worst_turn:e} rad off the handle"
             );
-            // At 60 Hz the midpoint rule's neutral velocity mode, which mass
-            // damping does not reach, is left over from the swing and keeps
-            // the load some 0.5 % off its statics; at 1 kHz it is 1e-5.
-            let settled = if dt > 1e-2 { 1e-2 } else { 1e-4 };
-            let load = joints[0].load;
+            // At 60 Hz the midpoint rule's period-two mode of the stiff
+            // axial motion, which mass damping hardly reaches (issue 22's),
+            // is left over from the swing: the load alternates about its
+            // statics by a few per cent of the weight, and their mean is
+            // what is checked there. At 1 kHz the load itself.
+            let (settled, load) = if dt > 1e-2 {
+                (1e-2, mean)
+            } else {
+                (1e-4, joints[0].load)
+            };
             let weight = G * mu * l;
             assert!(
                 (load.force - Vector3::new(0.0, weight, 0.0)).norm() < settled * weight,
@@ -730,6 +786,95 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
     }
 }
 
+/// Two cantilevers of `spec` (clamped at s = 0, along x) welded tip to
+/// tip, the second's clamp at x = 2 pointing back, stepped `seconds` under
+/// their weight: the tubes, the second's placement and the weld.
+fn welded_tip_to_tip(
+    spec: &TubeSpec,
+    seconds: f64,
+) -> (
+    Box<dyn TubeModel>,
+    Box<dyn TubeModel>,
+    Isometry3<f64>,
+    Joint,
+) {
+    let name = spec.model.name();
+    let dt = spec.integrator.dt;
+    let mut a = spec.build().unwrap();
+    let mut b = spec.build().unwrap();
+    let place_b = Isometry3::new(
+        Vector3::new(2.0, 0.0, 0.0),
+        Vector3::y() * std::f64::consts::PI,
+    );
+    let fa = a.frame_at(1.0).unwrap();
+    let fb = place_b.rotation.to_rotation_matrix() * b.frame_at(1.0).unwrap();
+    let mut joints = [Joint::weld_to_tube(0, 1.0, 1, 1.0, fa.inverse() * fb)];
+    let mut solver = JointSolver::default();
+    let q = Vector3::new(0.0, -G * spec.mass_per_length(), 0.0);
+    for k in 0..(seconds / dt).round() as usize {
+        a.clear_loads();
+        b.clear_loads();
+        a.set_force_density(q).unwrap();
+        b.set_force_density(place_b.rotation.inverse() * q).unwrap();
+        let mut tubes = [
+            JointTube::new(&mut *a),
+            JointTube::new(&mut *b).with_placement(place_b),
+        ];
+        step_joined(
+            &mut tubes,
+            &mut joints,
+            &mut solver,
+            &format!("{name} dt {dt}, step {k}"),
+        );
+    }
+    (a, b, place_b, joints[0])
+}
+
+/// Two rods welded tip to tip are one rod clamped at both ends: their
+/// shape, settled under their weight, is that rod's static solution (the
+/// same nodes; the clamps' pull as the sag stretches it included).
+#[test]
+fn two_rods_welded_tip_to_tip_are_one_rod_clamped_at_both_ends() {
+    let nylon = damped(Material::NYLON_12, 4.0);
+    for (spec, whole) in [
+        (
+            TubeSpec::cable(1.0, 0.004, nylon, 8),
+            TubeSpec::cable(2.0, 0.004, nylon, 16),
+        ),
+        (
+            TubeSpec::kirchhoff_rod(1.0, 0.004, nylon, 8),
+            TubeSpec::kirchhoff_rod(2.0, 0.004, nylon, 16),
+        ),
+    ] {
+        let name = spec.model.name();
+        for dt in [1.0 / 60.0, 1e-3] {
+            let q = Vector3::new(0.0, -G * spec.mass_per_length(), 0.0);
+            let (a, b, place_b, _) = welded_tip_to_tip(&spec.clone().with_dt(dt), 8.0);
+            let mut one = whole
+                .clone()
+                .with_supports(vec![Support::fixed(0), Support::fixed(16)])
+                .build()
+                .unwrap();
+            one.set_force_density(q).unwrap();
+            one.solve_static().unwrap();
+            let sag = -one.position_at(1.0).unwrap().y;
+            for i in 0..=8 {
+                let si = i as f64 * 0.125;
+                let (got, want) = (a.position_at(si).unwrap(), one.position_at(si).unwrap());
+                let mirrored = place_b * nalgebra::Point3::from(b.position_at(si).unwrap());
+                let want_b = one.position_at(2.0 - si).unwrap();
+                // Settled to e^(−α t / 2) ≈ 1e-7 of the first motion.
+                for (got, want) in [(got, want), (mirrored.coords, want_b)] {
+                    assert!(
+                        (got - want).norm() < 1e-5 * sag,
+                        "{name} dt {dt}, s {si}: {got:?}, one rod's statics {want:?} (sag {sag})"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Two cantilevers welded tip to tip are one clamped–clamped beam of
 /// twice the length: under its weight the midspan sags wL⁴/384EI and the
 /// weld carries the midspan moment wL²/24 and, by symmetry, no force.
@@ -740,38 +885,9 @@ fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
         TubeSpec::euler_bernoulli(1.0, 0.004, damped(Material::NYLON_12, 4.0), 8),
     ] {
         let name = spec.model.name();
-        let dt = 1e-3;
-        let mut a = spec.clone().with_dt(dt).build().unwrap();
-        let mut b = spec.clone().with_dt(dt).build().unwrap();
-        // b's clamp at x = 2, pointing back along −x.
-        let place_b = Isometry3::new(
-            Vector3::new(2.0, 0.0, 0.0),
-            Vector3::y() * std::f64::consts::PI,
-        );
-        let fa = a.frame_at(1.0).unwrap();
-        let fb = place_b.rotation.to_rotation_matrix() * b.frame_at(1.0).unwrap();
-        let mut joints = [Joint::weld_to_tube(0, 1.0, 1, 1.0, fa.inverse() * fb)];
-        let mut solver = JointSolver::default();
         let w = G * spec.mass_per_length();
-        let q = Vector3::new(0.0, -w, 0.0);
         // Damped for 6 s: e^(−α t / 2) ≈ 6e-6 of the first motion is left.
-        for k in 0..6000 {
-            a.clear_loads();
-            b.clear_loads();
-            a.set_force_density(q).unwrap();
-            b.set_force_density(place_b.rotation.inverse() * q).unwrap();
-            let mut tubes = [
-                JointTube::new(&mut *a),
-                JointTube::new(&mut *b).with_placement(place_b),
-            ];
-            JointSolver::apply_loads(&mut tubes, &joints).unwrap();
-            for t in tubes.iter_mut() {
-                t.model.step().unwrap();
-            }
-            solver
-                .resolve(&mut tubes, &mut joints)
-                .unwrap_or_else(|e| panic!("{name}: resolve {k}: {e:?}"));
-        }
+        let (a, _, _, joint) = welded_tip_to_tip(&spec.clone().with_dt(1e-3), 6.0);
         let span: f64 = 2.0;
         let ei = Material::NYLON_12.youngs_modulus * std::f64::consts::PI * 0.004_f64.powi(4) / 4.0;
         let sag = -a.position_at(1.0).unwrap().y;
@@ -782,7 +898,7 @@ fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
             (sag / expected - 1.0).abs() < 1e-3,
             "{name}: midspan sag {sag} m, wL⁴/384EI = {expected} m"
         );
-        let load = joints[0].load;
+        let load = joint.load;
         let moment = w * span * span / 24.0;
         assert!(
             (load.torque.norm() / moment - 1.0).abs() < 1e-3,
