@@ -39,6 +39,11 @@ pub struct TubeBody {
     /// Stepped by the joint solve this step (`crate::joint`), not by
     /// `step_bodies`.
     pub(crate) joined: bool,
+    /// The model's `add_node_inertia` calls made for the rapier bodies its
+    /// attachments carry, in order: left out of a snapshot (the resumed
+    /// tube's attachments lump them again).
+    #[cfg_attr(not(feature = "rapier"), allow(dead_code))]
+    pub(crate) carried_lumps: Vec<tube_spline::snapshot::LumpedBody>,
 }
 
 static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
@@ -64,6 +69,7 @@ impl TubeBody {
             settle: false,
             built_from: tube.clone(),
             joined: false,
+            carried_lumps: Vec::new(),
         }
     }
 
@@ -146,9 +152,21 @@ impl TubeBody {
 
     /// Everything needed to resume this tube bit for bit later: its spec
     /// and state ([`tube_spline::TubeSnapshot`], serde both ways). Spawn it
-    /// again with [`Tube::resume`](crate::Tube::resume).
+    /// again with [`Tube::resume`](crate::Tube::resume). The rapier bodies
+    /// its attachments carry are not in it (they are the scene's, saved
+    /// with it): the resumed tube's attachments lump them again.
     pub fn snapshot(&self) -> tube_spline::Result<tube_spline::TubeSnapshot> {
-        self.model().snapshot()
+        let mut snapshot = self.model().snapshot()?;
+        // The carried lumps are a subsequence of the model's calls.
+        let mut carried = self.carried_lumps.iter().peekable();
+        snapshot.state.bodies.retain(|b| {
+            let ours = carried.peek() == Some(&b);
+            if ours {
+                carried.next();
+            }
+            !ours
+        });
+        Ok(snapshot)
     }
 
     /// The energy guard's reference `T + U - Sᵀ X` \[J\] (model frame), once

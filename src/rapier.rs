@@ -457,21 +457,32 @@ fn lump(
     had: [f64; 3],
     target: [f64; 3],
 ) -> Result<[f64; 3], TubeError> {
-    let model = body.model_mut();
     let delta = |t: [f64; 3]| [t[0] - had[0], t[1] - had[1], t[2] - had[2]];
     let d = delta(target);
-    match model.add_node_inertia(node, d[0], d[1], d[2]) {
+    match add_carried(body, node, d) {
         Err(TubeError::InvalidParameter {
             field: "transverse",
             ..
         }) => {
             let without = [target[0], had[1], target[2]];
-            let d = delta(without);
-            model.add_node_inertia(node, d[0], d[1], d[2])?;
+            add_carried(body, node, delta(without))?;
             Ok(without)
         }
         r => r.map(|()| target),
     }
+}
+
+/// `add_node_inertia` for a carried body, noted on the body (a snapshot
+/// leaves it out).
+fn add_carried(body: &mut TubeBody, node: usize, d: [f64; 3]) -> Result<(), TubeError> {
+    body.model_mut().add_node_inertia(node, d[0], d[1], d[2])?;
+    body.carried_lumps.push(tube_spline::snapshot::LumpedBody {
+        node,
+        mass: d[0],
+        transverse: d[1],
+        axial: d[2],
+    });
+    Ok(())
 }
 
 /// What rapier did to each carried body over its step, as loads on the node.
@@ -531,6 +542,11 @@ fn carried_loads(
             let inner = link
                 .and_then(|l| contexts.get(l.0).ok())
                 .map_or(1, |c| c.integration_parameters.num_solver_iterations);
+            let Some(j) = node_index(a.node, body.model().spec()) else {
+                continue;
+            };
+            let s =
+                (j as f64 * body.model().spec().element_length()).min(body.model().spec().length());
             let motion = RapierMotion::new(inner * outer, dt);
             let (_, rotation, _) = pose.to_scale_rotation_translation();
             let com = pose.transform_point(props.local_center_of_mass);
@@ -554,7 +570,35 @@ fn carried_loads(
                             ),
                     ),
                 ),
-                None => (Vec3::ZERO, Vec3::ZERO, (velocity.linear, velocity.angular)),
+                // Just carried: what it brings is its motion relative to
+                // its node's, which its lumped mass already moves with (a
+                // body caught on the fly; none where it was saved with its
+                // tube). The node's motion as `write_carried_bodies` gives
+                // it to the body.
+                None => {
+                    let model = body.model();
+                    let node = model
+                        .node_velocity(Field::Position, j)
+                        .map(|v| tube_global.rotation() * to_vec3(v.value));
+                    let turn = model
+                        .field_at(Field::Rotation, s)
+                        .map(|f| tube_global.rotation() * to_vec3(f.velocity));
+                    match (node, turn) {
+                        (Ok(v), Ok(w)) => {
+                            let w = if a.orientation { w } else { velocity.angular };
+                            let at = pose.mul_transform(a.offset).translation();
+                            (
+                                v + w.cross(com - at),
+                                w,
+                                (velocity.linear, velocity.angular),
+                            )
+                        }
+                        (Err(error), _) | (_, Err(error)) => {
+                            failed = Some((Some(a.target), error));
+                            continue;
+                        }
+                    }
+                }
             };
             carried.seen = seen;
             let node = pose.mul_transform(a.offset).translation();
@@ -567,11 +611,6 @@ fn carried_loads(
                 dt,
             );
             let model = body.model_mut();
-            let cfg = model.spec();
-            let Some(j) = node_index(a.node, cfg) else {
-                continue;
-            };
-            let s = (j as f64 * cfg.element_length()).min(cfg.length());
             let r = model
                 .add_point_force(s, to_vector3(to_local * force))
                 .and_then(|()| model.add_point_torque(s, to_vector3(to_local * torque)));

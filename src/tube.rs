@@ -25,9 +25,12 @@ pub struct TubeStart {
 /// spec, see [`Tube::resume`]); read once when the tube is first built,
 /// which then continues bit for bit where the saved one was (under the
 /// same loads and fixed timestep). Save with [`TubeBody::snapshot`](crate::TubeBody::snapshot).
-/// Bodies lumped into the tube when it was saved are part of the snapshot:
-/// a tube carrying rapier bodies (lumped again when its attachments hold)
-/// would carry them twice, so resume only tubes that carry none.
+/// The rapier bodies a tube's attachments carry are not part of its
+/// snapshot: spawn them again with the scene (their `Transform` and
+/// `Velocity` as saved) and the resumed tube's attachments carry them.
+/// Such a tube resumes close to, not bit for bit with, the saved one: its
+/// first step lacks the record of what rapier did to the bodies the step
+/// before.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TubeResume(pub tube_spline::TubeSnapshot);
 

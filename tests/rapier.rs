@@ -631,3 +631,99 @@ fn a_box_on_a_damped_cable_swings_on_as_the_cables_own_damping_allows() {
     assert!(undamped > 0.2, "it swings: {undamped} m");
     assert!(damped / undamped > 0.98, "{damped} / {undamped}");
 }
+
+#[test]
+fn a_tube_carrying_a_rapier_body_is_saved_without_it_and_carries_it_once_resumed() {
+    // The rope pendulum above, saved mid-swing with its 1 kg ball and
+    // spawned again beside it (a second ball at the first's saved pose and
+    // velocity, the tube resumed from its RON snapshot): the ball is the
+    // scene's, not in the snapshot, and the resumed tube's attachment
+    // lumps it once (lumped twice, the tip had twice the ball's inertia
+    // under one ball's weight and the copy swung 0.37 m off in 1 s).
+    let mut app = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+    let angle = 0.4_f32;
+    let down = Vec3::new(angle.sin(), -angle.cos(), 0.0);
+    let frame = Transform::from_rotation(Quat::from_rotation_arc(Vec3::X, down));
+    let spawn_ball = |app: &mut App, at: Transform, velocity: Velocity| {
+        app.world_mut()
+            .spawn((
+                RigidBody::Dynamic,
+                Collider::ball(0.01),
+                ColliderMassProperties::Mass(1.0),
+                at,
+                velocity,
+            ))
+            .id()
+    };
+    let holds = |body| {
+        TubeAttachments(vec![TubeAttachment::ball(
+            body,
+            TubePoint::Last,
+            Transform::IDENTITY,
+        )])
+    };
+    let first = spawn_ball(
+        &mut app,
+        Transform::from_translation(down),
+        Velocity::zero(),
+    );
+    let rope = app
+        .world_mut()
+        .spawn((
+            Tube::cable(
+                1.0,
+                0.005,
+                TubeMaterial::CLIMBING_ROPE.with_damping(0.05, 0.0),
+                12,
+            )
+            .with_supports(vec![Support::ball(0)]),
+            frame,
+            holds(first),
+        ))
+        .id();
+    for _ in 0..40 {
+        app.update();
+    }
+    let lumped = |app: &App, e: Entity| {
+        let body = app.world().get::<TubeBody>(e).unwrap();
+        body.model().snapshot().unwrap().state.bodies
+    };
+    let carried = lumped(&app, rope);
+    assert_eq!(carried.len(), 1, "{carried:?}");
+    assert_eq!((carried[0].node, carried[0].mass), (12, 1.0));
+    let text = ron::to_string(
+        &app.world()
+            .get::<TubeBody>(rope)
+            .unwrap()
+            .snapshot()
+            .unwrap(),
+    )
+    .unwrap();
+    let snapshot: TubeSnapshot = ron::from_str(&text).unwrap();
+    assert!(
+        snapshot.state.bodies.is_empty(),
+        "{:?}",
+        snapshot.state.bodies
+    );
+    let (at, velocity) = (
+        *app.world().get::<Transform>(first).unwrap(),
+        *app.world().get::<Velocity>(first).unwrap(),
+    );
+    assert!(velocity.linear.length() > 0.3, "mid-swing: {velocity:?}");
+    let second = spawn_ball(&mut app, at, velocity);
+    let copy = app
+        .world_mut()
+        .spawn((Tube::resume(snapshot), frame, holds(second)))
+        .id();
+    app.update();
+    assert_eq!(lumped(&app, copy), carried);
+    // It goes on from where it was: one step later, where the original is
+    // to a small fraction of the step's motion (its first step lacks the
+    // original's record of what rapier did to the ball the step before).
+    let [a, b] = [first, second].map(|e| app.world().get::<Transform>(e).unwrap().translation);
+    let moved = (a - at.translation).length();
+    assert!(
+        (a - b).length() < 0.01 * moved,
+        "copy {b}, original {a}, a step moved {moved} m"
+    );
+}
