@@ -258,8 +258,8 @@ fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
         .world_mut()
         .spawn(Tube::cable(1.0, 0.003, TubeMaterial::NYLON_12, 6))
         .id();
-    // A weld between a cable and a linear beam (refused for now), and a
-    // tube-to-tube attachment whose target is not a tube.
+    // A joint on the shearable rod (refused for now), and a tube-to-tube
+    // attachment whose target is not a tube.
     let post = app.world_mut().spawn(Transform::IDENTITY).id();
     let welded = app
         .world_mut()
@@ -268,7 +268,7 @@ fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
             TubePoint::ArcLength(0.5),
             TubePoint::ArcLength(0.3),
         )]))
-        .insert(Tube::beam(1.0, 0.003, TubeMaterial::NYLON_12, 6))
+        .insert(Tube::rod(1.0, 0.003, TubeMaterial::NYLON_12, 6))
         .id();
     let to_a_post = app
         .world_mut()
@@ -286,7 +286,7 @@ fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
     // Once per cause, not every step.
     assert_eq!(seen.rejected.len(), 2, "{:#?}", seen.rejected);
     let said = seen.rejected.join("\n");
-    assert!(said.contains("a rod and a linear tube"), "{said}");
+    assert!(said.contains("the shearable rod"), "{said}");
     assert!(said.contains("attachment.target"), "{said}");
     // Nothing holds them: their points fell under gravity.
     for e in [welded, to_a_post] {

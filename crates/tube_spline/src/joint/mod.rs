@@ -5,9 +5,9 @@
 //!
 //! A support holds a node; a joint holds any `s`, between nodes too, by
 //! two means that each fix what the other cannot (every model but the
-//! shearable rod takes balls and welds, to a pose or to another tube; a
-//! weld between a rod and a linear tube and any joint on the shearable rod
-//! are refused, [`TubeError::Unsupported`], until they are right):
+//! shearable rod takes balls and welds, to a pose or to another tube of
+//! any of those models; a joint on the shearable rod is refused,
+//! [`TubeError::Unsupported`], until it is right):
 //!
 //! 1. **A load carried from step to step.** Before a step the joint's last
 //!    force and torque act on the tube at `s` as point loads (and, opposite,
@@ -46,7 +46,9 @@
 //! so a joint holds it as those equations do at any amplitude. The rows
 //! are solved for each load times its tube's response scale, in which `W`
 //! is symmetric also for a rod, which takes a force as the step's mean and
-//! a torque at its end.
+//! a torque at its end; a rod joined to a linear tube makes it
+//! unsymmetric (solved by LU), and each tube then carries its own share of
+//! a step's change ([`Joint::load_on_other`]).
 //!
 //! After [`JointSolver::resolve`] a tube's loads include its joints' (the
 //! state is the step's end under them): clear them before the next step's
@@ -223,6 +225,11 @@ pub struct Joint {
     /// the step's impulse is over `dt`), carried into the next step;
     /// updated by [`JointSolver::resolve`].
     pub load: JointLoad,
+    /// Between two tubes: its load on the other tube (about the other
+    /// point), carried likewise. `−load` at rest; while a step's change
+    /// settles the two differ where the tubes' rules carry it differently
+    /// (a rod and a linear tube: [`crate::model::LoadResponse`]).
+    pub load_on_other: JointLoad,
 }
 
 impl Joint {
@@ -239,6 +246,7 @@ impl Joint {
             },
             weld: false,
             load: JointLoad::default(),
+            load_on_other: JointLoad::default(),
         }
     }
 
@@ -361,6 +369,7 @@ pub struct JointSolver {
     zero: Vec<DofVector>,
     touched: Vec<bool>,
     added: Vec<JointLoad>,
+    added_on_other: Vec<JointLoad>,
 }
 
 fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
@@ -393,6 +402,8 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
     }
     check_finite("joint.load", j.load.force.as_slice())?;
     check_finite("joint.load", j.load.torque.as_slice())?;
+    check_finite("joint.load_on_other", j.load_on_other.force.as_slice())?;
+    check_finite("joint.load_on_other", j.load_on_other.torque.as_slice())?;
     match j.target {
         JointTarget::Pose {
             position,
@@ -416,17 +427,6 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
             }
             let other = tubes.model(index);
             other.spec().locate(s)?;
-            // A weld's rows are solved as one symmetric system only where
-            // both tubes take a torque as they take a force, up to a common
-            // factor (`Row::scale`): a rod and a linear tube do not.
-            let ratio = |r: crate::model::LoadResponse| r.torque_scale / r.force_scale;
-            let (mine, theirs) = (ratio(tube.load_response()), ratio(other.load_response()));
-            if j.weld && (mine - theirs).abs() > 1e-12 * mine.abs().max(theirs.abs()) {
-                return Err(TubeError::Unsupported {
-                    what: "a weld between a rod and a linear tube",
-                    use_instead: "a ball joint, or the same kind of model for both tubes",
-                });
-            }
             if matches!(other.spec().model, crate::Model::Rod(_)) {
                 return Err(TubeError::Unsupported {
                     what: "a joint on the shearable rod",
@@ -445,41 +445,38 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
     Ok(())
 }
 
-/// The shares of joint `j`'s force and torque change carried into the
-/// next step ([`crate::model::LoadResponse`]; the mean of its tubes' where
-/// it joins two).
-fn carried_shares<T: JointTubes + ?Sized>(tubes: &T, j: &Joint) -> (f64, f64) {
-    let of = |index: usize| {
-        let r = tubes.model(index).load_response();
-        (r.force_carried_share, r.torque_carried_share)
-    };
-    let (f, t) = of(j.tube);
-    match j.target {
-        JointTarget::Tube { index, .. } => {
-            let (fo, to) = of(index);
-            (0.5 * (f + fo), 0.5 * (t + to))
-        }
-        JointTarget::Pose { .. } => (f, t),
+/// `change` scaled by the shares of a force and a torque change tube
+/// `index` carries into its next step ([`crate::model::LoadResponse`]).
+fn carried<T: JointTubes + ?Sized>(tubes: &T, index: usize, change: &JointLoad) -> JointLoad {
+    let r = tubes.model(index).load_response();
+    JointLoad {
+        force: change.force * r.force_carried_share,
+        torque: change.torque * r.torque_carried_share,
     }
 }
 
-/// Add `load` to joint `j`'s tube at its point and, opposite, to the other
+/// Add `load` to joint `j`'s tube at its point and `on_other` to the other
 /// tube's (common frame → each model's).
-fn add_load<T: JointTubes + ?Sized>(tubes: &mut T, j: &Joint, load: &JointLoad) -> Result<()> {
-    let mut push = |index: usize, s: f64, sign: f64| -> Result<()> {
+fn add_load<T: JointTubes + ?Sized>(
+    tubes: &mut T,
+    j: &Joint,
+    load: &JointLoad,
+    on_other: &JointLoad,
+) -> Result<()> {
+    let mut push = |index: usize, s: f64, load: &JointLoad| -> Result<()> {
         let to_local = tubes.placement(index).rotation.inverse();
         let model = tubes.model_mut(index);
         if load.force != Vector3::zeros() {
-            model.add_point_force(s, to_local * load.force * sign)?;
+            model.add_point_force(s, to_local * load.force)?;
         }
         if load.torque != Vector3::zeros() {
-            model.add_point_torque(s, to_local * load.torque * sign)?;
+            model.add_point_torque(s, to_local * load.torque)?;
         }
         Ok(())
     };
-    push(j.tube, j.s, 1.0)?;
+    push(j.tube, j.s, load)?;
     if let JointTarget::Tube { index, s, .. } = j.target {
-        push(index, s, -1.0)?;
+        push(index, s, on_other)?;
     }
     Ok(())
 }
@@ -545,7 +542,7 @@ impl JointSolver {
             check_joint(j, tubes)?;
         }
         for j in joints {
-            add_load(tubes, j, &j.load)?;
+            add_load(tubes, j, &j.load, &j.load_on_other)?;
         }
         Ok(())
     }
@@ -618,24 +615,40 @@ impl JointSolver {
                 a.torque,
                 j.load.force + a.force,
                 j.load.torque + a.torque,
+                j.load_on_other.force - a.force,
+                j.load_on_other.torque - a.torque,
             ] {
                 crate::limits::check_magnitude("joint.load", v.as_slice(), crate::limits::LOAD)?;
             }
         }
-        // The step's end load is `load + λ`; what is carried on is the
-        // share its model's rule moved under (`LoadResponse`: the step's
-        // mean in the trapezoidal and midpoint rules, which keeps their
-        // neutral period-two mode out of the load).
-        for (j, a) in joints.iter().zip(self.added.iter_mut()) {
-            let (force, torque) = carried_shares(tubes, j);
-            a.force *= force;
-            a.torque *= torque;
+        // The step's end load is `load + λ`; what each tube carries on is
+        // the share its model's rule moved under (`LoadResponse`: the
+        // step's mean in the trapezoidal and midpoint rules, which keeps
+        // their neutral period-two mode out of the load).
+        self.added_on_other.clear();
+        self.added_on_other
+            .resize(joints.len(), JointLoad::default());
+        for ((j, a), o) in joints
+            .iter()
+            .zip(self.added.iter_mut())
+            .zip(self.added_on_other.iter_mut())
+        {
+            if let JointTarget::Tube { index, .. } = j.target {
+                let opposite = JointLoad {
+                    force: -a.force,
+                    torque: -a.torque,
+                };
+                *o = carried(tubes, index, &opposite);
+            }
+            *a = carried(tubes, j.tube, a);
         }
         self.combine(tubes);
         self.apply(tubes, joints)?;
-        for (j, a) in joints.iter_mut().zip(&self.added) {
+        for ((j, a), o) in joints.iter_mut().zip(&self.added).zip(&self.added_on_other) {
             j.load.force += a.force;
             j.load.torque += a.torque;
+            j.load_on_other.force += o.force;
+            j.load_on_other.torque += o.torque;
         }
         // Velocity pass: each row's rate to its target's (the velocity
         // constraint), through the same `W`: without it the trapezoidal and
@@ -759,46 +772,57 @@ impl JointSolver {
         }
         self.w.clear();
         self.w.resize(m * m, 0.0);
+        // Row `a`'s motion under row `b`'s load: both triangles, as a rod
+        // welded to a linear tube makes `W` unsymmetric.
         for a in 0..m {
-            for b in a..m {
-                let w = shared_compliance(&self.ends[a], &self.ends[b], &self.jac, &self.cols);
-                self.w[a * m + b] = w;
-                self.w[b * m + a] = w;
+            for b in 0..m {
+                self.w[a * m + b] =
+                    shared_compliance(&self.ends[a], &self.ends[b], &self.jac, &self.cols);
             }
         }
         Ok(())
     }
 
-    /// `W λ = target` by Cholesky, dropping rows whose pivot is negligible
-    /// (held, or dependent on earlier rows): their `λ` is 0.
+    /// `W λ = target` by LU without pivoting (`W`'s Schur complements keep
+    /// positive pivots: it is a sum of compliances, each scaled by a
+    /// positive diagonal), dropping rows whose pivot is negligible (held,
+    /// or dependent on earlier rows): their `λ` is 0. Symmetric where the
+    /// joined tubes take forces and torques alike, this is Cholesky's
+    /// elimination; a rod welded to a linear tube makes it unsymmetric.
     fn solve_w(&mut self) {
         let m = self.rows.len();
         self.factor.clone_from(&self.w);
         self.kept.clear();
         self.kept.resize(m, true);
         let scale = (0..m).map(|i| self.w[i * m + i]).fold(0.0_f64, f64::max);
-        let l = &mut self.factor;
+        // In place: `U` on and above the diagonal, `L` (unit diagonal) below.
+        let f = &mut self.factor;
         for k in 0..m {
-            let mut d = l[k * m + k];
-            for p in 0..k {
-                d -= l[k * m + p] * l[k * m + p];
+            for j in k..m {
+                let mut u = f[k * m + j];
+                for p in 0..k {
+                    u -= f[k * m + p] * f[p * m + j];
+                }
+                f[k * m + j] = u;
             }
+            let d = f[k * m + k];
             // (NaN-safe: a NaN pivot drops the row too.)
             if d.is_nan() || d <= 1e-12 * scale {
                 self.kept[k] = false;
-                for i in k..m {
-                    l[i * m + k] = 0.0;
+                for j in k..m {
+                    f[k * m + j] = 0.0;
+                }
+                for i in k + 1..m {
+                    f[i * m + k] = 0.0;
                 }
                 continue;
             }
-            let d = d.sqrt();
-            l[k * m + k] = d;
             for i in k + 1..m {
-                let mut v = l[i * m + k];
+                let mut l = f[i * m + k];
                 for p in 0..k {
-                    v -= l[i * m + p] * l[k * m + p];
+                    l -= f[i * m + p] * f[p * m + k];
                 }
-                l[i * m + k] = v / d;
+                f[i * m + k] = l / d;
             }
         }
         self.solve_factored();
@@ -807,7 +831,7 @@ impl JointSolver {
     /// `λ = W⁻¹ target` with the factor of [`JointSolver::solve_w`].
     fn solve_factored(&mut self) {
         let m = self.rows.len();
-        let l = &self.factor;
+        let f = &self.factor;
         self.lambda.clear();
         self.lambda.extend_from_slice(&self.target);
         let x = &mut self.lambda;
@@ -818,19 +842,19 @@ impl JointSolver {
             }
             let mut v = x[k];
             for p in 0..k {
-                v -= l[k * m + p] * x[p];
+                v -= f[k * m + p] * x[p];
             }
-            x[k] = v / l[k * m + k];
+            x[k] = v;
         }
         for k in (0..m).rev() {
             if !self.kept[k] {
                 continue;
             }
             let mut v = x[k];
-            for i in k + 1..m {
-                v -= l[i * m + k] * x[i];
+            for j in k + 1..m {
+                v -= f[k * m + j] * x[j];
             }
-            x[k] = v / l[k * m + k];
+            x[k] = v / f[k * m + k];
         }
     }
 
@@ -868,8 +892,8 @@ impl JointSolver {
     /// acceleration from the loads).
     fn apply<T: JointTubes + ?Sized>(&mut self, tubes: &mut T, joints: &[Joint]) -> Result<()> {
         self.check_corrections()?;
-        for (j, a) in joints.iter().zip(&self.added) {
-            add_load(tubes, j, a)?;
+        for ((j, a), o) in joints.iter().zip(&self.added).zip(&self.added_on_other) {
+            add_load(tubes, j, a, o)?;
         }
         for t in 0..tubes.count() {
             if self.touched.get(t) != Some(&true) {

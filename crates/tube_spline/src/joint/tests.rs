@@ -312,16 +312,6 @@ fn a_refused_joint_changes_nothing() {
         Joint::ball(0, 0.5, Vector3::new(f64::NAN, 0.0, 0.0)),
         Joint::ball_to_tube(0, 0.5, 3, 0.1),
     ];
-    // A weld between two tubes where one is a rod.
-    let mut beam = TubeSpec::beam(1.0, 0.004, Material::NYLON_12, 4)
-        .build()
-        .unwrap();
-    let mut joints = [Joint::weld_to_tube(0, 0.5, 1, 0.5, Rotation3::identity())];
-    let mut tubes = [JointTube::new(&mut *beam), JointTube::new(&mut *tube)];
-    assert!(matches!(
-        solver.resolve(&mut tubes, &mut joints),
-        Err(TubeError::Unsupported { .. })
-    ));
     // Any joint on the shearable rod.
     let mut rod = TubeSpec::rod(1.0, 0.004, Material::NYLON_12, 4)
         .build()
@@ -789,19 +779,25 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
 /// Two cantilevers of `spec` (clamped at s = 0, along x) welded tip to
 /// tip, the second's clamp at x = 2 pointing back, stepped `seconds` under
 /// their weight: the tubes, the second's placement and the weld.
-fn welded_tip_to_tip(
-    spec: &TubeSpec,
-    seconds: f64,
-) -> (
+fn welded_tip_to_tip(spec: &TubeSpec, seconds: f64) -> Welded {
+    welded_tip_to_tip_of(spec, spec, G, seconds)
+}
+
+/// Two welded tubes, the second's placement and the weld.
+type Welded = (
     Box<dyn TubeModel>,
     Box<dyn TubeModel>,
     Isometry3<f64>,
     Joint,
-) {
-    let name = spec.model.name();
+);
+
+/// [`welded_tip_to_tip`] of two specs (the same length and dt) under
+/// gravity `g` \[m/s²\].
+fn welded_tip_to_tip_of(spec: &TubeSpec, other: &TubeSpec, g: f64, seconds: f64) -> Welded {
+    let name = format!("{} + {}", spec.model.name(), other.model.name());
     let dt = spec.integrator.dt;
     let mut a = spec.build().unwrap();
-    let mut b = spec.build().unwrap();
+    let mut b = other.build().unwrap();
     let place_b = Isometry3::new(
         Vector3::new(2.0, 0.0, 0.0),
         Vector3::y() * std::f64::consts::PI,
@@ -810,12 +806,14 @@ fn welded_tip_to_tip(
     let fb = place_b.rotation.to_rotation_matrix() * b.frame_at(1.0).unwrap();
     let mut joints = [Joint::weld_to_tube(0, 1.0, 1, 1.0, fa.inverse() * fb)];
     let mut solver = JointSolver::default();
-    let q = Vector3::new(0.0, -G * spec.mass_per_length(), 0.0);
+    let q = Vector3::new(0.0, -g * spec.mass_per_length(), 0.0);
+    let q_other = Vector3::new(0.0, -g * other.mass_per_length(), 0.0);
+    let q_other = place_b.rotation.inverse() * q_other;
     for k in 0..(seconds / dt).round() as usize {
         a.clear_loads();
         b.clear_loads();
         a.set_force_density(q).unwrap();
-        b.set_force_density(place_b.rotation.inverse() * q).unwrap();
+        b.set_force_density(q_other).unwrap();
         let mut tubes = [
             JointTube::new(&mut *a),
             JointTube::new(&mut *b).with_placement(place_b),
@@ -828,6 +826,57 @@ fn welded_tip_to_tip(
         );
     }
     (a, b, place_b, joints[0])
+}
+
+/// A rod welded tip to tip to a linear beam (the rod takes a force as the
+/// step's mean and a torque at its end, the beam both alike: an
+/// unsymmetric `W`, and each tube carries its own share of a step's
+/// change) under a light load, deflecting a fiftieth of its radius, where
+/// both are linear: the clamped–clamped beam, wL⁴/384EI and the moment
+/// wL²/24 at the weld.
+#[test]
+fn a_rod_welded_to_a_linear_beam_is_a_clamped_beam_under_a_light_load() {
+    let nylon = damped(Material::NYLON_12, 4.0);
+    for (rod, beam) in [
+        (
+            TubeSpec::kirchhoff_rod(1.0, 0.004, nylon, 8),
+            TubeSpec::euler_bernoulli(1.0, 0.004, nylon, 8),
+        ),
+        (
+            TubeSpec::cable(1.0, 0.004, nylon, 8),
+            TubeSpec::beam(1.0, 0.004, nylon, 8),
+        ),
+    ] {
+        let name = format!("{} + {}", rod.model.name(), beam.model.name());
+        for dt in [1e-3, 1.0 / 60.0] {
+            let g = G * 1e-3;
+            let (a, b, place_b, joint) = welded_tip_to_tip_of(
+                &rod.clone().with_dt(dt),
+                &beam.clone().with_integrator(settling(dt)),
+                g,
+                8.0,
+            );
+            let w = g * rod.mass_per_length();
+            let ei =
+                Material::NYLON_12.youngs_modulus * std::f64::consts::PI * 0.004_f64.powi(4) / 4.0;
+            let expected = w * 2.0_f64.powi(4) / (384.0 * ei);
+            let tip_b = place_b * nalgebra::Point3::from(b.position_at(1.0).unwrap());
+            for sag in [-a.position_at(1.0).unwrap().y, -tip_b.y] {
+                // The models' own departures from the linear beam: the
+                // rod's stretch under the sag, about (δ/r)² ≈ 4e-4.
+                assert!(
+                    (sag / expected - 1.0).abs() < 2e-3,
+                    "{name} dt {dt}: sag at the weld {sag} m, wL⁴/384EI = {expected} m"
+                );
+            }
+            let moment = w * 4.0 / 24.0;
+            assert!(
+                (joint.load.torque.norm() / moment - 1.0).abs() < 2e-3,
+                "{name} dt {dt}: weld moment {:?}, wL²/24 = {moment} N·m",
+                joint.load.torque
+            );
+        }
+    }
 }
 
 /// Two rods welded tip to tip are one rod clamped at both ends: their
