@@ -43,12 +43,11 @@
 //! model and Timoshenko's they act on the rotation field `Θ`. A rod's
 //! section is compared with its target frame to frame; a linear model's
 //! by its rotation vector `Θ`, the coordinate its equations are linear in,
-//! so a joint holds it as those equations do at any amplitude. The rows
-//! are solved for each load times its tube's response scale, in which `W`
-//! is symmetric also for a rod, which takes a force as the step's mean and
-//! a torque at its end; a rod joined to a linear tube makes it
-//! unsymmetric (solved by LU), and each tube then carries its own share of
-//! a step's change ([`Joint::load_on_other`]).
+//! so a joint holds it as those equations do at any amplitude. A rod
+//! takes a force as the step's mean and a torque at its end, which makes
+//! its `W` unsymmetric (solved by LU); where it is joined to a linear
+//! tube each carries its own share of a step's change
+//! ([`Joint::load_on_other`]).
 //!
 //! After [`JointSolver::resolve`] a tube's loads include its joints' (the
 //! state is the step's end under them): clear them before the next step's
@@ -344,11 +343,6 @@ struct Row {
     joint: usize,
     dir: Vector3<f64>,
     rotation: bool,
-    /// How far the joint's tube moves its point per unit of this row's
-    /// load, up to its compliance (its `LoadResponse` scale): the rows are
-    /// solved for `scale · load`, in which `W` is symmetric also where a
-    /// model takes a force and a torque differently (a rod).
-    scale: f64,
 }
 
 /// Joint solves, with their scratch kept between calls (no allocation once
@@ -601,7 +595,7 @@ impl JointSolver {
         self.added.resize(joints.len(), JointLoad::default());
         for r in 0..m {
             let row = self.rows[r];
-            let add = row.dir * (self.lambda[r] / row.scale);
+            let add = row.dir * self.lambda[r];
             let a = &mut self.added[row.joint];
             if row.rotation {
                 a.torque += add;
@@ -694,13 +688,11 @@ impl JointSolver {
     fn build_rows<T: JointTubes + ?Sized>(&mut self, tubes: &T, joints: &[Joint]) -> Result<()> {
         self.rows.clear();
         for (index, j) in joints.iter().enumerate() {
-            let response = tubes.model(j.tube).load_response();
             for d in [Vector3::x(), Vector3::y(), Vector3::z()] {
                 self.rows.push(Row {
                     joint: index,
                     dir: d,
                     rotation: false,
-                    scale: response.force_scale,
                 });
             }
             if j.weld {
@@ -712,7 +704,6 @@ impl JointSolver {
                         joint: index,
                         dir: frame * Vector3::ith(c, 1.0),
                         rotation: true,
-                        scale: response.torque_scale,
                     });
                 }
             }
@@ -757,8 +748,8 @@ impl JointSolver {
                     response.force_scale
                 };
                 for (rows, scale) in [
-                    (&mut col.position, on_axis / row.scale),
-                    (&mut col.rotation, response.rotation_scale / row.scale),
+                    (&mut col.position, on_axis),
+                    (&mut col.rotation, response.rotation_scale),
                 ] {
                     rows.as_flattened_mut().iter_mut().for_each(|v| *v *= scale);
                 }
@@ -772,8 +763,8 @@ impl JointSolver {
         }
         self.w.clear();
         self.w.resize(m * m, 0.0);
-        // Row `a`'s motion under row `b`'s load: both triangles, as a rod
-        // welded to a linear tube makes `W` unsymmetric.
+        // Row `a`'s motion under row `b`'s load: both triangles, as a rod's
+        // weld makes `W` unsymmetric.
         for a in 0..m {
             for b in 0..m {
                 self.w[a * m + b] =
@@ -787,8 +778,8 @@ impl JointSolver {
     /// positive pivots: it is a sum of compliances, each scaled by a
     /// positive diagonal), dropping rows whose pivot is negligible (held,
     /// or dependent on earlier rows): their `λ` is 0. Symmetric where the
-    /// joined tubes take forces and torques alike, this is Cholesky's
-    /// elimination; a rod welded to a linear tube makes it unsymmetric.
+    /// tubes take forces and torques alike, this is Cholesky's
+    /// elimination; a rod's weld makes it unsymmetric.
     fn solve_w(&mut self) {
         let m = self.rows.len();
         self.factor.clone_from(&self.w);

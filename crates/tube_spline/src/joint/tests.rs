@@ -390,12 +390,10 @@ fn every_model_answers_a_load_as_its_load_response_says() {
         let held = vec![false; 6 * (spec.elements + 1)];
         // `scale · J A⁻¹ Jᵀ` of one row, scaled as the joint solver does.
         let w = |rotation: bool, dir: Vector3<f64>| {
-            // (`scale` is the solver's unknowns' units: not used here.)
             let row = Row {
                 joint: 0,
                 dir,
                 rotation,
-                scale: 1.0,
             };
             let mut jac = DofVector::zeros(spec.elements);
             let e = fill_row(&*free.model, &free.placement, s, row, 1.0, &held, &mut jac).unwrap();
@@ -783,6 +781,15 @@ fn welded_tip_to_tip(spec: &TubeSpec, seconds: f64) -> Welded {
     welded_tip_to_tip_of(spec, spec, G, seconds)
 }
 
+/// The clamped–clamped beam [`welded_tip_to_tip`] makes of two 1 m nylon
+/// tubes (r = 4 mm) under `w` \[N/m\]: its midspan sag wL⁴/384EI \[m\] and
+/// midspan moment wL²/24 \[N·m\] (L = 2 m).
+fn clamped_nylon_beam(w: f64) -> (f64, f64) {
+    let (span, r) = (2.0_f64, 0.004_f64);
+    let ei = Material::NYLON_12.youngs_modulus * std::f64::consts::PI * r.powi(4) / 4.0;
+    (w * span.powi(4) / (384.0 * ei), w * span * span / 24.0)
+}
+
 /// Two welded tubes, the second's placement and the weld.
 type Welded = (
     Box<dyn TubeModel>,
@@ -856,10 +863,7 @@ fn a_rod_welded_to_a_linear_beam_is_a_clamped_beam_under_a_light_load() {
                 g,
                 8.0,
             );
-            let w = g * rod.mass_per_length();
-            let ei =
-                Material::NYLON_12.youngs_modulus * std::f64::consts::PI * 0.004_f64.powi(4) / 4.0;
-            let expected = w * 2.0_f64.powi(4) / (384.0 * ei);
+            let (expected, moment) = clamped_nylon_beam(g * rod.mass_per_length());
             let tip_b = place_b * nalgebra::Point3::from(b.position_at(1.0).unwrap());
             for sag in [-a.position_at(1.0).unwrap().y, -tip_b.y] {
                 // The models' own departures from the linear beam: the
@@ -869,7 +873,6 @@ fn a_rod_welded_to_a_linear_beam_is_a_clamped_beam_under_a_light_load() {
                     "{name} dt {dt}: sag at the weld {sag} m, wL⁴/384EI = {expected} m"
                 );
             }
-            let moment = w * 4.0 / 24.0;
             assert!(
                 (joint.load.torque.norm() / moment - 1.0).abs() < 2e-3,
                 "{name} dt {dt}: weld moment {:?}, wL²/24 = {moment} N·m",
@@ -937,10 +940,8 @@ fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
         let w = G * spec.mass_per_length();
         // Damped for 6 s: e^(−α t / 2) ≈ 6e-6 of the first motion is left.
         let (a, _, _, joint) = welded_tip_to_tip(&spec.clone().with_dt(1e-3), 6.0);
-        let span: f64 = 2.0;
-        let ei = Material::NYLON_12.youngs_modulus * std::f64::consts::PI * 0.004_f64.powi(4) / 4.0;
         let sag = -a.position_at(1.0).unwrap().y;
-        let expected = w * span.powi(4) / (384.0 * ei);
+        let (expected, moment) = clamped_nylon_beam(w);
         // Cubic elements are exact at the nodes for a uniform load; the
         // Timoshenko beam's shear adds (r/L)² ≈ 1e-5 of it.
         assert!(
@@ -948,14 +949,13 @@ fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
             "{name}: midspan sag {sag} m, wL⁴/384EI = {expected} m"
         );
         let load = joint.load;
-        let moment = w * span * span / 24.0;
         assert!(
             (load.torque.norm() / moment - 1.0).abs() < 1e-3,
             "{name}: weld moment {:?}, wL²/24 = {moment} N·m",
             load.torque
         );
         assert!(
-            load.force.norm() < 1e-3 * w * span,
+            load.force.norm() < 1e-3 * w * 2.0,
             "{name}: weld force {:?} (none by symmetry)",
             load.force
         );
