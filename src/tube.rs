@@ -28,10 +28,10 @@ pub struct TubeStart {
 /// The rapier bodies a tube's attachments carry are not part of its
 /// snapshot: spawn them again with the scene (their `Transform` and
 /// `Velocity` as saved) and the resumed tube's attachments carry them.
-/// Such a tube resumes, but not bit for bit: its first step differs from
-/// the saved run's (it lacks the record of what rapier did to the bodies
-/// the step before), and a swinging body drifts from where the saved run
-/// would have taken it (README.md gives a measure).
+/// Such a tube resumes, but not bit for bit: its first step after
+/// resuming pulls on its bodies differently from the saved run's, and a
+/// swinging body drifts from where the saved run would have taken it
+/// (README.md gives a measure).
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TubeResume(pub tube_spline::TubeSnapshot);
 

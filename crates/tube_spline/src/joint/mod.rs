@@ -482,8 +482,7 @@ struct PointState {
     frame: Rotation3<f64>,
     velocity: Vector3<f64>,
     angular_velocity: Vector3<f64>,
-    /// A linear model's section rotation, measured as the model measures
-    /// it (see [`Rotations`]).
+    /// The section's turn as its model measures it (see [`Rotations`]).
     rotations: Rotations,
 }
 
