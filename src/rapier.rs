@@ -140,8 +140,6 @@ pub(crate) struct Carried {
     /// What was last written to the body (`None` before the first write:
     /// the body starts at rest with its tube).
     written: Option<Written>,
-    /// The node's world rotation when last written (for its angular velocity).
-    node_rotation: Option<Quat>,
     /// The velocities rapier gave the body over its step, position
     /// corrections included (for the reaction).
     seen: (Vec3, Vec3),
@@ -403,7 +401,6 @@ fn lump_carried_bodies(
                                     node: j,
                                     lumped,
                                     written: None,
-                                    node_rotation: None,
                                     seen: (Vec3::ZERO, Vec3::ZERO),
                                 })
                                 .lumped = lumped;
@@ -670,10 +667,11 @@ fn write_carried_bodies(
             };
             // (In f64: `j h` rounded to f32 may fall past `L`.)
             let s = (j as f64 * cfg.element_length()).min(cfg.length());
-            let (Ok(p), Ok(q), Ok(v)) = (
+            let (Ok(p), Ok(q), Ok(v), Ok(turn)) = (
                 model.position_at(s),
                 model.frame_at(s),
                 model.node_velocity(Field::Position, j),
+                model.field_at(Field::Rotation, s),
             ) else {
                 continue;
             };
@@ -692,10 +690,10 @@ fn write_carried_bodies(
                 world.rotation
             };
             let body_translation = p - body_rotation * a.offset.translation;
+            // The section's angular velocity at the step's end, as the
+            // node's velocity is (a resumed tube has the same: its state).
             let omega = if a.orientation {
-                carried
-                    .node_rotation
-                    .map_or(Vec3::ZERO, |q0| rotation_vector(q * q0.inverse()) / dt)
+                tube_rotation * to_vec3(turn.velocity)
             } else {
                 velocity.angular
             };
@@ -751,7 +749,6 @@ fn write_carried_bodies(
                 com,
                 rotation: body_rotation,
             });
-            carried.node_rotation = Some(q);
         }
     }
 }

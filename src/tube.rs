@@ -27,11 +27,8 @@ pub struct TubeStart {
 /// same loads and fixed timestep). Save with [`TubeBody::snapshot`](crate::TubeBody::snapshot).
 /// The rapier bodies a tube's attachments carry are not part of its
 /// snapshot: spawn them again with the scene (their `Transform` and
-/// `Velocity` as saved) and the resumed tube's attachments carry them.
-/// Such a tube resumes, but not bit for bit: its first step after
-/// resuming pulls on its bodies differently from the saved run's, and a
-/// swinging body drifts from where the saved run would have taken it
-/// (README.md gives a measure).
+/// `Velocity` as saved) and the resumed tube's attachments carry them; the
+/// scene then goes on bit for bit as well.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TubeResume(pub tube_spline::TubeSnapshot);
 

@@ -633,97 +633,115 @@ fn a_box_on_a_damped_cable_swings_on_as_the_cables_own_damping_allows() {
 }
 
 #[test]
-fn a_tube_carrying_a_rapier_body_is_saved_without_it_and_carries_it_once_resumed() {
-    // The rope pendulum above, saved mid-swing with its 1 kg ball and
-    // spawned again beside it (a second ball at the first's saved pose and
-    // velocity, the tube resumed from its RON snapshot): the ball is the
-    // scene's, not in the snapshot, and the resumed tube's attachment
-    // lumps it once (lumped twice, the tip had twice the ball's inertia
-    // under one ball's weight and the copy swung 0.37 m off in 1 s).
-    let mut app = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+fn a_tube_carrying_a_rapier_body_resumes_bit_for_bit_in_a_new_app() {
+    // A pendulum saved mid-swing with the 1 kg body it carries, then resumed
+    // in a second app (the body spawned at its saved pose and velocity, the
+    // tube from its RON snapshot), goes on exactly as the original does:
+    // the body is the scene's, not in the snapshot (lumped from both, the
+    // tip had twice its inertia under one weight and swung 0.37 m off in
+    // 1 s), and what the coupling writes to the body depends only on the
+    // tube's state (a welded body's angular velocity once came from the
+    // turn since the previous write, which a resumed tube has not seen).
+    // A ball on a rope and a weld on a beam, 1 s at 60 Hz.
     let angle = 0.4_f32;
     let down = Vec3::new(angle.sin(), -angle.cos(), 0.0);
     let frame = Transform::from_rotation(Quat::from_rotation_arc(Vec3::X, down));
-    let spawn_ball = |app: &mut App, at: Transform, velocity: Velocity| {
+    let spawn_box = |app: &mut App, at: Transform, velocity: Velocity| {
         app.world_mut()
             .spawn((
                 RigidBody::Dynamic,
-                Collider::ball(0.01),
+                Collider::cuboid(0.02, 0.01, 0.01),
                 ColliderMassProperties::Mass(1.0),
                 at,
                 velocity,
             ))
             .id()
     };
-    let holds = |body| {
-        TubeAttachments(vec![TubeAttachment::ball(
-            body,
-            TubePoint::Last,
-            Transform::IDENTITY,
-        )])
-    };
-    let first = spawn_ball(
-        &mut app,
-        Transform::from_translation(down),
-        Velocity::zero(),
-    );
-    let rope = app
-        .world_mut()
-        .spawn((
+    let cases = [
+        (
+            "a ball on a rope",
             Tube::cable(
                 1.0,
                 0.005,
                 TubeMaterial::CLIMBING_ROPE.with_damping(0.05, 0.0),
                 12,
-            )
-            .with_supports(vec![Support::ball(0)]),
-            frame,
-            holds(first),
-        ))
-        .id();
-    for _ in 0..40 {
-        app.update();
+            ),
+            false,
+        ),
+        (
+            "a weld on a beam",
+            Tube::beam(1.0, 0.005, TubeMaterial::NYLON_12, 12),
+            true,
+        ),
+    ];
+    for (name, tube, weld) in cases {
+        let tube = tube.with_supports(vec![Support::ball(0)]);
+        let holds = |body| {
+            TubeAttachments(vec![if weld {
+                TubeAttachment::weld(body, TubePoint::Last, Transform::IDENTITY)
+            } else {
+                TubeAttachment::ball(body, TubePoint::Last, Transform::IDENTITY)
+            }])
+        };
+        let mut original = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+        let first = spawn_box(
+            &mut original,
+            Transform::from_translation(down),
+            Velocity::zero(),
+        );
+        let rope = original.world_mut().spawn((tube, frame, holds(first))).id();
+        for _ in 0..40 {
+            original.update();
+        }
+        let saved = |app: &App, e: Entity| app.world().get::<TubeBody>(e).unwrap().snapshot();
+        let text = ron::to_string(&saved(&original, rope).unwrap()).unwrap();
+        let snapshot: TubeSnapshot = ron::from_str(&text).unwrap();
+        assert!(
+            snapshot.state.bodies.is_empty(),
+            "{name}: {:?}",
+            snapshot.state.bodies
+        );
+        let (at, velocity) = (
+            *original.world().get::<Transform>(first).unwrap(),
+            *original.world().get::<Velocity>(first).unwrap(),
+        );
+        assert!(
+            velocity.linear.length() > 0.3,
+            "{name}: mid-swing: {velocity:?}"
+        );
+        let mut resumed = app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+        let second = spawn_box(&mut resumed, at, velocity);
+        let copy = resumed
+            .world_mut()
+            .spawn((Tube::resume(snapshot), frame, holds(second)))
+            .id();
+        for step in 0..60 {
+            original.update();
+            resumed.update();
+            let body = |app: &App, e| {
+                let w = app.world();
+                (
+                    *w.get::<Transform>(e).unwrap(),
+                    *w.get::<Velocity>(e).unwrap(),
+                )
+            };
+            assert_eq!(
+                body(&original, first),
+                body(&resumed, second),
+                "{name}, step {step}"
+            );
+            assert_eq!(
+                saved(&original, rope).unwrap(),
+                saved(&resumed, copy).unwrap(),
+                "{name}, step {step}"
+            );
+        }
+        let lumped = |app: &App, e: Entity| {
+            let body = app.world().get::<TubeBody>(e).unwrap();
+            body.model().snapshot().unwrap().state.bodies
+        };
+        let carried = lumped(&resumed, copy);
+        assert_eq!(carried.len(), 1, "{name}: lumped once: {carried:?}");
+        assert_eq!(carried, lumped(&original, rope), "{name}");
     }
-    let lumped = |app: &App, e: Entity| {
-        let body = app.world().get::<TubeBody>(e).unwrap();
-        body.model().snapshot().unwrap().state.bodies
-    };
-    let carried = lumped(&app, rope);
-    assert_eq!(carried.len(), 1, "{carried:?}");
-    assert_eq!((carried[0].node, carried[0].mass), (12, 1.0));
-    let text = ron::to_string(
-        &app.world()
-            .get::<TubeBody>(rope)
-            .unwrap()
-            .snapshot()
-            .unwrap(),
-    )
-    .unwrap();
-    let snapshot: TubeSnapshot = ron::from_str(&text).unwrap();
-    assert!(
-        snapshot.state.bodies.is_empty(),
-        "{:?}",
-        snapshot.state.bodies
-    );
-    let (at, velocity) = (
-        *app.world().get::<Transform>(first).unwrap(),
-        *app.world().get::<Velocity>(first).unwrap(),
-    );
-    assert!(velocity.linear.length() > 0.3, "mid-swing: {velocity:?}");
-    let second = spawn_ball(&mut app, at, velocity);
-    let copy = app
-        .world_mut()
-        .spawn((Tube::resume(snapshot), frame, holds(second)))
-        .id();
-    app.update();
-    assert_eq!(lumped(&app, copy), carried);
-    // It goes on from where it was: one step later, where the original is
-    // to a small fraction of the step's motion (its first step lacks the
-    // original's record of what rapier did to the ball the step before).
-    let [a, b] = [first, second].map(|e| app.world().get::<Transform>(e).unwrap().translation);
-    let moved = (a - at.translation).length();
-    assert!(
-        (a - b).length() < 0.01 * moved,
-        "copy {b}, original {a}, a step moved {moved} m"
-    );
 }
