@@ -33,8 +33,6 @@ use crate::{TubeSamples, TubeSettings, TubeSleep};
 pub(crate) struct JointSlot {
     /// Its load on the tube (world space) \[N, N·m\].
     pub(crate) load: JointLoad,
-    /// Its load on the other tube (a tube target) \[N, N·m\].
-    load_on_other: JointLoad,
     /// A pose target: the position held now (approaching the target's)
     /// \[m\]. A tube target: the other point minus this one \[m\].
     held: Vector3<f64>,
@@ -252,7 +250,6 @@ pub(crate) fn step_joined(
                 target,
                 weld: a.orientation,
                 load: kept.load,
-                load_on_other: kept.load_on_other,
             });
             scratch.owners.push((entity, index));
             scratch.fresh.push(!started);
@@ -323,7 +320,6 @@ pub(crate) fn step_joined(
             && let Some(joint) = state.0.get_mut(index).and_then(|s| s.joint.as_mut())
         {
             joint.load = scratch.joints[k].load;
-            joint.load_on_other = scratch.joints[k].load_on_other;
         }
     }
     let every_step = settings.sample_every_step;

@@ -148,67 +148,79 @@ fn a_guidewire_welded_in_its_catheters_hub_is_carried_as_one() {
     // at the hub and is welded there: the guidewire hangs from the
     // catheter, the hub's clamp carries both weights, and the weld keeps
     // the sections' relative turn. (Both deflect a few millimetres: the
-    // linear beams are in their range.)
-    let mut app = app(1e-3);
+    // linear beams are in their range.) The guidewire as a Timoshenko beam
+    // and as the shearable rod (its sections a director of their own).
     let damped = |m: TubeMaterial| m.with_damping(20.0, 0.0);
-    let catheter_spec = TubeSpec::beam(0.3, 0.001, damped(TubeMaterial::STAINLESS_STEEL), 6);
-    let wire_spec =
-        TubeSpec::beam(0.3, 0.0004, damped(TubeMaterial::NITINOL), 6).with_supports(vec![]);
-    let w = G * (catheter_spec.mass_per_length() + wire_spec.mass_per_length()) * 0.3;
-    let catheter = app
-        .world_mut()
-        .spawn(Tube::from_spec(catheter_spec).with_betas(0.6, 0.605))
-        .id();
-    let wire = app
-        .world_mut()
-        .spawn((
-            Tube::from_spec(wire_spec).with_betas(0.6, 0.605),
-            Transform::from_xyz(-0.05, 0.0, 0.0),
-            TubeAttachments(vec![TubeAttachment::weld_to_tube(
-                catheter,
-                TubePoint::First,
-                TubePoint::ArcLength(0.05),
-            )]),
-        ))
-        .id();
-    run(&mut app, 3000);
-    let seen = app.world().resource::<support::Seen>();
-    assert!(seen.rejected.is_empty(), "{:?}", seen.rejected);
-    let gap = (point(&app, catheter, 0.0) - point(&app, wire, 0.05)).length();
-    assert!(gap < 1e-6, "{gap} m from the hub");
-    // The clamp holds the catheter's node 0 straight: the wire's section
-    // there keeps the catheter's frame (both along +x at the start).
-    let frame = |e: Entity, s: f64| {
-        let m = app.world().get::<TubeBody>(e).unwrap().model();
-        m.frame_at(s).unwrap()
-    };
-    let relative = frame(wire, 0.05) * frame(catheter, 0.0).inverse();
-    let turn = bevy_tube::tube_spline::geometry::rotation_vector(&relative);
-    assert!(
-        turn.norm() < 1e-6,
-        "the wire turned {} rad at the hub",
-        turn.norm()
-    );
-    let clamp = -on_supports(&app, catheter);
-    assert!(
-        (clamp - w).abs() < 1e-4 * w,
-        "clamp {clamp} N, weights {w} N"
-    );
-    // The wire's weight reaches the catheter through the weld.
-    let r = app.world().get::<TubeReactions>(wire).unwrap().0[0];
-    let wire_weight = w - G
-        * app
-            .world()
-            .get::<TubeBody>(catheter)
-            .unwrap()
-            .model()
-            .spec()
-            .mass_per_length()
-        * 0.3;
-    assert!(
-        (-r.force.y as f64 - wire_weight).abs() < 1e-4 * wire_weight,
-        "{r:?}"
-    );
+    let wires = [
+        Tube::from_spec(
+            TubeSpec::beam(0.3, 0.0004, damped(TubeMaterial::NITINOL), 6).with_supports(vec![]),
+        )
+        .with_betas(0.6, 0.605),
+        Tube::from_spec(
+            TubeSpec::rod(0.3, 0.0004, damped(TubeMaterial::NITINOL), 6).with_supports(vec![]),
+        ),
+    ];
+    for wire_tube in wires {
+        let name = wire_tube.spec.model.name();
+        let wire_spec = wire_tube.spec.clone();
+        let mut app = app(1e-3);
+        let catheter_spec = TubeSpec::beam(0.3, 0.001, damped(TubeMaterial::STAINLESS_STEEL), 6);
+        let w = G * (catheter_spec.mass_per_length() + wire_spec.mass_per_length()) * 0.3;
+        let catheter = app
+            .world_mut()
+            .spawn(Tube::from_spec(catheter_spec).with_betas(0.6, 0.605))
+            .id();
+        let wire = app
+            .world_mut()
+            .spawn((
+                wire_tube,
+                Transform::from_xyz(-0.05, 0.0, 0.0),
+                TubeAttachments(vec![TubeAttachment::weld_to_tube(
+                    catheter,
+                    TubePoint::First,
+                    TubePoint::ArcLength(0.05),
+                )]),
+            ))
+            .id();
+        run(&mut app, 3000);
+        let seen = app.world().resource::<support::Seen>();
+        assert!(seen.rejected.is_empty(), "{name}: {:?}", seen.rejected);
+        let gap = (point(&app, catheter, 0.0) - point(&app, wire, 0.05)).length();
+        assert!(gap < 1e-6, "{name}: {gap} m from the hub");
+        // The clamp holds the catheter's node 0 straight: the wire's section
+        // there keeps the catheter's frame (both along +x at the start).
+        let frame = |e: Entity, s: f64| {
+            let m = app.world().get::<TubeBody>(e).unwrap().model();
+            m.frame_at(s).unwrap()
+        };
+        let relative = frame(wire, 0.05) * frame(catheter, 0.0).inverse();
+        let turn = bevy_tube::tube_spline::geometry::rotation_vector(&relative);
+        assert!(
+            turn.norm() < 1e-6,
+            "{name}: the wire turned {} rad at the hub",
+            turn.norm()
+        );
+        let clamp = -on_supports(&app, catheter);
+        assert!(
+            (clamp - w).abs() < 1e-4 * w,
+            "{name}: clamp {clamp} N, weights {w} N"
+        );
+        // The wire's weight reaches the catheter through the weld.
+        let r = app.world().get::<TubeReactions>(wire).unwrap().0[0];
+        let wire_weight = w - G
+            * app
+                .world()
+                .get::<TubeBody>(catheter)
+                .unwrap()
+                .model()
+                .spec()
+                .mass_per_length()
+            * 0.3;
+        assert!(
+            (-r.force.y as f64 - wire_weight).abs() < 1e-4 * wire_weight,
+            "{name}: {r:?}"
+        );
+    }
 }
 
 #[test]
@@ -252,24 +264,9 @@ fn a_clip_between_nodes_follows_its_handle_at_every_step() {
 }
 
 #[test]
-fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
+fn a_tube_to_tube_attachment_whose_target_is_not_a_tube_is_refused_once_and_named() {
     let mut app = app(1.0 / 240.0);
-    let other = app
-        .world_mut()
-        .spawn(Tube::cable(1.0, 0.003, TubeMaterial::NYLON_12, 6))
-        .id();
-    // A joint on the shearable rod (refused for now), and a tube-to-tube
-    // attachment whose target is not a tube.
     let post = app.world_mut().spawn(Transform::IDENTITY).id();
-    let welded = app
-        .world_mut()
-        .spawn(TubeAttachments(vec![TubeAttachment::weld_to_tube(
-            other,
-            TubePoint::ArcLength(0.5),
-            TubePoint::ArcLength(0.3),
-        )]))
-        .insert(Tube::rod(1.0, 0.003, TubeMaterial::NYLON_12, 6))
-        .id();
     let to_a_post = app
         .world_mut()
         .spawn((
@@ -284,13 +281,13 @@ fn what_joints_cannot_hold_yet_is_refused_once_and_named() {
     run(&mut app, 30);
     let seen = app.world().resource::<support::Seen>();
     // Once per cause, not every step.
-    assert_eq!(seen.rejected.len(), 2, "{:#?}", seen.rejected);
-    let said = seen.rejected.join("\n");
-    assert!(said.contains("the shearable rod"), "{said}");
-    assert!(said.contains("attachment.target"), "{said}");
-    // Nothing holds them: their points fell under gravity.
-    for e in [welded, to_a_post] {
-        let p = point(&app, e, 0.3);
-        assert!(p.y < -1e-4, "{p}");
-    }
+    assert_eq!(seen.rejected.len(), 1, "{:#?}", seen.rejected);
+    assert!(
+        seen.rejected[0].contains("attachment.target"),
+        "{:?}",
+        seen.rejected
+    );
+    // Nothing holds it: its point fell under gravity.
+    let p = point(&app, to_a_post, 0.3);
+    assert!(p.y < -1e-4, "{p}");
 }

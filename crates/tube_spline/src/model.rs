@@ -586,9 +586,9 @@ pub trait TubeModel: std::any::Any + Send + Sync {
 
     /// Whether [`TubeModel::correct_state`] applies the rotation rows
     /// as a rotation (the linear models: friction at a contact turns the
-    /// section, so a tube rolls) or only their twist (the rod, whose
-    /// directors follow its axis: its contacts push and rub, never turn it;
-    /// [`crate::joint`] turns its sections through the axis).
+    /// section, so a tube rolls) or not for contacts (the rods: their
+    /// contacts push and rub, never turn them; [`crate::joint`] turns their
+    /// sections, through the axis where they follow it).
     fn corrects_rotation(&self) -> bool {
         true
     }
@@ -764,7 +764,8 @@ pub struct LoadResponse {
     /// `scale` of a point torque on the position rows (where a section's
     /// bending is its axis' slope, [`crate::Model::sections_follow_axis`]).
     pub torque_scale: f64,
-    /// `scale` on the rotation rows (a point torque there).
+    /// `scale` on the rotation rows under a point torque (a point force
+    /// moves them by `force_scale`).
     pub rotation_scale: f64,
     /// `rate` on the position rows \[1/s\].
     pub position_rate: f64,

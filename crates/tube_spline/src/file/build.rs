@@ -144,7 +144,6 @@ pub(crate) const NOT_FROM_A_FILE: &[&str] = &[
     // Joints are set at run time (`crate::joint`).
     "joint",
     "joint.load",
-    "joint.load_on_other",
     "joint.tube",
     "joint.target.position",
     "joint.target.index",

@@ -4,10 +4,8 @@
 //! (position and section frame).
 //!
 //! A support holds a node; a joint holds any `s`, between nodes too, by
-//! two means that each fix what the other cannot (every model but the
-//! shearable rod takes balls and welds, to a pose or to another tube of
-//! any of those models; a joint on the shearable rod is refused,
-//! [`TubeError::Unsupported`], until it is right):
+//! two means that each fix what the other cannot (every model takes balls
+//! and welds, to a pose or to another tube of any model):
 //!
 //! 1. **A load carried from step to step.** Before a step the joint's last
 //!    force and torque act on the tube at `s` as point loads (and, opposite,
@@ -38,16 +36,20 @@
 //! Rows a support holds take no correction (a joint on a held node is
 //! the support's: its rows drop out of `W`, and so does any row `W` cannot
 //! move). Where a section's bending follows its axis (the Euler-Bernoulli
-//! beam and the rods, [`crate::Model::sections_follow_axis`]) the rotation
-//! rows turn it through the axis' tangent and its twist; in the paper's
-//! model and Timoshenko's they act on the rotation field `Θ`. A rod's
+//! beam, the Kirchhoff rod and the cable,
+//! [`crate::Model::sections_follow_axis`]) the rotation rows turn it
+//! through the axis' tangent and its twist; in the paper's model and
+//! Timoshenko's they act on the rotation field `Θ`, in the shearable rod
+//! on its director and twist (a turn about the director as it is now). A rod's
 //! section is compared with its target frame to frame; a linear model's
 //! by its rotation vector `Θ`, the coordinate its equations are linear in,
 //! so a joint holds it as those equations do at any amplitude. A rod
 //! takes a force as the step's mean and a torque at its end, which makes
-//! its `W` unsymmetric (solved by LU); where it is joined to a linear
-//! tube each carries its own share of a step's change
-//! ([`Joint::load_on_other`]).
+//! its `W` unsymmetric (solved by LU). Two tubes joined carry one load,
+//! equal and opposite on each, at the smaller of their shares: carried
+//! at each tube's own, the two loads would drift apart by their shares'
+//! ratio wherever the joint alone does not fix them (a wire hanging from
+//! a catheter put twice its weight on the catheter).
 //!
 //! After [`JointSolver::resolve`] a tube's loads include its joints' (the
 //! state is the step's end under them): clear them before the next step's
@@ -223,12 +225,8 @@ pub struct Joint {
     /// The joint's force on the tube over the last step (its mean, what
     /// the step's impulse is over `dt`), carried into the next step;
     /// updated by [`JointSolver::resolve`].
+    /// Between two tubes, the other feels `−load` at its point.
     pub load: JointLoad,
-    /// Between two tubes: its load on the other tube (about the other
-    /// point), carried likewise. `−load` at rest; while a step's change
-    /// settles the two differ where the tubes' rules carry it differently
-    /// (a rod and a linear tube: [`crate::model::LoadResponse`]).
-    pub load_on_other: JointLoad,
 }
 
 impl Joint {
@@ -245,7 +243,6 @@ impl Joint {
             },
             weld: false,
             load: JointLoad::default(),
-            load_on_other: JointLoad::default(),
         }
     }
 
@@ -363,7 +360,6 @@ pub struct JointSolver {
     zero: Vec<DofVector>,
     touched: Vec<bool>,
     added: Vec<JointLoad>,
-    added_on_other: Vec<JointLoad>,
 }
 
 fn invalid(field: &'static str, value: f64, reason: &'static str) -> TubeError {
@@ -385,19 +381,8 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
     }
     let tube = tubes.model(j.tube);
     tube.spec().locate(j.s)?;
-    // Not yet right, so refused: the shearable rod's correction moves its
-    // directors unlike the load it stands for.
-    let model = &tube.spec().model;
-    if matches!(model, crate::Model::Rod(_)) {
-        return Err(TubeError::Unsupported {
-            what: "a joint on the shearable rod",
-            use_instead: "the Kirchhoff rod or the cable",
-        });
-    }
     check_finite("joint.load", j.load.force.as_slice())?;
     check_finite("joint.load", j.load.torque.as_slice())?;
-    check_finite("joint.load_on_other", j.load_on_other.force.as_slice())?;
-    check_finite("joint.load_on_other", j.load_on_other.torque.as_slice())?;
     match j.target {
         JointTarget::Pose {
             position,
@@ -421,12 +406,6 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
             }
             let other = tubes.model(index);
             other.spec().locate(s)?;
-            if matches!(other.spec().model, crate::Model::Rod(_)) {
-                return Err(TubeError::Unsupported {
-                    what: "a joint on the shearable rod",
-                    use_instead: "the Kirchhoff rod or the cable",
-                });
-            }
             check_finite("joint.target.offset", offset.as_slice())?;
             if let JointTarget::Tube {
                 offset_velocity, ..
@@ -441,7 +420,7 @@ fn check_joint<T: JointTubes + ?Sized>(j: &Joint, tubes: &T) -> Result<()> {
 
 /// `change` scaled by the shares of a force and a torque change tube
 /// `index` carries into its next step ([`crate::model::LoadResponse`]).
-fn carried<T: JointTubes + ?Sized>(tubes: &T, index: usize, change: &JointLoad) -> JointLoad {
+fn share_of<T: JointTubes + ?Sized>(tubes: &T, index: usize, change: &JointLoad) -> JointLoad {
     let r = tubes.model(index).load_response();
     JointLoad {
         force: change.force * r.force_carried_share,
@@ -449,8 +428,31 @@ fn carried<T: JointTubes + ?Sized>(tubes: &T, index: usize, change: &JointLoad) 
     }
 }
 
-/// Add `load` to joint `j`'s tube at its point and `on_other` to the other
-/// tube's (common frame → each model's).
+/// The share of `change` joint `j` carries into the next step: its
+/// tube's, or between two tubes the smaller of theirs (one load, equal and
+/// opposite on both).
+fn carried<T: JointTubes + ?Sized>(tubes: &T, j: &Joint, change: &JointLoad) -> JointLoad {
+    let mut r = tubes.model(j.tube).load_response();
+    if let JointTarget::Tube { index, .. } = j.target {
+        let o = tubes.model(index).load_response();
+        r.force_carried_share = r.force_carried_share.min(o.force_carried_share);
+        r.torque_carried_share = r.torque_carried_share.min(o.torque_carried_share);
+    }
+    JointLoad {
+        force: change.force * r.force_carried_share,
+        torque: change.torque * r.torque_carried_share,
+    }
+}
+
+fn opposite(load: &JointLoad) -> JointLoad {
+    JointLoad {
+        force: -load.force,
+        torque: -load.torque,
+    }
+}
+
+/// Add `load` to joint `j`'s tube at its point and `on_other` to the
+/// other tube's (common frame → each model's).
 fn add_load<T: JointTubes + ?Sized>(
     tubes: &mut T,
     j: &Joint,
@@ -535,7 +537,7 @@ impl JointSolver {
             check_joint(j, tubes)?;
         }
         for j in joints {
-            add_load(tubes, j, &j.load, &j.load_on_other)?;
+            add_load(tubes, j, &j.load, &opposite(&j.load))?;
         }
         Ok(())
     }
@@ -608,40 +610,22 @@ impl JointSolver {
                 a.torque,
                 j.load.force + a.force,
                 j.load.torque + a.torque,
-                j.load_on_other.force - a.force,
-                j.load_on_other.torque - a.torque,
             ] {
                 crate::limits::check_magnitude("joint.load", v.as_slice(), crate::limits::LOAD)?;
             }
         }
-        // The step's end load is `load + λ`; what each tube carries on is
-        // the share its model's rule moved under (`LoadResponse`: the
-        // step's mean in the trapezoidal and midpoint rules, which keeps
-        // their neutral period-two mode out of the load).
-        self.added_on_other.clear();
-        self.added_on_other
-            .resize(joints.len(), JointLoad::default());
-        for ((j, a), o) in joints
-            .iter()
-            .zip(self.added.iter_mut())
-            .zip(self.added_on_other.iter_mut())
-        {
-            if let JointTarget::Tube { index, .. } = j.target {
-                let opposite = JointLoad {
-                    force: -a.force,
-                    torque: -a.torque,
-                };
-                *o = carried(tubes, index, &opposite);
-            }
-            *a = carried(tubes, j.tube, a);
-        }
+        // The step's end load is `load + λ`. Each tube's state is that
+        // step's end, its loads the share its rule moved under
+        // (`LoadResponse`: the step's mean in the trapezoidal and midpoint
+        // rules, which keeps their neutral period-two mode out of the
+        // load; a dissipative Newmark's end load, its acceleration's); the
+        // joint carries one load on (`carried`).
         self.combine(tubes);
         self.apply(tubes, joints)?;
-        for ((j, a), o) in joints.iter_mut().zip(&self.added).zip(&self.added_on_other) {
-            j.load.force += a.force;
-            j.load.torque += a.torque;
-            j.load_on_other.force += o.force;
-            j.load_on_other.torque += o.torque;
+        for (j, a) in joints.iter_mut().zip(&self.added) {
+            let c = carried(tubes, j, a);
+            j.load.force += c.force;
+            j.load.torque += c.torque;
         }
         // Velocity pass: each row's rate to its target's (the velocity
         // constraint), through the same `W`: without it the trapezoidal and
@@ -741,14 +725,18 @@ impl JointSolver {
                 col.clone_from(&self.jac[slot]);
                 t.solve_tangent(col)?;
                 let response = t.load_response();
-                let on_axis = if row.rotation {
-                    response.torque_scale
+                // A force moves every row by its scale (the shearable rod's
+                // director with its axis); a torque moves the rows its
+                // section follows by `torque_scale`, a rotation field of
+                // its own by `rotation_scale`.
+                let (on_axis, on_rotation) = if row.rotation {
+                    (response.torque_scale, response.rotation_scale)
                 } else {
-                    response.force_scale
+                    (response.force_scale, response.force_scale)
                 };
                 for (rows, scale) in [
                     (&mut col.position, on_axis),
-                    (&mut col.rotation, response.rotation_scale),
+                    (&mut col.rotation, on_rotation),
                 ] {
                     rows.as_flattened_mut().iter_mut().for_each(|v| *v *= scale);
                 }
@@ -882,8 +870,12 @@ impl JointSolver {
     /// acceleration from the loads).
     fn apply<T: JointTubes + ?Sized>(&mut self, tubes: &mut T, joints: &[Joint]) -> Result<()> {
         self.check_corrections()?;
-        for ((j, a), o) in joints.iter().zip(&self.added).zip(&self.added_on_other) {
-            add_load(tubes, j, a, o)?;
+        for (j, a) in joints.iter().zip(&self.added) {
+            let on_other = match j.target {
+                JointTarget::Tube { index, .. } => share_of(tubes, index, &opposite(a)),
+                JointTarget::Pose { .. } => JointLoad::default(),
+            };
+            add_load(tubes, j, &share_of(tubes, j.tube, a), &on_other)?;
         }
         for t in 0..tubes.count() {
             if self.touched.get(t) != Some(&true) {

@@ -108,6 +108,7 @@ fn a_joint_between_nodes_holds_every_model_and_balances_its_weight() {
         TubeSpec::beam(0.5, 0.004, damped(Material::NYLON_12, 20.0), 6),
         TubeSpec::cable(0.5, 0.004, damped(Material::NYLON_12, 20.0), 6),
         TubeSpec::kirchhoff_rod(0.5, 0.004, damped(Material::NYLON_12, 20.0), 6),
+        TubeSpec::rod(0.5, 0.004, damped(Material::NYLON_12, 20.0), 6),
     ];
     for spec in specs {
         let name = spec.model.name();
@@ -312,16 +313,6 @@ fn a_refused_joint_changes_nothing() {
         Joint::ball(0, 0.5, Vector3::new(f64::NAN, 0.0, 0.0)),
         Joint::ball_to_tube(0, 0.5, 3, 0.1),
     ];
-    // Any joint on the shearable rod.
-    let mut rod = TubeSpec::rod(1.0, 0.004, Material::NYLON_12, 4)
-        .build()
-        .unwrap();
-    let mut joints = [Joint::ball(0, 0.5, Vector3::zeros())];
-    let mut tubes = [JointTube::new(&mut *rod)];
-    assert!(matches!(
-        solver.resolve(&mut tubes, &mut joints),
-        Err(TubeError::Unsupported { .. })
-    ));
     for case in cases {
         let mut joints = [case];
         let mut tubes = [JointTube::new(&mut *tube)];
@@ -449,16 +440,8 @@ fn every_model_answers_a_load_as_its_load_response_says() {
                 &(turned.frame_at(s).unwrap() * free.model.frame_at(s).unwrap().inverse()),
             );
             let want = w(true, dir) * torque;
-            // The shearable rod's torque turns its director, which drags
-            // the axis the rows bend through its shear stiffness: close,
-            // not equal (a joint converges through it all the same).
-            let tolerance = if matches!(spec.model, crate::Model::Rod(_)) && what == "bend" {
-                5e-2
-            } else {
-                1e-3
-            };
             assert!(
-                rel(turn.dot(&dir), want) < tolerance,
+                rel(turn.dot(&dir), want) < 1e-5,
                 "{name}: {what} turned {:e}, claimed {want:e}",
                 turn.dot(&dir)
             );
@@ -477,6 +460,7 @@ fn a_pulled_end_carries_its_static_reaction_at_game_time_steps() {
     for spec in [
         TubeSpec::cable(1.0, 0.004, Material::NYLON_12, 6),
         TubeSpec::kirchhoff_rod(1.0, 0.004, Material::NYLON_12, 6),
+        TubeSpec::rod(1.0, 0.004, Material::NYLON_12, 6),
     ] {
         let name = spec.model.name();
         for dt in [1.0 / 60.0, 1e-3] {
@@ -557,6 +541,7 @@ fn two_tubes_drawn_together_tip_to_tip_hold_in_equilibrium() {
         TubeSpec::euler_bernoulli(1.0, 0.004, nylon, 8),
         TubeSpec::cable(1.0, 0.004, nylon, 8),
         TubeSpec::kirchhoff_rod(1.0, 0.004, nylon, 8),
+        TubeSpec::rod(1.0, 0.004, nylon, 8),
     ] {
         let name = spec.model.name();
         for (dt, weld) in [
@@ -665,6 +650,7 @@ fn a_rods_weld_follows_a_swung_handle_and_settles_to_its_statics() {
     for spec in [
         TubeSpec::cable(0.5, 0.004, damped(Material::NYLON_12, 2.0), 6),
         TubeSpec::kirchhoff_rod(0.5, 0.004, damped(Material::NYLON_12, 2.0), 6),
+        TubeSpec::rod(0.5, 0.004, damped(Material::NYLON_12, 2.0), 6),
     ] {
         let name = spec.model.name();
         for dt in [1.0 / 60.0, 1e-3] {
@@ -853,6 +839,10 @@ fn a_rod_welded_to_a_linear_beam_is_a_clamped_beam_under_a_light_load() {
             TubeSpec::cable(1.0, 0.004, nylon, 8),
             TubeSpec::beam(1.0, 0.004, nylon, 8),
         ),
+        (
+            TubeSpec::rod(1.0, 0.004, nylon, 8),
+            TubeSpec::beam(1.0, 0.004, nylon, 8),
+        ),
     ] {
         let name = format!("{} + {}", rod.model.name(), beam.model.name());
         for dt in [1e-3, 1.0 / 60.0] {
@@ -896,6 +886,10 @@ fn two_rods_welded_tip_to_tip_are_one_rod_clamped_at_both_ends() {
         (
             TubeSpec::kirchhoff_rod(1.0, 0.004, nylon, 8),
             TubeSpec::kirchhoff_rod(2.0, 0.004, nylon, 16),
+        ),
+        (
+            TubeSpec::rod(1.0, 0.004, nylon, 8),
+            TubeSpec::rod(2.0, 0.004, nylon, 16),
         ),
     ] {
         let name = spec.model.name();
@@ -958,6 +952,59 @@ fn two_cantilevers_welded_tip_to_tip_are_a_clamped_beam() {
             load.force.norm() < 1e-3 * w * 2.0,
             "{name}: weld force {:?} (none by symmetry)",
             load.force
+        );
+    }
+}
+
+/// A wire hanging from a clamped shaft's tip by a weld, the two stepped by
+/// rules that carry a step's change differently (a rod's midpoint rule
+/// carries half, a damped Newmark all): the joint is one load, equal and
+/// opposite, so the wire's weight reaches the clamp once (carried at each
+/// tube's own share, the shaft's load drifted to twice the wire's weight;
+/// the wire, free, followed wherever the shaft's point went).
+#[test]
+fn a_wire_hanging_from_a_shaft_puts_its_weight_on_the_shafts_clamp_once() {
+    let damped = |m: Material| damped(m, 20.0);
+    let shaft = TubeSpec::beam(0.3, 0.001, damped(Material::STAINLESS_STEEL), 6)
+        .with_integrator(settling(1e-3));
+    for wire in [
+        TubeSpec::rod(0.3, 0.0004, damped(Material::NITINOL), 6),
+        TubeSpec::cable(0.3, 0.0004, damped(Material::NITINOL), 6),
+    ] {
+        let wire = wire.with_supports(vec![]).with_dt(1e-3);
+        let name = wire.model.name();
+        let mut a = shaft.build().unwrap();
+        let mut b = wire.build().unwrap();
+        // The wire's point at 0.05 m starts on the shaft's free end.
+        let place_b = Isometry3::translation(0.25, 0.0, 0.0);
+        let mut joints = [Joint::weld_to_tube(0, 0.3, 1, 0.05, Rotation3::identity())];
+        let mut solver = JointSolver::default();
+        let weight = |t: &TubeSpec| G * t.mass_per_length() * t.length();
+        for _ in 0..3000 {
+            for (t, spec) in [(&mut a, &shaft), (&mut b, &wire)] {
+                t.clear_loads();
+                t.set_force_density(Vector3::new(0.0, -G * spec.mass_per_length(), 0.0))
+                    .unwrap();
+            }
+            let mut tubes = [
+                JointTube::new(&mut *a),
+                JointTube::new(&mut *b).with_placement(place_b),
+            ];
+            step_joined(&mut tubes, &mut joints, &mut solver, name);
+        }
+        let clamp = -a.node_load_on_support(0).unwrap().0.y;
+        let total = weight(&shaft) + weight(&wire);
+        assert!(
+            (clamp / total - 1.0).abs() < 1e-4,
+            "{name}: clamp {clamp} N, weights {total} N"
+        );
+        // The joint holds the shaft up by the wire's weight (the load is on
+        // the shaft, `joints[0].tube`).
+        let on_shaft = joints[0].load.force.y;
+        assert!(
+            (on_shaft / weight(&wire) + 1.0).abs() < 1e-4,
+            "{name}: the weld's load on the shaft {on_shaft} N, the wire's weight {} N",
+            weight(&wire)
         );
     }
 }

@@ -1268,11 +1268,13 @@ impl RodTube {
         self.inertias[0] * sum + 0.5 * lumped
     }
 
-    /// Interface rows (position: axis displacement; rotation: the
-    /// small-rotation vector `t × (n - t) + φ t` of the director and twist).
+    /// Interface rows of increments (position: the axis rows; rotation:
+    /// the small rotation `d × δn + δφ d` of the director and twist about
+    /// each node's axis `d`, [`RodTube::turn_axis`]), or of the state's
+    /// displacement from rest about the rest tangent (`displacement`).
     fn to_dofs(&self, x: &[[f64; 3]], twist: &[[f64; 1]], displacement: bool, out: &mut DofVector) {
-        let t = self.rest_frame * Vector3::z();
         for j in 0..=self.beam.elements {
+            let t = self.turn_axis(j, !displacement);
             let r = self.rest_rows(j);
             for k in 0..3 {
                 let mut p = Vector3::from(x[self.lay.axis(j, k)]);
@@ -1336,7 +1338,8 @@ impl TubeModel for RodTube {
     /// acts as the mean of the step's two ends (a change at the end moves
     /// it by `A⁻¹ δf / 2`), a point torque at the step's middle (by
     /// `A⁻¹ δf`); velocities move by `2/dt` per metre. The twist is a
-    /// Newmark lane system.
+    /// Newmark lane system, its answer scaled to the same end-of-step
+    /// torque (`RodTube::twist_scale`).
     fn load_response(&self) -> crate::model::LoadResponse {
         let twist = crate::model::LoadResponse::newmark(self.spec.integrator);
         crate::model::LoadResponse {
@@ -1347,7 +1350,15 @@ impl TubeModel for RodTube {
             // the axis takes a torque as it is at the step's end.
             force_carried_share: 0.5,
             torque_carried_share: 1.0,
-            ..twist
+            // `solve_tangent` scales the twist to a torque at the step's
+            // end, as the director takes one.
+            rotation_scale: 1.0,
+            // The Cosserat rod's director moves by the midpoint rule too.
+            rotation_rate: if self.lay.kirchhoff {
+                twist.rotation_rate
+            } else {
+                2.0 / self.spec.integrator.dt
+            },
         }
     }
 
@@ -1360,7 +1371,24 @@ impl TubeModel for RodTube {
         let mut held = std::mem::take(&mut self.held_scratch);
         held.clear();
         self.for_held(|i| held.push(i));
-        let h = self.h;
+        // A rotation row turns the section by its twist along the node's
+        // axis (`rows_of`), taken before the correction turns it.
+        let turns = dx
+            .rotation
+            .iter()
+            .chain(&dv.rotation)
+            .any(|r| *r != [0.0; 3]);
+        let [mut tx, mut tv] = std::mem::take(&mut self.twist_scratch);
+        for (out, rows) in [(&mut tx, &dx.rotation), (&mut tv, &dv.rotation)] {
+            out.clear();
+            if turns {
+                out.extend(
+                    rows.iter()
+                        .enumerate()
+                        .map(|(i, r)| [Vector3::from(*r).dot(&self.turn_axis(i / 3, true))]),
+                );
+            }
+        }
         // `v_mid` is the step's mean velocity `(x - x_start)/dt` (the next
         // step's predictor): it moves with the position, whatever `dv`.
         let dt = self.spec.integrator.dt;
@@ -1377,45 +1405,35 @@ impl TubeModel for RodTube {
                     self.v_mid[r][c] += ddx[c] / dt;
                 }
             }
-            // The director turns with the axis (`n ≈ p'`, `n' ≈ p''`), so
-            // the correction strains no shear: scaled rows `h^k n^(k)` take
-            // `h^(k+1) p^(k+1) / h`. (The Kirchhoff rod's director is `p'`.)
+            // The Cosserat rod's director rows take the rotation rows'
+            // turn about the node's director (`to_dofs`' inverse: what
+            // `solve_tangent` answered a load with, the shear it strains
+            // included). The Kirchhoff rod's director is `p'`.
             if self.lay.kirchhoff {
                 continue;
             }
-            for k in 0..2 {
+            let d = self.turn_axis(j, true);
+            for k in 0..3 {
                 let r = self.lay.director(j, k);
-                let (ddx, ddv) = (dx.position[3 * j + k + 1], dv.position[3 * j + k + 1]);
+                let turn = |rows: &[[f64; 3]]| Vector3::from(rows[3 * j + k]).cross(&d);
+                let (ddx, ddv) = (turn(&dx.rotation), turn(&dv.rotation));
                 for c in 0..3 {
                     if held.contains(&(3 * r + c)) {
                         continue;
                     }
-                    self.x[r][c] += ddx[c] / h;
-                    self.v[r][c] += ddv[c] / h;
-                    self.v_mid[r][c] += ddx[c] / (h * dt);
+                    self.x[r][c] += ddx[c];
+                    self.v[r][c] += ddv[c];
+                    self.v_mid[r][c] += ddx[c] / dt;
                 }
             }
         }
         self.held_scratch = held;
-        // A rotation row turns the section by its twist along the rest
-        // tangent (`rows_of`); the bending part follows the axis above.
-        if dx
-            .rotation
-            .iter()
-            .chain(&dv.rotation)
-            .any(|r| *r != [0.0; 3])
-        {
-            let t = self.rest_frame * Vector3::z();
-            let [mut tx, mut tv] = std::mem::take(&mut self.twist_scratch);
-            for (out, rows) in [(&mut tx, &dx.rotation), (&mut tv, &dv.rotation)] {
-                out.clear();
-                out.extend(rows.iter().map(|r| [Vector3::from(*r).dot(&t)]));
-            }
+        if turns {
             self.twist.add_free(&tx, &tv);
-            self.twist_scratch = [tx, tv];
-            if !self.twist.trapezoidal() {
-                self.twist.recompute_acceleration("M_twist")?;
-            }
+        }
+        self.twist_scratch = [tx, tv];
+        if turns && !self.twist.trapezoidal() {
+            self.twist.recompute_acceleration("M_twist")?;
         }
         self.refresh_strain();
         Ok(())
@@ -1663,12 +1681,14 @@ impl TubeModel for RodTube {
 
     fn apply_tangent(&self, v: &DofVector, out: &mut DofVector) -> Result<()> {
         v.check(self.spec.elements, "apply_tangent.v")?;
-        let (mut rows, tw) = self.rows_of(v);
+        let (mut rows, tw) = self.rows_of(v, true);
         let mut y = vec![0.0; rows.len() * 3];
         self.tangent.mul_vec(rows.as_flattened(), &mut y);
         rows.as_flattened_mut().copy_from_slice(&y);
         let mut o = vec![[0.0]; tw.len()];
         self.twist.tangent.mul_lanes(&tw, &mut o);
+        let scale = self.twist_scale();
+        o.iter_mut().for_each(|r| r[0] /= scale);
         crate::model::finite_result("apply_tangent.v", &[rows.as_flattened(), o.as_flattened()])?;
         *out = DofVector::zeros(self.beam.elements);
         self.to_dofs(&rows, &o, false, out);
@@ -1677,11 +1697,13 @@ impl TubeModel for RodTube {
 
     fn solve_tangent(&self, b: &mut DofVector) -> Result<()> {
         b.check(self.spec.elements, "solve_tangent.b")?;
-        let (mut rows, mut tw) = self.rows_of(b);
+        let (mut rows, mut tw) = self.rows_of(b, true);
         if self.factor_valid {
             self.solve_work(rows.as_flattened_mut());
         }
         self.twist.factor.solve_lanes(&mut tw);
+        let scale = self.twist_scale();
+        tw.iter_mut().for_each(|r| r[0] *= scale);
         crate::model::finite_result("solve_tangent.b", &[rows.as_flattened(), tw.as_flattened()])?;
         self.to_dofs(&rows, &tw, false, b);
         Ok(())
@@ -1741,8 +1763,8 @@ impl TubeModel for RodTube {
         crate::model::all_or_nothing(self, "state", |this| {
             x.check_state(this.beam.elements, "state")?;
             v.check_state(this.beam.elements, "velocity")?;
-            let (rows, tw) = this.rows_of(x);
-            let (vrows, vtw) = this.rows_of(v);
+            let (rows, tw) = this.rows_of(x, false);
+            let (vrows, vtw) = this.rows_of(v, false);
             let per = this.lay.per_node();
             for j in 0..=this.beam.elements {
                 let r = this.rest_rows(j);
@@ -1872,12 +1894,14 @@ impl TubeModel for RodTube {
 
 impl RodTube {
     /// Interface rows to internal rows (director `Θ × t`) and twist (`Θ · t`).
-    fn rows_of(&self, v: &DofVector) -> (Vec<[f64; 3]>, Vec<[f64; 1]>) {
-        let t = self.rest_frame * Vector3::z();
+    /// `v`'s rows: the inverse of [`RodTube::to_dofs`], increments about
+    /// each node's current axis, or (`!increment`) a state about the rest.
+    fn rows_of(&self, v: &DofVector, increment: bool) -> (Vec<[f64; 3]>, Vec<[f64; 1]>) {
         let nodes = self.beam.elements + 1;
         let mut rows = vec![[0.0; 3]; self.lay.per_node() * nodes];
         let mut tw = vec![[0.0]; 3 * nodes];
         for j in 0..nodes {
+            let t = self.turn_axis(j, increment);
             for k in 0..3 {
                 let th = Vector3::from(v.rotation[3 * j + k]);
                 rows[self.lay.axis(j, k)] = v.position[3 * j + k];
@@ -1890,5 +1914,27 @@ impl RodTube {
             }
         }
         (rows, tw)
+    }
+
+    /// The axis node `j`'s rotation rows turn its section about: for
+    /// increments of the Cosserat rod its director now (a turn about the
+    /// rest tangent would leave a director turned far from it half
+    /// unmoved), else the rest tangent (the Kirchhoff rod's rotation rows
+    /// are its twist only, which the rows of [`crate::joint`] take along it).
+    fn turn_axis(&self, j: usize, increment: bool) -> Vector3<f64> {
+        let rest = self.rest_frame * Vector3::z();
+        if !increment || self.lay.kirchhoff {
+            return rest;
+        }
+        let d = Vector3::from(self.x[self.lay.director(j, 0)]);
+        d.try_normalize(f64::MIN_POSITIVE).unwrap_or(rest)
+    }
+
+    /// What the rotation rows' twist part is multiplied by in
+    /// [`TubeModel::solve_tangent`]: the twist's Newmark system is in mass
+    /// units, the axis' and director's in force units; scaled, a rotation
+    /// row's response is to a torque at the step's end, as the director's is.
+    fn twist_scale(&self) -> f64 {
+        crate::model::LoadResponse::newmark(self.spec.integrator).rotation_scale
     }
 }

@@ -248,11 +248,15 @@ impl Model {
     }
 
     /// Whether a section's bending rotation is its axis' slope (the
-    /// Euler-Bernoulli beam and the rods, unshearable or nearly so) rather
-    /// than a rotation field of its own (the paper's model, Timoshenko):
-    /// what turns a section, for [`crate::joint`].
+    /// Euler-Bernoulli beam, the Kirchhoff rod and the cable, unshearable)
+    /// rather than a rotation field of its own (the paper's model,
+    /// Timoshenko, the shearable rod's director): what turns a section,
+    /// for [`crate::joint`].
     pub fn sections_follow_axis(&self) -> bool {
-        self.is_rod() || matches!(self, Model::EulerBernoulli(_))
+        matches!(
+            self,
+            Model::KirchhoffRod(_) | Model::Cable(_) | Model::EulerBernoulli(_)
+        )
     }
 
     fn validate(&self) -> Result<()> {
