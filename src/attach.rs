@@ -5,7 +5,7 @@
 //! pose of another entity (any entity with a `GlobalTransform`: a handle the
 //! user moves, a rapier kinematic body) times a local offset. Each fixed
 //! step, in [`TubeSet::Prepare`], the node's held DOFs are prescribed to that
-//! pose (the node needs a support holding them: `Tube::supports`); the model
+//! pose (through the support the attachment adds to its node); the model
 //! reaches it at the end of the step. After the step, in
 //! [`TubeSet::Writeback`], [`TubeReactions`] holds what the tube does to each
 //! target: the support's reaction turned around, in world space, the torque

@@ -39,6 +39,11 @@ pub(crate) struct JointSlot {
     /// A pose target: the section frame held now. A tube weld: the other
     /// section's frame in this one's.
     frame: Rotation3<f64>,
+    /// A pose target: the held pose has reached the target's once (until
+    /// then the gap the attachment was made with closes at the approach
+    /// speeds, however small: a rod's point jumped even a few centimetres
+    /// in one step leaves it with the step's whole velocity and diverged).
+    caught: bool,
 }
 
 /// The joint solve's lists and scratch, kept between steps.
@@ -212,18 +217,17 @@ pub(crate) fn step_joined(
                         (kept.held, kept.frame) = (point, frame);
                     }
                     let before = (kept.held, kept.frame);
-                    kept.held = approach(
-                        kept.held,
-                        want.0,
-                        APPROACH_GAP_ELEMENTS * h,
-                        APPROACH_SPEED * dt,
-                    );
-                    kept.frame = turn_towards(
-                        kept.frame,
-                        want.1,
-                        APPROACH_GAP_ANGLE,
-                        APPROACH_ANGULAR_SPEED * dt,
-                    );
+                    // Once caught up, a target moving less than an element
+                    // (or APPROACH_GAP_ANGLE) a step is followed at once.
+                    let (near, near_angle) = if kept.caught {
+                        (APPROACH_GAP_ELEMENTS * h, APPROACH_GAP_ANGLE)
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    kept.held = approach(kept.held, want.0, near, APPROACH_SPEED * dt);
+                    kept.frame =
+                        turn_towards(kept.frame, want.1, near_angle, APPROACH_ANGULAR_SPEED * dt);
+                    kept.caught |= kept.held == want.0 && kept.frame == want.1;
                     // (How fast the held pose moves: the joint's velocity target.)
                     let turned = kept.frame * before.1.inverse();
                     JointTarget::Pose {
@@ -404,7 +408,7 @@ fn resolve_tube_target(
             place.rotation.to_rotation_matrix() * f,
         ))
     };
-    let (s_other, gap, relative, keep_gap, h, dt) = {
+    let (s_other, gap, relative, keep_gap, dt) = {
         let this = bodies.get(owner).map_err(|_| not_a_tube())?;
         let other = bodies.get(other_e).map_err(|_| not_a_tube())?;
         let a = this.3.map(|a| &a.0[a_index]).ok_or_else(not_a_tube)?;
@@ -412,13 +416,11 @@ fn resolve_tube_target(
         let (s_other, _) = other_point.locate(other.1.model().spec())?;
         let (po, fo) = world(other.1.model(), scratch.placements[index], s_other)?;
         let (pt, ft) = world(this.1.model(), scratch.placements[j.tube], j.s)?;
-        let spec = this.1.model().spec();
         (
             s_other,
             po - pt,
             ft.inverse() * fo,
             a.where_it_is,
-            spec.element_length(),
             this.1.dt,
         )
     };
@@ -439,13 +441,9 @@ fn resolve_tube_target(
     }
     let before = *offset;
     if !keep_gap {
-        // The gap closes at APPROACH_SPEED (at once within an element).
-        *offset = approach(
-            *offset,
-            Vector3::zeros(),
-            APPROACH_GAP_ELEMENTS * h,
-            APPROACH_SPEED * dt,
-        );
+        // The gap closes at APPROACH_SPEED, however small (see
+        // `JointSlot::caught`).
+        *offset = approach(*offset, Vector3::zeros(), 0.0, APPROACH_SPEED * dt);
     }
     *offset_velocity = (*offset - before) / dt;
     let (offset, relative) = (*offset, *r);

@@ -5,7 +5,7 @@
 //!
 //! | target | coupling |
 //! |---|---|
-//! | `RigidBody::Fixed`, `KinematicPositionBased`, `KinematicVelocityBased`, or no rapier body | the node is **driven**: prescribed to the body's pose every fixed step (the node needs a support); the tube's pull is in [`TubeReactions`] for a haptic device |
+//! | `RigidBody::Fixed`, `KinematicPositionBased`, `KinematicVelocityBased`, or no rapier body | the node is **driven**: prescribed to the body's pose every fixed step (through the support the attachment adds); the tube's pull is in [`TubeReactions`] for a haptic device |
 //! | `RigidBody::Dynamic` | the node **carries** the body: the body's mass and moments of inertia are lumped into the node (part of the tube's implicit system, so any mass ratio is stable), what rapier does to the body (gravity, contacts, joints, forces) is handed to the node as a load, and the tube's node motion is written back to the body |
 //!
 //! ## Why carry instead of a joint force

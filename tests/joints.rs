@@ -264,6 +264,63 @@ fn a_clip_between_nodes_follows_its_handle_at_every_step() {
 }
 
 #[test]
+fn two_rods_side_by_side_are_drawn_together_and_welded_tip_to_tip() {
+    // Two 1 m nylon tubes clamped side by side 10 cm apart (an element
+    // length), their tips welded: the gap closes at APPROACH_SPEED (a
+    // rod's point jumped 2 cm or more in one step diverged), and each
+    // then ends as a guided cantilever deflected δ = 5 cm, its tip held
+    // straight: the weld pulls with 12 EI δ / L³. No gravity; 1 % for the
+    // rods' large deformation at δ/L = 0.05 (their foreshortening and the
+    // pull's turn, (δ/L)²-sized, a few 1e-3) and the 6 s of settling.
+    for model in ["the shearable rod", "the Kirchhoff rod", "the cable"] {
+        let mut app = app(1.0 / 60.0);
+        app.insert_resource(TubeGravity(Vec3::ZERO));
+        let material = TubeMaterial::NYLON_12.with_damping(2.0, 0.0);
+        let tube = || match model {
+            "the shearable rod" => Tube::rod(1.0, 0.004, material, 10),
+            "the Kirchhoff rod" => Tube::kirchhoff_rod(1.0, 0.004, material, 10),
+            _ => Tube::cable(1.0, 0.004, material, 10),
+        };
+        let a = app.world_mut().spawn(tube()).id();
+        let b = app
+            .world_mut()
+            .spawn((
+                tube(),
+                Transform::from_xyz(0.0, 0.0, 0.1),
+                TubeAttachments(vec![TubeAttachment::weld_to_tube(
+                    a,
+                    TubePoint::Last,
+                    TubePoint::Last,
+                )]),
+            ))
+            .id();
+        run(&mut app, 360);
+        let seen = app.world().resource::<support::Seen>();
+        assert!(seen.rejected.is_empty(), "{model}: {:?}", seen.rejected);
+        assert_eq!(seen.resets, 0, "{model}");
+        let gap = (point(&app, a, 1.0) - point(&app, b, 1.0)).length();
+        assert!(gap < 1e-6, "{model}: tips {gap} m apart");
+        let spec = app
+            .world()
+            .get::<TubeBody>(a)
+            .unwrap()
+            .model()
+            .spec()
+            .clone();
+        let ei = spec.model.material().unwrap().youngs_modulus
+            * std::f64::consts::PI
+            * 0.004_f64.powi(4)
+            / 4.0;
+        let want = 12.0 * ei * 0.05;
+        let pull = app.world().get::<TubeReactions>(b).unwrap().0[0].force.z as f64;
+        assert!(
+            (pull / want - 1.0).abs() < 1e-2,
+            "{model}: the weld pulls {pull} N, 12 EI δ/L³ = {want} N"
+        );
+    }
+}
+
+#[test]
 fn a_tube_to_tube_attachment_whose_target_is_not_a_tube_is_refused_once_and_named() {
     let mut app = app(1.0 / 240.0);
     let post = app.world_mut().spawn(Transform::IDENTITY).id();
