@@ -69,8 +69,8 @@
 //! | set | what happens |
 //! |---|---|
 //! | [`TubeSet::Prepare`] | build or rebuild bodies whose `Tube` changed (one factorisation), follow a change of `Time<Fixed>`'s timestep (one refactorisation), move changed [`TubeLoads`] and [`TubeGravity`] into the model, feed [`TubeInsertion`]s, drive attachments (and, feature `rapier`, lump carried bodies and take rapier's effect on them), wake touched tubes |
-//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space; or once per frame after the fixed steps, `TubePlugin::sample_per_frame`) and put it to sleep if it stayed still: in parallel over tubes on Bevy's compute task pool; then (feature `collision`) resolve every tube's contacts with rapier's colliders, dynamic bodies and the other tubes in one solve |
-//! | [`TubeSet::Writeback`] | reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`]; reactions on attachment targets; (feature `rapier`) carried bodies get their node's pose and velocity |
+//! | [`TubeSet::Step`] | step every awake tube, `substeps` times per fixed step, sample its cross-sections into [`TubeSamples`] (world space; or once per frame after the fixed steps, `TubePlugin::sample_per_frame`): in parallel over tubes on Bevy's compute task pool; then (feature `collision`) resolve every tube's contacts with rapier's colliders, dynamic bodies and the other tubes in one solve (a sleeping tube pushed by something moving wakes) |
+//! | [`TubeSet::Writeback`] | put tubes that stayed still to sleep (their speeds after the contacts); reset diverged or reset-requested tubes and write [`TubeDiverged`] / [`TubeReset`]; reactions on attachment targets; (feature `rapier`) carried bodies get their node's pose and velocity |
 //!
 //! Order your systems against these sets: set loads before `Prepare`, read
 //! samples after `Writeback`.

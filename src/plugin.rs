@@ -126,7 +126,10 @@ impl Plugin for TubePlugin {
                     .chain()
                     .in_set(TubeSet::Step),
             )
-            .add_systems(self.schedule, write_back.in_set(TubeSet::Writeback))
+            .add_systems(
+                self.schedule,
+                (fall_asleep, write_back).chain().in_set(TubeSet::Writeback),
+            )
             .add_systems(
                 RunFixedMainLoop,
                 sample_for_frame
@@ -380,24 +383,22 @@ pub(crate) fn apply_loads(
     }
 }
 
-/// Step every awake tube, sample it and decide whether it sleeps: in
-/// parallel over tubes on the compute task pool.
+/// Step every awake tube and sample it: in parallel over tubes on the
+/// compute task pool.
 pub(crate) fn step_bodies(
     mut bodies: Query<(
         &mut TubeBody,
         &GlobalTransform,
         &mut TubeSamples,
-        &mut TubeSleep,
+        &TubeSleep,
     )>,
-    time: Res<Time<Fixed>>,
     settings: Res<TubeSettings>,
 ) {
-    let fixed_dt = time.timestep().as_secs_f32();
     let every_step = settings.sample_every_step;
     bodies
         .par_iter_mut()
-        .for_each(|(mut body, global, mut samples, mut sleep)| {
-            if (sleep.sleeping && sleep.enabled) || !placed(global) || body.joined {
+        .for_each(|(mut body, global, mut samples, sleep)| {
+            if !steps(sleep, global, &body) {
                 return;
             }
             let body = &mut *body;
@@ -410,6 +411,35 @@ pub(crate) fn step_bodies(
                 sample(body, global, &mut samples);
             } else {
                 body.unsampled = true;
+            }
+        });
+}
+
+/// Whether [`step_bodies`] steps this tube (a joined one steps with its
+/// joints, `crate::joint`).
+fn steps(sleep: &TubeSleep, global: &GlobalTransform, body: &TubeBody) -> bool {
+    !((sleep.sleeping && sleep.enabled) || !placed(global) || body.joined)
+}
+
+/// Decide whether each tube [`step_bodies`] stepped falls asleep, from its
+/// speeds at the step's very end: after contacts corrected it (a cable
+/// resting on the ground moves at `g dt` before its contacts take that
+/// out, and never slept).
+pub(crate) fn fall_asleep(
+    mut bodies: Query<(
+        &TubeBody,
+        &GlobalTransform,
+        &mut TubeSamples,
+        &mut TubeSleep,
+    )>,
+    time: Res<Time<Fixed>>,
+) {
+    let fixed_dt = time.timestep().as_secs_f32();
+    bodies
+        .par_iter_mut()
+        .for_each(|(body, global, mut samples, mut sleep)| {
+            if !steps(&sleep, global, body) || body.diverged.is_some() {
+                return;
             }
             if sleep.enabled
                 && body.model().is_slower_than(

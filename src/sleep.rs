@@ -4,9 +4,11 @@ use bevy::prelude::*;
 
 /// When a tube sleeps. It falls asleep once its largest nodal speed stays
 /// below `linear_threshold` \[m/s\] and its largest angular speed below
-/// `angular_threshold` \[rad/s\] for `time_to_sleep` \[s\] of simulated time,
-/// and wakes when its `Tube` or `TubeLoads` change, gravity changes, its
-/// entity turns, or `sleeping` is set to false.
+/// `angular_threshold` \[rad/s\] for `time_to_sleep` \[s\] of simulated time
+/// (its speeds at the step's end, after its contacts), and wakes when its
+/// `Tube` or `TubeLoads` change, gravity changes, its entity turns,
+/// something moving pushes it (feature `collision`: a dynamic body, a
+/// moving collider or another tube), or `sleeping` is set to false.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct TubeSleep {
     /// Largest nodal speed still counted as still \[m/s\] (default 1e-4).

@@ -454,3 +454,87 @@ fn a_coil_wound_tighter_than_its_diameter_opens_to_it_with_self_collision() {
     assert!(with < 2.0 * b + 0.02 * b, "the turns touch: {with:e}");
     assert!(without < 1.6 * b, "{without:e}");
 }
+
+#[test]
+fn a_cable_resting_on_the_ground_sleeps_and_a_box_dropped_on_it_wakes_it_and_is_stopped() {
+    // A 1 m cable (b = 5 mm) laid on a fixed rapier box at 60 Hz: once its
+    // contacts hold it its speeds are round-off, so it falls asleep after
+    // `time_to_sleep` (it never did: its speed was read before its contacts
+    // took the step's `g dt` out). A 0.2 kg box (4 cm cube) dropped on it
+    // from 10 cm then wakes it and rests on it: the box's bottom never more
+    // than 20 % of b into the cable's top, the cable awake while pushed.
+    let mut app = common::rapier_app(1.0 / 60.0, Vec3::new(0.0, -9.81, 0.0));
+    app.world_mut().spawn((
+        RigidBody::Fixed,
+        Collider::cuboid(2.0, 0.1, 2.0),
+        Transform::from_xyz(0.5, -0.1, 0.0),
+    ));
+    let b = 0.005;
+    let cable = app
+        .world_mut()
+        .spawn((
+            Tube::cable(1.0, b, TubeMaterial::NYLON_12.with_damping(2.0, 0.0), 16)
+                .with_supports(vec![]),
+            TubeCollision {
+                sections: 201,
+                ..default()
+            },
+            Transform::from_xyz(0.0, b as f32 + 0.002, 0.0),
+        ))
+        .id();
+    let mut slept_at = None;
+    for k in 0..180 {
+        app.update();
+        if slept_at.is_none() && app.world().get::<TubeSleep>(cable).unwrap().sleeping {
+            slept_at = Some(k);
+        }
+    }
+    // Dropped 2 mm onto the box: settled within a second, asleep half a
+    // second later.
+    let slept_at = slept_at.expect("the cable at rest on the box sleeps");
+    assert!(slept_at < 120, "asleep at step {slept_at}");
+    let top = sections(&app, cable, 11)
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::MIN, f32::max)
+        + b as f32;
+    let drop = app
+        .world_mut()
+        .spawn((
+            RigidBody::Dynamic,
+            Collider::cuboid(0.02, 0.02, 0.02),
+            ColliderMassProperties::Mass(0.2),
+            Transform::from_xyz(0.5, top + 0.12, 0.0),
+        ))
+        .id();
+    let mut woke = false;
+    let mut bottoms = Vec::new();
+    for _ in 0..60 {
+        app.update();
+        woke |= !app.world().get::<TubeSleep>(cable).unwrap().sleeping;
+        let at = app.world().get::<Transform>(drop).unwrap();
+        // (Its lowest corner: a box on a round cable later tips off it.)
+        let lowest = [-1.0_f32, 1.0]
+            .iter()
+            .flat_map(|&x| [-1.0_f32, 1.0].map(move |y| Vec3::new(x, y, 0.0)))
+            .flat_map(|c| [-1.0_f32, 1.0].map(move |z| Vec3::new(c.x, c.y, z) * 0.02))
+            .map(|c| (at.translation + at.rotation * c).y)
+            .fold(f32::MAX, f32::min);
+        bottoms.push(lowest);
+    }
+    assert!(woke, "the box did not wake the cable");
+    // From the step it reaches the cable, ten steps (a sixth of a second)
+    // on top of it.
+    let touch = bottoms
+        .iter()
+        .position(|&y| y < top + 1e-3)
+        .expect("the box reaches the cable");
+    let lowest = bottoms[touch..touch + 10]
+        .iter()
+        .copied()
+        .fold(f32::MAX, f32::min);
+    assert!(
+        lowest > top - 0.2 * b as f32,
+        "the box's bottom reached {lowest} m, the cable's top is at {top} m"
+    );
+}

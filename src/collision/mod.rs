@@ -229,6 +229,7 @@ type Colliding<'w, 's> = Query<
         &'static mut TubeSamples,
         Option<&'static crate::TubeAttachments>,
         &'static mut TubeReports,
+        &'static mut crate::TubeSleep,
     ),
 >;
 
@@ -258,7 +259,7 @@ fn collide(
     scratch.body_entities.clear();
     // 1. Sections of every colliding tube (slot k: the k-th tube here).
     let mut count = 0;
-    for (entity, settings, mut contacts, body, global, _, _, mut reports) in &mut tubes {
+    for (entity, settings, mut contacts, body, global, _, _, mut reports, _) in &mut tubes {
         contacts.points.clear();
         contacts.active = 0;
         if scratch.tubes.len() <= count {
@@ -338,7 +339,7 @@ fn collide(
         .map(|rb| rb.linvel().length() * dt)
         .fold(0.0_f32, f32::max);
     // 2-3. Contacts with rapier's colliders, then between tubes.
-    for (k, (_, settings, _, _, _, _, attachments, _)) in tubes.iter().enumerate() {
+    for (k, (_, settings, _, _, _, _, attachments, ..)) in tubes.iter().enumerate() {
         let view = &scratch.tubes[k];
         if view.entity.is_none() {
             continue;
@@ -439,7 +440,7 @@ fn collide(
     tube_pairs(scratch);
     // Lumens that do not fit: told once, no lumen contact.
     for &(k, fits) in &scratch.lumens {
-        let Some((entity, settings, .., mut reports)) = tubes.iter_mut().nth(k) else {
+        let Some((entity, settings, .., mut reports, _)) = tubes.iter_mut().nth(k) else {
             continue;
         };
         if fits {
@@ -549,13 +550,29 @@ fn collide(
         }
     }
     // 5. Contacts listed per tube; corrected tubes sampled again.
-    // (Near pairs between tubes that did not push are not listed.)
-    for (&(own, mirror), &pushed) in scratch.points.iter().zip(scratch.solver.pushed()) {
+    // (Near pairs between tubes that did not push are not listed.) A
+    // sleeping tube pushed by something that moves (a dynamic body, a
+    // moving collider, another tube) wakes: it was corrected by the push
+    // and must step (asleep, a box landing on it sank it step by step).
+    for ((&(own, mirror), &pushed), found) in scratch
+        .points
+        .iter()
+        .zip(scratch.solver.pushed())
+        .zip(&scratch.found)
+    {
+        let moving = match found.other {
+            Obstacle::Fixed { velocity } => velocity != nalgebra::Vector3::zeros(),
+            _ => true,
+        };
         for (k, point) in std::iter::once(own).chain(mirror) {
             if pushed || point.depth > 0.0 {
                 rows[k].2.points.push(point);
             }
             rows[k].2.active += usize::from(pushed);
+            if pushed && moving && rows[k].8.sleeping {
+                rows[k].8.sleeping = false;
+                rows[k].8.still_for = 0.0;
+            }
         }
     }
     for (k, row) in rows.iter_mut().enumerate() {
