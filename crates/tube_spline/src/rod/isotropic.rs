@@ -111,8 +111,9 @@ impl RodTube {
         n: usize,
         h: f64,
     ) -> Result<()> {
-        let chi = self.options.dissipation;
-        let cb = 0.5 + 0.5 * chi;
+        // `χ/2 + β/dt` (`dissipation_factor`), `dt` from `cl = 2/dt²`.
+        let damp = self.dissipation_factor((2.0 / cl).sqrt());
+        let cb = 0.5 + damp;
         let mut b = self
             .bending
             .take()
@@ -135,7 +136,7 @@ impl RodTube {
             b.start_valid = true;
         }
         // The residual's linear part, `(c_m M + c_b K_b)(x - x₀) + K_b x₀`,
-        // `c_b = ½ + χ/2` (the midpoint and the dissipation).
+        // `c_b = ½ + χ/2 + β/dt` (the midpoint and the dissipation).
         for ((d, a), s) in self.lanes.iter_mut().zip(x).zip(&self.x_start) {
             for c in 0..3 {
                 d[c] = a[c] - s[c];
@@ -167,16 +168,16 @@ impl RodTube {
                 x: &[[f64; 3]],
                 with_tangent: bool,
                 h: f64,
-                chi: f64,
+                damp: f64,
             ) -> Result<()> {
-                rod.isotropic_points(x, with_tangent, h, chi)
+                rod.isotropic_points(x, with_tangent, h, damp)
             }
             // SAFETY: the features were detected just above.
-            unsafe { avx2_fma(self, x, with_tangent, h, chi) }?;
+            unsafe { avx2_fma(self, x, with_tangent, h, damp) }?;
             self.point_torques(x, Mode::Dynamic { cm, cl }, with_tangent, h, 1.0, 0.5);
             return Ok(());
         }
-        self.isotropic_points(x, with_tangent, h, chi)?;
+        self.isotropic_points(x, with_tangent, h, damp)?;
         self.point_torques(x, Mode::Dynamic { cm, cl }, with_tangent, h, 1.0, 0.5);
         Ok(())
     }
@@ -188,7 +189,7 @@ impl RodTube {
         x: &[[f64; 3]],
         with_tangent: bool,
         h: f64,
-        chi: f64,
+        damp: f64,
     ) -> Result<()> {
         let (ea, ei) = (self.density.ea, self.density.ei);
         let tq = self.torque_density;
@@ -248,7 +249,7 @@ impl RodTube {
                 // The dissipation's metric: the rest Hessian `EA t tᵀ` turned
                 // onto the mean tangent `ŝ` (the rod's `R H₀ Rᵀ`; its bending
                 // part `EI I₃` is in the constant matrix).
-                if chi > 0.0 {
+                if damp > 0.0 {
                     if !self.metric_frozen {
                         let sum = a0 + a1;
                         let l = sum.norm();
@@ -260,9 +261,9 @@ impl RodTube {
                         self.metric[idx][0][0] = t * t.transpose() * ea;
                     }
                     let hr = self.metric[idx][0][0];
-                    g += hr * da * (0.5 * chi);
+                    g += hr * da * damp;
                     if with_tangent {
-                        hs += hr * (0.5 * chi);
+                        hs += hr * damp;
                     }
                 }
                 if tq != Vector3::zeros() {

@@ -266,7 +266,9 @@ pub struct RodOptions {
     /// of the soft rod at `dt = 1/60` s keeps 99.8 % of its amplitude a
     /// period. `χ = 0` conserves energy exactly, but then nothing removes
     /// those modes and a violent motion (the soft rod whipping after its
-    /// fall) can stall Newton's method. Default 0.1.
+    /// fall) can stall Newton's method. Default 0.1. (The material's
+    /// stiffness-proportional damping `β` \[s\] acts through the same
+    /// metric, `β H_R Δy / dt`: `χ` is `β = χ dt / 2`, in steps.)
     pub dissipation: f64,
     /// The shear-rigid rod's bending energy (default: the curvature).
     pub bending: RodBending,
@@ -678,13 +680,6 @@ impl RodTube {
                 use_instead: "CurvedTube (linear)",
             })?;
         let m = beam.material;
-        if m.stiffness_damping != 0.0 {
-            return Err(TubeError::InvalidParameter {
-                field: "stiffness_damping",
-                value: m.stiffness_damping,
-                reason: "the rod takes mass-proportional damping only (its stiffness changes with the shape)",
-            });
-        }
         // One quintic element cannot keep its director's length through a
         // bend of 90° or more (it collapses mid-element): two and up can.
         if beam.elements < 2 {
@@ -760,7 +755,7 @@ impl RodTube {
             mt,
             kt,
             m.mass_damping,
-            0.0,
+            m.stiffness_damping,
             &twist_held,
             beam.newmark,
             "G_twist",
@@ -919,6 +914,14 @@ impl RodTube {
         }
         self.factor_valid = false;
         Ok(())
+    }
+
+    /// The coefficient of `H_R Δy` in a step of `dt` \[s\]: the controlled
+    /// dissipation's `χ/2` and the material's stiffness-proportional damping
+    /// `β/dt` (Rayleigh's `β K v` with `v = Δx/dt` and `K` the rest
+    /// stiffness turned with the section, so rigid motion is not damped).
+    pub(super) fn dissipation_factor(&self, dt: f64) -> f64 {
+        0.5 * self.options.dissipation + self.beam.material.stiffness_damping / dt
     }
 
     /// What follows from the density: the rest Hessian (the dissipation's

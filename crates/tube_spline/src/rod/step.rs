@@ -230,7 +230,11 @@ impl RodTube {
         let nelt = self.beam.elements;
         let density = self.density;
         let tq = self.torque_density * lambda;
-        let chi = self.options.dissipation;
+        // The step's `dt` from `cl = 2/dt²` (a halved step has its own).
+        let damp = match mode {
+            Mode::Dynamic { cl, .. } => self.dissipation_factor((2.0 / cl).sqrt()),
+            Mode::Static { .. } => 0.0,
+        };
         let mut local = [[0.0_f64; 36]; 36];
         let mut hs = energy::Hessian {
             blocks: [[Matrix3::zeros(); 3]; 3],
@@ -278,7 +282,7 @@ impl RodTube {
                 // Controlled dissipation `χ/2 H_R Δy` (see `RodOptions::dissipation`):
                 // the rest Hessian turned with the section, `H_R = R H₀ Rᵀ`, so
                 // a rigid rotation of any section dissipates nothing.
-                let dissipates = matches!(mode, Mode::Dynamic { .. }) && chi > 0.0;
+                let dissipates = matches!(mode, Mode::Dynamic { .. }) && damp > 0.0;
                 if dissipates {
                     let y0 = &self.strain[idx];
                     if !self.metric_frozen {
@@ -293,7 +297,7 @@ impl RodTube {
                     let hr = &self.metric[idx];
                     let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
                     for &(a, c) in &self.metric_blocks {
-                        g[a] += hr[a][c] * dy[c] * (0.5 * chi);
+                        g[a] += hr[a][c] * dy[c] * damp;
                     }
                 }
                 self.trial_strain[idx] = y1;
@@ -321,7 +325,7 @@ impl RodTube {
                     if dissipates {
                         let hr = &self.metric[idx];
                         for &(a, c) in &self.metric_blocks {
-                            hs.blocks[a][c] += hr[a][c] * (0.5 * chi);
+                            hs.blocks[a][c] += hr[a][c] * damp;
                         }
                     }
                     for &a in slots {

@@ -407,7 +407,7 @@ fn the_solvers_agree_and_lazy_refactors_under_a_third_as_often() {
 #[test]
 fn bad_input_is_a_typed_error() {
     let mut beam = soft(4);
-    beam.material.stiffness_damping = 0.1;
+    beam.material.stiffness_damping = -0.1;
     assert!(matches!(
         RodTube::new(beam),
         Err(TubeError::InvalidParameter {
@@ -763,6 +763,78 @@ fn a_distributed_moment_bends_both_rods_as_its_closed_form_says() {
         assert!(
             (t.x - x).abs() < 1e-7 * l && (t.z - z).abs() < 1e-7 * l,
             "{theory:?}: tip {t:?} vs ({x}, {z})"
+        );
+    }
+}
+
+/// Stiffness-proportional damping `β` on a rod is Rayleigh's: a clamped
+/// rod's first axial mode, `ω₁ = (π/2) √(E/ρ) / L`, decays with the damping
+/// ratio `β ω₁ / 2` (a fixed–free bar's modes are not coupled by
+/// `C = β K`). Released from a static end pull, the tip's peaks after four
+/// periods (the higher modes, damped in proportion to their frequency,
+/// gone by then to 1e-3 of the motion) give the logarithmic
+/// decrement `2π ζ / √(1 - ζ²)`. The controlled dissipation `χ` adds its
+/// `χ dt / 2` to `β` (`RodOptions::dissipation`), the cable's χ = 2 among
+/// them. Every rod; 1 m nylon, r = 4 mm, `ω₁ dt` = 0.036 (the midpoint
+/// rule's error in the decay, `O((ω dt)²)`, is 1e-4; what is left of the
+/// higher modes after four periods moves the decrement by under 1 %):
+/// within 2 %.
+#[test]
+fn a_rods_stiffness_damping_damps_its_first_axial_mode_as_rayleighs() {
+    use crate::spec::{Material, TubeSpec};
+    let (l, r, dt) = (1.0, 0.004, 2e-5);
+    let nylon = Material::NYLON_12;
+    let omega = 0.5 * std::f64::consts::PI * (nylon.youngs_modulus / nylon.density).sqrt() / l;
+    let beta = 2.0 * 0.02 / omega;
+    for (spec, chi) in [
+        (
+            TubeSpec::rod(l, r, nylon.with_damping(0.0, beta), 8),
+            RodOptions::default().dissipation,
+        ),
+        (
+            TubeSpec::kirchhoff_rod(l, r, nylon.with_damping(0.0, beta), 8),
+            RodOptions::default().dissipation,
+        ),
+        (
+            TubeSpec::cable(l, r, nylon.with_damping(0.0, beta), 8),
+            RodOptions::real_time().dissipation,
+        ),
+    ] {
+        let name = spec.model.name();
+        let mut rod = spec.with_dt(dt).build().unwrap();
+        let area = std::f64::consts::PI * r * r;
+        rod.add_point_force(
+            l,
+            Vector3::new(nylon.youngs_modulus * area * 1e-5, 0.0, 0.0),
+        )
+        .unwrap();
+        rod.solve_static().unwrap();
+        rod.clear_loads();
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let steps = (8.5 * period / dt) as usize;
+        let u: Vec<f64> = (0..steps)
+            .map(|_| {
+                rod.step().unwrap();
+                rod.position_at(l).unwrap().x - l
+            })
+            .collect();
+        // Peaks, each refined by the parabola through its three samples.
+        let from = (4.0 * period / dt) as usize;
+        let peaks: Vec<f64> = (from..u.len() - 1)
+            .filter(|&i| u[i] > u[i - 1] && u[i] >= u[i + 1] && u[i] > 0.0)
+            .map(|i| {
+                let (a, b, c) = (u[i - 1], u[i], u[i + 1]);
+                b - 0.125 * (c - a) * (c - a) / (a - 2.0 * b + c)
+            })
+            .collect();
+        assert!(peaks.len() >= 4, "{name}: {} peaks", peaks.len());
+        let decrement = (peaks[0] / peaks[3]).ln() / 3.0;
+        let zeta = decrement
+            / (4.0 * std::f64::consts::PI * std::f64::consts::PI + decrement * decrement).sqrt();
+        let want = 0.5 * (beta + 0.5 * chi * dt) * omega;
+        assert!(
+            (zeta / want - 1.0).abs() < 2e-2,
+            "{name}: damping ratio {zeta}, Rayleigh's (β + χ dt/2) ω₁/2 = {want}"
         );
     }
 }

@@ -30,7 +30,8 @@ pub struct Material {
     #[serde(default)]
     pub mass_damping: f64,
     /// Stiffness-proportional damping `β` \[s\] (default 0; the
-    /// large-deformation rods take none).
+    /// large-deformation rods take it on their rest stiffness turned with
+    /// each section, so rigid motion of any size is not damped).
     #[serde(default)]
     pub stiffness_damping: f64,
 }
