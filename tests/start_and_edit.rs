@@ -69,6 +69,67 @@ fn slack_arc(length: f64, span: f64) -> Vec<Vector3<f64>> {
 }
 
 #[test]
+fn a_rope_released_slack_between_posts_comes_to_rest_and_sleeps() {
+    // The rope above released from its slack arc (not settled), mass
+    // damping 1 /s, 60 Hz: within 20 s its nodes move less than
+    // `TubeSleep`'s 1e-4 m/s from step to step and it falls asleep (it
+    // never did: the midpoint rule's end velocity kept a period-two part of
+    // millimetres a second while the rope hung still).
+    for cable in [true, false] {
+        let (length, span, radius, n) = (3.0, 2.0, 0.005, 24);
+        let rope = TubeMaterial::CLIMBING_ROPE.with_damping(1.0, 0.0);
+        let shape = TubeShape::through(&slack_arc(length, span), None)
+            .and_then(|s| s.resized(length, bevy_tube::tube_spline::shape::ShapeEnd::End))
+            .unwrap();
+        let tube = if cable {
+            Tube::cable(length, radius, rope, n)
+        } else {
+            Tube::kirchhoff_rod(length, radius, rope, n)
+        };
+        let mut app = app(1.0 / 60.0);
+        let e = app
+            .world_mut()
+            .spawn((
+                tube.with_supports(vec![Support::ball(0), Support::ball(n)]),
+                TubeStart {
+                    shape,
+                    settle: false,
+                },
+            ))
+            .id();
+        let nodes = |app: &App| {
+            let m = app.world().get::<TubeBody>(e).unwrap().model();
+            (0..=n)
+                .map(|j| m.position_at(j as f64 * length / n as f64).unwrap())
+                .collect::<Vec<_>>()
+        };
+        let mut asleep = None;
+        let mut last = Vec::new();
+        for k in 0..1200 {
+            app.update();
+            if app.world().get::<TubeBody>(e).is_none() {
+                continue;
+            }
+            let now = nodes(&app);
+            if asleep.is_none() && app.world().get::<TubeSleep>(e).unwrap().sleeping {
+                // Still, by its positions: under 1e-4 m/s over the step.
+                let moved = now
+                    .iter()
+                    .zip(&last)
+                    .map(|(a, b): (&Vector3<f64>, &Vector3<f64>)| (a - b).norm() * 60.0)
+                    .fold(0.0, f64::max);
+                assert!(moved < 1e-4, "cable {cable}: asleep moving {moved} m/s");
+                asleep = Some(k);
+            }
+            last = now;
+        }
+        let seen = app.world().resource::<support::Seen>();
+        assert_eq!(seen.resets, 0);
+        assert!(asleep.is_some(), "cable {cable}: never slept in 20 s");
+    }
+}
+
+#[test]
 fn a_rope_started_slack_between_posts_hangs_on_the_heavy_elastica() {
     let (length, span, radius, n) = (3.0, 2.0, 0.005, 24);
     let rope = TubeMaterial::CLIMBING_ROPE.with_damping(1.0, 0.0);

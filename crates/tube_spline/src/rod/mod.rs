@@ -1607,6 +1607,28 @@ impl TubeModel for RodTube {
         }
     }
 
+    /// The rod's speeds as it moved over the last step, `v̄ = (x - x₀)/dt`
+    /// (the axis, and the director's turn `d × ṅ̄ / |n|`), with the twist's
+    /// rate: the midpoint rule's end velocity `2 v̄ - v₀` keeps a
+    /// period-two part at rest that mass damping cannot reach (it acts on
+    /// `v̄`), so a rope hanging still between posts read millimetres a
+    /// second and never slept.
+    fn max_speeds(&self) -> (f64, f64) {
+        let (mut lin, mut ang): (f64, f64) = (0.0, 0.0);
+        for j in 0..=self.beam.elements {
+            lin = lin.max(Vector3::from(self.v_mid[self.lay.axis(j, 0)]).norm());
+            let n = self.director_rows_at(&self.x, j)[0];
+            let turn = self.director_rows_at(&self.v_mid, j)[0];
+            let len = n.norm();
+            if len > 0.0 {
+                let d = n / len;
+                let spin = d.cross(&turn) / len + d * self.twist.v[3 * j][0];
+                ang = ang.max(spin.norm());
+            }
+        }
+        (lin, ang)
+    }
+
     fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
         self.spec.check_node(node)?;
         let h = self.h;
