@@ -1607,26 +1607,36 @@ impl TubeModel for RodTube {
         }
     }
 
-    /// The rod's speeds as it moved over the last step, `v̄ = (x - x₀)/dt`
-    /// (the axis, and the director's turn `d × ṅ̄ / |n|`), with the twist's
-    /// rate: the midpoint rule's end velocity `2 v̄ - v₀` keeps a
-    /// period-two part at rest that mass damping cannot reach (it acts on
-    /// `v̄`), so a rope hanging still between posts read millimetres a
-    /// second and never slept.
+    /// The smaller of two readings of the rod's largest speeds: its end
+    /// velocity `v` (the axis, and the sections' turn as
+    /// [`TubeModel::node_velocity`] reads it) and its motion over the last
+    /// step, `v̄ = (x - x₀)/dt` (the director's turn with it). Each
+    /// over-reads at rest in its own way and neither under-reads smooth
+    /// motion, where they agree: the midpoint rule's `v = 2 v̄ - v₀` keeps
+    /// a period-two part that mass damping cannot reach (it acts on `v̄`: a
+    /// rope hanging still between posts read millimetres a second and
+    /// never slept), while a contact's projection leaves `v̄` a jitter of
+    /// micrometres a step that `v`, its velocity into the contact taken
+    /// out, does not show.
     fn max_speeds(&self) -> (f64, f64) {
         let (mut lin, mut ang): (f64, f64) = (0.0, 0.0);
+        let (mut lin_mean, mut ang_mean): (f64, f64) = (0.0, 0.0);
         for j in 0..=self.beam.elements {
-            lin = lin.max(Vector3::from(self.v_mid[self.lay.axis(j, 0)]).norm());
+            lin = lin.max(Vector3::from(self.v[self.lay.axis(j, 0)]).norm());
+            lin_mean = lin_mean.max(Vector3::from(self.v_mid[self.lay.axis(j, 0)]).norm());
+            if let Ok(t) = self.node_velocity(Field::Rotation, j) {
+                ang = ang.max(t.value.norm());
+            }
             let n = self.director_rows_at(&self.x, j)[0];
             let turn = self.director_rows_at(&self.v_mid, j)[0];
             let len = n.norm();
             if len > 0.0 {
                 let d = n / len;
                 let spin = d.cross(&turn) / len + d * self.twist.v[3 * j][0];
-                ang = ang.max(spin.norm());
+                ang_mean = ang_mean.max(spin.norm());
             }
         }
-        (lin, ang)
+        (lin.min(lin_mean), ang.min(ang_mean))
     }
 
     fn node_velocity(&self, field: Field, node: usize) -> Result<NodeDofs> {
