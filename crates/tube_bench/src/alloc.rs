@@ -2,6 +2,7 @@
 //! measured from the real allocations, not estimated.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Wraps the system allocator and tracks live and peak bytes.
@@ -10,12 +11,23 @@ pub struct CountingAllocator;
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static COUNT: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // (Const-initialised, no destructor: safe to touch from the allocator.)
+    static THREAD_COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    COUNT.fetch_add(1, Ordering::Relaxed);
+    // (During a thread's teardown the slot may be gone: not counted there.)
+    let _ = THREAD_COUNT.try_with(|c| c.set(c.get() + 1));
+}
+
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         let p = unsafe { System.alloc(layout) };
         if !p.is_null() {
             LIVE.fetch_add(layout.size(), Ordering::Relaxed);
-            COUNT.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         p
     }
@@ -29,7 +41,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         let p = unsafe { System.alloc_zeroed(layout) };
         if !p.is_null() {
             LIVE.fetch_add(layout.size(), Ordering::Relaxed);
-            COUNT.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         p
     }
@@ -39,7 +51,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
         if !p.is_null() {
             LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
             LIVE.fetch_add(new_size, Ordering::Relaxed);
-            COUNT.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         p
     }
@@ -53,6 +65,13 @@ pub fn live_bytes() -> usize {
 /// Allocations (and reallocations) made so far.
 pub fn allocations() -> usize {
     COUNT.load(Ordering::Relaxed)
+}
+
+/// Allocations (and reallocations) made so far by this thread (what a
+/// test of one thread's code counts: the test harness's own threads
+/// allocate too, when the machine is loaded).
+pub fn thread_allocations() -> usize {
+    THREAD_COUNT.try_with(Cell::get).unwrap_or(0)
 }
 
 /// Bytes that `build` leaves allocated in what it returns (counted while the

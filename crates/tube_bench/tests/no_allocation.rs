@@ -2,7 +2,7 @@
 //! thousands of steps (loads changed between steps included).
 
 use nalgebra::Vector3;
-use tube_bench::alloc::{CountingAllocator, allocations};
+use tube_bench::alloc::{CountingAllocator, thread_allocations};
 use tube_spline::scenario::{Release, ReleaseBc};
 use tube_spline::{Field, NodeDofs, TubeModel};
 
@@ -15,7 +15,7 @@ fn stepping_and_updating_loads_allocates_nothing() {
         let mut r = Release::new(64, bc);
         r.tip_force = Vector3::new(0.1, 0.2, 0.3);
         let mut tube = r.build().unwrap();
-        let before = allocations();
+        let before = thread_allocations();
         for i in 0..2000 {
             tube.clear_loads();
             tube.add_point_force(3.3, Vector3::new(0.0, 0.01 * (i as f64).sin(), 0.0))
@@ -34,10 +34,14 @@ fn stepping_and_updating_loads_allocates_nothing() {
             let _ = tube.position_at(7.0).unwrap();
             let _ = tube.frame_at(7.0).unwrap();
         }
-        assert_eq!(allocations() - before, 0, "{bc:?}: the step path allocated");
+        assert_eq!(
+            thread_allocations() - before,
+            0,
+            "{bc:?}: the step path allocated"
+        );
     }
     // The counter counts: building a tube allocates.
-    let before = allocations();
+    let before = thread_allocations();
     let _t = Release::new(8, ReleaseBc::Pinned).build().unwrap();
-    assert!(allocations() > before);
+    assert!(thread_allocations() > before);
 }
