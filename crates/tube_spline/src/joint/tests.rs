@@ -823,8 +823,8 @@ fn welded_tip_to_tip_of(spec: &TubeSpec, other: &TubeSpec, g: f64, seconds: f64)
 
 /// A rod welded tip to tip to a linear beam (the rod takes a force as the
 /// step's mean and a torque at its end, the beam both alike: an
-/// unsymmetric `W`, and each tube carries its own share of a step's
-/// change) under a light load, deflecting a fiftieth of its radius, where
+/// unsymmetric `W`, and the two carry one load at the smaller share)
+/// under a light load, deflecting a fiftieth of its radius, where
 /// both are linear: the clamped–clamped beam, wL⁴/384EI and the moment
 /// wL²/24 at the weld.
 #[test]

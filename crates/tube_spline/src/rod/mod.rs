@@ -1928,9 +1928,9 @@ impl TubeModel for RodTube {
 }
 
 impl RodTube {
-    /// Interface rows to internal rows (director `Θ × t`) and twist (`Θ · t`).
-    /// `v`'s rows: the inverse of [`RodTube::to_dofs`], increments about
-    /// each node's current axis, or (`!increment`) a state about the rest.
+    /// Interface rows to internal rows (director `Θ × t`, twist `Θ · t`):
+    /// the inverse of [`RodTube::to_dofs`], increments about each node's
+    /// current axis `t`, or (`!increment`) a state about the rest tangent.
     fn rows_of(&self, v: &DofVector, increment: bool) -> (Vec<[f64; 3]>, Vec<[f64; 1]>) {
         let nodes = self.beam.elements + 1;
         let mut rows = vec![[0.0; 3]; self.lay.per_node() * nodes];
