@@ -67,11 +67,42 @@ impl Density {
     /// only the first derivatives.
     fn derivatives(&self, y: &Strain, second: bool) -> Option<Derivatives> {
         let [a, n, m] = y;
-        let nn = n.dot(n);
-        if !(nn > 1e-24 && nn.is_finite() && a.iter().chain(m.iter()).all(|v| v.is_finite())) {
+        if !a
+            .iter()
+            .chain(n.iter())
+            .chain(m.iter())
+            .all(|v| v.is_finite())
+        {
             return None;
         }
-        let (p, mm, q) = (a.dot(n), m.dot(m), n.dot(m));
+        let (d1, d2) = self.invariant_derivatives(&invariants(y), second)?;
+        let nn = n.dot(n);
+        let u = a.dot(n) / nn.sqrt();
+        let (ea, kga, ei, gauge) = (self.ea, self.kga, self.ei, self.gauge);
+        // `A - P²/N = |a × n|²/N` and `M/N - Q²/N² = |n × m|²/N²` (Lagrange's
+        // identity): no cancellation of two numbers near 1, so `ψ` keeps its
+        // relative precision near rest, which the discrete gradient's
+        // energy difference needs.
+        let psi = 0.5 * ea * (u - 1.0) * (u - 1.0)
+            + 0.5 * kga * a.cross(n).norm_squared() / nn
+            + 0.5 * ei * n.cross(m).norm_squared() / (nn * nn)
+            + 0.5 * gauge * (nn - 1.0) * (nn - 1.0);
+        Some(Derivatives { psi, d1, d2 })
+    }
+
+    /// `∂ψ/∂I_i` and, if `second`, `∂²ψ/∂I_i∂I_j` at the invariants `inv`
+    /// ([`PAIRS`]' order), which need not be a strain's (the discrete
+    /// gradient takes them between two strains').
+    #[allow(clippy::type_complexity)]
+    fn invariant_derivatives(
+        &self,
+        inv: &[f64; 5],
+        second: bool,
+    ) -> Option<([f64; 5], [[f64; 5]; 5])> {
+        let [_, nn, p, mm, q] = *inv;
+        if !(nn > 1e-24 && inv.iter().all(|v| v.is_finite())) {
+            return None;
+        }
         let Density {
             ea, kga, ei, gauge, ..
         } = *self;
@@ -115,38 +146,53 @@ impl Density {
                 }
             }
         }
-        // `A - P²/N = |a × n|²/N` and `M/N - Q²/N² = |n × m|²/N²` (Lagrange's
-        // identity): no cancellation of two numbers near 1, so `ψ` keeps its
-        // relative precision near rest, which the discrete gradient's
-        // energy difference needs.
-        let psi = 0.5 * ea * (u - 1.0) * (u - 1.0)
-            + 0.5 * kga * a.cross(n).norm_squared() * i1
-            + 0.5 * ei * n.cross(m).norm_squared() * i2
-            + 0.5 * gauge * (nn - 1.0) * (nn - 1.0);
-        Some(Derivatives { psi, d1, d2 })
+        Some((d1, d2))
     }
 
     /// The Kirchhoff density's `ψ`, `(ψ_A, ψ_B, ψ_C)` and, if `second`,
     /// `(ψ_AA, ψ_AB, ψ_AC, ψ_CC)` (`ψ_BB = ψ_BC = 0`).
     fn kirchhoff_derivatives(&self, y: &Strain, second: bool) -> Option<(f64, [f64; 3], [f64; 4])> {
         let (a, m) = (&y[0], &y[2]);
-        let aa = a.dot(a);
-        if !(aa > 1e-24 && aa.is_finite() && m.iter().all(|v| v.is_finite())) {
+        if !a.iter().chain(m.iter()).all(|v| v.is_finite()) {
             return None;
         }
-        let (bb, c) = (m.dot(m), a.dot(m));
+        let inv = kirchhoff_invariants(y);
+        let (d1, d2) = self.kirchhoff_invariant_derivatives(&inv, second)?;
+        let aa = inv[0];
+        // `|a| - 1` without cancellation near rest.
+        let stretch = (aa - 1.0) / (aa.sqrt() + 1.0);
+        let bending = if self.isotropic {
+            inv[1]
+        } else {
+            a.cross(m).norm_squared() / (aa * aa)
+        };
+        Some((
+            0.5 * self.ea * stretch * stretch + 0.5 * self.ei * bending,
+            d1,
+            d2,
+        ))
+    }
+
+    /// The Kirchhoff density's `(ψ_A, ψ_B, ψ_C)` and, if `second`,
+    /// `(ψ_AA, ψ_AB, ψ_AC, ψ_CC)` at the invariants `(A, B, C)`.
+    fn kirchhoff_invariant_derivatives(
+        &self,
+        inv: &[f64; 3],
+        second: bool,
+    ) -> Option<([f64; 3], [f64; 4])> {
+        let [aa, bb, c] = *inv;
+        if !(aa > 1e-24 && inv.iter().all(|v| v.is_finite())) {
+            return None;
+        }
         let (ea, ei) = (self.ea, self.ei);
         let s = aa.sqrt();
         let (i1, i2) = (1.0 / aa, 1.0 / (aa * aa));
         let i3 = i2 * i1;
-        // `|a| - 1` without cancellation near rest.
         let stretch = (aa - 1.0) / (s + 1.0);
         if self.isotropic {
-            let psi = 0.5 * ea * stretch * stretch + 0.5 * ei * bb;
             let d2 = [if second { 0.25 * ea * i1 / s } else { 0.0 }, 0.0, 0.0, 0.0];
-            return Some((psi, [0.5 * ea * stretch / s, 0.5 * ei, 0.0], d2));
+            return Some(([0.5 * ea * stretch / s, 0.5 * ei, 0.0], d2));
         }
-        let psi = 0.5 * ea * stretch * stretch + 0.5 * ei * a.cross(m).norm_squared() * i2;
         let d1 = [
             0.5 * ea * stretch / s + 0.5 * ei * (-bb * i2 + 2.0 * c * c * i3),
             0.5 * ei * i1,
@@ -162,7 +208,7 @@ impl Density {
         } else {
             [0.0; 4]
         };
-        Some((psi, d1, d2))
+        Some((d1, d2))
     }
 
     /// The same density with `EA` and `κGA` times `scale` (the gauge kept).
@@ -253,7 +299,26 @@ impl Density {
         out: &mut Hessian,
     ) -> Option<Strain> {
         if self.kirchhoff {
-            let (_, [pa, pb, pc], [paa, pab, pac, pcc]) = self.kirchhoff_derivatives(y, true)?;
+            let (_, d1, d2) = self.kirchhoff_derivatives(y, true)?;
+            Self::add_kirchhoff_hessian(y, d1, d2, weight, out);
+            return Some(Self::kirchhoff_gradient(y, d1));
+        }
+        let d = self.derivatives(y, true)?;
+        let grads = Self::invariant_gradients(y);
+        Self::add_invariant_hessian(&grads, &d.d1, &d.d2, weight, out);
+        Some(Self::invariant_sum(&grads, &d.d1))
+    }
+
+    /// `weight × (Σ ψ_ij ∇I_i ∇I_jᵀ + Σ ψ_i ∇²I_i)` of the Kirchhoff
+    /// density into `out`, its invariants' gradients taken at `y`.
+    fn add_kirchhoff_hessian(
+        y: &Strain,
+        [pa, pb, pc]: [f64; 3],
+        [paa, pab, pac, pcc]: [f64; 4],
+        weight: f64,
+        out: &mut Hessian,
+    ) {
+        {
             let (a, m) = (y[0], y[2]);
             let (aat, amt, mmt) = (a * a.transpose(), a * m.transpose(), m * m.transpose());
             let id = Matrix3::identity();
@@ -267,18 +332,25 @@ impl Density {
             out.blocks[0][2] += h_am * weight;
             out.blocks[2][0] += h_am.transpose() * weight;
             out.blocks[2][2] += h_mm * weight;
-            return Some(Self::kirchhoff_gradient(y, [pa, pb, pc]));
         }
-        let d = self.derivatives(y, true)?;
-        let grads = Self::invariant_gradients(y);
+    }
+
+    /// The same for the Cosserat density, from its invariants' gradients.
+    fn add_invariant_hessian(
+        grads: &[[Vector3<f64>; 3]; 5],
+        d1: &[f64; 5],
+        d2: &[[f64; 5]; 5],
+        weight: f64,
+        out: &mut Hessian,
+    ) {
         for (r, row) in out.blocks.iter_mut().enumerate() {
             for (c, block) in row.iter_mut().enumerate() {
                 // Σ_i (Σ_j ψ_ij ∇_c I_j) ∇_r I_i ᵀ-outer.
                 for i in 0..5 {
                     let mut col = Vector3::zeros();
                     for j in 0..5 {
-                        if d.d2[i][j] != 0.0 {
-                            col += grads[j][c] * (d.d2[i][j] * weight);
+                        if d2[i][j] != 0.0 {
+                            col += grads[j][c] * (d2[i][j] * weight);
                         }
                     }
                     *block += grads[i][r] * col.transpose();
@@ -287,28 +359,81 @@ impl Density {
         }
         // ∇²(u_α·u_β) = I at (α, β) and (β, α).
         for (i, &(al, be)) in PAIRS.iter().enumerate() {
-            let id = Matrix3::identity() * (d.d1[i] * weight);
+            let id = Matrix3::identity() * (d1[i] * weight);
             out.blocks[al][be] += id;
             out.blocks[be][al] += id;
         }
-        Some(Self::invariant_sum(&grads, &d.d1))
     }
 
-    /// The discrete gradient from `y0` (energy `psi0`) to `y1` (`psi1`):
-    /// the average vector field `∫₀¹ ∇ψ(y₀ + τ Δy) dτ` by two-point Gauss in
-    /// `τ`, plus Gonzalez's correction along `W Δy` (metric
-    /// `|Δa|² + |Δn|² + h² |Δm|²`, `h` the element length \[m\]) that closes
-    /// the energy difference exactly (the quadrature leaves `O(|Δy|⁵)`).
-    /// The quadrature part is the gradient in `y₁` of a potential, with the
-    /// symmetric Jacobian [`Density::average_hessian`], so Newton's method
-    /// on the step converges quadratically up to the tiny correction. When
-    /// the remaining difference is within round-off of its terms the
-    /// correction is left out (it would be noise divided by `|Δy|²`).
+    /// The discrete gradient from `y0` (energy `psi0`) to `y1` (`psi1`), in
+    /// strain-invariant form (Simo and Tarnow's idea, with Gonzalez's
+    /// discrete gradient): `ḡ = Σ ψ̄_i ∇I_i(ȳ)`, `ȳ` the mean strain and
+    /// `ψ̄_i` the derivatives averaged along the straight path between the
+    /// *invariants* `I₀ → I₁` (two-point Gauss, leaving `O(|ΔI|⁵)`) plus
+    /// Gonzalez's correction along `W ΔI` (metric `1` on the
+    /// dimensionless invariants, `h²`, `h⁴` on those with one and two
+    /// `m`'s, `h` the element length \[m\]). The invariants are quadratic
+    /// in `y`, so `∇I_i(ȳ)·Δy = ΔI_i` and `ḡ·Δy = ψ₁ - ψ₀` exactly: the
+    /// midpoint step conserves energy. It also keeps angular momentum
+    /// (each `∇I_i(ȳ)` turns with `ȳ`), and a section turning rigidly, its
+    /// invariants unchanged, feels no force: the average along the straight
+    /// chord `y₀ → y₁` would pass through shorter strains (by `Δθ²/8`) and
+    /// push a stiff rod's ends apart, slowing its swing.
     ///
-    /// Into `hessian`, if given, the Jacobian of its quadrature part,
-    /// `Σ_j w_j τ_j H(y₀ + τ_j Δy)` (symmetric), from one evaluation per
-    /// quadrature point.
+    /// Into `hessian`, if given, the path's `Σ w τ H` with the gradients at
+    /// `ȳ` (symmetric; the exact Jacobian in `y₁` takes one side at `y₁`, a
+    /// difference of `O(|Δy|)` that Newton's method converges through).
+    /// When the remaining difference is within round-off of its terms the
+    /// correction is left out (it would be noise divided by `|ΔI|²`).
     pub fn discrete_terms(
+        &self,
+        y0: &Strain,
+        psi0: f64,
+        y1: &Strain,
+        psi1: f64,
+        h: f64,
+        hessian: Option<&mut Hessian>,
+    ) -> Option<Strain> {
+        let mid: Strain = [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5);
+        if !mid.iter().all(|v| v.iter().all(|c| c.is_finite())) {
+            return None;
+        }
+        let (h2, h4) = (h * h, h * h * h * h);
+        if self.kirchhoff {
+            let (i0, i1) = (kirchhoff_invariants(y0), kirchhoff_invariants(y1));
+            let di: [f64; 3] = std::array::from_fn(|k| i1[k] - i0[k]);
+            let (mut d1, mut d2) = ([0.0; 3], [0.0; 4]);
+            for (tau, w) in AVERAGE_POINTS {
+                let at: [f64; 3] = std::array::from_fn(|k| i0[k] + tau * di[k]);
+                let (p1, p2) = self.kirchhoff_invariant_derivatives(&at, hessian.is_some())?;
+                (0..3).for_each(|k| d1[k] += w * p1[k]);
+                (0..4).for_each(|k| d2[k] += 2.0 * w * tau * p2[k]);
+            }
+            gonzalez(&mut d1, &di, &[1.0, h4, h2], (psi0, psi1));
+            if let Some(hs) = hessian {
+                hs.blocks = [[Matrix3::zeros(); 3]; 3];
+                // Tension's transverse stiffness only: an iterate's chord
+                // compressed (a turning chord between two predictions) would
+                // make the tangent indefinite; the residual is exact.
+                let tension = [d1[0].max(0.0), d1[1], d1[2]];
+                Self::add_kirchhoff_hessian(&mid, tension, d2, 0.5, hs);
+            }
+            return Some(Self::kirchhoff_gradient(&mid, d1));
+        }
+        self.average_vector_field(y0, psi0, y1, psi1, h, hessian)
+    }
+
+    /// The Cosserat density's discrete gradient: the average vector field
+    /// `∫₀¹ ∇ψ(y₀ + τ Δy) dτ` by two-point Gauss in `τ`, plus Gonzalez's
+    /// correction along `W Δy` (metric `|Δa|² + |Δn|² + h² |Δm|²`) that
+    /// closes the energy difference exactly. Its quadrature part is the
+    /// gradient in `y₁` of a potential, with the symmetric Jacobian
+    /// `Σ w τ H(y_τ)` into `hessian`, so Newton's method converges
+    /// quadratically. (In invariant form, as the Kirchhoff density takes it
+    /// above, the director's light derivative rows stalled Newton's method
+    /// on the one-sided Jacobian; the chord's path through shorter strains
+    /// is left in.)
+    fn average_vector_field(
         &self,
         y0: &Strain,
         psi0: f64,
@@ -342,6 +467,38 @@ impl Density {
         }
         let k = delta / n2;
         Some([0, 1, 2].map(|i| g[i] + dy[i] * (k * w[i])))
+    }
+}
+
+/// The Cosserat density's invariants of `y` in [`PAIRS`]' order.
+fn invariants(y: &Strain) -> [f64; 5] {
+    PAIRS.map(|(a, b)| y[a].dot(&y[b]))
+}
+
+/// The Kirchhoff density's `(A, B, C) = (a·a, m·m, a·m)`.
+fn kirchhoff_invariants(y: &Strain) -> [f64; 3] {
+    let (a, m) = (&y[0], &y[2]);
+    [a.dot(a), m.dot(m), a.dot(m)]
+}
+
+/// Gonzalez's correction: `d` plus `k W ΔI` with `k` closing
+/// `d·ΔI = Δψ` exactly, unless the gap is within round-off of its terms.
+fn gonzalez<const K: usize>(
+    d: &mut [f64; K],
+    di: &[f64; K],
+    w: &[f64; K],
+    (psi0, psi1): (f64, f64),
+) {
+    let n2: f64 = (0..K).map(|k| w[k] * di[k] * di[k]).sum();
+    let work: f64 = (0..K).map(|k| d[k] * di[k]).sum();
+    let delta = psi1 - psi0 - work;
+    let noise = 64.0 * f64::EPSILON * (psi0.abs() + psi1.abs() + work.abs());
+    if n2 == 0.0 || delta.abs() <= noise {
+        return;
+    }
+    let k = delta / n2;
+    for i in 0..K {
+        d[i] += k * w[i] * di[i];
     }
 }
 

@@ -23,7 +23,7 @@
 //! to 2.65 a step, and with the turning predictor from 3.6 to 2.4.
 
 use super::RodTube;
-use super::energy::{AVERAGE_POINTS, Strain};
+use super::energy::Strain;
 use crate::banded::SymBand;
 use crate::element::ReferenceElement;
 use crate::error::{Result, TubeError};
@@ -78,6 +78,11 @@ impl Bending {
             start_force: vec![[0.0; 3]; rows],
             start_valid: false,
         }
+    }
+
+    /// `½ Δxᵀ K_b Δx` of the rows' change `dx(i)` \[J\].
+    pub fn energy_of(&self, dx: impl Fn(usize) -> [f64; 3]) -> f64 {
+        super::lanes_half_quadratic(&self.unit, dx)
     }
 
     /// The step's start or the mass changed.
@@ -208,49 +213,40 @@ impl RodTube {
                     a1 += rows[k] * qp.d1[k];
                     m1 += rows[k] * qp.d2[k];
                 }
-                let (a0, s0) = (self.strain[idx][0], self.stretch[idx]);
+                let a0 = self.strain[idx][0];
                 let s1 = stretch_energy(&a1);
                 let psi1 = ea * s1 + 0.5 * ei * m1.norm_squared();
                 if !(psi1.is_finite() && a1.norm_squared() > 1e-24) {
                     return Err(TubeError::Diverged { step: self.steps });
                 }
-                // Average vector field of `EA (1 - 1/|a|) a` over the chord
-                // `a₀ → a₁` (two points), and its Jacobian in `a₁`, `Σ w τ H`,
-                // with only tension's transverse stiffness `(1 - 1/|a|)⁺`:
-                // a turning chord passes through `|a| < 1` (a compression of
-                // the chord, not of the rod), where the exact Jacobian is
-                // indefinite and the factorisation would need a shift. The
-                // residual is exact, so the converged step is the same.
-                let da = a1 - a0;
-                let mut g = Vector3::zeros();
+                // The stretch's discrete gradient in strain-invariant form
+                // (`Density::discrete_terms`): `ψ = EA φ(A)`, `A = a·a`,
+                // `φ = ½ (√A - 1)²`, whose difference quotient is exactly
+                // `(s₀ + s₁)/(2 (r₀ + r₁))` (`r = |a|`, `s = r - 1`), so
+                // `g = 2 EA φ̄ ā` closes the energy difference with no
+                // correction and a chord turning at constant length feels
+                // no force. Its Jacobian in `a₁` is `φ̄ I + c ā a₁ᵀ`; taken
+                // as `c ā āᵀ` (symmetric) and with tension's `φ̄⁺` only (a
+                // compressed chord's is indefinite): the residual is
+                // exact, so the converged step is the same.
+                let (l0, l1) = (a0.norm_squared(), a1.norm_squared());
+                let (r0, r1) = (l0.sqrt(), l1.sqrt());
+                let (sr0, sr1) = ((l0 - 1.0) / (r0 + 1.0), (l1 - 1.0) / (r1 + 1.0));
+                let (mean, da) = ((a0 + a1) * 0.5, a1 - a0);
+                let quotient = 0.5 * ea * (sr0 + sr1) / (r0 + r1);
+                let mut g = mean * (2.0 * quotient);
                 let mut hs = Matrix3::zeros();
-                for (tau, w) in AVERAGE_POINTS {
-                    let aj = a0 + da * tau;
-                    let l2 = aj.norm_squared();
-                    if l2 <= 1e-24 {
-                        return Err(TubeError::Diverged { step: self.steps });
-                    }
-                    let il = 1.0 / l2.sqrt();
-                    g += aj * (w * ea * (1.0 - il));
-                    if with_tangent {
-                        let c = w * tau * ea;
-                        let tension = (1.0 - il).max(0.0);
-                        hs += Matrix3::identity() * (c * tension)
-                            + aj * aj.transpose() * (c * il * il * il);
-                    }
-                }
-                // Gonzalez's correction closes the energy difference exactly.
-                let (n2, work) = (da.norm_squared(), g.dot(&da));
-                let delta = ea * (s1 - s0) - work;
-                let noise = 64.0 * f64::EPSILON * (ea * (s0 + s1) + work.abs());
-                if n2 > 0.0 && delta.abs() > noise {
-                    g += da * (delta / n2);
+                if with_tangent {
+                    let c = 2.0 * ea / (r1 * (r0 + r1) * (r0 + r1));
+                    hs += Matrix3::identity() * quotient.max(0.0) + mean * mean.transpose() * c;
                 }
                 // The dissipation's metric: the rest Hessian `EA t tᵀ` turned
                 // onto the mean tangent `ŝ` (the rod's `R H₀ Rᵀ`; its bending
-                // part `EI I₃` is in the constant matrix).
+                // part `EI I₃` is in the constant matrix), always the
+                // iterate's: a frozen `ŝ` makes a rigidly turning chord
+                // feel `EA` times its error.
                 if damp > 0.0 {
-                    if !self.metric_frozen {
+                    {
                         let sum = a0 + a1;
                         let l = sum.norm();
                         let t = if l > 1e-12 {

@@ -91,7 +91,23 @@
 //! quadrature point. Without damping `T + U - fᵀx` is then conserved up to
 //! the Newton tolerance for any `dt` and any deformation (the trapezoidal
 //! rule is not energy-stable for nonlinear rods); with `α > 0` it
-//! decreases. Each step solves for `x₁` by Newton iterations on the
+//! decreases.
+//!
+//! The shear-rigid rods take the discrete gradient in strain-invariant
+//! form (Simo and Tarnow's idea): the density's derivatives averaged
+//! between the *invariants* of the step's two strains, times the
+//! invariants' gradients at the mean strain. A section turning rigidly
+//! keeps its invariants and feels no force, and angular momentum is kept.
+//! Averaged along the straight chord between the two strains instead, a
+//! turning chord passes through shorter strains (by `Δθ²/8` for a turn
+//! `Δθ` a step), which a stiff stretch answers with a push: a steel rod's
+//! swing at 60 Hz was 37 % long so, and it still is for the shearable rod,
+//! whose director's nearly free radial rows stall Newton's method on the
+//! invariant form's one-sided Jacobian. Its tangent (gradients at the mean
+//! strain on both sides, the exact one takes one at the step's end) is off
+//! by `O(|Δy|)`, which the iterations converge through linearly.
+//!
+//! Each step solves for `x₁` by Newton iterations on the
 //! residual `r(x₁)` with the tangent `F = (2/dt² + α/dt) M + ½ K(x̄)`,
 //! block-tridiagonal with one block a node (18 DOFs; the Kirchhoff rod's 9),
 //! stored as a band of half-bandwidth 35 (17) and refactored as
@@ -190,8 +206,11 @@ pub enum RodSolver {
     },
     /// A fresh tangent at the start of each step, and solves with it
     /// (Anderson-accelerated) only until the increment is below 1e-6 L
-    /// (not the tolerance): energy conserved to that bound instead of
-    /// round-off. It refactors within the step only where the iterations
+    /// (not the tolerance) and its energy `δᵀ F δ` below what moving the
+    /// rod's mass by 1e-6 L costs (a stiff stretch's unconverged
+    /// micrometre is a large force): energy conserved to that bound
+    /// instead of round-off (1e-7 of the fall's work over the soft
+    /// Kirchhoff rod's first second at 1e-3 s, tested). It refactors within the step only where the iterations
     /// need it (when one fails to halve the increment, or while the
     /// tangent is not positive definite). A step that raised the energy
     /// anyway (constant loads, nothing driven) is taken again with Newton
@@ -200,11 +219,13 @@ pub enum RodSolver {
     Linearised,
     /// One Newton step a step: a fresh tangent, one factorisation and one
     /// solve from the predictor (the linearised midpoint step), then the
-    /// energy check of [`RodSolver::Linearised`]: a step that raised
-    /// `T + U - fᵀx` is taken again as `Linearised` (one factorisation, a
-    /// few solves; 1.05 factorisations a step on the soft cantilever at
-    /// 0.05 s, against 1.18 when it went straight to Newton), checked the
-    /// same way, so the energy never grows. A step that cannot be checked
+    /// energy check of [`RodSolver::Linearised`] and a balance: a step
+    /// that raised `T + U - fᵀx`, or whose fall in it differs from what
+    /// the dissipation took by more than 1e-3 of the stored energy, is
+    /// taken again as `Linearised` (one factorisation, a few solves),
+    /// checked the same way, so the energy never grows and a stiff rod's
+    /// one solve cannot hide an unconverged stretch in the dissipation
+    /// (its swing was 1 % fast at 60 Hz so). A step that cannot be checked
     /// (a support driven, loads changing) iterates as `Linearised`.
     ///
     /// Pair it with a controlled dissipation of 1 or more
@@ -619,6 +640,29 @@ fn density_of(lay: Layout, r: &RodRigidities, h: f64, bending: RodBending) -> De
     }
 }
 
+/// `½ Σ_c v_cᵀ B v_c` of a scalar band `B` over the three lanes of the
+/// rows `v(i)`, three lanes at once.
+pub(super) fn lanes_half_quadratic(band: &SymBand, v: impl Fn(usize) -> [f64; 3]) -> f64 {
+    let kd = band.half_bandwidth();
+    let mut sum = 0.0;
+    for i in 0..band.order() {
+        let row = band.row(i);
+        let vi = v(i);
+        let mut acc = [0.0; 3];
+        for c in 0..3 {
+            acc[c] = 0.5 * row[0] * vi[c];
+        }
+        for m in 1..=kd.min(i) {
+            let vm = v(i - m);
+            for c in 0..3 {
+                acc[c] += row[m] * vm[c];
+            }
+        }
+        sum += (0..3).map(|c| acc[c] * vi[c]).sum::<f64>();
+    }
+    sum
+}
+
 /// Which [`Model`] a rod of layout `lay` and `options` is: the real-time
 /// cable is the Kirchhoff rod with [`RodOptions::real_time`].
 fn rod_kind(lay: Layout, options: RodOptions) -> fn(crate::spec::Elastic) -> Model {
@@ -885,6 +929,11 @@ impl RodTube {
     /// The section constants of the annulus.
     pub fn section(&self) -> &Section {
         &self.section
+    }
+
+    /// The tube's own mass, `ρ A L` \[kg\].
+    pub(super) fn tube_mass(&self) -> f64 {
+        self.beam.material.density * self.section.area * self.beam.length
     }
 
     /// The rigidities in use.
@@ -1247,25 +1296,15 @@ impl RodTube {
     }
 
     fn kinetic_axis(&self) -> f64 {
+        self.kinetic_of(&self.v)
+    }
+
+    /// `½ vᵀ M v` of the axis and director at the velocities `v` \[J\].
+    pub(super) fn kinetic_of(&self, v: &[[f64; 3]]) -> f64 {
         if !self.lay.kirchhoff {
-            return 0.5 * self.mass.quadratic(self.v.as_flattened());
+            return 0.5 * self.mass.quadratic(v.as_flattened());
         }
-        // `vᵀ M v` on the scalar band, three lanes at once.
-        let (v, band) = (&self.v, &self.unit_mass);
-        let mut sum = 0.0;
-        for i in 0..band.order() {
-            let row = band.row(i);
-            let mut acc = [0.0; 3];
-            for c in 0..3 {
-                acc[c] = 0.5 * row[0] * v[i][c];
-            }
-            for m in 1..=5.min(i) {
-                for c in 0..3 {
-                    acc[c] += row[m] * v[i - m][c];
-                }
-            }
-            sum += (0..3).map(|c| acc[c] * v[i][c]).sum::<f64>();
-        }
+        let sum = lanes_half_quadratic(&self.unit_mass, |i| v[i]);
         let vf = v.as_flattened();
         let lumped: f64 = self.lumped.iter().map(|&(i, m)| m * vf[i] * vf[i]).sum();
         self.inertias[0] * sum + 0.5 * lumped

@@ -21,6 +21,10 @@ const ROW_REACH: [f64; 3] = [1.0, 16.0 / 81.0, 0.01728];
 /// increment is below this.
 const LINEARISED_BOUND: f64 = 1e-6;
 
+/// How far from the energy's balance (× the stored energy) a step of
+/// [`RodSolver::SingleSolve`] may end before it is taken again.
+const SINGLE_SOLVE_BALANCE: f64 = 1e-3;
+
 /// How many times a failed step is halved (down to `dt / 64`): a rod
 /// 10⁴× stiffer in stretch than the soft cantilever (a guidewire's ratio)
 /// needs sub-steps of 1/64 of 1/60 s through its whip; 16 were not enough.
@@ -285,13 +289,20 @@ impl RodTube {
                 let dissipates = matches!(mode, Mode::Dynamic { .. }) && damp > 0.0;
                 if dissipates {
                     let y0 = &self.strain[idx];
-                    if !self.metric_frozen {
+                    // The shear-rigid rod's stretch block `EA t tᵀ` always
+                    // follows the iterate: turned by a frozen rotation, a
+                    // chord turning rigidly would feel `EA` times the
+                    // rotation's error (a steel rod's swing at 60 Hz lost a
+                    // third of its period so).
+                    if !self.metric_frozen || self.lay.kirchhoff {
                         let d = self.lay.director_of(y0) + self.lay.director_of(&y1);
                         let r = crate::geometry::smallest_turn(&self.rest_tangent, &d).into_inner();
                         let rest = &self.rest_hessian.blocks;
                         let turned = &mut self.metric[idx];
                         for &(a, c) in &self.metric_blocks {
-                            turned[a][c] = r * rest[a][c] * r.transpose();
+                            if !self.metric_frozen || (a, c) == (0, 0) {
+                                turned[a][c] = r * rest[a][c] * r.transpose();
+                            }
                         }
                     }
                     let hr = &self.metric[idx];
@@ -475,6 +486,19 @@ impl RodTube {
             }
             _ => self.options.tolerance * self.beam.length,
         };
+        // Linearised: also converged in the tangent's energy norm, `δᵀ F δ`
+        // below what moving the rod's mass by the bound costs: a stiff
+        // stretch's unconverged micrometre is a large force (the bound
+        // alone left a steel rod's swing 18 % fast at 60 Hz).
+        let energy_bound = match (solver, mode) {
+            (RodSolver::Linearised, Mode::Dynamic { cl, .. }) => {
+                let reach = LINEARISED_BOUND * self.beam.length;
+                cl * self.tube_mass() * reach * reach
+            }
+            _ => f64::INFINITY,
+        };
+        let round_off = self.options.tolerance * self.beam.length;
+        let mut decrement = f64::INFINITY;
         let mut last = f64::INFINITY;
         let mut ratio = 0.0;
         let mut it = 0;
@@ -505,9 +529,10 @@ impl RodTube {
                 return Ok(it);
             }
             // Near the round-off floor increments stop shrinking: accept.
-            let stalled = fresh && last <= 1e3 * tol && ratio >= 0.5;
-            let done = it > 0 && (last <= tol || stalled);
-            // The dissipation's rotation follows the iterates until they
+            let stalled = fresh && last <= 1e3 * round_off && ratio >= 0.5;
+            let done = it > 0 && ((last <= tol && decrement <= energy_bound) || stalled);
+            // The dissipation's rotation (but for the shear-rigid rod's
+            // stretch block) follows the iterates until they
             // are near the step's solution (two Newton steps from the
             // predictor, or within 1e-4 L) and is then held: the remaining
             // iterations solve a problem whose tangent is exact (quadratic
@@ -580,6 +605,12 @@ impl RodTube {
             let mut dx = std::mem::take(&mut self.dx);
             dx.copy_from_slice(&self.res);
             self.solve_constrained(&mut dx, true);
+            decrement = dx
+                .iter()
+                .zip(&self.res)
+                .map(|(d, r)| d * r)
+                .sum::<f64>()
+                .abs();
             // Iterations on an older factorisation of this step's own
             // iterates: Anderson-accelerate the fixed point `x + F⁻¹ r(x)`
             // (a new factorisation is a new map). Not on a factorisation
@@ -855,7 +886,14 @@ impl RodTube {
             self.midpoint_with(dt, solver)?;
             let (h1, stored) = self.axis_energy();
             let slack = 1e-9 * (h0.abs() + stored) + 1e-15;
-            if h1.is_finite() && h1 <= h0 + slack {
+            // One solve: the energy's balance too, `H₀ - H₁` against what
+            // the dissipation took. A stiff rod's one solve can leave its
+            // stretch off by several times the physical one, its energy
+            // within the one-sided check (the dissipation hides it) and
+            // its swing's period 1 % short.
+            let balanced = solver != RodSolver::SingleSolve
+                || (h0 - h1 - self.dissipated(dt)).abs() <= SINGLE_SOLVE_BALANCE * stored + slack;
+            if h1.is_finite() && h1 <= h0 + slack && balanced {
                 return Ok(());
             }
             // Undo (the strains' swap too) and iterate.
@@ -871,6 +909,55 @@ impl RodTube {
             }
             solver = RodSolver::Linearised;
         }
+    }
+
+    /// What the step's dissipation took \[J\]: the controlled dissipation's
+    /// `damp Δyᵀ H_R Δy` over the points (the metric of the step's last
+    /// evaluation, the strains' change since the step's start; the
+    /// isotropic bending's `2 damp · ½ Δxᵀ K_b Δx`) and the mass damping's
+    /// `α dt v̄ᵀ M v̄` on the tube's own mass.
+    fn dissipated(&self, dt: f64) -> f64 {
+        let damp = self.dissipation_factor(dt);
+        let mut d = 0.0;
+        if damp > 0.0 {
+            let nq = self.quad.len();
+            for e in 0..self.beam.elements {
+                for (q, qp) in self.quad.iter().enumerate() {
+                    let idx = e * nq + q;
+                    let (y1, y0) = (&self.strain[idx], &self.trial_strain[idx]);
+                    let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
+                    let hr = &self.metric[idx];
+                    let mut sum = 0.0;
+                    if self.density.isotropic {
+                        sum += dy[0].dot(&(hr[0][0] * dy[0]));
+                    } else {
+                        for &(a, c) in &self.metric_blocks {
+                            sum += dy[a].dot(&(hr[a][c] * dy[c]));
+                        }
+                    }
+                    d += qp.weight * self.h * damp * sum;
+                }
+            }
+            // The isotropic bending's share is in its constant matrix.
+            if let Some(b) = self
+                .density
+                .isotropic
+                .then_some(())
+                .and(self.bending.as_ref())
+            {
+                let (x, x0) = (&self.x, &self.x_start);
+                let step = |i: usize| [0, 1, 2].map(|c| x[i][c] - x0[i][c]);
+                d += 2.0 * damp * b.energy_of(step);
+            }
+        }
+        // The mass damping acts on the tube's own mass, not on what it carries.
+        let alpha = self.beam.material.mass_damping;
+        if alpha > 0.0 {
+            let v = self.v_mid.as_flattened();
+            let carried: f64 = self.lumped.iter().map(|&(i, m)| m * v[i] * v[i]).sum();
+            d += alpha * dt * (2.0 * self.kinetic_of(&self.v_mid) - carried);
+        }
+        d
     }
 
     /// `(T + U - fᵀx, T + U)` of the axis and director (the twist is a

@@ -256,17 +256,17 @@ fn undamped_energy_consistent_release_conserves_energy() {
         dissipation: 0.0,
         ..RodOptions::default()
     };
-    assert_conserved_over_the_fall(soft(8), options);
+    assert_conserved_over_the_fall(soft(8), options, 1e-8);
 }
 
 /// The rod of `beam` with `options` (χ = 0) released at 1e-3 s for 1 s:
-/// it falls, and `H` is conserved to 1e-8 of the fall's work (the Newton
-/// tolerance's share).
-pub(super) fn assert_conserved_over_the_fall(beam: BeamConfig, options: RodOptions) {
+/// it falls, and `H` is conserved to `bound` of the fall's work (1e-8:
+/// the Newton tolerance's share).
+pub(super) fn assert_conserved_over_the_fall(beam: BeamConfig, options: RodOptions, bound: f64) {
     let (rise, change, z_min, scale) = release_with(beam, 1e-3, options, 1.0);
     assert!(z_min < -0.5, "it fell: {z_min}");
     assert!(
-        rise < 1e-8 * scale && change.abs() < 1e-8 * scale,
+        rise < bound * scale && change.abs() < bound * scale,
         "rise {rise:e}, change {change:e} of {scale:e} J"
     );
 }
@@ -621,36 +621,60 @@ fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
     }
 }
 
+/// The step's tangent against central differences of its residual, a
+/// step of `amplitude` \[m\] per row from the start of the step.
+fn step_tangent_mismatch(theory: BeamTheory, amplitude: f64) -> f64 {
+    let mut cfg = soft_rod(theory, 3);
+    cfg.newmark = Newmark::average_acceleration(0.05);
+    let options = RodOptions {
+        dissipation: 0.0,
+        ..RodOptions::default()
+    };
+    let mut rod = RodTube::with_options(cfg, options).unwrap();
+    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
+    // Pulled along its axis at the tip (every section in tension, where
+    // the shear-rigid rod's tangent keeps its transverse stiffness).
+    rod.add_point_force(1.0, Vector3::new(20.0, 0.0, 0.0))
+        .unwrap();
+    for _ in 0..4 {
+        rod.step().unwrap();
+    }
+    rod.x_start.copy_from_slice(&rod.x);
+    perturb(&mut rod, 9, amplitude, &[0, 1, 2]);
+    let mode = step::Mode::Dynamic {
+        cm: 800.0,
+        cl: 700.0,
+    };
+    tangent_mismatch(&mut rod, mode, |_| true)
+}
+
 #[test]
 fn the_step_tangent_is_the_derivative_of_the_step_residual() {
     // The midpoint step's residual (discrete gradient, inertia) against
     // its tangent, for both rods, after a few steps of the fall at 0.05 s.
-    for theory in BOTH {
-        let mut cfg = soft_rod(theory, 3);
-        cfg.newmark = Newmark::average_acceleration(0.05);
-        let options = RodOptions {
-            dissipation: 0.0,
-            ..RodOptions::default()
-        };
-        let mut rod = RodTube::with_options(cfg, options).unwrap();
-        rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
-        for _ in 0..4 {
-            rod.step().unwrap();
-        }
-        rod.x_start.copy_from_slice(&rod.x);
-        // A step of 1e-3 m per row from the start of the step: the tangent
-        // leaves out the derivative of Gonzalez's correction, which is
-        // O(|Δy|²) relative (3.7e-4 at 1e-2 m, 3.7e-6 here).
-        perturb(&mut rod, 9, 1e-3, &[0, 1, 2]);
-        assert_tangent_is_exact(
-            &mut rod,
-            step::Mode::Dynamic {
-                cm: 800.0,
-                cl: 700.0,
-            },
-            |_| true,
-        );
-    }
+    // The shearable rod's discrete gradient averages along the strain's
+    // chord, the gradient of a potential: exact but for Gonzalez's
+    // correction, O(|Δy|²) relative (3.7e-4 at 1e-2 m, 3.7e-6 at 1e-3 m).
+    let worst = step_tangent_mismatch(BeamTheory::Timoshenko, 1e-3);
+    assert!(
+        worst < 1e-5,
+        "Timoshenko: worst relative mismatch {worst:e}"
+    );
+    // The shear-rigid rod's, in strain-invariant form, turns its
+    // invariants' gradients with the mean strain, where the exact
+    // Jacobian takes one side at the step's end: the symmetric tangent is
+    // exact at the step's start and off by O(|Δy|) from it, which
+    // Newton's method converges through linearly. (Nearer the start
+    // than 1e-4 m, differences of 1e-6 m see Gonzalez's correction switch
+    // on and off at round-off.)
+    let (coarse, fine) = (
+        step_tangent_mismatch(BeamTheory::EulerBernoulli, 1e-3),
+        step_tangent_mismatch(BeamTheory::EulerBernoulli, 1e-4),
+    );
+    assert!(
+        (5.0..20.0).contains(&(coarse / fine)),
+        "EulerBernoulli: mismatch {coarse:e} at 1e-3 m, {fine:e} at 1e-4 m: not first order"
+    );
 }
 
 #[test]
@@ -836,5 +860,113 @@ fn a_rods_stiffness_damping_damps_its_first_axial_mode_as_rayleighs() {
             (zeta / want - 1.0).abs() < 2e-2,
             "{name}: damping ratio {zeta}, Rayleigh's (β + χ dt/2) ω₁/2 = {want}"
         );
+    }
+}
+
+/// The rigid pendulum's period for a 90° amplitude, `T = 4 √(2L/3g)
+/// K(sin 45°)` (`K` the complete elliptic integral of the first kind, by
+/// the arithmetic-geometric mean) \[s\].
+fn rigid_pendulum_period(l: f64) -> f64 {
+    let k = std::f64::consts::FRAC_1_SQRT_2;
+    let (mut a, mut b) = (1.0_f64, (1.0 - k * k).sqrt());
+    for _ in 0..8 {
+        (a, b) = (0.5 * (a + b), (a * b).sqrt());
+    }
+    4.0 * (2.0 * l / (3.0 * G)).sqrt() * std::f64::consts::FRAC_PI_2 / a
+}
+
+/// `rod` (1 m, on a ball support at `s = 0`, horizontal) released under
+/// gravity: the time from its first to its third crossing of the vertical
+/// (a period) and the largest change of its end-to-end distance \[m\].
+fn swing(mut rod: RodTube, period: f64) -> Result<(f64, f64)> {
+    let (l, dt) = (rod.beam.length, rod.beam.newmark.dt);
+    let weight = rod.beam.material.density * rod.section().area * G;
+    rod.set_force_density(Vector3::new(0.0, -weight, 0.0))?;
+    let mut crossings = Vec::new();
+    let mut last = rod.position_at(l)?.x;
+    let (mut t, mut stretch) = (0.0, 0.0_f64);
+    while crossings.len() < 3 && t < 2.0 * period {
+        rod.step()?;
+        t += dt;
+        let x = rod.position_at(l)?.x;
+        if (x > 0.0) != (last > 0.0) {
+            crossings.push(t - dt * x / (x - last));
+        }
+        last = x;
+        let chord = rod.position_at(l)? - rod.position_at(0.0)?;
+        stretch = stretch.max((chord.norm() - l).abs());
+    }
+    assert_eq!(crossings.len(), 3, "{crossings:?}");
+    Ok((crossings[2] - crossings[0], stretch))
+}
+
+/// A rod on a ball support released from horizontal swings with the
+/// period it has at small steps, at a game's step too, where its chords
+/// turn 0.06 rad a step. The straight path between a turning chord's ends
+/// is shorter by `Δθ²/8`: a discrete gradient averaged along it hands the
+/// stiff stretch a push (a steel rod's swing was 37 % long at 60 Hz); the
+/// strain-invariant one does not. The shear-rigid rod and the real-time
+/// cable with every solver, 8 elements (1 m, r = 1 cm, ρ = 1000 kg/m³),
+/// 60 Hz and 1 kHz, `E` from 1e8 to 2e11 Pa, where the rod is a rigid
+/// pendulum, `T = 4 √(2L/3g) K(sin 45°)`: within 0.5 % (the midpoint
+/// rule's own error is `(ω dt)²/12` ≈ 3e-4 at 60 Hz), its chord stretched
+/// at most 10× the physical stretch (Newton's at 1 kHz) plus a nanometre.
+/// (Softer, this rod bends as it swings: at `E = 1e7` its third bending
+/// mode has `ω dt` = 0.5 at 60 Hz, and the midpoint rule's `(ω dt)²/12`
+/// moves its period 2–3 % from the 1 kHz one. The shearable rod's
+/// discrete gradient still averages along the chord: +38 % at
+/// `E = 1e11`. Both in docs/benchmarks.md.)
+#[test]
+fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
+    use crate::spec::{Material, TubeSpec};
+    let l = 1.0;
+    let rigid = rigid_pendulum_period(l);
+    assert!((rigid - 1.9333).abs() < 1e-4, "{rigid}");
+    for e in [1e8, 1e9, 1e10, 1e11, 2e11] {
+        let material = Material::new(e, 0.3, 1000.0);
+        let cases = [
+            (
+                TubeSpec::kirchhoff_rod(l, 0.01, material, 8),
+                RodOptions::default(),
+            ),
+            (
+                TubeSpec::cable(l, 0.01, material, 8),
+                RodOptions::real_time(),
+            ),
+        ];
+        for (spec, base) in cases {
+            let beam = spec
+                .with_supports(vec![crate::Support::ball(0)])
+                .beam_config()
+                .unwrap();
+            let run = |dt: f64, solver: RodSolver| {
+                let mut b = beam.clone();
+                b.newmark.dt = dt;
+                let name = format!("{:?} {solver:?} E {e:e} dt {dt:.4}", base.bending);
+                let rod = RodTube::with_options(b, RodOptions { solver, ..base }).unwrap();
+                let out = swing(rod, rigid).unwrap_or_else(|err| panic!("{name}: {err:?}"));
+                (name, out)
+            };
+            let (_, (_, physical)) = run(1e-3, RodSolver::Newton);
+            for solver in [
+                RodSolver::Newton,
+                RodSolver::Linearised,
+                RodSolver::SingleSolve,
+            ] {
+                for dt in [1e-3, 1.0 / 60.0] {
+                    let (name, (period, stretch)) = run(dt, solver);
+                    let err = period / rigid - 1.0;
+                    assert!(
+                        err.abs() < 5e-3,
+                        "{name}: period {period} s, the rigid pendulum's {rigid} s ({:+.2} %)",
+                        100.0 * err
+                    );
+                    assert!(
+                        stretch < 10.0 * physical + 1e-9,
+                        "{name}: chord stretched {stretch:e} m, {physical:e} m physically"
+                    );
+                }
+            }
+        }
     }
 }

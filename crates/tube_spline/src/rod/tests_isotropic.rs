@@ -57,7 +57,9 @@ fn the_isotropic_step_is_the_general_one_for_the_same_density() {
     // general path (six slots, the density's Hessians) on the same state:
     // residual and tangent. They differ only in where Gonzalez's
     // correction goes (the stretch's slot alone, or spread over the
-    // bending's too): O(|Δy|⁵) of the energy, 1e-7 N here.
+    // bending's too): O(|Δy|⁵) of the energy, 1e-7 N here; and in the
+    // derivative of the stretch's mean slope `φ̄`, exact difference
+    // quotient or two-point Gauss along the invariant, O(|ΔA|²) apart.
     for chi in [0.0, 2.0] {
         let mut rod = moving_rod(chi, 1e-3);
         let mode = step::Mode::Dynamic {
@@ -78,36 +80,35 @@ fn the_isotropic_step_is_the_general_one_for_the_same_density() {
         );
         let (lean, general) = (tangent.to_dense(), rod.tangent.to_dense());
         let gap = (&lean - &general).abs().max() / general.abs().max();
-        assert!(gap < 1e-10, "χ {chi}: tangent {gap:e}");
+        assert!(gap < 1e-7, "χ {chi}: tangent {gap:e}");
     }
 }
 
 #[test]
 fn the_isotropic_step_tangent_is_the_derivative_of_its_residual_in_tension() {
     // Where every section is in tension the clipped transverse stiffness
-    // is the exact one: central differences of the lean residual. (With
-    // χ > 0 the dissipation's metric held, as the iterations hold it near
-    // the solution: the tangent leaves out its turning.)
+    // is the exact one. The stretch's discrete gradient in invariant form
+    // turns with the mean chord, where the exact Jacobian takes one side
+    // at the step's end, and the dissipation's metric follows the iterate
+    // (its turning left out): the tangent is off by O(|Δy|) from the
+    // step's start, first order against central differences.
+    let mode = step::Mode::Dynamic {
+        cm: 800.0,
+        cl: 700.0,
+    };
     for chi in [0.0, 2.0] {
-        let mut rod = moving_rod(chi, 1e-3);
-        rod.evaluate_public(
-            step::Mode::Dynamic {
-                cm: 800.0,
-                cl: 700.0,
-            },
-            false,
-        )
-        .unwrap();
-        rod.metric_frozen = true;
-        let worst = super::tests::tangent_mismatch(
-            &mut rod,
-            step::Mode::Dynamic {
-                cm: 800.0,
-                cl: 700.0,
-            },
-            |_| true,
+        let [start, coarse, fine] = [0.0, 1e-4, 1e-5].map(|amplitude| {
+            let mut rod = moving_rod(chi, amplitude);
+            super::tests::tangent_mismatch(&mut rod, mode, |_| true)
+        });
+        assert!(
+            start < 1e-6,
+            "χ {chi}: mismatch {start:e} at the step's start"
         );
-        assert!(worst < 1e-5, "χ {chi}: {worst:e}");
+        assert!(
+            (5.0..20.0).contains(&(coarse / fine)),
+            "χ {chi}: mismatch {coarse:e} at 1e-4 m, {fine:e} at 1e-5 m: not first order"
+        );
     }
 }
 
@@ -220,7 +221,11 @@ fn the_released_isotropic_rod_never_gains_energy_with_any_solver() {
         }
     }
     // χ = 0 with Newton: conserved to the tolerance over the fall.
-    super::tests::assert_conserved_over_the_fall(isotropic(8), options(RodSolver::Newton, 0.0));
+    super::tests::assert_conserved_over_the_fall(
+        isotropic(8),
+        options(RodSolver::Newton, 0.0),
+        1e-8,
+    );
 }
 
 #[test]

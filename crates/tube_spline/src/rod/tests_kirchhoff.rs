@@ -49,12 +49,23 @@ fn the_released_kirchhoff_rod_never_gains_energy_and_conserves_it_undamped() {
             "Nelt {n}, dt {dt}: {change:e} J, tip {z_min}"
         );
     }
-    // χ = 0: conserved to the Newton tolerance over the fall.
-    let options = RodOptions {
-        dissipation: 0.0,
-        ..RodOptions::default()
-    };
-    super::tests::assert_conserved_over_the_fall(kirchhoff(8), options);
+    // χ = 0: conserved to the Newton tolerance over the fall, and by the
+    // default solver to the bound it stops at (its iterations on the
+    // step's first tangent converge linearly; the energy's error is the
+    // residual's work over the step, about 2e-11 J a step here).
+    for solver in [RodSolver::Newton, RodSolver::Linearised] {
+        let options = RodOptions {
+            dissipation: 0.0,
+            solver,
+            ..RodOptions::default()
+        };
+        let bound = if solver == RodSolver::Newton {
+            1e-8
+        } else {
+            1e-7
+        };
+        super::tests::assert_conserved_over_the_fall(kirchhoff(8), options, bound);
+    }
 }
 
 #[test]
@@ -160,4 +171,115 @@ fn a_step_that_would_publish_a_nan_frame_fails_as_diverged_and_keeps_the_state()
     );
     rod.base = good;
     assert_eq!(rod.frame_at(0.7).unwrap(), frame);
+}
+
+/// `(energy [J], linear momentum [kg·m/s], angular momentum about the
+/// origin [kg·m²/s])` of a shear-rigid rod: `½ vᵀ M v + U` and, with the
+/// consistent mass `Mᵢⱼ = ρA ∫ Nᵢ Nⱼ`, `∫ ρA ṗ` and `∫ ρA p × ṗ`
+/// exactly.
+fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) {
+    let band = &rod.unit_mass;
+    let (mut p, mut l) = (Vector3::zeros(), Vector3::zeros());
+    for i in 0..band.order() {
+        for j in 0..band.order() {
+            if i.abs_diff(j) > band.half_bandwidth() {
+                continue;
+            }
+            let m = rod.inertias[0] * band.get(i, j);
+            let (xi, vj) = (Vector3::from(rod.x[i]), Vector3::from(rod.v[j]));
+            // `1 = Σ Nᵢ uᵢ` with `u` one on the value rows, zero on the
+            // derivative rows: `∫ ṗ = Σ uᵢ Mᵢⱼ vⱼ / ρA`.
+            if i % 3 == 0 {
+                p += vj * m;
+            }
+            l += xi.cross(&vj) * m;
+        }
+    }
+    (rod.kinetic_axis() + rod.elastic_axis(), p, l)
+}
+
+/// A free steel rod (1 m, r = 1 cm, 8 elements) spinning at 3 rad/s about
+/// its centre, with no dissipation, over 2000 steps at 1/60 s: the
+/// strain-invariant discrete gradient keeps energy and linear and
+/// angular momentum (each `∇I` turns with the mean strain, so the forces
+/// of a point sum to no torque), to 2e-8 of their scale with Newton's
+/// iterations (the isotropic rod's, bent, drift 1.2e-8)
+/// and to the bound each cheaper solver stops at; a straight rod stays
+/// straight (1e-6 L). (The chord's average did not: a turning chord's
+/// shorter midpoint strain took 2.4e-4 of the length in artificial
+/// stretch and the rod lost angular momentum.)
+#[test]
+fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
+    let (l, omega) = (1.0, 3.0);
+    for bending in [RodBending::Curvature, RodBending::Isotropic] {
+        // Newton's iterations to their tolerance; the linearised solver's
+        // bound and the one solve lose energy (their energy check is
+        // one-sided), the bent rod's most: 4.6e-4 and 6.1e-3 of it over
+        // the 2000 steps (docs/benchmarks.md).
+        for (solver, bound) in [
+            (RodSolver::Newton, 2e-8),
+            (RodSolver::Linearised, 1e-3),
+            (RodSolver::SingleSolve, 1e-2),
+        ] {
+            for bent in [false, true] {
+                let mut beam = kirchhoff(8);
+                beam.material = crate::beam::BeamMaterial::from_poisson(2e11, 0.3, 7800.0).unwrap();
+                beam.supports.clear();
+                beam.newmark = Newmark::average_acceleration(1.0 / 60.0);
+                let options = RodOptions {
+                    solver,
+                    dissipation: 0.0,
+                    bending,
+                    ..RodOptions::default()
+                };
+                let mut rod = RodTube::with_options(beam, options).unwrap();
+                let h = rod.h;
+                // Turning rigidly about z through the centre: `ω × p` on the
+                // axis rows, `ω × (h p')` on the slope rows; bent: a
+                // transverse wave along z on top.
+                for j in 0..rod.x.len() / 3 {
+                    let (r0, r1) = (3 * j, 3 * j + 1);
+                    let s = j as f64 * h;
+                    rod.x[r0][0] -= 0.5 * l;
+                    let w = Vector3::new(0.0, 0.0, omega);
+                    rod.v[r0] = w.cross(&Vector3::from(rod.x[r0])).into();
+                    rod.v[r1] = w.cross(&Vector3::from(rod.x[r1])).into();
+                    if bent {
+                        let k = std::f64::consts::PI / l;
+                        rod.v[r0][2] += 0.2 * (k * s).sin();
+                        rod.v[r1][2] += 0.2 * k * h * (k * s).cos();
+                    }
+                }
+                rod.recompute_acceleration().unwrap();
+                let name = format!("{bending:?} {solver:?} bent {bent}");
+                let (e0, p0, l0) = invariants_of(&rod);
+                // Scales: the energy, `m |v|max`, `|L₀|`.
+                let m = rod.tube_mass();
+                let p_scale = m * (0.5 * omega * l + 0.2);
+                let mut worst: f64 = 0.0;
+                for _ in 0..2000 {
+                    rod.step().unwrap_or_else(|e| panic!("{name}: {e}"));
+                    let (e1, p1, l1) = invariants_of(&rod);
+                    worst = worst
+                        .max((e1 - e0).abs() / e0)
+                        .max((p1 - p0).norm() / p_scale)
+                        .max((l1 - l0).norm() / l0.norm());
+                }
+                println!("{name}: worst relative drift {worst:e}");
+                assert!(worst < bound, "{name}: drifted {worst:e} (bound {bound:e})");
+                if !bent {
+                    // Straight: every node on the line through the centre
+                    // and the tip.
+                    let tip = Vector3::from(rod.x[rod.x.len() - 3]);
+                    let centre = rod.position_at(0.5 * l).unwrap();
+                    let dir = (tip - centre).normalize();
+                    for j in 0..rod.x.len() / 3 {
+                        let d = Vector3::from(rod.x[3 * j]) - centre;
+                        let off = (d - dir * d.dot(&dir)).norm();
+                        assert!(off < 1e-6 * l, "{name}: node {j} {off:e} m off the line");
+                    }
+                }
+            }
+        }
+    }
 }
