@@ -547,6 +547,8 @@ pub struct RodTube {
     anderson: anderson::Anderson,
     /// Round-off level of the internal forces on one row \[N\].
     residual_floor: f64,
+    /// The static tangent's negative eigenvalues at the last static solve.
+    unstable: usize,
     /// `(p', n, n')` and `ψ` at each Gauss point of `x`, and of the Newton iterate.
     strain: Vec<Strain>,
     psi: Vec<f64>,
@@ -864,6 +866,7 @@ impl RodTube {
             metric_frozen: false,
             metric_blocks: Vec::new(),
             anderson: anderson::Anderson::new(3 * rows),
+            unstable: 0,
             residual_floor: 1e3
                 * f64::EPSILON
                 * h
@@ -934,6 +937,21 @@ impl RodTube {
     /// The tube's own mass, `ρ A L` \[kg\].
     pub(super) fn tube_mass(&self) -> f64 {
         self.beam.material.density * self.section.area * self.beam.length
+    }
+
+    /// How many directions the equilibrium of the last static solve is
+    /// unstable in: the static tangent's negative eigenvalues there, held
+    /// rows apart (Sylvester's inertia of its `L D Lᵀ`). 0: a stable
+    /// equilibrium, a minimum of the energy. A solve that lands on an
+    /// unstable one (a column past its buckling load, loaded straight)
+    /// leaves it along its direction of negative curvature for a stable
+    /// branch; this stays above 0 only where that failed, or under torque
+    /// loads (point or distributed), which have no potential to descend:
+    /// there it counts the symmetric tangent's, and the equilibrium found
+    /// (the arc a dead tip moment rolls past a quarter turn is a saddle)
+    /// is kept.
+    pub fn unstable_directions(&self) -> usize {
+        self.unstable
     }
 
     /// The rigidities in use.

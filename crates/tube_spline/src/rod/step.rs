@@ -1163,6 +1163,7 @@ impl RodTube {
                 self.load_path(true)
             })
         });
+        let solved = solved.and_then(|()| self.leave_unstable_equilibria());
         if let Err(e) = solved {
             self.x = saved;
             self.refresh_strain();
@@ -1183,6 +1184,145 @@ impl RodTube {
         self.solve_static_twist()?;
         self.factor_valid = false;
         Ok(())
+    }
+
+    /// Newton's method converges to any equilibrium, a saddle of the
+    /// energy too (a straight column loaded past its buckling load stays
+    /// straight under load increments). The tangent's inertia at the
+    /// equilibrium found tells: a negative pivot of its `L D Lᵀ` is a
+    /// direction of negative curvature (`Lᵀ v = e_k`). Pushed along it
+    /// (its largest row 1e-3 L), the continuation's damped flow descends
+    /// to a stable branch; up to four times, then the count of unstable
+    /// directions is kept for [`RodTube::unstable_directions`] (and the
+    /// equilibrium found, where the descent fails). Not under torque
+    /// loads, which have no potential.
+    fn leave_unstable_equilibria(&mut self) -> Result<()> {
+        let mode = Mode::Static { lambda: 1.0 };
+        let mut v = vec![0.0; 3 * self.x.len()];
+        for attempt in 0..=4 {
+            self.evaluate(mode, true)?;
+            let mut work = std::mem::replace(&mut self.work, crate::banded::SymBand::zeros(0, 0));
+            work.copy_from(&self.tangent);
+            self.for_held(|i| work.hold(i));
+            self.work = work;
+            self.factor_valid = false;
+            self.factor.refactor(&self.work, "F_rod", true)?;
+            self.unstable = self.factor.negative_pivots();
+            // Torque loads have no potential (a dead torque's work depends
+            // on the path of the turn): no energy to descend, and the
+            // equilibrium asked for may well be a saddle (the arc a dead
+            // tip moment rolls past a quarter turn).
+            let conservative = self.torques.is_empty() && self.torque_density == Vector3::zeros();
+            if self.unstable == 0
+                || attempt == 4
+                || !conservative
+                || !self.factor.negative_direction(&mut v)
+            {
+                // The factorisation is of the static tangent, not a step's.
+                self.factor_valid = false;
+                return Ok(());
+            }
+            let (per, reach) = (self.lay.per_node(), 1e-3 * self.beam.length);
+            let big = v
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| (i / 3) % per == 0)
+                .fold(0.0_f64, |m, (_, d)| m.max(d.abs()));
+            if !(big > 0.0 && big.is_finite()) {
+                return Ok(());
+            }
+            let found = self.x.clone();
+            for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(&v) {
+                *xi += d * (reach / big);
+            }
+            if self.descend().is_err() {
+                // Keep the equilibrium found, and say it is unstable.
+                self.x = found;
+                self.evaluate(mode, false)?;
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
+
+    /// `U - fᵀx` of the axis and director at the evaluated iterate \[J\].
+    fn static_energy(&self) -> f64 {
+        let nq = self.quad.len();
+        let mut u = 0.0;
+        for e in 0..self.beam.elements {
+            for (q, qp) in self.quad.iter().enumerate() {
+                u += qp.weight * self.h * self.trial_psi[e * nq + q];
+            }
+        }
+        u - (self.load_work() - self.twist.load_work())
+    }
+
+    /// Damped Newton steps `(K + μ M) Δx = r` that the energy must accept,
+    /// `μ` quartered after each accepted step and quadrupled after a
+    /// rejected one (at least what makes `K + μ M` positive definite): from
+    /// beside a saddle down to the minimum past it, Newton's method near
+    /// it. (The continuation's `μ` follows the residual, which grows while
+    /// the iterate leaves a saddle: it crept.)
+    fn descend(&mut self) -> Result<()> {
+        let tol = self.options.tolerance * self.beam.length;
+        let mode = Mode::Static { lambda: 1.0 };
+        self.evaluate(mode, true)?;
+        let mut energy = self.static_energy();
+        let shift = self.mass_shift();
+        let mut mu = shift;
+        let mut saved = self.x.clone();
+        let mut last = f64::INFINITY;
+        for _ in 0..2000 {
+            if mu < 1e-12 * shift {
+                mu = 0.0;
+            }
+            match self.factor_work(mu, false) {
+                Ok(()) => {}
+                Err(TubeError::NotPositiveDefinite { .. }) => {
+                    mu = if mu == 0.0 { 1e-6 * shift } else { 4.0 * mu };
+                    continue;
+                }
+                Err(e) => return Err(e),
+            }
+            let mut dx = std::mem::take(&mut self.dx);
+            dx.copy_from_slice(&self.res);
+            self.solve_constrained(&mut dx, true);
+            saved.copy_from_slice(&self.x);
+            let mut inc: f64 = 0.0;
+            for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(&dx) {
+                *xi += d;
+                inc = inc.max(d.abs());
+            }
+            self.dx = dx;
+            self.stats.iterations += 1;
+            let trial = self.evaluate(mode, true).map(|()| self.static_energy());
+            match trial {
+                Ok(e) if e.is_finite() && e <= energy + 1e-12 * energy.abs() => {
+                    energy = e;
+                    last = inc;
+                    if mu == 0.0 && inc <= tol {
+                        return Ok(());
+                    }
+                    mu *= 0.25;
+                }
+                _ => {
+                    self.x.copy_from_slice(&saved);
+                    self.evaluate(mode, true)?;
+                    // Near the minimum a Newton step's energy change is
+                    // round-off: converged.
+                    if mu == 0.0 && inc <= 1e3 * tol {
+                        return Ok(());
+                    }
+                    mu = (4.0 * mu).max(1e-6 * shift);
+                }
+            }
+        }
+        Err(TubeError::NotConverged {
+            solve: "the rod's static solve (descent from an unstable equilibrium)",
+            iterations: 2000,
+            increment: last,
+            tolerance: tol,
+        })
     }
 
     /// Newton under load increments from the current `x` (halved on failure

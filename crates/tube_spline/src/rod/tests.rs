@@ -970,3 +970,75 @@ fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
         }
     }
 }
+
+/// The complete elliptic integrals `(K(k), E(k))` by the
+/// arithmetic-geometric mean.
+fn elliptic(k: f64) -> (f64, f64) {
+    let (mut a, mut b, mut c) = (1.0_f64, (1.0 - k * k).sqrt(), k);
+    let (mut sum, mut weight) = (0.5 * c * c, 0.5);
+    for _ in 0..12 {
+        c = 0.5 * (a - b);
+        (a, b) = (0.5 * (a + b), (a * b).sqrt());
+        weight *= 2.0;
+        sum += weight * c * c;
+    }
+    let big_k = std::f64::consts::FRAC_PI_2 / a;
+    (big_k, big_k * (1.0 - sum))
+}
+
+/// A cantilever loaded along its axis past its buckling load stays
+/// straight under Newton's load increments, an equilibrium unstable in
+/// the two directions of its first mode; the static solve reads that in
+/// its tangent's inertia and leaves it for the buckled branch, which
+/// Euler's elastica gives in closed form: with `λ = √(P/EI)` and
+/// `k = sin(α/2)` (`α` the tip's turn), `K(k) = λL`, the tip's deflection
+/// `2k/λ` and its distance along the load `(2E(k) - K(k))/λ`. At 1.5× the
+/// Euler load `π²EI/4L²`, 16 elements, every rod: within 1e-3 (the soft
+/// rod stretches and shears by 1e-4 under the load). Below it (0.9×) the
+/// straight rod is stable and stays straight.
+#[test]
+fn a_column_past_its_buckling_load_finds_the_buckled_elastica() {
+    let cable = (BeamTheory::EulerBernoulli, RodOptions::real_time());
+    for (theory, options) in BOTH
+        .map(|t| (t, RodOptions::default()))
+        .into_iter()
+        .chain([cable])
+    {
+        let l = 1.0;
+        let probe = RodTube::new(soft_rod(theory, 16)).unwrap();
+        let ei = probe.rigidities().ei;
+        let euler = std::f64::consts::PI.powi(2) * ei / (4.0 * l * l);
+        for ratio in [0.9, 1.5] {
+            let p = ratio * euler;
+            let mut rod = RodTube::with_options(soft_rod(theory, 16), options).unwrap();
+            rod.add_point_force(l, Vector3::new(-p, 0.0, 0.0)).unwrap();
+            rod.solve_static().unwrap();
+            let tip = rod.position_at(l).unwrap();
+            let lateral = (tip.y * tip.y + tip.z * tip.z).sqrt();
+            let name = format!("{theory:?} {:?} ×{ratio}", options.bending);
+            assert_eq!(rod.unstable_directions(), 0, "{name}: unstable");
+            if ratio < 1.0 {
+                assert!(lateral < 1e-9, "{name}: deflected {lateral} m");
+                continue;
+            }
+            let lambda = (p / ei).sqrt();
+            let (mut lo, mut hi) = (0.0, 1.0 - 1e-12);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if elliptic(mid).0 < lambda * l {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let k = 0.5 * (lo + hi);
+            let (big_k, big_e) = elliptic(k);
+            let (deflection, along) = (2.0 * k / lambda, (2.0 * big_e - big_k) / lambda);
+            assert!(
+                (lateral - deflection).abs() < 1e-3 * l && (tip.x - along).abs() < 1e-3 * l,
+                "{name}: tip at {:.5} along, {lateral:.5} across; the elastica's {along:.5}, {deflection:.5}",
+                tip.x
+            );
+        }
+    }
+}
