@@ -263,7 +263,7 @@ impl RodTube {
                     }
                 }
                 if tq != Vector3::zeros() {
-                    let (tg, tk) = super::step::torque_force(tq, &((a0 + a1) * 0.5));
+                    let (tg, tk) = super::assemble::torque_force(tq, &((a0 + a1) * 0.5));
                     g -= tg;
                     hs += tk * 0.5;
                 }

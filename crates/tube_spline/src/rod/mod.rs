@@ -157,13 +157,17 @@
 //! ```
 
 mod anderson;
+mod assemble;
 mod energy;
 mod factor;
 mod frames;
 mod free_twist;
+mod integrate;
 mod isotropic;
 mod shape;
 mod snapshot;
+mod solve;
+mod statics;
 
 pub(crate) mod step;
 #[cfg(test)]
