@@ -172,8 +172,8 @@ impl RodTube {
                     // The shear-rigid rod's stretch block `EA t tᵀ` always
                     // follows the iterate: turned by a frozen rotation, a
                     // chord turning rigidly would feel `EA` times the
-                    // rotation's error (a steel rod's swing at 60 Hz lost a
-                    // third of its period so).
+                    // rotation's error, and a stiff rod's swing would slow
+                    // (docs/benchmarks.md, section 7).
                     if !self.metric_frozen || self.lay.kirchhoff {
                         let d = self.lay.director_of(y0) + self.lay.director_of(&y1);
                         let r = crate::geometry::smallest_turn(&self.rest_tangent, &d).into_inner();

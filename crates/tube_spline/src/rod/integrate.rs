@@ -194,7 +194,7 @@ impl RodTube {
             // the dissipation took. A stiff rod's one solve can leave its
             // stretch off by several times the physical one, its energy
             // within the one-sided check (the dissipation hides it) and
-            // its swing's period 1 % short.
+            // its swing too fast (docs/benchmarks.md, section 7).
             let balanced = solver != RodSolver::SingleSolve
                 || (h0 - h1 - self.dissipated(dt)).abs() <= SINGLE_SOLVE_BALANCE * stored + slack;
             if h1.is_finite() && h1 <= h0 + slack && balanced {

@@ -100,10 +100,11 @@
 //! keeps its invariants and feels no force, and angular momentum is kept.
 //! Averaged along the straight chord between the two strains instead, a
 //! turning chord passes through shorter strains (by `Δθ²/8` for a turn
-//! `Δθ` a step), which a stiff stretch answers with a push: a steel rod's
-//! swing at 60 Hz was 37 % long so, and it still is for the shearable rod,
-//! whose director's nearly free radial rows stall Newton's method on the
-//! invariant form's one-sided Jacobian. Its tangent (gradients at the mean
+//! `Δθ` a step), which a stiff stretch answers with a push that slows a
+//! stiff rod's swing at game steps (docs/benchmarks.md, section 7). The
+//! shearable rod still takes that average: its director's nearly free
+//! radial rows stall Newton's method on the invariant form's one-sided
+//! Jacobian. Its tangent (gradients at the mean
 //! strain on both sides, the exact one takes one at the step's end) is off
 //! by `O(|Δy|)`, which the iterations converge through linearly.
 //!
@@ -213,8 +214,8 @@ pub enum RodSolver {
     /// (not the tolerance) and its energy `δᵀ F δ` below what moving the
     /// rod's mass by 1e-6 L costs (a stiff stretch's unconverged
     /// micrometre is a large force): energy conserved to that bound
-    /// instead of round-off (1e-7 of the fall's work over the soft
-    /// Kirchhoff rod's first second at 1e-3 s, tested). It refactors within the step only where the iterations
+    /// instead of round-off (tested to 1e-7 of the work of the soft
+    /// Kirchhoff rod's fall). It refactors within the step only where the iterations
     /// need it (when one fails to halve the increment, or while the
     /// tangent is not positive definite). A step that raised the energy
     /// anyway (constant loads, nothing driven) is taken again with Newton
@@ -229,7 +230,7 @@ pub enum RodSolver {
     /// taken again as `Linearised` (one factorisation, a few solves),
     /// checked the same way, so the energy never grows and a stiff rod's
     /// one solve cannot hide an unconverged stretch in the dissipation
-    /// (its swing was 1 % fast at 60 Hz so). A step that cannot be checked
+    /// (its swing would run fast). A step that cannot be checked
     /// (a support driven, loads changing) iterates as `Linearised`.
     ///
     /// Pair it with a controlled dissipation of 1 or more

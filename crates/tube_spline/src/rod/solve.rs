@@ -98,8 +98,8 @@ impl RodTube {
         };
         // Linearised: also converged in the tangent's energy norm, `δᵀ F δ`
         // below what moving the rod's mass by the bound costs: a stiff
-        // stretch's unconverged micrometre is a large force (the bound
-        // alone left a steel rod's swing 18 % fast at 60 Hz).
+        // stretch's unconverged micrometre is a large force, which the
+        // bound alone lets through.
         let energy_bound = match (solver, mode) {
             (RodSolver::Linearised, Mode::Dynamic { cl, .. }) => {
                 let reach = LINEARISED_BOUND * self.beam.length;

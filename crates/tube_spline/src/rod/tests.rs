@@ -621,26 +621,35 @@ fn a_body_lumped_at_the_free_end_sets_the_first_axial_frequency() {
     }
 }
 
-/// The step's tangent against central differences of its residual, a
-/// step of `amplitude` \[m\] per row from the start of the step.
-fn step_tangent_mismatch(theory: BeamTheory, amplitude: f64) -> f64 {
-    let mut cfg = soft_rod(theory, 3);
+/// A rod of `cfg` (Nelt 3) a few steps into its fall at 0.05 s, pulled
+/// along its axis at the tip (20 N: every section in tension, where the
+/// tangent's transverse stiffness is not clipped), its step restarted
+/// from there and perturbed by `amplitude` \[m\] per row.
+pub(super) fn moving_rod(mut cfg: BeamConfig, options: RodOptions, amplitude: f64) -> RodTube {
     cfg.newmark = Newmark::average_acceleration(0.05);
-    let options = RodOptions {
-        dissipation: 0.0,
-        ..RodOptions::default()
-    };
     let mut rod = RodTube::with_options(cfg, options).unwrap();
     rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
-    // Pulled along its axis at the tip (every section in tension, where
-    // the shear-rigid rod's tangent keeps its transverse stiffness).
     rod.add_point_force(1.0, Vector3::new(20.0, 0.0, 0.0))
         .unwrap();
     for _ in 0..4 {
         rod.step().unwrap();
     }
     rod.x_start.copy_from_slice(&rod.x);
+    if let Some(b) = rod.bending.as_mut() {
+        b.invalidate(false);
+    }
     perturb(&mut rod, 9, amplitude, &[0, 1, 2]);
+    rod
+}
+
+/// The step's tangent against central differences of its residual, on
+/// [`moving_rod`] of `theory` (χ = 0).
+fn step_tangent_mismatch(theory: BeamTheory, amplitude: f64) -> f64 {
+    let options = RodOptions {
+        dissipation: 0.0,
+        ..RodOptions::default()
+    };
+    let mut rod = moving_rod(soft_rod(theory, 3), options, amplitude);
     let mode = step::Mode::Dynamic {
         cm: 800.0,
         cl: 700.0,
@@ -904,8 +913,8 @@ fn swing(mut rod: RodTube, period: f64) -> Result<(f64, f64)> {
 /// period it has at small steps, at a game's step too, where its chords
 /// turn 0.06 rad a step. The straight path between a turning chord's ends
 /// is shorter by `Δθ²/8`: a discrete gradient averaged along it hands the
-/// stiff stretch a push (a steel rod's swing was 37 % long at 60 Hz); the
-/// strain-invariant one does not. The shear-rigid rod and the real-time
+/// stiff stretch a push that slows its swing; the strain-invariant one
+/// does not. The shear-rigid rod and the real-time
 /// cable with every solver, 8 elements (1 m, r = 1 cm, ρ = 1000 kg/m³),
 /// 60 Hz and 1 kHz, `E` from 1e8 to 2e11 Pa, where the rod is a rigid
 /// pendulum, `T = 4 √(2L/3g) K(sin 45°)`: within 0.5 % (the midpoint
@@ -913,9 +922,8 @@ fn swing(mut rod: RodTube, period: f64) -> Result<(f64, f64)> {
 /// at most 10× the physical stretch (Newton's at 1 kHz) plus a nanometre.
 /// (Softer, this rod bends as it swings: at `E = 1e7` its third bending
 /// mode has `ω dt` = 0.5 at 60 Hz, and the midpoint rule's `(ω dt)²/12`
-/// moves its period 2–3 % from the 1 kHz one. The shearable rod's
-/// discrete gradient still averages along the chord: +38 % at
-/// `E = 1e11`. Both in docs/benchmarks.md.)
+/// moves its period from the 1 kHz one. The shearable rod's discrete
+/// gradient still averages along the chord. Both in docs/benchmarks.md.)
 #[test]
 fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
     use crate::spec::{Material, TubeSpec};

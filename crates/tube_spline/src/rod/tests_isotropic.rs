@@ -29,26 +29,9 @@ fn tip(rod: &RodTube) -> Vector3<f64> {
     rod.position_at(rod.beam().length).unwrap() - rod.position_at(0.0).unwrap()
 }
 
-/// An isotropic rod (Nelt 3) a few steps into its fall at 0.05 s, pulled
-/// along its axis at the tip (20 N: every section in tension, where the
-/// tangent's transverse stiffness is not clipped), its step restarted
-/// from there and perturbed by `amplitude` \[m\] per row.
+/// [`super::tests::moving_rod`], isotropic, Newton's iterations, χ `chi`.
 fn moving_rod(chi: f64, amplitude: f64) -> RodTube {
-    let mut cfg = isotropic(3);
-    cfg.newmark = Newmark::average_acceleration(0.05);
-    let mut rod = RodTube::with_options(cfg, options(RodSolver::Newton, chi)).unwrap();
-    rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
-    rod.add_point_force(1.0, Vector3::new(20.0, 0.0, 0.0))
-        .unwrap();
-    for _ in 0..4 {
-        rod.step().unwrap();
-    }
-    rod.x_start.copy_from_slice(&rod.x);
-    if let Some(b) = rod.bending.as_mut() {
-        b.invalidate(false);
-    }
-    super::tests::perturb(&mut rod, 9, amplitude, &[0, 1, 2]);
-    rod
+    super::tests::moving_rod(isotropic(3), options(RodSolver::Newton, chi), amplitude)
 }
 
 #[test]

@@ -52,7 +52,7 @@ fn the_released_kirchhoff_rod_never_gains_energy_and_conserves_it_undamped() {
     // χ = 0: conserved to the Newton tolerance over the fall, and by the
     // default solver to the bound it stops at (its iterations on the
     // step's first tangent converge linearly; the energy's error is the
-    // residual's work over the step, about 2e-11 J a step here).
+    // residual's work over the step).
     for solver in [RodSolver::Newton, RodSolver::Linearised] {
         let options = RodOptions {
             dissipation: 0.0,
@@ -203,19 +203,17 @@ fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) {
 /// strain-invariant discrete gradient keeps energy and linear and
 /// angular momentum (each `∇I` turns with the mean strain, so the forces
 /// of a point sum to no torque), to 2e-8 of their scale with Newton's
-/// iterations (the isotropic rod's, bent, drift 1.2e-8)
-/// and to the bound each cheaper solver stops at; a straight rod stays
-/// straight (1e-6 L). (The chord's average did not: a turning chord's
-/// shorter midpoint strain took 2.4e-4 of the length in artificial
-/// stretch and the rod lost angular momentum.)
+/// iterations and to the bound each cheaper solver stops at; a straight
+/// rod stays straight (1e-6 L). (The chord's average did not: a turning
+/// chord's shorter midpoint strain stretched it artificially and the rod
+/// lost angular momentum.) Measured drifts: docs/benchmarks.md.
 #[test]
 fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
     let (l, omega) = (1.0, 3.0);
     for bending in [RodBending::Curvature, RodBending::Isotropic] {
         // Newton's iterations to their tolerance; the linearised solver's
         // bound and the one solve lose energy (their energy check is
-        // one-sided), the bent rod's most: 4.6e-4 and 6.1e-3 of it over
-        // the 2000 steps (docs/benchmarks.md).
+        // one-sided), the bent rod's most.
         for (solver, bound) in [
             (RodSolver::Newton, 2e-8),
             (RodSolver::Linearised, 1e-3),
