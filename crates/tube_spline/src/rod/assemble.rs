@@ -146,7 +146,14 @@ impl RodTube {
                     Mode::Dynamic { .. } => {
                         let (y0, psi0) = (&self.strain[idx], self.psi[idx]);
                         let g = density
-                            .discrete_terms(y0, psi0, &y1, psi1, h, with_tangent.then_some(&mut hs))
+                            .discrete_terms(
+                                y0,
+                                psi0,
+                                &y1,
+                                psi1,
+                                h,
+                                with_tangent.then_some((&mut hs, self.step_tangent)),
+                            )
                             .ok_or_else(collapsed)?;
                         let mid = [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5);
                         (g, self.lay.director_of(&mid))
@@ -169,18 +176,18 @@ impl RodTube {
                 let dissipates = matches!(mode, Mode::Dynamic { .. }) && damp > 0.0;
                 if dissipates {
                     let y0 = &self.strain[idx];
-                    // The shear-rigid rod's stretch block `EA t tᵀ` always
-                    // follows the iterate: turned by a frozen rotation, a
-                    // chord turning rigidly would feel `EA` times the
-                    // rotation's error, and a stiff rod's swing would slow
-                    // (docs/benchmarks.md, section 7).
-                    if !self.metric_frozen || self.lay.kirchhoff {
+                    // The stiff blocks (stretch, shear and the gauge: slots
+                    // `a` and `n`) always follow the iterate: turned by a
+                    // frozen rotation, a section turning rigidly would feel
+                    // `EA` times the rotation's error, and a stiff rod's
+                    // swing would slow (docs/benchmarks.md, section 7).
+                    {
                         let d = self.lay.director_of(y0) + self.lay.director_of(&y1);
                         let r = crate::geometry::smallest_turn(&self.rest_tangent, &d).into_inner();
                         let rest = &self.rest_hessian.blocks;
                         let turned = &mut self.metric[idx];
                         for &(a, c) in &self.metric_blocks {
-                            if !self.metric_frozen || (a, c) == (0, 0) {
+                            if !self.metric_frozen || (a < 2 && c < 2) {
                                 turned[a][c] = r * rest[a][c] * r.transpose();
                             }
                         }

@@ -55,6 +55,9 @@ pub(crate) struct Hessian {
 /// The invariants as pairs of slots: `A = a·a`, `N = n·n`, `P = a·n`, `M = m·m`, `Q = n·m`.
 const PAIRS: [(usize, usize); 5] = [(0, 0), (1, 1), (0, 1), (2, 2), (1, 2)];
 
+/// The Kirchhoff density's: `A = a·a`, `B = m·m`, `C = a·m`.
+const KIRCHHOFF_PAIRS: [(usize, usize); 3] = [(0, 0), (2, 2), (0, 2)];
+
 /// `ψ`, `∂ψ/∂I_i` and `∂²ψ/∂I_i∂I_j` in the order of [`PAIRS`].
 struct Derivatives {
     psi: f64,
@@ -75,7 +78,7 @@ impl Density {
         {
             return None;
         }
-        let (d1, d2) = self.invariant_derivatives(&invariants(y), second)?;
+        let (d1, d2) = self.invariant_derivatives(&invariants(y), second, false)?;
         let nn = n.dot(n);
         let u = a.dot(n) / nn.sqrt();
         let (ea, kga, ei, gauge) = (self.ea, self.kga, self.ei, self.gauge);
@@ -92,12 +95,16 @@ impl Density {
 
     /// `∂ψ/∂I_i` and, if `second`, `∂²ψ/∂I_i∂I_j` at the invariants `inv`
     /// ([`PAIRS`]' order), which need not be a strain's (the discrete
-    /// gradient takes them between two strains').
+    /// gradient takes them between two strains'). `tension_only`: the
+    /// stretch's force taken as no less than zero (a step's tangent: in
+    /// compression the stretch's transverse stiffness makes the shear
+    /// block indefinite).
     #[allow(clippy::type_complexity)]
     fn invariant_derivatives(
         &self,
         inv: &[f64; 5],
         second: bool,
+        tension_only: bool,
     ) -> Option<([f64; 5], [[f64; 5]; 5])> {
         let [_, nn, p, mm, q] = *inv;
         if !(nn > 1e-24 && inv.iter().all(|v| v.is_finite())) {
@@ -114,7 +121,11 @@ impl Density {
         // Stretch ½ EA (u - 1)², u = P N^{-1/2}.
         let u = p * rs;
         let (u_p, u_n) = (rs, -0.5 * p * rs * i1);
-        let s = ea * (u - 1.0);
+        let s = if tension_only {
+            ea * (u - 1.0).max(0.0)
+        } else {
+            ea * (u - 1.0)
+        };
         d1[2] += s * u_p;
         d1[1] += s * u_n;
         // Shear ½ κGA (A - P²/N).
@@ -380,10 +391,16 @@ impl Density {
     /// chord `y₀ → y₁` would pass through shorter strains (by `Δθ²/8`) and
     /// push a stiff rod's ends apart, slowing its swing.
     ///
-    /// Into `hessian`, if given, the path's `Σ w τ H` with the gradients at
-    /// `ȳ` (symmetric; the exact Jacobian in `y₁` takes one side at `y₁`, a
-    /// difference of `O(|Δy|)` that Newton's method converges through).
-    /// When the remaining difference is within round-off of its terms the
+    /// `ΔI` is taken from `Δy` and `ȳ` (`Δ(u·v) = Δu·v̄ + ū·Δv`, exact):
+    /// as the difference of two invariants near 1 its round-off, times the
+    /// shear's `κGA`, would be far above the correction's noise floor, and
+    /// the correction would divide it by `|ΔI|²` (Newton's method stalled
+    /// on the shearable rod).
+    ///
+    /// Into `hessian`, if given, the tangent `tangent` says (symmetric;
+    /// the exact Jacobian in `y₁` takes one side at `y₁`, a difference of
+    /// `O(|Δy|)` that Newton's method converges through). When the
+    /// remaining difference is within round-off of its terms the
     /// correction is left out (it would be noise divided by `|ΔI|²`).
     pub fn discrete_terms(
         &self,
@@ -392,82 +409,89 @@ impl Density {
         y1: &Strain,
         psi1: f64,
         h: f64,
-        hessian: Option<&mut Hessian>,
+        hessian: Option<(&mut Hessian, StepTangent)>,
     ) -> Option<Strain> {
         let mid: Strain = [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5);
         if !mid.iter().all(|v| v.iter().all(|c| c.is_finite())) {
             return None;
         }
+        let dy: Strain = [0, 1, 2].map(|i| y1[i] - y0[i]);
+        let change = |(a, b): (usize, usize)| dy[a].dot(&mid[b]) + mid[a].dot(&dy[b]);
         let (h2, h4) = (h * h, h * h * h * h);
+        let second = hessian.is_some();
         if self.kirchhoff {
-            let (i0, i1) = (kirchhoff_invariants(y0), kirchhoff_invariants(y1));
-            let di: [f64; 3] = std::array::from_fn(|k| i1[k] - i0[k]);
+            let i0 = kirchhoff_invariants(y0);
+            let di = KIRCHHOFF_PAIRS.map(change);
             let (mut d1, mut d2) = ([0.0; 3], [0.0; 4]);
             for (tau, w) in AVERAGE_POINTS {
                 let at: [f64; 3] = std::array::from_fn(|k| i0[k] + tau * di[k]);
-                let (p1, p2) = self.kirchhoff_invariant_derivatives(&at, hessian.is_some())?;
+                let (p1, p2) = self.kirchhoff_invariant_derivatives(&at, second)?;
                 (0..3).for_each(|k| d1[k] += w * p1[k]);
                 (0..4).for_each(|k| d2[k] += 2.0 * w * tau * p2[k]);
             }
             gonzalez(&mut d1, &di, &[1.0, h4, h2], (psi0, psi1));
-            if let Some(hs) = hessian {
+            if let Some((hs, tangent)) = hessian {
                 hs.blocks = [[Matrix3::zeros(); 3]; 3];
+                let (t1, t2) = match tangent {
+                    StepTangent::Averaged => (d1, d2),
+                    StepTangent::AtMean => {
+                        self.kirchhoff_invariant_derivatives(&kirchhoff_invariants(&mid), true)?
+                    }
+                };
                 // Tension's transverse stiffness only: an iterate's chord
                 // compressed (a turning chord between two predictions) would
                 // make the tangent indefinite; the residual is exact.
-                let tension = [d1[0].max(0.0), d1[1], d1[2]];
-                Self::add_kirchhoff_hessian(&mid, tension, d2, 0.5, hs);
+                let tension = [t1[0].max(0.0), t1[1], t1[2]];
+                Self::add_kirchhoff_hessian(&mid, tension, t2, 0.5, hs);
             }
             return Some(Self::kirchhoff_gradient(&mid, d1));
         }
-        self.average_vector_field(y0, psi0, y1, psi1, h, hessian)
-    }
-
-    /// The Cosserat density's discrete gradient: the average vector field
-    /// `∫₀¹ ∇ψ(y₀ + τ Δy) dτ` by two-point Gauss in `τ`, plus Gonzalez's
-    /// correction along `W Δy` (metric `|Δa|² + |Δn|² + h² |Δm|²`) that
-    /// closes the energy difference exactly. Its quadrature part is the
-    /// gradient in `y₁` of a potential, with the symmetric Jacobian
-    /// `Σ w τ H(y_τ)` into `hessian`, so Newton's method converges
-    /// quadratically. (In invariant form, as the Kirchhoff density takes it
-    /// above, the director's light derivative rows stalled Newton's method
-    /// on the one-sided Jacobian; the chord's path through shorter strains
-    /// is left in.)
-    fn average_vector_field(
-        &self,
-        y0: &Strain,
-        psi0: f64,
-        y1: &Strain,
-        psi1: f64,
-        h: f64,
-        mut hessian: Option<&mut Hessian>,
-    ) -> Option<Strain> {
-        let dy = [0, 1, 2].map(|i| y1[i] - y0[i]);
-        let mut g = [Vector3::zeros(); 3];
-        if let Some(hs) = hessian.as_deref_mut() {
-            hs.blocks = [[Matrix3::zeros(); 3]; 3];
-        }
+        let i0 = invariants(y0);
+        let di = PAIRS.map(change);
+        let (mut d1, mut t1, mut d2) = ([0.0; 5], [0.0; 5], [[0.0; 5]; 5]);
         for (tau, w) in AVERAGE_POINTS {
-            let yj = [0, 1, 2].map(|i| y0[i] + dy[i] * tau);
-            let gj = match hessian.as_deref_mut() {
-                Some(hs) => self.gradient_adding_hessian(&yj, w * tau, hs)?,
-                None => self.gradient(&yj)?.1,
-            };
-            for i in 0..3 {
-                g[i] += gj[i] * w;
+            let at: [f64; 5] = std::array::from_fn(|k| i0[k] + tau * di[k]);
+            let (p1, _) = self.invariant_derivatives(&at, false, false)?;
+            (0..5).for_each(|k| d1[k] += w * p1[k]);
+            if matches!(hessian, Some((_, StepTangent::Averaged))) {
+                let (q1, q2) = self.invariant_derivatives(&at, true, true)?;
+                for k in 0..5 {
+                    t1[k] += w * q1[k];
+                    for j in 0..5 {
+                        d2[k][j] += 2.0 * w * tau * q2[k][j];
+                    }
+                }
             }
         }
-        let w = [1.0, 1.0, h * h];
-        let n2: f64 = (0..3).map(|i| w[i] * dy[i].norm_squared()).sum();
-        let work: f64 = (0..3).map(|i| g[i].dot(&dy[i])).sum();
-        let delta = psi1 - psi0 - work;
-        let noise = 64.0 * f64::EPSILON * (psi0.abs() + psi1.abs() + work.abs());
-        if n2 == 0.0 || delta.abs() <= noise {
-            return Some(g);
+        gonzalez(&mut d1, &di, &[1.0, 1.0, 1.0, h4, h2], (psi0, psi1));
+        let grads = Self::invariant_gradients(&mid);
+        if let Some((hs, tangent)) = hessian {
+            hs.blocks = [[Matrix3::zeros(); 3]; 3];
+            if tangent == StepTangent::AtMean {
+                (t1, d2) = self.invariant_derivatives(&invariants(&mid), true, true)?;
+            }
+            Self::add_invariant_hessian(&grads, &t1, &d2, 0.5, hs);
         }
-        let k = delta / n2;
-        Some([0, 1, 2].map(|i| g[i] + dy[i] * (k * w[i])))
+        Some(Self::invariant_sum(&grads, &d1))
     }
+}
+
+/// The tangent a step's discrete gradient hands Newton's iterations, both
+/// with the stretch's force clipped at zero (in compression its
+/// transverse stiffness makes the tangent indefinite).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum StepTangent {
+    /// The second derivatives averaged along the invariants' path as the
+    /// first are, with the gradients at the mean strain: near the exact
+    /// Jacobian at moderate turns a step (quadratic-like convergence).
+    Averaged,
+    /// The Hessian at the mean strain, every term at one strain: the
+    /// averaged one's first and second derivatives, taken at invariants
+    /// that are not the mean strain's, leave the shearable rod's light
+    /// radial director rows with stiffnesses of order `κGA |Δy|²`, which
+    /// in a whip make its iterations wander. Converges linearly, but
+    /// through a whip: a failed step's halves take it.
+    AtMean,
 }
 
 /// The Cosserat density's invariants of `y` in [`PAIRS`]' order.
@@ -477,8 +501,7 @@ fn invariants(y: &Strain) -> [f64; 5] {
 
 /// The Kirchhoff density's `(A, B, C) = (a·a, m·m, a·m)`.
 fn kirchhoff_invariants(y: &Strain) -> [f64; 3] {
-    let (a, m) = (&y[0], &y[2]);
-    [a.dot(a), m.dot(m), a.dot(m)]
+    KIRCHHOFF_PAIRS.map(|(a, b)| y[a].dot(&y[b]))
 }
 
 /// Gonzalez's correction: `d` plus `k W ΔI` with `k` closing
@@ -491,8 +514,9 @@ fn gonzalez<const K: usize>(
 ) {
     let n2: f64 = (0..K).map(|k| w[k] * di[k] * di[k]).sum();
     let work: f64 = (0..K).map(|k| d[k] * di[k]).sum();
+    let terms: f64 = (0..K).map(|k| (d[k] * di[k]).abs()).sum();
     let delta = psi1 - psi0 - work;
-    let noise = 64.0 * f64::EPSILON * (psi0.abs() + psi1.abs() + work.abs());
+    let noise = 64.0 * f64::EPSILON * (psi0.abs() + psi1.abs() + terms);
     if n2 == 0.0 || delta.abs() <= noise {
         return;
     }

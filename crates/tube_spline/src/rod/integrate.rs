@@ -1,6 +1,7 @@
 //! The dynamic step: the midpoint rule, its predictor, halving on failure,
 //! the energy checks of the cheaper solvers, then the twist and the frames.
 
+use super::energy::StepTangent;
 use super::step::Mode;
 use super::{RodSolver, RodSupport, RodTube};
 use crate::Field;
@@ -111,6 +112,9 @@ impl RodTube {
         end.clear();
         end.extend_from_slice(&self.supports);
         let start: Vec<RodSupport> = self.supports.iter().map(|s| self.support_now(s)).collect();
+        // The halves take the tangent at the mean strain: slower, but it
+        // converges through a whip (`StepTangent::AtMean`).
+        let tangent = std::mem::replace(&mut self.step_tangent, StepTangent::AtMean);
         let r = (|| {
             self.interpolate_supports(&start, &end, 0.5);
             self.advance(0.5 * dt, depth + 1, check)?;
@@ -119,6 +123,7 @@ impl RodTube {
         })();
         self.supports.copy_from_slice(&end);
         self.support_scratch = end;
+        self.step_tangent = tangent;
         r
     }
 

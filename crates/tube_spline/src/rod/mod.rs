@@ -93,20 +93,19 @@
 //! rule is not energy-stable for nonlinear rods); with `α > 0` it
 //! decreases.
 //!
-//! The shear-rigid rods take the discrete gradient in strain-invariant
-//! form (Simo and Tarnow's idea): the density's derivatives averaged
-//! between the *invariants* of the step's two strains, times the
-//! invariants' gradients at the mean strain. A section turning rigidly
-//! keeps its invariants and feels no force, and angular momentum is kept.
-//! Averaged along the straight chord between the two strains instead, a
-//! turning chord passes through shorter strains (by `Δθ²/8` for a turn
-//! `Δθ` a step), which a stiff stretch answers with a push that slows a
-//! stiff rod's swing at game steps (docs/benchmarks.md, section 7). The
-//! shearable rod still takes that average: its director's nearly free
-//! radial rows stall Newton's method on the invariant form's one-sided
-//! Jacobian. Its tangent (gradients at the mean
-//! strain on both sides, the exact one takes one at the step's end) is off
-//! by `O(|Δy|)`, which the iterations converge through linearly.
+//! The discrete gradient takes strain-invariant form (Simo and Tarnow's
+//! idea): the density's derivatives averaged between the *invariants* of
+//! the step's two strains, times the invariants' gradients at the mean
+//! strain. A section turning rigidly keeps its invariants and feels no
+//! force, and angular momentum is kept. Averaged along the straight chord
+//! between the two strains instead, a turning chord passes through shorter
+//! strains (by `Δθ²/8` for a turn `Δθ` a step), which a stiff stretch
+//! answers with a push that slows a stiff rod's swing at game steps
+//! (docs/benchmarks.md, section 7). Its tangent (gradients at the mean
+//! strain on both sides, where the exact one takes one at the step's end)
+//! is off by `O(|Δy|)`, which the iterations converge through linearly; a
+//! failed step's halves take the Hessian at the mean strain instead
+//! (`energy::StepTangent`), which converges through a whip.
 //!
 //! Each step solves for `x₁` by Newton iterations on the
 //! residual `r(x₁)` with the tangent `F = (2/dt² + α/dt) M + ½ K(x̄)`,
@@ -189,7 +188,7 @@ use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeMo
 use crate::params::{Holds, Newmark, SupportKind};
 use crate::spec::Section;
 use crate::spec::{Model, TubeSpec};
-use energy::{Density, Strain};
+use energy::{Density, StepTangent, Strain};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// When the rod refactors its tangent.
@@ -210,9 +209,9 @@ pub enum RodSolver {
         refactor_after: usize,
     },
     /// A fresh tangent at the start of each step, and solves with it
-    /// (Anderson-accelerated) only until the increment is below 1e-6 L
+    /// (Anderson-accelerated) only until the increment is below 1e-7 L
     /// (not the tolerance) and its energy `δᵀ F δ` below what moving the
-    /// rod's mass by 1e-6 L costs (a stiff stretch's unconverged
+    /// rod's mass by 1e-7 L costs (a stiff stretch's unconverged
     /// micrometre is a large force): energy conserved to that bound
     /// instead of round-off (tested to 1e-7 of the work of the soft
     /// Kirchhoff rod's fall). It refactors within the step only where the iterations
@@ -283,8 +282,10 @@ pub struct RodOptions {
     /// Controlled numerical dissipation `χ ≥ 0` (dimensionless): each step
     /// adds the force `χ/2 H_R Δy` per quadrature point (`H_R = R H₀ Rᵀ`: the
     /// energy's Hessian at rest turned by the section's rotation `R` over
-    /// the step, taken from the iterates and held once they are near the
-    /// step's solution, so rigid motion dissipates nothing; `Δy` the step's strain change),
+    /// the step, taken from the current iterate for the stiff stretch,
+    /// shear and gauge blocks and held for the bending block once the
+    /// iterates are near the step's solution, so rigid motion dissipates
+    /// nothing; `Δy` the step's strain change),
     /// which removes `χ/2 Δyᵀ H_R Δy ≥ 0` of energy. A mode of frequency `ω` gets the damping
     /// ratio `χ ω dt / 4`: the stiff, nearly massless modes of the director
     /// (`ω dt ≫ 1`), which the midpoint rule would leave flipping sign
@@ -545,6 +546,8 @@ pub struct RodTube {
     /// step's Newton iterations hold it fixed (see `RodOptions::dissipation`).
     metric: Vec<[[Matrix3<f64>; 3]; 3]>,
     metric_frozen: bool,
+    /// The step's tangent (a failed step's halves take it at the mean strain).
+    step_tangent: StepTangent,
     /// The blocks `(a, c)` of the rest Hessian that are not zero (the
     /// metric's only ones: the Kirchhoff rod's are `(a, a)` and `(m, m)`).
     metric_blocks: Vec<(usize, usize)>,
@@ -869,6 +872,7 @@ impl RodTube {
             rest_tangent: t,
             metric: vec![[[Matrix3::zeros(); 3]; 3]; nq],
             metric_frozen: false,
+            step_tangent: StepTangent::Averaged,
             metric_blocks: Vec::new(),
             anderson: anderson::Anderson::new(3 * rows),
             unstable: 0,

@@ -16,7 +16,7 @@ const ROW_REACH: [f64; 3] = [1.0, 16.0 / 81.0, 0.01728];
 /// How far from the converged step [`RodSolver::Linearised`] may stop
 /// (× L): its iterations on the step's one factorisation end when the
 /// increment is below this.
-const LINEARISED_BOUND: f64 = 1e-6;
+const LINEARISED_BOUND: f64 = 1e-7;
 
 /// Increment (× L) below which a step's Newton iterations hold the
 /// dissipation's rotation fixed.
@@ -141,14 +141,13 @@ impl RodTube {
             // Near the round-off floor increments stop shrinking: accept.
             let stalled = fresh && last <= 1e3 * round_off && ratio >= 0.5;
             let done = it > 0 && ((last <= tol && decrement <= energy_bound) || stalled);
-            // The dissipation's rotation (but for the shear-rigid rod's
-            // stretch block) follows the iterates until they
-            // are near the step's solution (two Newton steps from the
-            // predictor, or within 1e-4 L) and is then held: the remaining
-            // iterations solve a problem whose tangent is exact (quadratic
-            // convergence), every solver freezes it at nearly the same
-            // rotation, and `H_R` stays positive semi-definite, so the step
-            // still only dissipates.
+            // The dissipation's rotation (but for its stiff stretch, shear
+            // and gauge blocks, which always follow) follows the iterates
+            // until they are near the step's solution (two Newton steps
+            // from the predictor, or within 1e-4 L) and is then held: every
+            // solver freezes the bending block at nearly the same rotation,
+            // and `H_R` stays positive semi-definite, so the step still
+            // only dissipates.
             if last <= METRIC_FREEZE * self.beam.length || (it >= 2 && fresh) {
                 self.metric_frozen = true;
             }

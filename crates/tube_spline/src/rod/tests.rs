@@ -398,7 +398,7 @@ fn the_solvers_agree_and_lazy_refactors_under_a_third_as_often() {
         stats.push(rod.stats());
     }
     assert!((tips[0] - tips[1]).norm() < 1e-8, "{tips:?}");
-    // Linearised stops within 1e-6 L of each step's solution.
+    // Linearised stops within 1e-7 L of each step's solution.
     assert!((tips[0] - tips[2]).norm() < 1e-5, "{tips:?}");
     // (Newton converges in two iterations a step here: lazy needs 0.55 factorisations.)
     assert!(stats[1].refactors * 3 < stats[0].refactors, "{stats:?}");
@@ -532,11 +532,16 @@ fn a_tip_torques_tangent_is_the_derivative_of_the_residual_in_its_plane() {
     }
 }
 
-/// Tip position at t = 0.5 s of the release from horizontal.
-fn tip_at_half_second(n: usize, dt: f64) -> Vector3<f64> {
+/// Tip position at t = 0.5 s of the release from horizontal, with the
+/// controlled dissipation `chi`.
+fn tip_at_half_second(n: usize, dt: f64, chi: f64) -> Vector3<f64> {
     let mut beam = soft(n);
     beam.newmark = Newmark::average_acceleration(dt);
-    let mut rod = RodTube::new(beam).unwrap();
+    let options = RodOptions {
+        dissipation: chi,
+        ..RodOptions::default()
+    };
+    let mut rod = RodTube::with_options(beam, options).unwrap();
     rod.set_gravity(Vector3::new(0.0, 0.0, -G)).unwrap();
     rod.recompute_acceleration().unwrap();
     for _ in 0..(0.5 / dt).round() as usize {
@@ -548,19 +553,34 @@ fn tip_at_half_second(n: usize, dt: f64) -> Vector3<f64> {
 #[test]
 fn the_released_trajectory_converges_in_nelt_and_dt() {
     // Against the finest run (Nelt 16, dt = 2.5e-4 s), the tip at 0.5 s (half
-    // way down): the error falls with Nelt at dt = 1e-3 and with dt at Nelt 16.
-    let reference = tip_at_half_second(16, 2.5e-4);
-    let e = |n, dt| (tip_at_half_second(n, dt) - reference).norm();
+    // way down): the error falls with Nelt at dt = 1e-3 and with dt at Nelt
+    // 16. Without dissipation the midpoint rule is of second order (each
+    // halving of dt at least 2.5× smaller); the default controlled
+    // dissipation (χ = 0.1, proportional to the step's strain change) is
+    // of first order, and its error halves with dt once the second-order
+    // part is below it (the last halving at least 1.8×).
+    let chi = RodOptions::default().dissipation;
+    let reference = tip_at_half_second(16, 2.5e-4, chi);
+    let e = |n, dt| (tip_at_half_second(n, dt, chi) - reference).norm();
     let by_n = [e(4, 1e-3), e(8, 1e-3), e(16, 1e-3)];
     let by_dt = [e(16, 4e-3), e(16, 2e-3), e(16, 1e-3)];
-    eprintln!("tip error at 0.5 s: Nelt 4, 8, 16 {by_n:?} m; dt 4, 2, 1 ms {by_dt:?} m");
+    let conservative = tip_at_half_second(16, 2.5e-4, 0.0);
+    let e0 = |dt| (tip_at_half_second(16, dt, 0.0) - conservative).norm();
+    let by_dt0 = [e0(4e-3), e0(2e-3), e0(1e-3)];
+    eprintln!(
+        "tip error at 0.5 s: Nelt 4, 8, 16 {by_n:?} m; dt 4, 2, 1 ms {by_dt:?} m, χ = 0 {by_dt0:?} m"
+    );
     assert!(
         by_n[0] > 2.0 * by_n[1] && by_n[1] > by_n[2],
         "in Nelt: {by_n:?}"
     );
     assert!(
-        by_dt[0] > 2.0 * by_dt[1] && by_dt[1] > 2.0 * by_dt[2],
+        by_dt[0] > by_dt[1] && by_dt[1] > 1.8 * by_dt[2],
         "in dt: {by_dt:?}"
+    );
+    assert!(
+        by_dt0[0] > 2.5 * by_dt0[1] && by_dt0[1] > 2.5 * by_dt0[2],
+        "in dt, χ = 0: {by_dt0:?}"
     );
     assert!(by_n[2] < 1e-3, "{by_n:?}");
 }
@@ -661,29 +681,23 @@ fn step_tangent_mismatch(theory: BeamTheory, amplitude: f64) -> f64 {
 fn the_step_tangent_is_the_derivative_of_the_step_residual() {
     // The midpoint step's residual (discrete gradient, inertia) against
     // its tangent, for both rods, after a few steps of the fall at 0.05 s.
-    // The shearable rod's discrete gradient averages along the strain's
-    // chord, the gradient of a potential: exact but for Gonzalez's
-    // correction, O(|Δy|²) relative (3.7e-4 at 1e-2 m, 3.7e-6 at 1e-3 m).
-    let worst = step_tangent_mismatch(BeamTheory::Timoshenko, 1e-3);
-    assert!(
-        worst < 1e-5,
-        "Timoshenko: worst relative mismatch {worst:e}"
-    );
-    // The shear-rigid rod's, in strain-invariant form, turns its
+    // The discrete gradient, in strain-invariant form, turns its
     // invariants' gradients with the mean strain, where the exact
     // Jacobian takes one side at the step's end: the symmetric tangent is
     // exact at the step's start and off by O(|Δy|) from it, which
     // Newton's method converges through linearly. (Nearer the start
     // than 1e-4 m, differences of 1e-6 m see Gonzalez's correction switch
     // on and off at round-off.)
-    let (coarse, fine) = (
-        step_tangent_mismatch(BeamTheory::EulerBernoulli, 1e-3),
-        step_tangent_mismatch(BeamTheory::EulerBernoulli, 1e-4),
-    );
-    assert!(
-        (5.0..20.0).contains(&(coarse / fine)),
-        "EulerBernoulli: mismatch {coarse:e} at 1e-3 m, {fine:e} at 1e-4 m: not first order"
-    );
+    for theory in BOTH {
+        let (coarse, fine) = (
+            step_tangent_mismatch(theory, 1e-3),
+            step_tangent_mismatch(theory, 1e-4),
+        );
+        assert!(
+            (5.0..20.0).contains(&(coarse / fine)),
+            "{theory:?}: mismatch {coarse:e} at 1e-3 m, {fine:e} at 1e-4 m: not first order"
+        );
+    }
 }
 
 #[test]
@@ -914,16 +928,15 @@ fn swing(mut rod: RodTube, period: f64) -> Result<(f64, f64)> {
 /// turn 0.06 rad a step. The straight path between a turning chord's ends
 /// is shorter by `Δθ²/8`: a discrete gradient averaged along it hands the
 /// stiff stretch a push that slows its swing; the strain-invariant one
-/// does not. The shear-rigid rod and the real-time
-/// cable with every solver, 8 elements (1 m, r = 1 cm, ρ = 1000 kg/m³),
+/// does not. Every rod (the shearable and shear-rigid ones, the real-time
+/// cable) with every solver, 8 elements (1 m, r = 1 cm, ρ = 1000 kg/m³),
 /// 60 Hz and 1 kHz, `E` from 1e8 to 2e11 Pa, where the rod is a rigid
 /// pendulum, `T = 4 √(2L/3g) K(sin 45°)`: within 0.5 % (the midpoint
 /// rule's own error is `(ω dt)²/12` ≈ 3e-4 at 60 Hz), its chord stretched
 /// at most 10× the physical stretch (Newton's at 1 kHz) plus a nanometre.
 /// (Softer, this rod bends as it swings: at `E = 1e7` its third bending
 /// mode has `ω dt` = 0.5 at 60 Hz, and the midpoint rule's `(ω dt)²/12`
-/// moves its period from the 1 kHz one. The shearable rod's discrete
-/// gradient still averages along the chord. Both in docs/benchmarks.md.)
+/// moves its period from the 1 kHz one: docs/benchmarks.md.)
 #[test]
 fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
     use crate::spec::{Material, TubeSpec};
@@ -933,6 +946,7 @@ fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
     for e in [1e8, 1e9, 1e10, 1e11, 2e11] {
         let material = Material::new(e, 0.3, 1000.0);
         let cases = [
+            (TubeSpec::rod(l, 0.01, material, 8), RodOptions::default()),
             (
                 TubeSpec::kirchhoff_rod(l, 0.01, material, 8),
                 RodOptions::default(),
@@ -950,7 +964,10 @@ fn a_stiff_rod_swings_with_the_rigid_pendulums_period_at_game_steps() {
             let run = |dt: f64, solver: RodSolver| {
                 let mut b = beam.clone();
                 b.newmark.dt = dt;
-                let name = format!("{:?} {solver:?} E {e:e} dt {dt:.4}", base.bending);
+                let name = format!(
+                    "{:?} {:?} {solver:?} E {e:e} dt {dt:.4}",
+                    b.theory, base.bending
+                );
                 let rod = RodTube::with_options(b, RodOptions { solver, ..base }).unwrap();
                 let out = swing(rod, rigid).unwrap_or_else(|err| panic!("{name}: {err:?}"));
                 (name, out)

@@ -174,32 +174,39 @@ fn a_step_that_would_publish_a_nan_frame_fails_as_diverged_and_keeps_the_state()
 }
 
 /// `(energy [J], linear momentum [kg·m/s], angular momentum about the
-/// origin [kg·m²/s])` of a shear-rigid rod: `½ vᵀ M v + U` and, with the
-/// consistent mass `Mᵢⱼ = ρA ∫ Nᵢ Nⱼ`, `∫ ρA ṗ` and `∫ ρA p × ṗ`
-/// exactly.
-fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) {
+/// origin [kg·m²/s])` of a rod: `½ vᵀ M v + U` and, with the consistent
+/// mass `Mᵢⱼ = ρ ∫ Nᵢ Nⱼ` of each field (the axis' `ρA`, the shearable
+/// rod's director's `ρI`), `∫ ρA ṗ` and the Noether momentum of turning
+/// every vector row together, `Σᵢⱼ Mᵢⱼ xᵢ × vⱼ` (`∫ ρA p × ṗ + ρI n × ṅ`).
+pub(super) fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) {
     let band = &rod.unit_mass;
+    let lay = rod.lay;
+    let fields = lay.per_node() / 3;
     let (mut p, mut l) = (Vector3::zeros(), Vector3::zeros());
     for i in 0..band.order() {
         for j in 0..band.order() {
             if i.abs_diff(j) > band.half_bandwidth() {
                 continue;
             }
-            let m = rod.inertias[0] * band.get(i, j);
-            let (xi, vj) = (Vector3::from(rod.x[i]), Vector3::from(rod.v[j]));
-            // `1 = Σ Nᵢ uᵢ` with `u` one on the value rows, zero on the
-            // derivative rows: `∫ ṗ = Σ uᵢ Mᵢⱼ vⱼ / ρA`.
-            if i % 3 == 0 {
-                p += vj * m;
+            for f in 0..fields {
+                let row = |k: usize| lay.per_node() * (k / 3) + 3 * f + k % 3;
+                let m = rod.inertias[f] * band.get(i, j);
+                let (xi, vj) = (Vector3::from(rod.x[row(i)]), Vector3::from(rod.v[row(j)]));
+                // `1 = Σ Nᵢ uᵢ` with `u` one on the value rows, zero on the
+                // derivative rows: `∫ ṗ = Σ uᵢ Mᵢⱼ vⱼ / ρA`.
+                if f == 0 && i % 3 == 0 {
+                    p += vj * m;
+                }
+                l += xi.cross(&vj) * m;
             }
-            l += xi.cross(&vj) * m;
         }
     }
     (rod.kinetic_axis() + rod.elastic_axis(), p, l)
 }
 
-/// A free steel rod (1 m, r = 1 cm, 8 elements) spinning at 3 rad/s about
-/// its centre, with no dissipation, over 2000 steps at 1/60 s: the
+/// A free steel rod (1 m, r = 1 cm, 8 elements), each of the three rods,
+/// spinning at 3 rad/s about its centre, with no dissipation, over 2000
+/// steps at 1/60 s: the
 /// strain-invariant discrete gradient keeps energy and linear and
 /// angular momentum (each `∇I` turns with the mean strain, so the forces
 /// of a point sum to no torque), to 2e-8 of their scale with Newton's
@@ -210,17 +217,28 @@ fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) {
 #[test]
 fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
     let (l, omega) = (1.0, 3.0);
-    for bending in [RodBending::Curvature, RodBending::Isotropic] {
+    let rods = [
+        (BeamTheory::Timoshenko, RodBending::Curvature),
+        (BeamTheory::EulerBernoulli, RodBending::Curvature),
+        (BeamTheory::EulerBernoulli, RodBending::Isotropic),
+    ];
+    for (theory, bending) in rods {
         // Newton's iterations to their tolerance; the linearised solver's
-        // bound and the one solve lose energy (their energy check is
-        // one-sided), the bent rod's most.
+        // bound and the one solve lose energy and angular momentum (their
+        // energy check is one-sided), the bent rod's most, the shearable
+        // rod's one solve most of all.
+        let single = match theory {
+            BeamTheory::Timoshenko => 5e-2,
+            _ => 1e-2,
+        };
         for (solver, bound) in [
             (RodSolver::Newton, 2e-8),
-            (RodSolver::Linearised, 1e-3),
-            (RodSolver::SingleSolve, 1e-2),
+            (RodSolver::Linearised, 1e-4),
+            (RodSolver::SingleSolve, single),
         ] {
             for bent in [false, true] {
                 let mut beam = kirchhoff(8);
+                beam.theory = theory;
                 beam.material = crate::beam::BeamMaterial::from_poisson(2e11, 0.3, 7800.0).unwrap();
                 beam.supports.clear();
                 beam.newmark = Newmark::average_acceleration(1.0 / 60.0);
@@ -232,24 +250,30 @@ fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
                 };
                 let mut rod = RodTube::with_options(beam, options).unwrap();
                 let h = rod.h;
-                // Turning rigidly about z through the centre: `ω × p` on the
-                // axis rows, `ω × (h p')` on the slope rows; bent: a
-                // transverse wave along z on top.
-                for j in 0..rod.x.len() / 3 {
-                    let (r0, r1) = (3 * j, 3 * j + 1);
+                // Turning rigidly about z through the centre: `ω × x` on
+                // every vector row (the axis `p`, its slopes `h p'`, the
+                // director `n` and `h n'`); bent: a transverse wave along z
+                // on top (the director turning with the axis' slope).
+                let (lay, nodes) = (rod.lay, rod.beam.elements + 1);
+                let w = Vector3::new(0.0, 0.0, omega);
+                let k = std::f64::consts::PI / l;
+                for j in 0..nodes {
                     let s = j as f64 * h;
-                    rod.x[r0][0] -= 0.5 * l;
-                    let w = Vector3::new(0.0, 0.0, omega);
-                    rod.v[r0] = w.cross(&Vector3::from(rod.x[r0])).into();
-                    rod.v[r1] = w.cross(&Vector3::from(rod.x[r1])).into();
+                    rod.x[lay.axis(j, 0)][0] -= 0.5 * l;
+                    for r in (0..lay.per_node()).map(|c| lay.per_node() * j + c) {
+                        rod.v[r] = w.cross(&Vector3::from(rod.x[r])).into();
+                    }
                     if bent {
-                        let k = std::f64::consts::PI / l;
-                        rod.v[r0][2] += 0.2 * (k * s).sin();
-                        rod.v[r1][2] += 0.2 * k * h * (k * s).cos();
+                        rod.v[lay.axis(j, 0)][2] += 0.2 * (k * s).sin();
+                        rod.v[lay.axis(j, 1)][2] += 0.2 * k * h * (k * s).cos();
+                        if !lay.kirchhoff {
+                            rod.v[lay.director(j, 0)][2] += 0.2 * k * (k * s).cos();
+                            rod.v[lay.director(j, 1)][2] -= 0.2 * k * k * h * (k * s).sin();
+                        }
                     }
                 }
                 rod.recompute_acceleration().unwrap();
-                let name = format!("{bending:?} {solver:?} bent {bent}");
+                let name = format!("{theory:?} {bending:?} {solver:?} bent {bent}");
                 let (e0, p0, l0) = invariants_of(&rod);
                 // Scales: the energy, `m |v|max`, `|L₀|`.
                 let m = rod.tube_mass();
@@ -268,11 +292,11 @@ fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
                 if !bent {
                     // Straight: every node on the line through the centre
                     // and the tip.
-                    let tip = Vector3::from(rod.x[rod.x.len() - 3]);
+                    let tip = Vector3::from(rod.x[lay.axis(nodes - 1, 0)]);
                     let centre = rod.position_at(0.5 * l).unwrap();
                     let dir = (tip - centre).normalize();
-                    for j in 0..rod.x.len() / 3 {
-                        let d = Vector3::from(rod.x[3 * j]) - centre;
+                    for j in 0..nodes {
+                        let d = Vector3::from(rod.x[lay.axis(j, 0)]) - centre;
                         let off = (d - dir * d.dot(&dir)).norm();
                         assert!(off < 1e-6 * l, "{name}: node {j} {off:e} m off the line");
                     }
