@@ -265,6 +265,29 @@ impl<const W: usize> LaneSystem<W> {
         }
     }
 
+    /// The state a step would end at (`x`, into `out`), the system left as
+    /// it was: a model coupling this system to another reads it in its own
+    /// iterations. `false` where the step's state would not be finite.
+    pub fn trial_end(&mut self, out: &mut [[f64; W]]) -> bool {
+        let finite = self.prepare_step();
+        out.copy_from_slice(&self.x);
+        if finite && self.pending == Pending::Solved {
+            let Newmark { dt, beta2, .. } = self.newmark;
+            let scale = if self.trapezoidal() {
+                1.0
+            } else {
+                0.5 * beta2 * dt * dt
+            };
+            for (o, u) in out.iter_mut().zip(&self.rhs) {
+                for l in 0..W {
+                    o[l] += scale * u[l];
+                }
+            }
+        }
+        self.abandon_step();
+        finite
+    }
+
     /// Drop the prepared step: the state is as before it.
     pub fn abandon_step(&mut self) {
         if self.pending == Pending::Solved && !self.trapezoidal() {

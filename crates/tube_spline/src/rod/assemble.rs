@@ -19,6 +19,10 @@ impl RodTube {
     }
 
     pub(super) fn evaluate(&mut self, mode: Mode, with_tangent: bool) -> Result<()> {
+        match mode {
+            Mode::Static { .. } => self.couple_static_twist()?,
+            Mode::Dynamic { .. } => self.couple_step_twist()?,
+        }
         self.evaluate_through(mode, with_tangent, Self::evaluate_at)
     }
 
@@ -209,6 +213,21 @@ impl RodTube {
                 let (tg, tk) = torque_force(tq, &n_load);
                 let dslot = if self.lay.kirchhoff { 0 } else { 1 };
                 g[dslot] -= tg;
+                // The twist moment's pull on the director's curve (Greenhill).
+                let moment = self.twist_moment[idx];
+                let coupling = (moment != 0.0).then(|| {
+                    let y = match mode {
+                        Mode::Dynamic { .. } => {
+                            let y0 = &self.strain[idx];
+                            [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5)
+                        }
+                        Mode::Static { .. } => y1,
+                    };
+                    super::twist_bending::twist_coupling(moment, &self.lay.director_of(&y), &y[2])
+                });
+                if let Some((gn, _)) = &coupling {
+                    g[dslot] += gn;
+                }
                 let shape = ElementShape::at(self.lay, &qp.value, &qp.d1, &qp.d2);
                 let per = self.lay.per_node();
                 for l in 0..shape.rows() {
@@ -220,6 +239,11 @@ impl RodTube {
                 }
                 if with_tangent {
                     hs.blocks[dslot][dslot] += tk * half;
+                    if let Some((_, [knn, knm])) = &coupling {
+                        hs.blocks[dslot][dslot] += knn * half;
+                        hs.blocks[dslot][2] += knm * half;
+                        hs.blocks[2][dslot] += knm.transpose() * half;
+                    }
                     if dissipates {
                         let hr = &self.metric[idx];
                         for &(a, c) in &self.metric_blocks {

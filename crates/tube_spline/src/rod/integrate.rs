@@ -40,7 +40,9 @@ impl RodTube {
         // Whether the step's energy may only fall, decided before any
         // halving (a halved step holds its supports where they are, which
         // reads as driven).
-        let check = !self.load_changed && !self.is_driven();
+        // (Not where the twist moment pulls on the axis: the twist's energy
+        // is the other side of what the axis gains or loses.)
+        let check = !self.load_changed && !self.is_driven() && !self.twist_couples();
         let base = self.base;
         for (saved, now) in
             self.twist_saved
@@ -281,6 +283,7 @@ impl RodTube {
         let cl = 2.0 / (dt * dt);
         let cm = cl + alpha / dt;
         self.x_start.copy_from_slice(&self.x);
+        self.refresh_twist_moment();
         if let Some(b) = self.bending.as_mut() {
             b.invalidate(false);
         }

@@ -267,6 +267,15 @@ impl RodTube {
                     g -= tg;
                     hs += tk * 0.5;
                 }
+                // The twist moment's pull (`twist_bending`), at the mean strain.
+                let moment = self.twist_moment[idx];
+                let coupling = (moment != 0.0).then(|| {
+                    let mm = (self.strain[idx][2] + m1) * 0.5;
+                    super::twist_bending::twist_coupling(moment, &mean, &mm)
+                });
+                if let Some((gt, _)) = &coupling {
+                    g += gt;
+                }
                 self.trial_stretch[idx] = s1;
                 self.trial_strain[idx] = [a1, Vector3::zeros(), m1] as Strain;
                 self.trial_psi[idx] = psi1;
@@ -297,6 +306,24 @@ impl RodTube {
                             for (out, v) in local[3 * l + c][..lower].iter_mut().zip(&row[..lower])
                             {
                                 *out += scale * v;
+                            }
+                        }
+                    }
+                    if let Some((_, [knn, knm])) = &coupling {
+                        // Through `a = p'` (`N'`) and `m = p''` (`N''`), half
+                        // for the mean strain.
+                        let (knn, knm) = (knn * (0.5 * wh), knm * (0.5 * wh));
+                        for l in 0..6 {
+                            for k in 0..=l {
+                                let (al, ml) = (qp.d1[l], qp.d2[l]);
+                                let (ak, mk) = (qp.d1[k], qp.d2[k]);
+                                let b =
+                                    knn * (al * ak) + knm * (al * mk) + knm.transpose() * (ml * ak);
+                                for c in 0..3 {
+                                    for d in 0..3 {
+                                        local[3 * l + c][3 * k + d] += b[(c, d)];
+                                    }
+                                }
                             }
                         }
                     }

@@ -76,12 +76,27 @@
 //! measured. [`RodOptions::real_time`] is the two together, the cheapest
 //! large-deformation step here (`tube-bench large`).
 //!
+//! ## Twist and bending
+//!
+//! Where the section's turn is held further along (two clamps, a twisting
+//! load), bending the director's curve turns its transported frame there
+//! (the holonomy), which the twist must take up: the twist moment
+//! `M = GJ φ'` pulls on the director's curve with `M (d × d')·δd`
+//! (`twist_bending`). A rod twisted between clamps buckles at Greenhill's
+//! moment (8.99 EI/L clamped, tested within 1 %), and a slack twisted
+//! cable forms a loop. In a step the twist the step would end at is taken
+//! with each iterate (the coupling implicit, as the midpoint rule is); in
+//! statics the twist is solved again at each iterate, and the tangent's
+//! inertia counts the twist's stiffening `(GJ/ℓ) c cᵀ` as a rank-one
+//! update. The cable keeps it at the cost of a transport of the frame and
+//! a twist solve per iteration, only where the twist can carry a moment.
+//!
 //! Left out, and its size: `ρI |ṅ|²` is the rotary inertia exactly while
 //! `|n| = 1` (the gauge term `½ k_g (|n|² - 1)²` keeps it there; the radial
-//! part of `ṅ` is the gauge's own, decoupled motion), and the twist-bending
-//! coupling through the Bishop frame's holonomy (the twist moment `GJ φ'`
-//! does not enter the bending equilibrium; exact with no twisting torque,
-//! e.g. a free distal end).
+//! part of `ṅ` is the gauge's own, decoupled motion); the twist's inertia
+//! turns with `φ̇` alone (not the transported frame's own spin); and the
+//! coupling's share of a step's energy (no energy check where it acts:
+//! the cheaper solvers then iterate as the linearised one, unchecked).
 //!
 //! ## The step
 //!
@@ -168,6 +183,7 @@ mod shape;
 mod snapshot;
 mod solve;
 mod statics;
+mod twist_bending;
 
 pub(crate) mod step;
 #[cfg(test)]
@@ -591,6 +607,12 @@ pub struct RodTube {
     load_changed: bool,
     torques: Vec<PointTorque>,
     torque_density: Vector3<f64>,
+    /// The twist moment `GJ φ'` per quadrature point \[N·m\], on the
+    /// director's curve (`twist_bending`): the step's start's in a step,
+    /// the iterate's in statics.
+    twist_moment: Vec<f64>,
+    /// The twist rows a step would end at (`couple_step_twist`).
+    twist_trial: Vec<[f64; 1]>,
     /// `∫ φ_r ds` per scalar row of one field (the load vector of a unit density).
     dens_scalar: Vec<f64>,
     densities: Densities,
@@ -904,6 +926,8 @@ impl RodTube {
             load_changed: false,
             torques: Vec::new(),
             torque_density: Vector3::zeros(),
+            twist_moment: vec![0.0; nq],
+            twist_trial: vec![[0.0]; twist.x.len()],
             dens_scalar: e.assembled_load(nelt, h),
             densities: Densities::default(),
             supports,

@@ -76,6 +76,20 @@ impl RodTube {
             self.factor_valid = false;
             self.factor.refactor(&self.work, "F_rod", true)?;
             self.unstable = self.factor.negative_pivots();
+            // A twisted rod's `(GJ/ℓ) c cᵀ` (`twist_stiffening`), a rank-one
+            // update: it removes one negative eigenvalue where
+            // `1/s + cᵀ K⁻¹ c < 0` (the determinant lemma; the inertia
+            // changes by at most one).
+            if self.unstable > 0
+                && let Some((c, stiffness)) = self.twist_stiffening()?
+            {
+                let mut w = c.clone();
+                self.solve_constrained(&mut w, true);
+                let t = 1.0 / stiffness + c.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>();
+                if t < 0.0 {
+                    self.unstable -= 1;
+                }
+            }
             // Torque loads have no potential (a dead torque's work depends
             // on the path of the turn): no energy to descend, and the
             // equilibrium asked for may well be a saddle (the arc a dead
@@ -122,7 +136,13 @@ impl RodTube {
                 u += qp.weight * self.h * self.trial_psi[e * nq + q];
             }
         }
-        u - (self.load_work() - self.twist.load_work())
+        // The twist at its equilibrium with the iterate (`couple_static_twist`).
+        let twist = if self.twist_couples() {
+            self.twist.total_energy() - self.twist.load_work()
+        } else {
+            0.0
+        };
+        u - (self.load_work() - self.twist.load_work()) + twist
     }
 
     /// Damped Newton steps `(K + μ M) Δx = r` that the energy must accept,
@@ -168,7 +188,10 @@ impl RodTube {
                 Ok(e) if e.is_finite() && e <= energy + 1e-12 * energy.abs() => {
                     energy = e;
                     last = inc;
-                    if mu == 0.0 && inc <= tol {
+                    // (A damping this small barely moves the step from
+                    // Newton's: a twisted rod's tangent lacks the twist's
+                    // stiffening and stays shifted at its minimum.)
+                    if mu <= 1e-6 * shift && inc <= tol {
                         return Ok(());
                     }
                     mu *= 0.25;
