@@ -6,7 +6,7 @@ use super::RodTube;
 use crate::FrameSample;
 use crate::geometry::{carry, frame_with_twist};
 use nalgebra::{Rotation3, Vector3};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 /// The transported normal at each node, computed in one pass on the first
 /// query after the state changed, so a query at any `s` carries the frame
@@ -40,6 +40,18 @@ impl NodeNormals {
 /// successive directors: parallel transport along the sphere's geodesic,
 /// second order in the step).
 const STEPS_PER_ELEMENT: usize = 16;
+
+/// The basis' values and first derivatives (in `ξ`) at the sub-steps
+/// `ξ = k / STEPS_PER_ELEMENT`, `k = 0 ..= STEPS_PER_ELEMENT`.
+fn sub_step_basis() -> &'static [([f64; 6], [f64; 6]); STEPS_PER_ELEMENT + 1] {
+    static TABLE: OnceLock<[([f64; 6], [f64; 6]); STEPS_PER_ELEMENT + 1]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let b = crate::basis::evaluate(k as f64 / STEPS_PER_ELEMENT as f64);
+            (b.value, b.d1)
+        })
+    })
+}
 
 impl RodTube {
     /// Axis point and unit director at arc length `s ∈ [0, L]`.
@@ -77,17 +89,33 @@ impl RodTube {
         (p, d, r)
     }
 
-    /// The transported normal at every node, one pass from the base frame.
+    /// The transported normal at every node, one pass from the base frame
+    /// (the directors at the sub-steps from a table of the basis there: a
+    /// twisted rod's steps transport it at every iteration).
     fn transport_to_nodes(&self, out: &mut Vec<Vector3<f64>>) {
         let nodes = self.beam.elements + 1;
         out.resize(nodes, Vector3::zeros());
+        let table = sub_step_basis();
         let (_, mut d) = self.point_director(0.0);
         let mut r = self.base * Vector3::x();
         out[0] = r;
+        let h = self.h;
         for (j, slot) in out.iter_mut().enumerate().skip(1) {
-            for k in 1..=STEPS_PER_ELEMENT {
-                let s = (j - 1) as f64 * self.h + self.h * k as f64 / STEPS_PER_ELEMENT as f64;
-                let (_, d1) = self.point_director(s);
+            let e = j - 1;
+            let rows: [Vector3<f64>; 6] = std::array::from_fn(|k| {
+                let (node, kk) = (e + k / 3, k % 3);
+                let row = if self.lay.kirchhoff {
+                    self.lay.axis(node, kk)
+                } else {
+                    self.lay.director(node, kk)
+                };
+                Vector3::from(self.x[row])
+            });
+            for (values, slopes) in &table[1..] {
+                // The Kirchhoff rod's director is `p'`; the Cosserat rod's `n`.
+                let weights = if self.lay.kirchhoff { slopes } else { values };
+                let n: Vector3<f64> = (0..6).map(|k| rows[k] * weights[k]).sum();
+                let d1 = if self.lay.kirchhoff { n / h } else { n }.normalize();
                 r = carry(r, d, d1);
                 d = d1;
             }

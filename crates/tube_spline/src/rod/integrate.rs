@@ -40,9 +40,7 @@ impl RodTube {
         // Whether the step's energy may only fall, decided before any
         // halving (a halved step holds its supports where they are, which
         // reads as driven).
-        // (Not where the twist moment pulls on the axis: the twist's energy
-        // is the other side of what the axis gains or loses.)
-        let check = !self.load_changed && !self.is_driven() && !self.twist_couples();
+        let check = !self.load_changed && !self.is_driven();
         let base = self.base;
         for (saved, now) in
             self.twist_saved
@@ -196,6 +194,9 @@ impl RodTube {
         loop {
             self.midpoint_with(dt, solver)?;
             let (h1, stored) = self.axis_energy();
+            // What the twist gave the axis (`twist_bending`): the other side
+            // of the twist's own energy.
+            let h1 = h1 - self.coupling_work();
             let slack = 1e-9 * (h0.abs() + stored) + 1e-15;
             // One solve: the energy's balance too, `H₀ - H₁` against what
             // the dissipation took. A stiff rod's one solve can leave its

@@ -290,6 +290,9 @@ impl RodTube {
                 if with_tangent {
                     // `local[3l + c][3k + d] += wh N'_l N'_k H(c, d)` for
                     // `k ≤ l`, as contiguous runs of a row.
+                    if let Some((_, [knn, _])) = &coupling {
+                        hs += knn * 0.5;
+                    }
                     hs *= wh;
                     let mut spread = [[0.0; 18]; 3];
                     for (c, row) in spread.iter_mut().enumerate() {
@@ -309,19 +312,17 @@ impl RodTube {
                             }
                         }
                     }
-                    if let Some((_, [knn, knm])) = &coupling {
-                        // Through `a = p'` (`N'`) and `m = p''` (`N''`), half
-                        // for the mean strain.
-                        let (knn, knm) = (knn * (0.5 * wh), knm * (0.5 * wh));
+                    if let Some((_, [_, knm])) = &coupling {
+                        // The `a`–`m` block through `N'` and `N''`, half for
+                        // the mean strain; `knm` is antisymmetric, so the
+                        // pair's block is `knm (N'_l N''_k - N''_l N'_k)`.
+                        let knm = knm * (0.5 * wh);
                         for l in 0..6 {
-                            for k in 0..=l {
-                                let (al, ml) = (qp.d1[l], qp.d2[l]);
-                                let (ak, mk) = (qp.d1[k], qp.d2[k]);
-                                let b =
-                                    knn * (al * ak) + knm * (al * mk) + knm.transpose() * (ml * ak);
+                            for k in 0..l {
+                                let w = qp.d1[l] * qp.d2[k] - qp.d2[l] * qp.d1[k];
                                 for c in 0..3 {
                                     for d in 0..3 {
-                                        local[3 * l + c][3 * k + d] += b[(c, d)];
+                                        local[3 * l + c][3 * k + d] += knm[(c, d)] * w;
                                     }
                                 }
                             }

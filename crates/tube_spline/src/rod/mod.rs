@@ -94,9 +94,9 @@
 //! Left out, and its size: `ρI |ṅ|²` is the rotary inertia exactly while
 //! `|n| = 1` (the gauge term `½ k_g (|n|² - 1)²` keeps it there; the radial
 //! part of `ṅ` is the gauge's own, decoupled motion); the twist's inertia
-//! turns with `φ̇` alone (not the transported frame's own spin); and the
-//! coupling's share of a step's energy (no energy check where it acts:
-//! the cheaper solvers then iterate as the linearised one, unchecked).
+//! turns with `φ̇` alone (not the transported frame's own spin). The
+//! cheaper solvers' energy check lets the axis gain what the twist
+//! moment's pull did on it over the step.
 //!
 //! ## The step
 //!

@@ -73,6 +73,31 @@ impl RodTube {
         Ok(())
     }
 
+    /// The work the twist moment did on the axis and director over the
+    /// step just taken \[J\], `-Σ w h g(ȳ)·Δn` (`g` the coupling's force at
+    /// the mean strain; the strains at the step's end in `strain`, at its
+    /// start in `trial_strain`, as `midpoint_with` leaves them): what the
+    /// step's energy checks let the axis gain from the twist.
+    pub(super) fn coupling_work(&self) -> f64 {
+        let (nq, h) = (self.quad.len(), self.h);
+        let slot = if self.lay.kirchhoff { 0 } else { 1 };
+        let mut work = 0.0;
+        for e in 0..self.beam.elements {
+            for (q, qp) in self.quad.iter().enumerate() {
+                let idx = e * nq + q;
+                let moment = self.twist_moment[idx];
+                if moment == 0.0 {
+                    continue;
+                }
+                let (y1, y0) = (&self.strain[idx], &self.trial_strain[idx]);
+                let mid: [Vector3<f64>; 3] = [0, 1, 2].map(|i| (y0[i] + y1[i]) * 0.5);
+                let (g, _) = twist_coupling(moment, &self.lay.director_of(&mid), &mid[2]);
+                work -= qp.weight * h * g.dot(&(y1[slot] - y0[slot]));
+            }
+        }
+        work
+    }
+
     /// Statics, two holders of the section's turn and no twisting load:
     /// the twist energy at its equilibrium is `GJ/(2ℓ) (Δψ - Θ)²` (`ℓ` the
     /// arc length between the holders, `Δψ` the transported frame's turn
