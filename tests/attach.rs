@@ -389,3 +389,68 @@ fn a_despawned_or_non_finite_target_is_refused_once_per_cause_naming_it() {
     run(&mut app, &mut told, 5);
     assert_eq!(told.len(), 3, "{told:?}");
 }
+
+/// Twist changes bending through the ECS: a 1 m nylon tube (r = 1 cm, 8
+/// elements) welded to two handles, the far one brought 0.7 m closer in 2 s
+/// (the tube buckles) and turned one and a half turns about the axis in 4
+/// s, at 60 Hz. Every rod leaves the plane it buckled in (the twist turns
+/// into writhe; without the coupling it stays in it), and none diverges:
+/// the shearable rod's steps did, the twist between the handles answering
+/// the shape with a stiffness its Jacobian lacked.
+#[test]
+fn a_slack_tube_twisted_between_two_handles_leaves_its_plane_without_diverging() {
+    for model in [Tube::rod, Tube::kirchhoff_rod, Tube::cable] {
+        let mut app = app();
+        app.insert_resource(Time::<Fixed>::from_seconds(1.0 / 60.0))
+            .insert_resource(TubeGravity(Vec3::new(0.0, -0.0981, 0.0)));
+        app.update();
+        let material = TubeMaterial::NYLON_12.with_damping(2.0, 0.0);
+        let a = app.world_mut().spawn(Transform::IDENTITY).id();
+        let b = app
+            .world_mut()
+            .spawn(Transform::from_xyz(1.0, 0.0, 0.0))
+            .id();
+        let tube = app
+            .world_mut()
+            .spawn((
+                model(1.0, 0.01, material, 8).with_supports(vec![]),
+                TubeAttachments(vec![
+                    TubeAttachment::weld_here(a, TubePoint::First),
+                    TubeAttachment::weld_here(b, TubePoint::Last),
+                ]),
+            ))
+            .id();
+        let (mut out_of_plane, mut diverged): (f32, usize) = (0.0, 0);
+        for k in 1..=600 {
+            let t = k as f32 / 60.0;
+            let close = (t / 2.0).min(1.0);
+            let turn = ((t - 2.0) / 4.0).clamp(0.0, 1.0) * 1.5 * std::f32::consts::TAU;
+            *app.world_mut().get_mut::<Transform>(b).unwrap() =
+                Transform::from_xyz(1.0 - 0.7 * close, 0.0, 0.0)
+                    .with_rotation(Quat::from_rotation_x(turn));
+            app.update();
+            diverged += app
+                .world_mut()
+                .resource_mut::<Messages<TubeDiverged>>()
+                .drain()
+                .count();
+            if k == 120 || k == 600 {
+                let body = app.world().get::<TubeBody>(tube).unwrap();
+                let global = app.world().get::<GlobalTransform>(tube).unwrap();
+                let z = (0..=20)
+                    .map(|i| body.position_at(i as f32 / 20.0, global).unwrap().z.abs())
+                    .fold(0.0, f32::max);
+                if k == 120 {
+                    assert!(z < 1e-6, "buckled out of its plane before the twist: {z} m");
+                }
+                out_of_plane = z;
+            }
+        }
+        let name = format!("{:?}", app.world().get::<Tube>(tube).unwrap().spec.model);
+        assert_eq!(diverged, 0, "{name}");
+        assert!(
+            out_of_plane > 0.05,
+            "{name}: {out_of_plane} m out of its plane"
+        );
+    }
+}

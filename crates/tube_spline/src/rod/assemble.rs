@@ -237,6 +237,21 @@ impl RodTube {
                         self.res[flat(row, c)] -= f[c];
                     }
                 }
+                // `c = ∂Δψ/∂x` for the step's solves (`twist_gradient`).
+                let (first, last) = self.twist_span;
+                if let (Some((gn, _)), true) = (&coupling, self.twist_gradient_weight > 0.0)
+                    && (first..last).contains(&e)
+                {
+                    let mut unit = [Vector3::zeros(); 3];
+                    unit[dslot] = gn / moment;
+                    for l in 0..shape.rows() {
+                        let f = shape.combine(l, &unit) * wh;
+                        let row = per * e + l;
+                        for c in 0..3 {
+                            self.twist_gradient[flat(row, c)] += f[c];
+                        }
+                    }
+                }
                 if with_tangent {
                     hs.blocks[dslot][dslot] += tk * half;
                     if let Some((_, [knn, knm])) = &coupling {

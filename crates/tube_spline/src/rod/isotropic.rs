@@ -287,6 +287,19 @@ impl RodTube {
                         self.res[3 * (3 * e + k) + c] -= f[c];
                     }
                 }
+                // `c = ∂Δψ/∂x` for the step's solves (`twist_gradient`).
+                let (first, last) = self.twist_span;
+                if let (Some((gt, _)), true) = (&coupling, self.twist_gradient_weight > 0.0)
+                    && (first..last).contains(&e)
+                {
+                    let unit = gt * (wh / moment);
+                    for k in 0..6 {
+                        let f = unit * qp.d1[k];
+                        for c in 0..3 {
+                            self.twist_gradient[3 * (3 * e + k) + c] += f[c];
+                        }
+                    }
+                }
                 if with_tangent {
                     // `local[3l + c][3k + d] += wh N'_l N'_k H(c, d)` for
                     // `k ≤ l`, as contiguous runs of a row.

@@ -85,7 +85,9 @@
 //! (`twist_bending`). A rod twisted between clamps buckles at Greenhill's
 //! moment (8.99 EI/L clamped, tested within 1 %), and a slack twisted
 //! cable forms a loop. In a step the twist the step would end at is taken
-//! with each iterate (the coupling implicit, as the midpoint rule is); in
+//! with each iterate (the coupling implicit, as the midpoint rule is,
+//! and, between two holders, the twist's stiffening `(GJ/2ℓ) c cᵀ` added
+//! to the step's Jacobian by Sherman–Morrison); in
 //! statics the twist is solved again at each iterate, and the tangent's
 //! inertia counts the twist's stiffening `(GJ/ℓ) c cᵀ` as a rank-one
 //! update. The cable keeps it at the cost of a transport of the frame and
@@ -613,6 +615,14 @@ pub struct RodTube {
     twist_moment: Vec<f64>,
     /// The twist rows a step would end at (`couple_step_twist`).
     twist_trial: Vec<[f64; 1]>,
+    /// In a step of a rod twisted between two holders: `c = ∂Δψ/∂x` (flat
+    /// rows, the transported frame's turn between them) and the weight
+    /// `GJ/(2ℓ)` of the twist's stiffening `c cᵀ` in the step's Jacobian
+    /// (0: none), which the solves add by Sherman–Morrison.
+    twist_gradient: Vec<f64>,
+    twist_gradient_weight: f64,
+    /// The elements between the two holders.
+    twist_span: (usize, usize),
     /// `∫ φ_r ds` per scalar row of one field (the load vector of a unit density).
     dens_scalar: Vec<f64>,
     densities: Densities,
@@ -928,6 +938,9 @@ impl RodTube {
             torque_density: Vector3::zeros(),
             twist_moment: vec![0.0; nq],
             twist_trial: vec![[0.0]; twist.x.len()],
+            twist_gradient: vec![0.0; 3 * rows],
+            twist_gradient_weight: 0.0,
+            twist_span: (0, 0),
             dens_scalar: e.assembled_load(nelt, h),
             densities: Densities::default(),
             supports,

@@ -214,6 +214,9 @@ impl RodTube {
             let mut dx = std::mem::take(&mut self.dx);
             dx.copy_from_slice(&self.res);
             self.solve_constrained(&mut dx, true);
+            if matches!(mode, Mode::Dynamic { .. }) && self.twist_gradient_weight > 0.0 {
+                self.add_twist_stiffening(&mut dx);
+            }
             decrement = dx
                 .iter()
                 .zip(&self.res)
@@ -304,6 +307,29 @@ impl RodTube {
         std::mem::swap(&mut self.res, &mut closing);
         self.tmp = closing;
         Ok(())
+    }
+
+    /// `dx ← (F + w c cᵀ)⁻¹ r` from `dx = F⁻¹ r` (Sherman–Morrison), `w c cᵀ`
+    /// the stiffening of a rod twisted between two holders
+    /// (`twist_gradient`): the twist at the step's end answers the shape,
+    /// and without it in the Jacobian a stiff twist's iterations diverged.
+    pub(super) fn add_twist_stiffening(&mut self, dx: &mut [f64]) {
+        let mut u = std::mem::take(&mut self.twist_gradient);
+        self.for_held(|i| u[i] = 0.0);
+        let c = u.clone();
+        self.solve_constrained(&mut u, true);
+        let w = self.twist_gradient_weight;
+        let (cz, cu) = c
+            .iter()
+            .zip(dx.iter().zip(&u))
+            .fold((0.0, 0.0), |(a, b), (ci, (zi, ui))| {
+                (a + ci * zi, b + ci * ui)
+            });
+        let k = w * cz / (1.0 + w * cu);
+        if k.is_finite() {
+            dx.iter_mut().zip(&u).for_each(|(d, ui)| *d -= k * ui);
+        }
+        self.twist_gradient = c;
     }
 
     /// Largest residual entry on the free rows \[N\].

@@ -21,6 +21,25 @@ impl RodTube {
             && (holders >= 2 || !self.torques.is_empty() || self.torque_density != Vector3::zeros())
     }
 
+    /// The nodes `(a, b)`, `a < b`, of exactly two holders of the section's
+    /// turn with no twisting load: the twist between them is linear in
+    /// their targets. (No allocation: a step asks at every iteration.)
+    fn twisted_span(&self) -> Option<(usize, usize)> {
+        if !self.torques.is_empty() || self.torque_density != Vector3::zeros() {
+            return None;
+        }
+        let mut holders = self
+            .supports
+            .iter()
+            .filter(|s| s.holds.holds(Field::Rotation))
+            .map(|s| s.node);
+        let (a, b) = (holders.next()?, holders.next()?);
+        if holders.next().is_some() {
+            return None;
+        }
+        (a != b).then_some((a.min(b), a.max(b)))
+    }
+
     /// `GJ φ'` at every quadrature point from the twist's rows \[N·m\].
     pub(super) fn refresh_twist_moment(&mut self) {
         let (gj, nq) = (self.rigidities.gj, self.quad.len());
@@ -45,6 +64,12 @@ impl RodTube {
     pub(super) fn couple_step_twist(&mut self) -> Result<()> {
         if !self.twist_couples() {
             return Ok(());
+        }
+        self.twist_gradient_weight = 0.0;
+        if let Some((a, b)) = self.twisted_span() {
+            self.twist_span = (a, b);
+            self.twist_gradient_weight = 0.5 * self.rigidities.gj / ((b - a) as f64 * self.h);
+            self.twist_gradient.fill(0.0);
         }
         let base = self.base;
         self.normals.invalidate();
@@ -108,17 +133,9 @@ impl RodTube {
     /// (`leave_unstable_equilibria`); at the evaluated iterate, which it
     /// evaluates again.
     pub(super) fn twist_stiffening(&mut self) -> Result<Option<(Vec<f64>, f64)>> {
-        let holders: Vec<usize> = self
-            .supports
-            .iter()
-            .filter(|s| s.holds.holds(Field::Rotation))
-            .map(|s| s.node)
-            .collect();
-        let twisting = !self.torques.is_empty() || self.torque_density != Vector3::zeros();
-        if !self.twist_couples() || holders.len() != 2 || twisting {
+        let Some((a, b)) = self.twisted_span().filter(|_| self.twist_couples()) else {
             return Ok(None);
-        }
-        let (a, b) = (holders[0].min(holders[1]), holders[0].max(holders[1]));
+        };
         let mode = super::step::Mode::Static { lambda: 1.0 };
         let moment = std::mem::take(&mut self.twist_moment);
         let nq = self.quad.len();
