@@ -213,9 +213,13 @@ impl RodTube {
                 let (tg, tk) = torque_force(tq, &n_load);
                 let dslot = if self.lay.kirchhoff { 0 } else { 1 };
                 g[dslot] -= tg;
-                // The twist moment's pull on the director's curve (Greenhill).
+                // The twist moment's pull on the director's curve (Greenhill),
+                // from its direction at a unit moment, which is also `c =
+                // ∂Δψ/∂x` between two holders (`twist_gradient`).
                 let moment = self.twist_moment[idx];
-                let coupling = (moment != 0.0).then(|| {
+                let (first, last) = self.twist_span;
+                let along = self.twist_gradient_weight > 0.0 && (first..last).contains(&e);
+                let unit = (moment != 0.0 || along).then(|| {
                     let y = match mode {
                         Mode::Dynamic { .. } => {
                             let y0 = &self.strain[idx];
@@ -223,8 +227,11 @@ impl RodTube {
                         }
                         Mode::Static { .. } => y1,
                     };
-                    super::twist_bending::twist_coupling(moment, &self.lay.director_of(&y), &y[2])
+                    super::twist_bending::twist_coupling(1.0, &self.lay.director_of(&y), &y[2])
                 });
+                let coupling = unit
+                    .filter(|_| moment != 0.0)
+                    .map(|(gn, [knn, knm])| (gn * moment, [knn * moment, knm * moment]));
                 if let Some((gn, _)) = &coupling {
                     g[dslot] += gn;
                 }
@@ -237,15 +244,11 @@ impl RodTube {
                         self.res[flat(row, c)] -= f[c];
                     }
                 }
-                // `c = ∂Δψ/∂x` for the step's solves (`twist_gradient`).
-                let (first, last) = self.twist_span;
-                if let (Some((gn, _)), true) = (&coupling, self.twist_gradient_weight > 0.0)
-                    && (first..last).contains(&e)
-                {
-                    let mut unit = [Vector3::zeros(); 3];
-                    unit[dslot] = gn / moment;
+                if let (Some((gn, _)), true) = (&unit, along) {
+                    let mut direction = [Vector3::zeros(); 3];
+                    direction[dslot] = *gn;
                     for l in 0..shape.rows() {
-                        let f = shape.combine(l, &unit) * wh;
+                        let f = shape.combine(l, &direction) * wh;
                         let row = per * e + l;
                         for c in 0..3 {
                             self.twist_gradient[flat(row, c)] += f[c];

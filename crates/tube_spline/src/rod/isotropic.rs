@@ -269,10 +269,15 @@ impl RodTube {
                 }
                 // The twist moment's pull (`twist_bending`), at the mean strain.
                 let moment = self.twist_moment[idx];
-                let coupling = (moment != 0.0).then(|| {
+                let (first, last) = self.twist_span;
+                let along = self.twist_gradient_weight > 0.0 && (first..last).contains(&e);
+                let unit = (moment != 0.0 || along).then(|| {
                     let mm = (self.strain[idx][2] + m1) * 0.5;
-                    super::twist_bending::twist_coupling(moment, &mean, &mm)
+                    super::twist_bending::twist_coupling(1.0, &mean, &mm)
                 });
+                let coupling = unit
+                    .filter(|_| moment != 0.0)
+                    .map(|(gt, [knn, knm])| (gt * moment, [knn * moment, knm * moment]));
                 if let Some((gt, _)) = &coupling {
                     g += gt;
                 }
@@ -288,13 +293,10 @@ impl RodTube {
                     }
                 }
                 // `c = ∂Δψ/∂x` for the step's solves (`twist_gradient`).
-                let (first, last) = self.twist_span;
-                if let (Some((gt, _)), true) = (&coupling, self.twist_gradient_weight > 0.0)
-                    && (first..last).contains(&e)
-                {
-                    let unit = gt * (wh / moment);
+                if let (Some((gt, _)), true) = (&unit, along) {
+                    let direction = gt * wh;
                     for k in 0..6 {
-                        let f = unit * qp.d1[k];
+                        let f = direction * qp.d1[k];
                         for c in 0..3 {
                             self.twist_gradient[3 * (3 * e + k) + c] += f[c];
                         }

@@ -55,6 +55,20 @@ impl RodTube {
         }
     }
 
+    /// `GJ φ'` at every quadrature point of the mean of the twist's rows
+    /// and `end` \[N·m\] (the step's middle).
+    fn mean_twist_moment(&mut self, end: &[[f64; 1]]) {
+        let (gj, nq) = (self.rigidities.gj, self.quad.len());
+        for e in 0..self.beam.elements {
+            for (q, qp) in self.quad.iter().enumerate() {
+                let dphi: f64 = (0..6)
+                    .map(|k| qp.d1[k] * 0.5 * (self.twist.x[3 * e + k][0] + end[3 * e + k][0]))
+                    .sum();
+                self.twist_moment[e * nq + q] = gj * dphi;
+            }
+        }
+    }
+
     /// In a step: the twist the step would end at with the iterate's axis
     /// (its holders' targets from the iterate's transported frame, its
     /// twisting loads at the iterate's directors), and the moment at the
@@ -62,10 +76,10 @@ impl RodTube {
     /// the midpoint rule is: taken from the step's start alone, a twisted
     /// rod welded tip to tip to another grew an oscillation.
     pub(super) fn couple_step_twist(&mut self) -> Result<()> {
+        self.twist_gradient_weight = 0.0;
         if !self.twist_couples() {
             return Ok(());
         }
-        self.twist_gradient_weight = 0.0;
         if let Some((a, b)) = self.twisted_span() {
             self.twist_span = (a, b);
             self.twist_gradient_weight = 0.5 * self.rigidities.gj / ((b - a) as f64 * self.h);
@@ -85,15 +99,7 @@ impl RodTube {
             self.twist_trial = end;
             return Err(TubeError::Diverged { step: self.steps });
         }
-        let (gj, nq) = (self.rigidities.gj, self.quad.len());
-        for e in 0..self.beam.elements {
-            for (q, qp) in self.quad.iter().enumerate() {
-                let dphi: f64 = (0..6)
-                    .map(|k| qp.d1[k] * 0.5 * (self.twist.x[3 * e + k][0] + end[3 * e + k][0]))
-                    .sum();
-                self.twist_moment[e * nq + q] = gj * dphi;
-            }
-        }
+        self.mean_twist_moment(&end);
         self.twist_trial = end;
         Ok(())
     }
@@ -136,22 +142,17 @@ impl RodTube {
         let Some((a, b)) = self.twisted_span().filter(|_| self.twist_couples()) else {
             return Ok(None);
         };
+        // `c` assembled with the coupling (`twist_gradient`), one evaluation.
         let mode = super::step::Mode::Static { lambda: 1.0 };
-        let moment = std::mem::take(&mut self.twist_moment);
-        let nq = self.quad.len();
-        // `c` from the coupling's force at a unit moment between the holders.
-        let mut unit = vec![0.0; moment.len()];
-        unit[a * nq..b * nq].fill(1.0);
-        self.twist_moment = unit;
-        self.evaluate_through(mode, false, RodTube::evaluate_at)?;
-        let with = self.res.clone();
-        self.twist_moment.fill(0.0);
-        self.evaluate_through(mode, false, RodTube::evaluate_at)?;
-        let mut c: Vec<f64> = self.res.iter().zip(&with).map(|(r0, r1)| r0 - r1).collect();
-        self.for_held(|i| c[i] = 0.0);
-        self.twist_moment = moment;
-        self.evaluate_through(mode, false, RodTube::evaluate_at)?;
         let arc = (b - a) as f64 * self.h;
+        self.twist_span = (a, b);
+        self.twist_gradient_weight = 0.5 * self.rigidities.gj / arc;
+        self.twist_gradient.fill(0.0);
+        let evaluated = self.evaluate_through(mode, false, RodTube::evaluate_at);
+        self.twist_gradient_weight = 0.0;
+        evaluated?;
+        let mut c = self.twist_gradient.clone();
+        self.for_held(|i| c[i] = 0.0);
         Ok(Some((c, self.rigidities.gj / arc)))
     }
 
@@ -163,6 +164,7 @@ impl RodTube {
     /// buckling releases twist energy). The twist is linear and its
     /// factorisation kept: a band solve and a transport of the frame.
     pub(super) fn couple_static_twist(&mut self) -> Result<()> {
+        self.twist_gradient_weight = 0.0;
         if !self.twist_couples() {
             return Ok(());
         }
