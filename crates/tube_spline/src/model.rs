@@ -579,7 +579,10 @@ pub trait TubeModel: std::any::Any + Send + Sync {
 
     /// How the step's end answers a change of the loads at its end, for
     /// solvers that correct a step through [`TubeModel::solve_tangent`]
-    /// (the joints, [`crate::joint`]). The default is Newmark's.
+    /// (the joints, [`crate::joint`]). The default is Newmark's. (The
+    /// rods end a step by filtering their stiff modes' velocity, which a
+    /// correction does not: their velocity answers a load within that
+    /// filter's share; the next step filters what a correction added.)
     fn load_response(&self) -> LoadResponse {
         LoadResponse::newmark(self.spec().integrator)
     }

@@ -369,7 +369,7 @@ pub(super) fn torque_force(tau: Vector3<f64>, a: &Vector3<f64>) -> (Vector3<f64>
 /// rows through `n` with `N` and `m = n'` with `N'/h`. Kirchhoff, 6 rows
 /// (the axis'): through `a = n = p'` with `N'/h` and `m = p''` with `N''/h²`,
 /// on the strain reduced to the slots `a` and `m`.
-struct ElementShape {
+pub(super) struct ElementShape {
     kirchhoff: bool,
     value: [f64; 6],
     d1: [f64; 6],
@@ -377,7 +377,7 @@ struct ElementShape {
 }
 
 impl ElementShape {
-    fn at(lay: Layout, value: &[f64; 6], d1: &[f64; 6], d2: &[f64; 6]) -> Self {
+    pub(super) fn at(lay: Layout, value: &[f64; 6], d1: &[f64; 6], d2: &[f64; 6]) -> Self {
         Self {
             kirchhoff: lay.kirchhoff,
             value: *value,
@@ -388,7 +388,7 @@ impl ElementShape {
 
     /// Local vector rows.
     #[inline]
-    fn rows(&self) -> usize {
+    pub(super) fn rows(&self) -> usize {
         if self.kirchhoff { 6 } else { 12 }
     }
 
@@ -404,7 +404,7 @@ impl ElementShape {
 
     /// `Σ_slot coef · g[slot]` for local row `l`.
     #[inline]
-    fn combine(&self, l: usize, g: &[Vector3<f64>; 3]) -> Vector3<f64> {
+    pub(super) fn combine(&self, l: usize, g: &[Vector3<f64>; 3]) -> Vector3<f64> {
         let [(sa, ca), (sb, cb)] = self.slots(l);
         g[sa] * ca + g[sb] * cb
     }
@@ -423,7 +423,7 @@ impl ElementShape {
     /// triangle, flat element index `3 l + c`): first each row's
     /// `Σ_slot coef · H[slot][·]`, then each pair of rows from those (a
     /// third of the block products of summing over slot pairs).
-    fn accumulate(&self, local: &mut [[f64; 36]; 36], h: &[[Matrix3<f64>; 3]; 3]) {
+    pub(super) fn accumulate(&self, local: &mut [[f64; 36]; 36], h: &[[Matrix3<f64>; 3]; 3]) {
         let n = self.rows();
         let rows: [[Matrix3<f64>; 3]; 12] = std::array::from_fn(|l| {
             if l >= n {
@@ -470,7 +470,12 @@ impl ElementShape {
 }
 
 /// Add an element matrix (lower triangle) to the band rows of element `e`.
-fn scatter(band: &mut crate::banded::SymBand, lay: Layout, e: usize, local: &[[f64; 36]; 36]) {
+pub(super) fn scatter(
+    band: &mut crate::banded::SymBand,
+    lay: Layout,
+    e: usize,
+    local: &[[f64; 36]; 36],
+) {
     let base = 3 * lay.per_node() * e;
     let n = 6 * lay.per_node();
     for (i, row) in local.iter().enumerate().take(n) {

@@ -181,6 +181,7 @@ mod frames;
 mod free_twist;
 mod integrate;
 mod isotropic;
+mod settle;
 mod shape;
 mod snapshot;
 mod solve;
@@ -602,6 +603,9 @@ pub struct RodTube {
     work: SymBand,
     factor: factor::RodFactor,
     factor_valid: bool,
+    /// The stiff modes' velocity filter (`settle`): `M + κ D` and its factors.
+    filter_band: SymBand,
+    filter_factor: factor::RodFactor,
     /// Generalised forces \[N\] (point forces, force density) on the rows,
     /// now and at the start of the step.
     load: Vec<[f64; 3]>,
@@ -926,6 +930,8 @@ impl RodTube {
             tangent: SymBand::zeros(n, kd),
             work: SymBand::zeros(n, kd),
             factor: factor::RodFactor::new(lay.kirchhoff),
+            filter_band: SymBand::zeros(n, kd),
+            filter_factor: factor::RodFactor::new(lay.kirchhoff),
             factor_valid: false,
             mass,
             unit_mass,

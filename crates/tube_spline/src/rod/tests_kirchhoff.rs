@@ -204,6 +204,54 @@ pub(super) fn invariants_of(rod: &RodTube) -> (f64, Vector3<f64>, Vector3<f64>) 
     (rod.kinetic_axis() + rod.elastic_axis(), p, l)
 }
 
+/// A free steel rod (1 m, r = 1 cm, 8 elements) of `theory` and `bending`
+/// turning rigidly at 3 rad/s about z through its centre (`ω × x` on every
+/// vector row: the axis `p`, its slopes `h p'`, the director `n` and
+/// `h n'`); `bent`: a transverse wave along z on top (the director turning
+/// with the axis' slope).
+pub(super) fn spinning_rod(
+    theory: BeamTheory,
+    bending: RodBending,
+    solver: RodSolver,
+    dissipation: f64,
+    bent: bool,
+) -> RodTube {
+    let (l, omega) = (1.0, 3.0);
+    let mut beam = kirchhoff(8);
+    beam.theory = theory;
+    beam.material = crate::beam::BeamMaterial::from_poisson(2e11, 0.3, 7800.0).unwrap();
+    beam.supports.clear();
+    beam.newmark = Newmark::average_acceleration(1.0 / 60.0);
+    let options = RodOptions {
+        solver,
+        dissipation,
+        bending,
+        ..RodOptions::default()
+    };
+    let mut rod = RodTube::with_options(beam, options).unwrap();
+    let h = rod.h;
+    let (lay, nodes) = (rod.lay, rod.beam.elements + 1);
+    let w = Vector3::new(0.0, 0.0, omega);
+    let k = std::f64::consts::PI / l;
+    for j in 0..nodes {
+        let s = j as f64 * h;
+        rod.x[lay.axis(j, 0)][0] -= 0.5 * l;
+        for r in (0..lay.per_node()).map(|c| lay.per_node() * j + c) {
+            rod.v[r] = w.cross(&Vector3::from(rod.x[r])).into();
+        }
+        if bent {
+            rod.v[lay.axis(j, 0)][2] += 0.2 * (k * s).sin();
+            rod.v[lay.axis(j, 1)][2] += 0.2 * k * h * (k * s).cos();
+            if !lay.kirchhoff {
+                rod.v[lay.director(j, 0)][2] += 0.2 * k * (k * s).cos();
+                rod.v[lay.director(j, 1)][2] -= 0.2 * k * k * h * (k * s).sin();
+            }
+        }
+    }
+    rod.recompute_acceleration().unwrap();
+    rod
+}
+
 /// A free steel rod (1 m, r = 1 cm, 8 elements), each of the three rods,
 /// spinning at 3 rad/s about its centre, with no dissipation, over 2000
 /// steps at 1/60 s: the
@@ -237,42 +285,8 @@ fn a_free_spinning_rod_keeps_its_energy_and_momenta() {
             (RodSolver::SingleSolve, single),
         ] {
             for bent in [false, true] {
-                let mut beam = kirchhoff(8);
-                beam.theory = theory;
-                beam.material = crate::beam::BeamMaterial::from_poisson(2e11, 0.3, 7800.0).unwrap();
-                beam.supports.clear();
-                beam.newmark = Newmark::average_acceleration(1.0 / 60.0);
-                let options = RodOptions {
-                    solver,
-                    dissipation: 0.0,
-                    bending,
-                    ..RodOptions::default()
-                };
-                let mut rod = RodTube::with_options(beam, options).unwrap();
-                let h = rod.h;
-                // Turning rigidly about z through the centre: `ω × x` on
-                // every vector row (the axis `p`, its slopes `h p'`, the
-                // director `n` and `h n'`); bent: a transverse wave along z
-                // on top (the director turning with the axis' slope).
+                let mut rod = spinning_rod(theory, bending, solver, 0.0, bent);
                 let (lay, nodes) = (rod.lay, rod.beam.elements + 1);
-                let w = Vector3::new(0.0, 0.0, omega);
-                let k = std::f64::consts::PI / l;
-                for j in 0..nodes {
-                    let s = j as f64 * h;
-                    rod.x[lay.axis(j, 0)][0] -= 0.5 * l;
-                    for r in (0..lay.per_node()).map(|c| lay.per_node() * j + c) {
-                        rod.v[r] = w.cross(&Vector3::from(rod.x[r])).into();
-                    }
-                    if bent {
-                        rod.v[lay.axis(j, 0)][2] += 0.2 * (k * s).sin();
-                        rod.v[lay.axis(j, 1)][2] += 0.2 * k * h * (k * s).cos();
-                        if !lay.kirchhoff {
-                            rod.v[lay.director(j, 0)][2] += 0.2 * k * (k * s).cos();
-                            rod.v[lay.director(j, 1)][2] -= 0.2 * k * k * h * (k * s).sin();
-                        }
-                    }
-                }
-                rod.recompute_acceleration().unwrap();
                 let name = format!("{theory:?} {bending:?} {solver:?} bent {bent}");
                 let (e0, p0, l0) = invariants_of(&rod);
                 // Scales: the energy, `m |v|max`, `|L₀|`.
