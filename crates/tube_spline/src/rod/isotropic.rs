@@ -85,6 +85,11 @@ impl Bending {
         super::lanes_half_quadratic(&self.unit, dx)
     }
 
+    /// `K_b` on the rod's flat rows.
+    pub fn flat(&self) -> &SymBand {
+        &self.flat
+    }
+
     /// The step's start or the mass changed.
     pub fn invalidate(&mut self, mass_too: bool) {
         self.start_valid = false;

@@ -603,7 +603,8 @@ pub struct RodTube {
     work: SymBand,
     factor: factor::RodFactor,
     factor_valid: bool,
-    /// The stiff modes' velocity filter (`settle`): `M + κ D` and its factors.
+    /// The stiff modes' velocity filter (`settle`): `D`, `M + κ D` and its factors.
+    filter_metric: SymBand,
     filter_band: SymBand,
     filter_factor: factor::RodFactor,
     /// Generalised forces \[N\] (point forces, force density) on the rows,
@@ -930,6 +931,7 @@ impl RodTube {
             tangent: SymBand::zeros(n, kd),
             work: SymBand::zeros(n, kd),
             factor: factor::RodFactor::new(lay.kirchhoff),
+            filter_metric: SymBand::zeros(n, kd),
             filter_band: SymBand::zeros(n, kd),
             filter_factor: factor::RodFactor::new(lay.kirchhoff),
             factor_valid: false,

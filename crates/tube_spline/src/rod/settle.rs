@@ -23,19 +23,34 @@
 //! velocity and `rᵀ M A w = κ (D r)ᵀ w` leaves the momenta alone (tested
 //! to 1e-13); `A` is self-adjoint in `M` with its eigenvalues in
 //! `[0, 1)`, so the kinetic energy only falls. It runs every
-//! `FILTER_EVERY` steps (a factorisation of `M + κ D`, two solves and
-//! three passes over the points each time, where `χ > 0`).
+//! `FILTER_EVERY` steps (an assembly and factorisation of `M + κ D` and
+//! two solves each time, where `χ > 0`).
 
-use super::step::flat;
-use super::{RodTube, strain_of};
+use super::RodTube;
+use crate::banded::SymBand;
 use crate::error::Result;
 use crate::geometry::smallest_turn;
 use nalgebra::Matrix3;
 
 /// Every how many steps the filter runs: each run takes 85 % of a stiff
-/// mode's ringing velocity (and of what the steps since added), at a
-/// quarter of the cost of running it every step.
-pub(super) const FILTER_EVERY: u64 = 4;
+/// mode's ringing velocity (and of what the steps since added), at an
+/// eighth of the cost of running it every step.
+pub(super) const FILTER_EVERY: u64 = 8;
+
+/// `local += d1 d1ᵀ ⊗ hr` over the six axis rows of a Kirchhoff element
+/// (the lower triangle and diagonal blocks, as `scatter` reads them).
+fn add_slope_block(local: &mut [[f64; 36]; 36], d1: &[f64; 6], hr: &Matrix3<f64>) {
+    for l in 0..6 {
+        for k in 0..=l {
+            let b = hr * (d1[l] * d1[k]);
+            for c in 0..3 {
+                for d in 0..3 {
+                    local[3 * l + c][3 * k + d] += b[(c, d)];
+                }
+            }
+        }
+    }
+}
 
 impl RodTube {
     /// The filter of the module docs after a step of `dt` \[s\] (the state
@@ -54,8 +69,7 @@ impl RodTube {
         let mut force = std::mem::take(&mut self.dx);
         w.copy_from_slice(self.v.as_flattened());
         for _ in 0..2 {
-            force.iter_mut().for_each(|f| *f = 0.0);
-            self.dissipation_rate_force(w.as_chunks::<3>().0, &mut force);
+            self.filter_metric.mul_vec(&w, &mut force);
             self.for_held(|i| force[i] = 0.0);
             self.filter_factor.solve_in_place(&mut force);
             w.iter_mut().zip(&force).for_each(|(w, f)| *w = kappa * f);
@@ -67,73 +81,53 @@ impl RodTube {
         Ok(())
     }
 
-    /// Factor `M + κ D` at the end sections, the held rows identity.
+    /// Assemble `D` at the end sections (`filter_metric`) and factor
+    /// `M + κ D` with the held rows identity.
     fn factor_filter(&mut self, kappa: f64) -> Result<()> {
-        let mut band =
-            std::mem::replace(&mut self.filter_band, crate::banded::SymBand::zeros(0, 0));
-        band.copy_from(&self.mass);
+        let mut metric = std::mem::replace(&mut self.filter_metric, SymBand::zeros(0, 0));
+        metric.fill_zero();
         let nq = self.quad.len();
         let mut local = [[0.0_f64; 36]; 36];
         let size = 6 * self.lay.per_node();
         let rest = &self.rest_hessian.blocks;
+        // The isotropic bending's block is `EI` times the identity at every
+        // section: its part of `D` is the constant `K_b`, and each point
+        // adds only its stretch, a rank-one block on the axis' slopes.
+        let isotropic = self.bending.as_ref().filter(|_| self.density.isotropic);
+        if let Some(b) = isotropic {
+            metric.copy_from(b.flat());
+        }
         for e in 0..self.beam.elements {
             local
                 .iter_mut()
                 .take(size)
                 .for_each(|r| r[..size].fill(0.0));
             for (q, qp) in self.quad.iter().enumerate() {
-                let r = self.end_turn(e * nq + q);
+                let y1 = &self.strain[e * nq + q];
+                let r = smallest_turn(&self.rest_tangent, &self.lay.director_of(y1)).into_inner();
+                let wh = qp.weight * self.h;
+                if isotropic.is_some() {
+                    let hr = r * rest[0][0] * r.transpose() * wh;
+                    add_slope_block(&mut local, &qp.d1, &hr);
+                    continue;
+                }
                 let mut blocks = [[Matrix3::zeros(); 3]; 3];
-                for &(a, b) in self.metric_blocks() {
-                    blocks[a][b] = r * rest[a][b] * r.transpose() * (kappa * qp.weight * self.h);
+                for &(a, b) in &self.metric_blocks {
+                    blocks[a][b] = r * rest[a][b] * r.transpose() * wh;
                 }
                 let shape = super::assemble::ElementShape::at(self.lay, &qp.value, &qp.d1, &qp.d2);
                 shape.accumulate(&mut local, &blocks);
             }
-            super::assemble::scatter(&mut band, self.lay, e, &local);
+            super::assemble::scatter(&mut metric, self.lay, e, &local);
         }
+        let mut band = std::mem::replace(&mut self.filter_band, SymBand::zeros(0, 0));
+        band.copy_from(&self.mass);
+        band.add_scaled(&metric, kappa);
         self.for_held(|i| band.hold(i));
+        self.filter_metric = metric;
         self.filter_band = band;
         self.filter_factor
             .refactor(&self.filter_band, "M + κD", false)
-    }
-
-    /// The blocks of the dissipation's metric.
-    fn metric_blocks(&self) -> impl Iterator<Item = &(usize, usize)> {
-        self.metric_blocks.iter()
-    }
-
-    /// The rotation from the rest tangent to point `idx`'s director at the
-    /// step's end.
-    fn end_turn(&self, idx: usize) -> Matrix3<f64> {
-        smallest_turn(&self.rest_tangent, &self.lay.director_of(&self.strain[idx])).into_inner()
-    }
-
-    /// `out += D v`: the stiff blocks at the end sections applied to the
-    /// strain rates of `v` \[N per row\].
-    fn dissipation_rate_force(&self, v: &[[f64; 3]], out: &mut [f64]) {
-        let nq = self.quad.len();
-        let rest = &self.rest_hessian.blocks;
-        let per = self.lay.per_node();
-        for e in 0..self.beam.elements {
-            for (q, qp) in self.quad.iter().enumerate() {
-                let r = self.end_turn(e * nq + q);
-                let rate = strain_of(self.lay, v, e, qp);
-                let mut g = [nalgebra::Vector3::zeros(); 3];
-                for &(a, b) in self.metric_blocks() {
-                    g[a] += r * (rest[a][b] * (r.transpose() * rate[b]));
-                }
-                let shape = super::assemble::ElementShape::at(self.lay, &qp.value, &qp.d1, &qp.d2);
-                let wh = qp.weight * self.h;
-                for l in 0..shape.rows() {
-                    let f = shape.combine(l, &g) * wh;
-                    let row = per * e + l;
-                    for k in 0..3 {
-                        out[flat(row, k)] += f[k];
-                    }
-                }
-            }
-        }
     }
 }
 
