@@ -40,7 +40,7 @@ impl RodTube {
         with_tangent: bool,
         path: EvaluationPath,
     ) -> Result<()> {
-        let (h, n) = (self.h, self.res.len());
+        let (h, n) = (self.h, self.scratch.res.len());
         let x = std::mem::take(&mut self.x);
         let out = path(self, &x, mode, with_tangent, n, h);
         self.x = x;
@@ -80,6 +80,7 @@ impl RodTube {
                 // Inertia in increment form: `M (x₁ - x₀)` is small, so
                 // no cancellation between two large terms.
                 for ((d, a), b) in self
+                    .scratch
                     .moved
                     .iter_mut()
                     .zip(x.as_flattened())
@@ -87,17 +88,17 @@ impl RodTube {
                 {
                     *d = a - b;
                 }
-                let mut tmp = std::mem::take(&mut self.tmp);
-                self.mass_apply(&self.moved, &mut tmp);
-                self.tmp = tmp;
+                let mut tmp = std::mem::take(&mut self.scratch.tmp);
+                self.mass_apply(&self.scratch.moved, &mut tmp);
+                self.scratch.tmp = tmp;
                 let blend = if self.load_changed { 0.5 } else { 0.0 };
                 let (l, lp) = (self.load.as_flattened(), self.load_prev.as_flattened());
                 for i in 0..n {
                     let f = (1.0 - blend) * l[i] + blend * lp[i];
-                    self.res[i] = f + self.rhs[i] - cm * self.tmp[i];
+                    self.scratch.res[i] = f + self.scratch.rhs[i] - cm * self.scratch.tmp[i];
                 }
                 for &(i, m) in &self.lumped {
-                    self.res[i] += (cm - cl) * m * self.moved[i];
+                    self.scratch.res[i] += (cm - cl) * m * self.scratch.moved[i];
                 }
                 if with_tangent {
                     self.tangent.add_scaled(&self.mass, cm);
@@ -110,7 +111,7 @@ impl RodTube {
             Mode::Static { lambda } => {
                 let l = self.load.as_flattened();
                 for i in 0..n {
-                    self.res[i] = lambda * l[i];
+                    self.scratch.res[i] = lambda * l[i];
                 }
                 (lambda, 1.0)
             }
@@ -241,7 +242,7 @@ impl RodTube {
                     let f = shape.combine(l, &g) * wh;
                     let row = per * e + l;
                     for c in 0..3 {
-                        self.res[flat(row, c)] -= f[c];
+                        self.scratch.res[flat(row, c)] -= f[c];
                     }
                 }
                 if let (Some((gn, _)), true) = (&unit, along) {
@@ -326,7 +327,7 @@ impl RodTube {
             for k in 0..6 {
                 let row = row_of(k);
                 for c in 0..3 {
-                    self.res[flat(row, c)] += tg[c] * nb[k];
+                    self.scratch.res[flat(row, c)] += tg[c] * nb[k];
                 }
             }
             if with_tangent {

@@ -111,7 +111,7 @@ impl RodTube {
         if depth >= MAX_HALVINGS {
             return Err(e);
         }
-        let end = std::mem::take(&mut self.support_scratch);
+        let end = std::mem::take(&mut self.scratch.supports);
         let mut end = end;
         end.clear();
         end.extend_from_slice(&self.supports);
@@ -126,7 +126,7 @@ impl RodTube {
             self.advance(0.5 * dt, depth + 1, check)
         })();
         self.supports.copy_from_slice(&end);
-        self.support_scratch = end;
+        self.scratch.supports = end;
         self.step_tangent = tangent;
         r
     }
@@ -189,8 +189,8 @@ impl RodTube {
             return self.midpoint_with(dt, solver);
         }
         let (h0, _) = self.axis_energy();
-        self.v_start.copy_from_slice(&self.v);
-        self.v_mid_start.copy_from_slice(&self.v_mid);
+        self.scratch.v_start.copy_from_slice(&self.v);
+        self.scratch.v_mid_start.copy_from_slice(&self.v_mid);
         // A one-solve step that raised the energy is taken again with the
         // linearised solver (one factorisation, a few solves), checked the
         // same way, and only then with Newton.
@@ -214,8 +214,8 @@ impl RodTube {
             }
             // Undo (the strains' swap too) and iterate.
             self.x.copy_from_slice(&self.x_start);
-            self.v.copy_from_slice(&self.v_start);
-            self.v_mid.copy_from_slice(&self.v_mid_start);
+            self.v.copy_from_slice(&self.scratch.v_start);
+            self.v_mid.copy_from_slice(&self.scratch.v_mid_start);
             std::mem::swap(&mut self.strain, &mut self.trial_strain);
             std::mem::swap(&mut self.psi, &mut self.trial_psi);
             std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
@@ -292,10 +292,10 @@ impl RodTube {
         if let Some(b) = self.bending.as_mut() {
             b.invalidate(false);
         }
-        let mut rhs = std::mem::take(&mut self.rhs);
+        let mut rhs = std::mem::take(&mut self.scratch.rhs);
         self.mass_apply(self.v.as_flattened(), &mut rhs);
-        self.rhs = rhs;
-        self.rhs.iter_mut().for_each(|r| *r *= 2.0 / dt);
+        self.scratch.rhs = rhs;
+        self.scratch.rhs.iter_mut().for_each(|r| *r *= 2.0 / dt);
         // Predict with the last step's mean velocity: the velocity of a
         // DOF with next to no inertia (the director's derivatives) flips
         // sign every step under the midpoint rule, its mean does not. The
@@ -333,13 +333,13 @@ impl RodTube {
         // (The midpoint rule's `2 mean - v` would ring between 0 and twice
         // the speed of a target that starts moving, and the consistent mass
         // hands that to the free neighbours.)
-        let mut held = std::mem::take(&mut self.held_scratch);
+        let mut held = std::mem::take(&mut self.scratch.held);
         held.clear();
         self.for_held(|i| held.push(i));
         for &i in &held {
             self.v[i / 3][i % 3] = self.v_mid[i / 3][i % 3];
         }
-        self.held_scratch = held;
+        self.scratch.held = held;
         std::mem::swap(&mut self.strain, &mut self.trial_strain);
         std::mem::swap(&mut self.psi, &mut self.trial_psi);
         std::mem::swap(&mut self.stretch, &mut self.trial_stretch);
@@ -369,7 +369,7 @@ impl RodTube {
             let c1 = Vector3::from(self.x[r1]) - Vector3::from(self.x[r0]);
             let c0 = prev(&self.x[r1], &self.v_mid[r1]) - prev(&self.x[r0], &self.v_mid[r0]);
             let q = crate::geometry::smallest_turn(&c0, &c1).into_inner();
-            self.lanes[j] = turn_on(&q, c0, c1).into();
+            self.scratch.lanes[j] = turn_on(&q, c0, c1).into();
         }
         for j in 0..nodes {
             let r = per * j;
@@ -383,13 +383,17 @@ impl RodTube {
         let mut p = Vector3::from(self.x[0]) + Vector3::from(self.v_mid[0]) * dt;
         self.x[0] = p.into();
         for j in 1..nodes {
-            p += Vector3::from(self.lanes[j - 1]);
+            p += Vector3::from(self.scratch.lanes[j - 1]);
             self.x[per * j] = p.into();
         }
     }
 
     pub(super) fn store_residual(&mut self) {
-        for (row, r) in self.last_residual.iter_mut().zip(self.res.chunks_exact(3)) {
+        for (row, r) in self
+            .last_residual
+            .iter_mut()
+            .zip(self.scratch.res.chunks_exact(3))
+        {
             row.copy_from_slice(r);
         }
     }

@@ -147,22 +147,26 @@ impl RodTube {
         }
         // The residual's linear part, `(c_m M + c_b K_b)(x - x₀) + K_b x₀`,
         // `c_b = ½ + χ/2 + β/dt` (the midpoint and the dissipation).
-        for ((d, a), s) in self.lanes.iter_mut().zip(x).zip(&self.x_start) {
+        for ((d, a), s) in self.scratch.lanes.iter_mut().zip(x).zip(&self.x_start) {
             for c in 0..3 {
                 d[c] = a[c] - s[c];
             }
         }
-        b.step_unit.mul_lanes::<3>(&self.lanes, &mut self.lanes_out);
+        b.step_unit
+            .mul_lanes::<3>(&self.scratch.lanes, &mut self.scratch.lanes_out);
         let blend = if self.load_changed { 0.5 } else { 0.0 };
         let (l, lp) = (self.load.as_flattened(), self.load_prev.as_flattened());
-        let (lin, start) = (self.lanes_out.as_flattened(), b.start_force.as_flattened());
+        let (lin, start) = (
+            self.scratch.lanes_out.as_flattened(),
+            b.start_force.as_flattened(),
+        );
         for i in 0..n {
             let f = (1.0 - blend) * l[i] + blend * lp[i];
-            self.res[i] = f + self.rhs[i] - lin[i] - start[i];
+            self.scratch.res[i] = f + self.scratch.rhs[i] - lin[i] - start[i];
         }
-        let moved = self.lanes.as_flattened();
+        let moved = self.scratch.lanes.as_flattened();
         for &(i, m) in &self.lumped {
-            self.res[i] -= cl * m * moved[i];
+            self.scratch.res[i] -= cl * m * moved[i];
         }
         if with_tangent {
             self.tangent.copy_from(&b.step_flat);
@@ -294,7 +298,7 @@ impl RodTube {
                 for k in 0..6 {
                     let f = g * qp.d1[k];
                     for c in 0..3 {
-                        self.res[3 * (3 * e + k) + c] -= f[c];
+                        self.scratch.res[3 * (3 * e + k) + c] -= f[c];
                     }
                 }
                 // `c = ∂Δψ/∂x` for the step's solves (`twist_gradient`).

@@ -138,6 +138,20 @@
 //! third axis) and the twist `φ` (`PaperClamp`: also `n'`, `n''`, `φ'`,
 //! `φ''`: every DOF of the node, as in the paper's clamp).
 //!
+//! With controlled dissipation every eighth step ends by filtering the
+//! stiff modes' velocity, which the midpoint rule leaves flipping sign
+//! (`settle`).
+//!
+//! The code, stage by stage: `build` (layout, quadrature, mass, rest state)
+//! → `step` (what the residual balances, the held rows) → `assemble`
+//! (residual and tangent, point by point; `isotropic` the real-time cable's
+//! fast path, `energy` the densities and discrete gradients) → `solve`
+//! (factorisation and Newton; `factor`, `anderson`) → `integrate` (the
+//! midpoint step, its halving and energy checks) → `settle` → the twist
+//! (`frames`, `free_twist`, `twist_bending`); `statics` beside the step.
+//! The state is [`RodTube`]'s; the buffers the stages overwrite are apart
+//! in `scratch`.
+//!
 //! ## Example
 //!
 //! The soft cantilever (1 m, r = 1 cm, E = 1e6 Pa) clamped horizontally
@@ -175,12 +189,14 @@
 
 mod anderson;
 mod assemble;
+mod build;
 mod energy;
 mod factor;
 mod frames;
 mod free_twist;
 mod integrate;
 mod isotropic;
+mod scratch;
 mod settle;
 mod shape;
 mod snapshot;
@@ -207,6 +223,7 @@ use crate::model::{Densities, DofVector, Energies, FieldSample, NodeDofs, TubeMo
 use crate::params::{Holds, Newmark, SupportKind};
 use crate::spec::Section;
 use crate::spec::{Model, TubeSpec};
+use build::{density_of, rod_kind, twist_held_rows};
 use energy::{Density, StepTangent, Strain};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -536,12 +553,6 @@ pub struct RodTube {
     /// (total, \[m\] and dimensionless), and their rates.
     x: Vec<[f64; 3]>,
     v: Vec<[f64; 3]>,
-    /// Flat indices of the held rows (scratch for the step).
-    held_scratch: Vec<usize>,
-    /// A correction's twist rows and their velocities (`correct_state`).
-    twist_scratch: [Vec<[f64; 1]>; 2],
-    /// The prescribed supports while a halved step interpolates them.
-    support_scratch: Vec<RodSupport>,
     /// `x` at the start of the (sub-)step being solved.
     x_start: Vec<[f64; 3]>,
     /// `x`, `v` before the step (restored if it fails).
@@ -553,9 +564,6 @@ pub struct RodTube {
     /// predictor, and the velocity reported for the director.
     v_mid: Vec<[f64; 3]>,
     v_mid_saved: Vec<[f64; 3]>,
-    /// `v`, `v_mid` at the start of a linearised midpoint step (to take it again).
-    v_start: Vec<[f64; 3]>,
-    v_mid_start: Vec<[f64; 3]>,
     /// `∂²ψ/∂y²` at rest (positive semi-definite): the metric of the
     /// controlled dissipation.
     rest_hessian: energy::Hessian,
@@ -570,8 +578,6 @@ pub struct RodTube {
     /// The blocks `(a, c)` of the rest Hessian that are not zero (the
     /// metric's only ones: the Kirchhoff rod's are `(a, a)` and `(m, m)`).
     metric_blocks: Vec<(usize, usize)>,
-    /// Acceleration of the iterations on an older factorisation.
-    anderson: anderson::Anderson,
     /// Round-off level of the internal forces on one row \[N\].
     residual_floor: f64,
     /// The static tangent's negative eigenvalues at the last static solve.
@@ -599,14 +605,8 @@ pub struct RodTube {
     lumped: Vec<(usize, f64)>,
     /// The tangent last assembled (held rows included).
     tangent: SymBand,
-    /// `tangent` with held rows made identity: what `factor` factors.
-    work: SymBand,
     factor: factor::RodFactor,
     factor_valid: bool,
-    /// The stiff modes' velocity filter (`settle`): `D`, `M + κ D` and its factors.
-    filter_metric: SymBand,
-    filter_band: SymBand,
-    filter_factor: factor::RodFactor,
     /// Generalised forces \[N\] (point forces, force density) on the rows,
     /// now and at the start of the step.
     load: Vec<[f64; 3]>,
@@ -638,53 +638,18 @@ pub struct RodTube {
     twist_saved: [Vec<[f64; 1]>; 3],
     /// The Bishop frame at `s = 0` (third column the unit director there).
     base: Rotation3<f64>,
-    res: Vec<f64>,
-    dx: Vec<f64>,
-    rhs: Vec<f64>,
-    tmp: Vec<f64>,
-    /// `x - x_start` (flat).
-    moved: Vec<f64>,
     /// The isotropic-bending rod's constant bending matrices.
     bending: Option<isotropic::Bending>,
-    /// Scratch of one 3-vector per row (the isotropic bending's product).
-    lanes: Vec<[f64; 3]>,
-    lanes_out: Vec<[f64; 3]>,
     /// Residual at the end of the last step or static solve \[N\].
     last_residual: Vec<[f64; 3]>,
+    /// The step's buffers, apart from the state (`scratch`).
+    scratch: scratch::Scratch,
     stats: RodStats,
     time: f64,
     steps: u64,
     epoch: u64,
     /// What the bodies lumped into each node hold (`add_node_inertia`).
     bodies: crate::model::LumpedBodies,
-}
-
-/// The density of a rod of layout `lay` (element length `h` \[m\]).
-fn density_of(lay: Layout, r: &RodRigidities, h: f64, bending: RodBending) -> Density {
-    if lay.kirchhoff {
-        // The director is `p'` itself: no shear, no gauge.
-        Density {
-            ea: r.ea,
-            kga: 0.0,
-            ei: r.ei,
-            gauge: 0.0,
-            kirchhoff: true,
-            isotropic: bending == RodBending::Isotropic,
-        }
-    } else {
-        Density {
-            ea: r.ea,
-            kga: r.kga,
-            ei: r.ei,
-            // Between the bending scale `EI/h²` (the gauge's radial stiffness
-            // must hold the director's length against the bending terms) and
-            // `κGA` (its transverse curvature `2 k_g (|n|² - 1)`, negative
-            // where `|n| < 1`, must stay below the physical stiffnesses).
-            gauge: (r.kga * r.ei).sqrt() / h,
-            kirchhoff: false,
-            isotropic: false,
-        }
-    }
 }
 
 /// `½ Σ_c v_cᵀ B v_c` of a scalar band `B` over the three lanes of the
@@ -710,274 +675,7 @@ pub(super) fn lanes_half_quadratic(band: &SymBand, v: impl Fn(usize) -> [f64; 3]
     sum
 }
 
-/// Which [`Model`] a rod of layout `lay` and `options` is: the real-time
-/// cable is the Kirchhoff rod with [`RodOptions::real_time`].
-fn rod_kind(lay: Layout, options: RodOptions) -> fn(crate::spec::Elastic) -> Model {
-    if !lay.kirchhoff {
-        Model::Rod
-    } else if options == RodOptions::real_time() {
-        Model::Cable
-    } else {
-        Model::KirchhoffRod
-    }
-}
-
-/// Rows of the twist system the supports hold (`Fixed`: the value;
-/// `PaperClamp`: value and both derivatives).
-fn twist_held_rows(supports: &[Support]) -> Vec<usize> {
-    let mut rows = Vec::new();
-    for s in supports.iter().filter(|s| s.holds.holds(Field::Rotation)) {
-        rows.extend((0..step::held_orders(s.kind)).map(|k| 3 * s.node + k));
-    }
-    rows
-}
-
 impl RodTube {
-    /// Build a rod with default Newton settings and the rigidities of the
-    /// beam's material and annulus. `beam.theory` picks the rod:
-    /// `Timoshenko` the Cosserat (shearable) one, `EulerBernoulli` the
-    /// Kirchhoff (shear-rigid) one (see the module docs). Straight rest shapes.
-    pub fn new(beam: BeamConfig) -> Result<Self> {
-        Self::with_options(beam, RodOptions::default())
-    }
-
-    /// Build a rod with the given Newton settings.
-    pub fn with_options(beam: BeamConfig, options: RodOptions) -> Result<Self> {
-        let (_, r) = crate::beam::prepare(&beam)?;
-        let rig = RodRigidities {
-            ea: r.ea,
-            kga: r.kga,
-            ei: r.ei,
-            gj: r.gj,
-        };
-        Self::with_rigidities(beam, options, rig)
-    }
-
-    /// Build a rod with rigidities given directly (the beam's material then
-    /// gives the density and damping only).
-    pub fn with_rigidities(
-        beam: BeamConfig,
-        options: RodOptions,
-        rigidities: RodRigidities,
-    ) -> Result<Self> {
-        options.validate()?;
-        rigidities.validate()?;
-        let (section, r) = crate::beam::prepare(&beam)?;
-        let rest_frame = beam
-            .rest
-            .straight_frame()
-            .ok_or(TubeError::UnsupportedRestShape {
-                model: "RodTube",
-                use_instead: "CurvedTube (linear)",
-            })?;
-        let m = beam.material;
-        // One quintic element cannot keep its director's length through a
-        // bend of 90° or more (it collapses mid-element): two and up can.
-        if beam.elements < 2 {
-            return Err(TubeError::InvalidElementCount {
-                elements: beam.elements,
-                min: 2,
-                max: crate::MAX_ELEMENTS,
-            });
-        }
-        let origin = beam.rest.position(0.0);
-        let nelt = beam.elements;
-        let e = ReferenceElement::new();
-        let lay = Layout {
-            kirchhoff: beam.theory == BeamTheory::EulerBernoulli,
-        };
-        let spec = beam.spec(rod_kind(lay, options));
-        let h = spec.element_length();
-        let rows = lay.per_node() * (nelt + 1);
-        let n = 3 * rows;
-        let kd = lay.half_bandwidth();
-        // `ρA` on the axis, `ρI` on the Cosserat director; the Kirchhoff rod
-        // has no rotary inertia (as the Euler-Bernoulli beam, its limit).
-        let fields: &[(usize, f64)] = if lay.kirchhoff {
-            &[(0, r.rho_a)]
-        } else {
-            &[(0, r.rho_a), (1, r.rho_i)]
-        };
-        let mut mass = SymBand::zeros(n, kd);
-        for el in 0..nelt {
-            for a in 0..6 {
-                for b in 0..6 {
-                    let (ja, ka, jb, kb) = (el + a / 3, a % 3, el + b / 3, b % 3);
-                    for &(field, inertia) in fields {
-                        let (ra, rb) = if field == 0 {
-                            (lay.axis(ja, ka), lay.axis(jb, kb))
-                        } else {
-                            (lay.director(ja, ka), lay.director(jb, kb))
-                        };
-                        if ra >= rb {
-                            for c in 0..3 {
-                                mass.add(3 * ra + c, 3 * rb + c, inertia * h * e.mass[a][b]);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        let mut unit_mass = SymBand::zeros(3 * (nelt + 1), 5);
-        for el in 0..nelt {
-            for a in 0..6 {
-                for b in 0..=a {
-                    unit_mass.add(3 * el + a, 3 * el + b, h * e.mass[a][b]);
-                }
-            }
-        }
-        // Twist: ρJ h M̂ and GJ Ŝ / h, held where a support holds rotation.
-        let trows = 3 * (nelt + 1);
-        let (mut mt, mut kt) = (SymBand::zeros(trows, 5), SymBand::zeros(trows, 5));
-        for el in 0..nelt {
-            for a in 0..6 {
-                for b in 0..=a {
-                    mt.add(3 * el + a, 3 * el + b, r.rho_j * h * e.mass[a][b]);
-                    kt.add(
-                        3 * el + a,
-                        3 * el + b,
-                        rigidities.gj / h * e.stiffness[a][b],
-                    );
-                }
-            }
-        }
-        let twist_held = twist_held_rows(&beam.supports);
-        let twist = LaneSystem::new(
-            mt,
-            kt,
-            m.mass_damping,
-            m.stiffness_damping,
-            &twist_held,
-            beam.newmark,
-            "G_twist",
-        )?;
-        let quad = crate::quadrature::gauss_legendre(lay.quadrature_points())
-            .into_iter()
-            .map(|(xi, w)| {
-                let d1 = crate::basis::first_derivatives(xi);
-                let d2 = crate::basis::second_derivatives(xi);
-                QuadPoint {
-                    weight: w,
-                    value: crate::basis::values(xi),
-                    d1: d1.map(|v| v / h),
-                    d2: d2.map(|v| v / (h * h)),
-                }
-            })
-            .collect();
-        let t = rest_frame * Vector3::z();
-        let supports = beam
-            .supports
-            .iter()
-            .map(|s| RodSupport {
-                node: s.node,
-                kind: s.kind,
-                holds: s.holds,
-                target: [origin + t * (s.node as f64 * h), t * h, Vector3::zeros()],
-                frame: rest_frame,
-                director: [Vector3::zeros(); 2],
-            })
-            .collect();
-        let nq = nelt * lay.quadrature_points();
-        options.fits(lay)?;
-        let density = density_of(lay, &rigidities, h, options.bending);
-        let mut rod = Self {
-            lay,
-            density,
-            rigidities,
-            options,
-            h,
-            rest_frame,
-            origin,
-            quad,
-            x: vec![[0.0; 3]; rows],
-            v: vec![[0.0; 3]; rows],
-            held_scratch: Vec::with_capacity(3 * rows),
-            twist_scratch: Default::default(),
-            support_scratch: Vec::new(),
-            x_start: vec![[0.0; 3]; rows],
-            x_saved: vec![[0.0; 3]; rows],
-            normals: frames::NodeNormals::default(),
-            v_saved: vec![[0.0; 3]; rows],
-            v_mid: vec![[0.0; 3]; rows],
-            v_mid_saved: vec![[0.0; 3]; rows],
-            v_start: vec![[0.0; 3]; rows],
-            v_mid_start: vec![[0.0; 3]; rows],
-            // Set by `refresh_density` below.
-            rest_hessian: energy::Hessian {
-                blocks: [[Matrix3::zeros(); 3]; 3],
-            },
-            rest_tangent: t,
-            metric: vec![[[Matrix3::zeros(); 3]; 3]; nq],
-            metric_frozen: false,
-            step_tangent: StepTangent::Averaged,
-            metric_blocks: Vec::new(),
-            anderson: anderson::Anderson::new(3 * rows),
-            unstable: 0,
-            residual_floor: 1e3
-                * f64::EPSILON
-                * h
-                * (rigidities.ea + 2.0 * rigidities.kga + rigidities.ei / (h * h)),
-            strain: vec![[Vector3::zeros(); 3]; nq],
-            psi: vec![0.0; nq],
-            trial_strain: vec![[Vector3::zeros(); 3]; nq],
-            trial_psi: vec![0.0; nq],
-            stretch: vec![0.0; nq],
-            trial_stretch: vec![0.0; nq],
-            strains_saved: (
-                vec![[Vector3::zeros(); 3]; nq],
-                vec![0.0; nq],
-                vec![0.0; nq],
-            ),
-            tangent: SymBand::zeros(n, kd),
-            work: SymBand::zeros(n, kd),
-            factor: factor::RodFactor::new(lay.kirchhoff),
-            filter_metric: SymBand::zeros(n, kd),
-            filter_band: SymBand::zeros(n, kd),
-            filter_factor: factor::RodFactor::new(lay.kirchhoff),
-            factor_valid: false,
-            mass,
-            unit_mass,
-            inertias: [r.rho_a, r.rho_i],
-            lumped: Vec::new(),
-            load: vec![[0.0; 3]; rows],
-            load_prev: vec![[0.0; 3]; rows],
-            load_changed: false,
-            torques: Vec::new(),
-            torque_density: Vector3::zeros(),
-            twist_moment: vec![0.0; nq],
-            twist_trial: vec![[0.0]; twist.x.len()],
-            twist_gradient: vec![0.0; 3 * rows],
-            twist_gradient_weight: 0.0,
-            twist_span: (0, 0),
-            dens_scalar: e.assembled_load(nelt, h),
-            densities: Densities::default(),
-            supports,
-            twist_saved: std::array::from_fn(|_| vec![[0.0]; twist.x.len()]),
-            twist,
-            base: rest_frame,
-            res: vec![0.0; n],
-            dx: vec![0.0; n],
-            rhs: vec![0.0; n],
-            tmp: vec![0.0; n],
-            moved: vec![0.0; n],
-            bending: None,
-            lanes: vec![[0.0; 3]; rows],
-            lanes_out: vec![[0.0; 3]; rows],
-            last_residual: vec![[0.0; 3]; rows],
-            stats: RodStats::default(),
-            time: 0.0,
-            steps: 0,
-            epoch: 0,
-            bodies: crate::model::LumpedBodies::default(),
-            beam,
-            spec,
-            section,
-        };
-        rod.refresh_density();
-        rod.reset_state();
-        Ok(rod)
-    }
-
     /// The beam configuration the rod was built with.
     pub fn beam(&self) -> &BeamConfig {
         &self.beam
@@ -1482,7 +1180,7 @@ impl TubeModel for RodTube {
         dx.check_state(n, "correction")?;
         dv.check_state(n, "correction")?;
         // Held rows keep their values: note them (flat indices, no allocation).
-        let mut held = std::mem::take(&mut self.held_scratch);
+        let mut held = std::mem::take(&mut self.scratch.held);
         held.clear();
         self.for_held(|i| held.push(i));
         // A rotation row turns the section by its twist along the node's
@@ -1492,7 +1190,7 @@ impl TubeModel for RodTube {
             .iter()
             .chain(&dv.rotation)
             .any(|r| *r != [0.0; 3]);
-        let [mut tx, mut tv] = std::mem::take(&mut self.twist_scratch);
+        let [mut tx, mut tv] = std::mem::take(&mut self.scratch.twist);
         for (out, rows) in [(&mut tx, &dx.rotation), (&mut tv, &dv.rotation)] {
             out.clear();
             if turns {
@@ -1541,11 +1239,11 @@ impl TubeModel for RodTube {
                 }
             }
         }
-        self.held_scratch = held;
+        self.scratch.held = held;
         if turns {
             self.twist.add_free(&tx, &tv);
         }
-        self.twist_scratch = [tx, tv];
+        self.scratch.twist = [tx, tv];
         if turns && !self.twist.trapezoidal() {
             self.twist.recompute_acceleration("M_twist")?;
         }

@@ -65,26 +65,26 @@ impl RodTube {
             // Not positive definite (no mass on some rows): nothing to filter by.
             return Ok(());
         }
-        let mut w = std::mem::take(&mut self.tmp);
-        let mut force = std::mem::take(&mut self.dx);
+        let mut w = std::mem::take(&mut self.scratch.tmp);
+        let mut force = std::mem::take(&mut self.scratch.dx);
         w.copy_from_slice(self.v.as_flattened());
         for _ in 0..2 {
-            self.filter_metric.mul_vec(&w, &mut force);
+            self.scratch.filter_metric.mul_vec(&w, &mut force);
             self.for_held(|i| force[i] = 0.0);
-            self.filter_factor.solve_in_place(&mut force);
+            self.scratch.filter_factor.solve_in_place(&mut force);
             w.iter_mut().zip(&force).for_each(|(w, f)| *w = kappa * f);
         }
         let v = self.v.as_flattened_mut();
         v.iter_mut().zip(&w).for_each(|(v, g)| *v -= share * g);
-        self.tmp = w;
-        self.dx = force;
+        self.scratch.tmp = w;
+        self.scratch.dx = force;
         Ok(())
     }
 
     /// Assemble `D` at the end sections (`filter_metric`) and factor
     /// `M + κ D` with the held rows identity.
     fn factor_filter(&mut self, kappa: f64) -> Result<()> {
-        let mut metric = std::mem::replace(&mut self.filter_metric, SymBand::zeros(0, 0));
+        let mut metric = std::mem::replace(&mut self.scratch.filter_metric, SymBand::zeros(0, 0));
         metric.fill_zero();
         let nq = self.quad.len();
         let mut local = [[0.0_f64; 36]; 36];
@@ -120,14 +120,15 @@ impl RodTube {
             }
             super::assemble::scatter(&mut metric, self.lay, e, &local);
         }
-        let mut band = std::mem::replace(&mut self.filter_band, SymBand::zeros(0, 0));
+        let mut band = std::mem::replace(&mut self.scratch.filter_band, SymBand::zeros(0, 0));
         band.copy_from(&self.mass);
         band.add_scaled(&metric, kappa);
         self.for_held(|i| band.hold(i));
-        self.filter_metric = metric;
-        self.filter_band = band;
-        self.filter_factor
-            .refactor(&self.filter_band, "M + κD", false)
+        self.scratch.filter_metric = metric;
+        self.scratch.filter_band = band;
+        self.scratch
+            .filter_factor
+            .refactor(&self.scratch.filter_band, "M + κD", false)
     }
 }
 

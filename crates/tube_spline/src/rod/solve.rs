@@ -26,15 +26,17 @@ impl RodTube {
     /// Factor the current tangent (plus `shift × M`) with the held rows
     /// made identity; `indefinite` accepts negative pivots (not near zero).
     pub(super) fn factor_work(&mut self, shift: f64, indefinite: bool) -> Result<()> {
-        let mut work = std::mem::replace(&mut self.work, crate::banded::SymBand::zeros(0, 0));
+        let mut work =
+            std::mem::replace(&mut self.scratch.work, crate::banded::SymBand::zeros(0, 0));
         work.copy_from(&self.tangent);
         if shift != 0.0 {
             work.add_scaled(&self.mass, shift);
         }
         self.for_held(|i| work.hold(i));
-        self.work = work;
+        self.scratch.work = work;
         self.factor_valid = false;
-        self.factor.refactor(&self.work, "F_rod", indefinite)?;
+        self.factor
+            .refactor(&self.scratch.work, "F_rod", indefinite)?;
         self.factor_valid = true;
         self.stats.refactors += 1;
         self.epoch += 1;
@@ -88,7 +90,7 @@ impl RodTube {
         solver: RodSolver,
         max_iterations: usize,
     ) -> Result<usize> {
-        self.anderson.reset();
+        self.scratch.anderson.reset();
         let tol = match (solver, mode) {
             // Linearised: converged to the bound its one solve is allowed.
             (RodSolver::Linearised, Mode::Dynamic { .. }) => {
@@ -211,15 +213,15 @@ impl RodTube {
                 }
             }
             fresh = refactor;
-            let mut dx = std::mem::take(&mut self.dx);
-            dx.copy_from_slice(&self.res);
+            let mut dx = std::mem::take(&mut self.scratch.dx);
+            dx.copy_from_slice(&self.scratch.res);
             self.solve_constrained(&mut dx, true);
             if matches!(mode, Mode::Dynamic { .. }) && self.twist_gradient_weight > 0.0 {
                 self.add_twist_stiffening(&mut dx);
             }
             decrement = dx
                 .iter()
-                .zip(&self.res)
+                .zip(&self.scratch.res)
                 .map(|(d, r)| d * r)
                 .sum::<f64>()
                 .abs();
@@ -232,9 +234,10 @@ impl RodTube {
             factored_here |= refactor;
             if matches!(mode, Mode::Dynamic { .. }) && factored_here {
                 if refactor {
-                    self.anderson.reset();
+                    self.scratch.anderson.reset();
                 }
-                self.anderson
+                self.scratch
+                    .anderson
                     .accelerate(self.x.as_flattened(), &mut dx, &ROW_REACH);
             }
             // Damped Newton in statics: no node's position moves more than a
@@ -271,7 +274,7 @@ impl RodTube {
                 *xi += *d;
                 inc = inc.max(ROW_REACH[(i / 3) % 3] * d.abs());
             }
-            self.dx = dx;
+            self.scratch.dx = dx;
             if !inc.is_finite() {
                 return Err(TubeError::Diverged { step: self.steps });
             }
@@ -301,11 +304,13 @@ impl RodTube {
         if !whole {
             return Err(TubeError::Diverged { step: self.steps });
         }
-        let mut closing = std::mem::take(&mut self.tmp);
+        let mut closing = std::mem::take(&mut self.scratch.tmp);
         closing.fill(0.0);
-        self.for_held(|i| closing[i] = self.res[i] - self.tangent.row_dot(i, &self.dx));
-        std::mem::swap(&mut self.res, &mut closing);
-        self.tmp = closing;
+        self.for_held(|i| {
+            closing[i] = self.scratch.res[i] - self.tangent.row_dot(i, &self.scratch.dx)
+        });
+        std::mem::swap(&mut self.scratch.res, &mut closing);
+        self.scratch.tmp = closing;
         Ok(())
     }
 
@@ -334,11 +339,11 @@ impl RodTube {
 
     /// Largest residual entry on the free rows \[N\].
     pub(super) fn free_residual(&mut self) -> f64 {
-        let mut r = std::mem::take(&mut self.dx);
-        r.copy_from_slice(&self.res);
+        let mut r = std::mem::take(&mut self.scratch.dx);
+        r.copy_from_slice(&self.scratch.res);
         self.for_held(|i| r[i] = 0.0);
         let m = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        self.dx = r;
+        self.scratch.dx = r;
         m
     }
 

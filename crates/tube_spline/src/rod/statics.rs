@@ -69,12 +69,13 @@ impl RodTube {
         let mut v = vec![0.0; 3 * self.x.len()];
         for attempt in 0..=4 {
             self.evaluate(mode, true)?;
-            let mut work = std::mem::replace(&mut self.work, crate::banded::SymBand::zeros(0, 0));
+            let mut work =
+                std::mem::replace(&mut self.scratch.work, crate::banded::SymBand::zeros(0, 0));
             work.copy_from(&self.tangent);
             self.for_held(|i| work.hold(i));
-            self.work = work;
+            self.scratch.work = work;
             self.factor_valid = false;
-            self.factor.refactor(&self.work, "F_rod", true)?;
+            self.factor.refactor(&self.scratch.work, "F_rod", true)?;
             self.unstable = self.factor.negative_pivots();
             // A twisted rod's `(GJ/ℓ) c cᵀ` (`twist_stiffening`), a rank-one
             // update: it removes one negative eigenvalue where
@@ -172,8 +173,8 @@ impl RodTube {
                 }
                 Err(e) => return Err(e),
             }
-            let mut dx = std::mem::take(&mut self.dx);
-            dx.copy_from_slice(&self.res);
+            let mut dx = std::mem::take(&mut self.scratch.dx);
+            dx.copy_from_slice(&self.scratch.res);
             self.solve_constrained(&mut dx, true);
             saved.copy_from_slice(&self.x);
             let mut inc: f64 = 0.0;
@@ -181,7 +182,7 @@ impl RodTube {
                 *xi += d;
                 inc = inc.max(d.abs());
             }
-            self.dx = dx;
+            self.scratch.dx = dx;
             self.stats.iterations += 1;
             let trial = self.evaluate(mode, true).map(|()| self.static_energy());
             match trial {
@@ -326,15 +327,15 @@ impl RodTube {
                 }
                 Err(e) => return Err(e),
             }
-            let mut dx = std::mem::take(&mut self.dx);
-            dx.copy_from_slice(&self.res);
+            let mut dx = std::mem::take(&mut self.scratch.dx);
+            dx.copy_from_slice(&self.scratch.res);
             self.solve_constrained(&mut dx, true);
             last = 0.0;
             for (xi, d) in self.x.as_flattened_mut().iter_mut().zip(&dx) {
                 *xi += d;
                 last = last.max(d.abs());
             }
-            self.dx = dx;
+            self.scratch.dx = dx;
             if !last.is_finite() {
                 return Err(TubeError::Diverged { step: self.steps });
             }

@@ -481,17 +481,17 @@ pub(super) fn tangent_mismatch(
 ) -> f64 {
     rod.evaluate_public(mode, true).unwrap();
     let tangent = rod.tangent.clone();
-    let n = rod.res.len();
+    let n = rod.scratch.res.len();
     let mut worst: f64 = 0.0;
     for j in (0..n).filter(|&j| rows(j)) {
         let e = 1e-6;
         let x0 = rod.x.clone();
         rod.x[j / 3][j % 3] += e;
         rod.evaluate_public(mode, false).unwrap();
-        let rp = rod.res.clone();
+        let rp = rod.scratch.res.clone();
         rod.x[j / 3][j % 3] -= 2.0 * e;
         rod.evaluate_public(mode, false).unwrap();
-        let rm = rod.res.clone();
+        let rm = rod.scratch.res.clone();
         rod.x = x0;
         for i in (0..n).filter(|&i| rows(i)) {
             let fd = -(rp[i] - rm[i]) / (2.0 * e);

@@ -50,12 +50,12 @@ fn the_isotropic_step_is_the_general_one_for_the_same_density() {
             cl: 700.0,
         };
         rod.evaluate_public(mode, true).unwrap();
-        let (res, tangent) = (rod.res.clone(), rod.tangent.clone());
+        let (res, tangent) = (rod.scratch.res.clone(), rod.tangent.clone());
         rod.evaluate_general_public(mode, true).unwrap();
         let scale = res.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let worst = res
             .iter()
-            .zip(&rod.res)
+            .zip(&rod.scratch.res)
             .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
         assert!(
             worst < 1e-8 * scale,

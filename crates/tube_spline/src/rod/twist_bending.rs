@@ -280,11 +280,15 @@ mod tests {
             perturb(&mut rod, 21, tilt, &[1, 2]);
             let mode = Mode::Static { lambda: 1.0 };
             rod.evaluate(mode, false).unwrap();
-            let coupled = rod.res.clone();
+            let coupled = rod.scratch.res.clone();
             rod.twist_moment.fill(0.0);
             rod.evaluate_through(mode, false, RodTube::evaluate_at)
                 .unwrap();
-            let force: Vec<f64> = coupled.iter().zip(&rod.res).map(|(a, b)| a - b).collect();
+            let force: Vec<f64> = coupled
+                .iter()
+                .zip(&rod.scratch.res)
+                .map(|(a, b)| a - b)
+                .collect();
             let scale = force.iter().fold(0.0_f64, |m, r| m.max(r.abs()));
             let mut held = vec![false; force.len()];
             rod.for_held(|i| held[i] = true);
