@@ -108,8 +108,7 @@ pub enum Model {
     /// The linear shear-rigid beam (straight rest shapes).
     EulerBernoulli(Elastic),
     /// Large deformation: the geometrically exact (Cosserat) rod
-    /// ([`RodTube`], straight rest shapes, 2 elements or more, no stiffness
-    /// damping).
+    /// ([`RodTube`], straight rest shapes, 2 elements or more).
     Rod(Elastic),
     /// Large deformation, shear-rigid: the Kirchhoff rod (`RodTube` with
     /// [`BeamTheory::EulerBernoulli`]).
