@@ -149,3 +149,8 @@ pub use rod::{RodBending, RodOptions, RodRigidities, RodSolver, RodStats, RodTub
 pub use shape::TubeShape;
 pub use snapshot::TubeSnapshot;
 pub use spec::{Elastic, Material, Model, TubeSpec};
+
+/// The crate README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
