@@ -7,7 +7,10 @@ use tube_spline::guard::EnergyGuard;
 use tube_spline::{CurvedTube, Field, FrameSample, NodeDofs, PaperTube, RodTube, TubeModel};
 
 /// The simulation of a [`Tube`](crate::Tube): the factored model and its
-/// state. Inserted by [`TubePlugin`](crate::TubePlugin); read it for
+/// state. Inserted by [`TubePlugin`](crate::TubePlugin) in the first
+/// update after the `Tube` is spawned (in `PreUpdate`, before any fixed
+/// step; a `Tube` spawned by a fixed-schedule system gets it in that
+/// schedule's next pass); read it for
 /// positions and frames at any arc length, or take the model for what the
 /// component does not wrap (prescribed motion, energies, node DOFs).
 ///
@@ -27,7 +30,6 @@ pub struct TubeBody {
     pub(crate) scratch: Vec<FrameSample>,
     /// Unique per build (a rebuilt tube's model restarts its factorisation
     /// epochs): what caches of its factorisation are keyed by.
-    #[cfg_attr(not(feature = "collision"), allow(dead_code))]
     pub(crate) id: u64,
     /// Stepped since it was last sampled (`TubePlugin::sample_per_frame`).
     pub(crate) unsampled: bool,

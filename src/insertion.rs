@@ -7,7 +7,9 @@
 //! freely, the part behind it runs straight through the sheath. Set
 //! [`TubeInsertion::target`] (and [`TubeInsertion::twist`]) and the tube feeds
 //! towards it at up to [`TubeInsertion::speed`], every fixed step, in
-//! [`TubeSet::Prepare`]. The mesh, the samples and
+//! [`TubeSet::Prepare`]. A new (or rebuilt) tube is placed at rest at the
+//! target it has when its `TubeBody` is built (in `PreUpdate`), and feeds
+//! from there. The mesh, the samples and
 //! `position_at` cover the whole tube, the outside part included.
 //!
 //! The model keeps its length and its factorisation; the nodes behind the
@@ -87,6 +89,8 @@ impl TubeInsertion {
 #[derive(Component, Default, Debug)]
 pub struct InsertionState {
     feed: Option<Insertion>,
+    /// The build of the `TubeBody` the feed was placed on (`TubeBody::id`).
+    placed_on: Option<u64>,
 }
 
 impl InsertionState {
@@ -112,7 +116,13 @@ pub struct TubeInsertionPlugin;
 impl Plugin for TubeInsertionPlugin {
     fn build(&self, app: &mut App) {
         let schedule = app.world().resource::<TubeSettings>().schedule;
+        // A new body is placed at its feed as soon as it is built, so a
+        // `TubeBody` is always where its insertion says.
         app.add_systems(
+            PreUpdate,
+            place_new_feeds.after(crate::plugin::build_bodies),
+        )
+        .add_systems(
             schedule,
             feed_tubes
                 .in_set(TubeSet::Prepare)
@@ -153,28 +163,55 @@ fn towards(now: f64, target: f64, step: f64) -> f64 {
     now + (target - now).clamp(-step, step)
 }
 
-fn feed_tubes(
-    mut tubes: Query<(
+/// The tubes an insertion feeds.
+type Feeds<'w, 's> = Query<
+    'w,
+    's,
+    (
         Entity,
-        &TubeInsertion,
-        &mut InsertionState,
-        &mut TubeBody,
-        &mut TubeSleep,
-        &mut TubeReports,
-    )>,
+        &'static TubeInsertion,
+        &'static mut InsertionState,
+        &'static mut TubeBody,
+        &'static mut TubeSleep,
+        &'static mut TubeReports,
+    ),
+>;
+
+/// Place each newly built body at its feed (what `feed_tubes` does first
+/// for a body it has not placed), before the frame's fixed steps.
+fn place_new_feeds(tubes: Feeds, time: Res<Time<Fixed>>, rejected: MessageWriter<TubeRejected>) {
+    feed(tubes, time, &[], rejected, false);
+}
+
+fn feed_tubes(
+    tubes: Feeds,
     time: Res<Time<Fixed>>,
     mut resets: MessageReader<TubeReset>,
-    mut rejected: MessageWriter<TubeRejected>,
+    rejected: MessageWriter<TubeRejected>,
 ) {
-    let dt = time.timestep().as_secs_f64();
     // A reset tube is back at its rest shape: place it at its feed again.
     let reset: Vec<Entity> = resets.read().map(|r| r.entity).collect();
+    feed(tubes, time, &reset, rejected, true);
+}
+
+/// Place new bodies at their feed and, with `advance`, move the others
+/// towards their targets by a fixed step.
+fn feed(
+    mut tubes: Feeds,
+    time: Res<Time<Fixed>>,
+    reset: &[Entity],
+    mut rejected: MessageWriter<TubeRejected>,
+    advance: bool,
+) {
+    let dt = time.timestep().as_secs_f64();
     for (entity, wanted, mut state, mut body, mut sleep, mut reports) in &mut tubes {
-        let rebuilt = body.is_added() || reset.contains(&entity);
+        let rebuilt = state.placed_on != Some(body.id) || reset.contains(&entity);
         let length = body.model().spec().length();
+        let id = body.id;
         let result = check(wanted, length).and_then(|target| {
             let model = body.model_mut();
             match state.feed.as_mut() {
+                Some(_) if !rebuilt && !advance => Ok(false),
                 Some(feed) if !rebuilt => {
                     let inserted = towards(feed.inserted(), target, wanted.speed as f64 * dt);
                     let twist = towards(
@@ -195,6 +232,7 @@ fn feed_tubes(
                         .as_ref()
                         .map_or((target, wanted.twist as f64), |f| (f.inserted(), f.twist()));
                     state.feed = Some(Insertion::new(model, inserted, twist)?);
+                    state.placed_on = Some(id);
                     Ok(true)
                 }
             }

@@ -113,6 +113,10 @@ impl Plugin for TubePlugin {
                 self.schedule,
                 (TubeSet::Prepare, TubeSet::Step, TubeSet::Writeback).chain(),
             )
+            // Also before each frame's fixed steps: a tube spawned before an
+            // update has its `TubeBody` after it, fixed step or not (the
+            // fixed pass then finds it built from the same `Tube`).
+            .add_systems(PreUpdate, build_bodies)
             .add_systems(
                 self.schedule,
                 (build_bodies, check_placement, follow_timestep, apply_loads)

@@ -51,7 +51,11 @@ fn a_tube_fed_through_the_ecs_equals_the_core_bit_for_bit() {
         ))
         .id();
     built(&mut app, e);
+    // One fixed step at 6 m (its loads go in after the feed, as the core's
+    // below go in before the feeding starts).
+    app.update();
     let at_six = app.world().get::<TubeBody>(e).unwrap().model().steps();
+    assert_eq!(at_six, 1);
     app.world_mut().get_mut::<TubeInsertion>(e).unwrap().target = 12.0;
     for _ in 0..400 {
         app.update();

@@ -273,6 +273,42 @@ fn a_hundred_tubes_step_and_despawn_cleanly() {
     );
 }
 
+/// A tube spawned before the app's first update has its `TubeBody` after
+/// that update, though no fixed step ran yet; it steps from the next one.
+/// A bad tube spawned with it is rejected once, not once per schedule that
+/// builds.
+#[test]
+fn a_tube_has_its_body_after_the_first_update() {
+    let mut app = app();
+    let e = app
+        .world_mut()
+        .spawn(Tube::cable(1.0, 0.004, TubeMaterial::NYLON_12, 8))
+        .id();
+    let mut bad = stiff();
+    bad.inner_radius = 1.0;
+    let rejected = app.world_mut().spawn(Tube::paper(bad, 4)).id();
+    app.update();
+    let steps = app
+        .world()
+        .get::<TubeBody>(e)
+        .expect("a body after the first update")
+        .model()
+        .steps();
+    assert_eq!(steps, 0, "the first update runs no fixed step");
+    let mut msgs = drain_rejected(&mut app);
+    for _ in 0..3 {
+        app.update();
+        msgs.extend(drain_rejected(&mut app));
+    }
+    assert!(body(&mut app, e).model().steps() > 0);
+    assert_eq!(
+        msgs.iter().filter(|m| m.entity == rejected).count(),
+        1,
+        "{msgs:?}"
+    );
+    assert!(app.world().get::<TubeBody>(rejected).is_none());
+}
+
 #[test]
 fn bad_tubes_and_bad_loads_are_rejected_with_the_typed_error() {
     let mut app = app();
