@@ -428,8 +428,7 @@ fn every_model_answers_a_load_as_its_load_response_says() {
         // The rods' step ends with the stiff modes' velocity filter
         // (`rod::settle`), which the claim (and a correction through
         // `correct_state`) leaves out: their velocity answers within
-        // the filter's share (measured: 7.4e-2 for the cable at χ = 2,
-        // 6.4e-3 for the rods at χ = 0.1).
+        // the filter's share (docs/benchmarks.md, section 7).
         let filtered = matches!(
             spec.model,
             crate::spec::Model::Cable(_)

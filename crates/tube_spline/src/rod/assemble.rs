@@ -389,7 +389,7 @@ impl ElementShape {
 
     /// Local vector rows.
     #[inline]
-    pub(super) fn rows(&self) -> usize {
+    fn rows(&self) -> usize {
         if self.kirchhoff { 6 } else { 12 }
     }
 
@@ -405,7 +405,7 @@ impl ElementShape {
 
     /// `Σ_slot coef · g[slot]` for local row `l`.
     #[inline]
-    pub(super) fn combine(&self, l: usize, g: &[Vector3<f64>; 3]) -> Vector3<f64> {
+    fn combine(&self, l: usize, g: &[Vector3<f64>; 3]) -> Vector3<f64> {
         let [(sa, ca), (sb, cb)] = self.slots(l);
         g[sa] * ca + g[sb] * cb
     }

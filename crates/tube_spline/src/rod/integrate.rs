@@ -52,7 +52,7 @@ impl RodTube {
         let stepped = self.advance(dt, 0, check).and_then(|()| {
             // After the step's energy checks (they balance the step alone).
             if (self.steps + 1).is_multiple_of(super::settle::FILTER_EVERY) {
-                self.settle_stiff_velocity(dt)?;
+                self.settle_stiff_velocity(dt);
             }
             self.transport_base();
             self.update_twist_loads();

@@ -6,9 +6,8 @@
 //! `v₁ = 2 (x₁ - x₀)/dt - v₀` only changes sign, `v₁ ≈ -v₀`, and goes on
 //! doing so. A cable at rest between posts then reports speeds of
 //! millimetres a second long after it stopped, and its ends' forces ring
-//! by the force `~ m v/dt` this velocity's momentum exerts each step
-//! (about 1 % of the weight it carries). An overdamped stiff mode has no
-//! velocity.
+//! by the force `~ m v/dt` this velocity's momentum exerts each step. An
+//! overdamped stiff mode has no velocity.
 //!
 //! So a step with controlled dissipation (`χ > 0`) ends with a high-pass
 //! filter of the velocity through the dissipation's metric at the step's
@@ -20,8 +19,8 @@
 //! its motion. `D` is zero on a translation and on the turn of a
 //! straight, unsheared section (and nearly so on a bent one: `H_R` is the
 //! rest Hessian turned, not the Hessian there), so rigid motion keeps its
-//! velocity and `rᵀ M A w = κ (D r)ᵀ w` leaves the momenta alone (tested
-//! to 1e-13); `A` is self-adjoint in `M` with its eigenvalues in
+//! velocity and `rᵀ M A w = κ (D r)ᵀ w` leaves the momenta alone; `A` is
+//! self-adjoint in `M` with its eigenvalues in
 //! `[0, 1)`, so the kinetic energy only falls. It runs every
 //! `FILTER_EVERY` steps (an assembly and factorisation of `M + κ D` and
 //! two solves each time, where `χ > 0`).
@@ -55,15 +54,15 @@ fn add_slope_block(local: &mut [[f64; 36]; 36], d1: &[f64; 6], hr: &Matrix3<f64>
 impl RodTube {
     /// The filter of the module docs after a step of `dt` \[s\] (the state
     /// at the step's end).
-    pub(super) fn settle_stiff_velocity(&mut self, dt: f64) -> Result<()> {
+    pub(super) fn settle_stiff_velocity(&mut self, dt: f64) {
         let share = (0.5 * self.options.dissipation).min(1.0);
         if share <= 0.0 {
-            return Ok(());
+            return;
         }
         let kappa = 0.25 * dt * dt;
         if self.factor_filter(kappa).is_err() {
             // Not positive definite (no mass on some rows): nothing to filter by.
-            return Ok(());
+            return;
         }
         let mut w = std::mem::take(&mut self.scratch.tmp);
         let mut force = std::mem::take(&mut self.scratch.dx);
@@ -74,11 +73,14 @@ impl RodTube {
             self.scratch.filter_factor.solve_in_place(&mut force);
             w.iter_mut().zip(&force).for_each(|(w, f)| *w = kappa * f);
         }
-        let v = self.v.as_flattened_mut();
-        v.iter_mut().zip(&w).for_each(|(v, g)| *v -= share * g);
+        // A filter that went wrong (a nearly singular factor) leaves the
+        // velocity as the step made it.
+        if w.iter().all(|g| g.is_finite()) {
+            let v = self.v.as_flattened_mut();
+            v.iter_mut().zip(&w).for_each(|(v, g)| *v -= share * g);
+        }
         self.scratch.tmp = w;
         self.scratch.dx = force;
-        Ok(())
     }
 
     /// Assemble `D` at the end sections (`filter_metric`) and factor
@@ -188,11 +190,12 @@ mod tests {
     }
 
     /// The rope swings down from its arc and settles as its mass damping
-    /// says, `e^(-α t/2)`: with `α` = 2/s every node's reported velocity
+    /// says, `e^(-α t/2)`: with `α` = 3/s every node's reported velocity
     /// is below 1e-4 m/s from 5 s on and the posts' force within 1e-3 of
     /// the static solve's (the rope's statics, an independent solve of the
-    /// same equations without time). Without the filter the end velocity
-    /// rang at 5e-3 m/s and the post force by ±1 % for tens of seconds.
+    /// same equations without time). Without the filter the stiff modes'
+    /// end velocity keeps flipping sign and this fails (docs/benchmarks.md,
+    /// section 7).
     #[test]
     fn a_rope_between_posts_settles_to_its_static_hang() {
         let mut still = rope_between_posts(3.0);
@@ -225,9 +228,8 @@ mod tests {
     /// momentum to round-off, the kinetic energy down, and a rigid motion
     /// of the rod as it is (another spin and a drift) kept: `H_R`, turned
     /// from the rest state, annihilates the turn of a straight, unsheared
-    /// section exactly and of a bent or sheared one nearly (measured: 7e-9
-    /// of it goes on the straight shear-rigid rods, 1e-6 on the bent and
-    /// the shearable ones).
+    /// section exactly and of a bent or sheared one nearly: less than 2e-6
+    /// of it goes (docs/benchmarks.md, section 7).
     #[test]
     fn the_filter_keeps_momenta_and_rigid_motion() {
         for (theory, bending) in [
@@ -244,7 +246,7 @@ mod tests {
                 }
                 let (_, p0, l0) = invariants_of(&rod);
                 let kinetic = rod.kinetic_axis();
-                rod.settle_stiff_velocity(dt).unwrap();
+                rod.settle_stiff_velocity(dt);
                 let (_, p1, l1) = invariants_of(&rod);
                 let p_scale = rod.tube_mass() * 1.7;
                 assert!((p1 - p0).norm() < 1e-13 * p_scale, "{name}: {p0} → {p1}");
@@ -263,7 +265,7 @@ mod tests {
                     rod.v[r] = (spin.cross(&Vector3::from(rod.x[r])) + along).into();
                 }
                 let rigid = rod.v.clone();
-                rod.settle_stiff_velocity(dt).unwrap();
+                rod.settle_stiff_velocity(dt);
                 let scale = rigid
                     .iter()
                     .map(|v| Vector3::from(*v).norm())
